@@ -1,0 +1,150 @@
+"""Typed, documented parameters of the kite unit (MODEL.md section 1).
+
+Three immutable records: :class:`KiteParameters` (kite, tether, air, wind and the
+integrator), :class:`ControllerParameters` (the hierarchical flight controller of
+MODEL.md 1.5) and :class:`PlannerParameters` (the path planners of MODEL.md 1.6).
+Every field has a unit and a default in its metadata; values from the paper are marked
+"paper", the others are this project's calibrated or chosen values (see
+``docs/kite_calibration.md`` for the reasoning). The records check their values when
+built.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+
+def param(default: Any, unit: str, doc: str, **bounds: Any) -> Any:
+    """A dataclass field with the project's metadata convention (unit, doc, bounds)."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, **bounds})
+
+
+@dataclass(frozen=True)
+class KiteParameters:
+    """Kite, tether, atmosphere and integrator (MODEL.md 1.1-1.4)."""
+
+    area_m2: float = param(360.0, "m^2", "kite effective area A (paper)", min=0, exclusive_min=True)
+    mass_kg: float = param(90.0, "kg", "kite mass m_K (paper)", min=0, exclusive_min=True)
+    tether_length_m: float = param(
+        900.0, "m", "nominal (unstretched) tether length L, constant in a run (paper: 600-1300)",
+        min=0, exclusive_min=True,
+    )
+    tether_diameter_m: float = param(0.035, "m", "tether diameter d_t (paper)", min=0,
+                                     exclusive_min=True)
+    tether_density_kg_m3: float = param(980.0, "kg/m^3", "tether density rho_t (paper)", min=0,
+                                        exclusive_min=True)
+    tether_breaking_load_n: float = param(490e3, "N", "tether breaking load F_break (paper)",
+                                          min=0, exclusive_min=True)
+    tether_breaking_strain: float = param(
+        0.03, "-", "tether elongation at the breaking load eps_break (paper)", min=0,
+        exclusive_min=True, max=1.0,
+    )
+    overload_action: Literal["warn", "stop"] = param(
+        "warn", "-", "what to do when the tether force exceeds the breaking load"
+    )
+    wind_speed_m_s: float = param(8.5, "m/s", "uniform relative wind along +x (paper)", min=0)
+    air_density_kg_m3: float = param(1.2, "kg/m^3", "air density (cited kite model's value)",
+                                     min=0, exclusive_min=True)
+    lift_coefficient: float = param(0.72, "-", "kite lift coefficient C_L (calibrated)", min=0)
+    drag_coefficient: float = param(0.1, "-", "kite drag coefficient C_D (calibrated)", min=0,
+                                    exclusive_min=True)
+    tether_drag_coefficient: float = param(
+        1.2, "-", "tether (cylinder) drag coefficient C_D,t, lumped on the kite", min=0
+    )
+    steering_span_m: float = param(
+        40.0, "m", "wing span d_s of the steering model psi = arcsin(delta/d_s)", min=0,
+        exclusive_min=True,
+    )
+    gravity_m_s2: float = param(9.81, "m/s^2", "gravitational acceleration", min=0)
+    internal_step_s: float = param(
+        0.01, "s", "fixed internal step of the RK4 integrator, independent of the caller's step",
+        min=0, exclusive_min=True, max=0.1,
+    )
+    initial_elevation_rad: float = param(
+        0.75, "rad", "initial elevation of the kite (seen from the exit point)", min=0.05, max=1.5
+    )
+    initial_azimuth_rad: float = param(0.0, "rad", "initial azimuth of the kite", min=-1.5,
+                                       max=1.5)
+    initial_course_rad: float = param(
+        1.9, "rad", "initial velocity angle gamma (pi/2 = towards +phi)", min=-math.pi,
+        max=math.pi,
+    )
+    initial_speed_m_s: float | None = param(
+        None, "m/s", "initial kite speed; null = the ideal crosswind speed W cos(theta) C_L/C_D,eq",
+        min=0,
+    )
+
+    @property
+    def tether_stiffness_n_m(self) -> float:
+        """k(L) = F_break / (eps_break L) [N/m] (MODEL.md 1.3)."""
+        return self.tether_breaking_load_n / (self.tether_breaking_strain * self.tether_length_m)
+
+    @property
+    def total_mass_kg(self) -> float:
+        """m = m_K + rho_t pi d_t^2 L / 8: the kite plus half the tether [kg] (MODEL.md 1.3)."""
+        return (
+            self.mass_kg
+            + self.tether_density_kg_m3 * math.pi * self.tether_diameter_m**2
+            * self.tether_length_m / 8.0
+        )
+
+    @property
+    def equivalent_drag_coefficient(self) -> float:
+        """C_D,eq = C_D + C_D,t d_t L / (4 A): kite drag plus lumped tether drag [-]."""
+        return self.drag_coefficient + self.tether_drag_coefficient * self.tether_diameter_m * (
+            self.tether_length_m / (4.0 * self.area_m2)
+        )
+
+
+@dataclass(frozen=True)
+class ControllerParameters:
+    """Hierarchical flight controller (MODEL.md 1.5): target switching and course tracking."""
+
+    sample_time_s: float = param(0.05, "s", "controller sample time T_s (a multiple of the "
+                                 "kite's internal step)", min=0, exclusive_min=True)
+    gain_m_per_rad: float = param(2.0, "m/rad", "proportional course gain K_gamma", min=0,
+                                  exclusive_min=True)
+    steering_limit_m: float = param(1.25, "m", "steering saturation delta_max (calibrated)",
+                                    min=0, exclusive_min=True)
+
+
+@dataclass(frozen=True)
+class PlannerParameters:
+    """Path planners (MODEL.md 1.6): ``baseline`` and ``frequency_targeting``."""
+
+    name: Literal["baseline", "frequency_targeting"] = param(
+        "baseline", "-", "path planner: fixed targets or the paper's frequency targeting"
+    )
+    target_minus: tuple[float, float] = param(
+        (0.6, -0.4), "rad", "baseline target P- as (theta, phi) (paper)"
+    )
+    target_plus: tuple[float, float] = param(
+        (0.6, 0.4), "rad", "baseline target P+ as (theta, phi) (paper)"
+    )
+    target_frequency_hz: float = param(
+        0.0305, "Hz", "frequency_targeting: desired figure-eight frequency f* (paper)", min=0,
+        exclusive_min=True,
+    )
+    turning_radius_m: float = param(
+        120.0, "m", "frequency_targeting: kite turning radius R (paper: about three wing spans)",
+        min=0, exclusive_min=True,
+    )
+    span_min_rad: float = param(0.1, "rad", "frequency_targeting: lower clamp of Delta_phi*",
+                                min=0, exclusive_min=True)
+    span_max_rad: float = param(0.8, "rad", "frequency_targeting: upper clamp of Delta_phi*",
+                                min=0, exclusive_min=True, max=3.0)
+    initial_mean_speed_m_s: float | None = param(
+        None, "m/s", "frequency_targeting: mean kite speed before the first figure-eight is "
+        "complete; null = the ideal crosswind speed at theta-", min=0, exclusive_min=True,
+    )
+
+    def __post_init__(self) -> None:
+        if not self.target_minus[1] < self.target_plus[1]:
+            raise ValueError(
+                f"target_minus azimuth {self.target_minus[1]} must be below target_plus "
+                f"azimuth {self.target_plus[1]} (Algorithm 1 assumes phi- < phi+)"
+            )
+        if self.span_min_rad > self.span_max_rad:
+            raise ValueError("span_min_rad must not exceed span_max_rad")

@@ -1,0 +1,42 @@
+"""Runners: apply a validated scenario and write its results.
+
+A registry maps a scenario ``kind`` to a runner function
+``runner(scenario, out_dir, *, progress) -> summary dict``. The runner writes its time
+series and plots into ``out_dir``; the caller writes ``summary.json``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from orchestrator.scenario import Scenario
+
+Runner = Callable[..., dict[str, Any]]
+RUNNERS: dict[str, Runner] = {}
+
+
+def register_runner(kind: str) -> Callable[[Runner], Runner]:
+    """Decorator: register ``func`` as the runner of scenarios of this ``kind``."""
+
+    def deco(func: Runner) -> Runner:
+        RUNNERS[kind] = func
+        return func
+
+    return deco
+
+
+def get_runner(kind: str) -> Runner:
+    """The runner of ``kind`` (importing the modules that register runners)."""
+    import orchestrator.onshore  # noqa: F401  (registers "onshore")
+
+    try:
+        return RUNNERS[kind]
+    except KeyError:
+        raise KeyError(f"no runner for scenario kind {kind!r}") from None
+
+
+def run_scenario(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> dict[str, Any]:
+    """Run ``scenario`` and return its summary (the runner writes its files to out_dir)."""
+    return get_runner(scenario.kind)(scenario, out_dir, progress=progress)

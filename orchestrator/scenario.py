@@ -1,0 +1,144 @@
+"""Scenario files: YAML data -> validated, immutable :class:`Scenario` records.
+
+A scenario is data first (YAML), then parsed into typed records (this module), then
+applied by a runner (:mod:`orchestrator.runners`). The loader reports every problem at
+once, each with its dotted YAML path, the bad value and what was expected
+(:class:`orchestrator.errors.ScenarioError`). ``--set a.b=value`` overrides are applied
+to the YAML data before validation, so they are checked exactly like the file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters, param
+from orchestrator.errors import Problem, ScenarioError, UserError
+from orchestrator.schema import parse_record, set_dotted, to_plain
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Run length, transient and the metrics window (MODEL.md section 4)."""
+
+    duration_s: float | None = param(
+        None, "s", "simulated time; null = run until `figure_eights` complete figure-eights "
+        "follow the transient (onshore runs only)", min=0, exclusive_min=True,
+    )
+    transient_s: float = param(
+        400.0, "s", "initial transient excluded from the metrics", min=0
+    )
+    figure_eights: int = param(
+        100, "-", "figure-eights evaluated after the transient (paper: 100)", min=1
+    )
+    max_duration_s: float = param(
+        20000.0, "s", "safety cap on the simulated time when duration_s is null", min=0,
+        exclusive_min=True,
+    )
+    exit_point_m: tuple[float, float, float] = param(
+        (0.0, 0.0, 7.8475), "m", "fixed tether exit point for onshore runs, P_OK (paper)"
+    )
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """What a run writes."""
+
+    interval_s: float = param(0.1, "s", "sampling interval of the recorded time series",
+                              min=0, exclusive_min=True)
+    plots: bool = param(True, "-", "write PNG plots")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run: which units, their parameters, how long, what to write."""
+
+    name: str = param("scenario", "-", "scenario name (used in reports)")
+    kind: Literal["onshore"] = param(
+        "onshore", "-", "onshore = the kite unit with the exit point fixed at exit_point_m"
+    )
+    description: str = param("", "-", "free text")
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    kite: KiteParameters = field(default_factory=KiteParameters)
+    controller: ControllerParameters = field(default_factory=ControllerParameters)
+    planner: PlannerParameters = field(default_factory=PlannerParameters)
+    output: OutputSettings = field(default_factory=OutputSettings)
+
+    def __post_init__(self) -> None:
+        ratio = self.controller.sample_time_s / self.kite.internal_step_s
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            raise ValueError(
+                f"controller.sample_time_s = {self.controller.sample_time_s} s must be an "
+                f"integer multiple of kite.internal_step_s = {self.kite.internal_step_s} s"
+            )
+        ratio = self.output.interval_s / self.kite.internal_step_s
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            raise ValueError(
+                f"output.interval_s = {self.output.interval_s} s must be an integer multiple "
+                f"of kite.internal_step_s = {self.kite.internal_step_s} s"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fully resolved scenario as plain data (every default filled in)."""
+        return to_plain(self)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse one ``--set dotted.key=value`` (the value is YAML: numbers, lists, null...)."""
+    if "=" not in text:
+        raise UserError(f"--set {text!r}: expected dotted.key=value")
+    key, _, raw = text.partition("=")
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise UserError(f"--set {text!r}: expected dotted.key=value")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0]
+        raise UserError(f"--set {key}: cannot parse value {raw!r} ({first})") from None
+    if raw.strip() == "":
+        raise UserError(f"--set {key}: empty value")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UserError(f"--set {key}: value {raw!r} is not finite")
+    return key, value
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping, turning missing files and syntax errors into UserError."""
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"{p}: scenario file not found")
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise UserError(f"{p}: invalid YAML{where}: {problem}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise UserError(f"{p}: expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def scenario_from_data(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    """Validate plain data into a :class:`Scenario`; raise ScenarioError with all problems."""
+    problems: list[Problem] = []
+    scenario = parse_record(Scenario, data, "", problems)
+    if problems:
+        raise ScenarioError(source, problems)
+    return scenario
+
+
+def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Load a scenario file and apply ``--set`` overrides, then validate everything."""
+    data = read_yaml(path)
+    for text in overrides:
+        key, value = parse_override(text)
+        set_dotted(data, key, value)
+    return scenario_from_data(data, str(path))

@@ -1,0 +1,244 @@
+"""Typed records from YAML mappings: the scenario loader's validation engine.
+
+Any frozen dataclass whose fields carry the metadata convention below can be parsed from
+a plain mapping (what ``yaml.safe_load`` returns). Every problem is collected with its
+dotted YAML path, the bad value and what was expected, so a user sees all mistakes at once.
+
+Field metadata convention (shared by :mod:`kite_unit` and :mod:`platform_unit`, which
+declare it without importing this module)::
+
+    field(default=..., metadata={"unit": "m", "doc": "...",
+                                 "min": 0.0, "max": None, "exclusive_min": True})
+
+Supported field types: ``bool``, ``int``, ``float`` (ints accepted), ``str``,
+``typing.Literal``, ``tuple[float, ...]`` and fixed-length tuples, nested dataclasses,
+and ``X | None``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+from collections.abc import Mapping
+from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+
+from orchestrator.errors import Problem
+
+T = TypeVar("T")
+
+_MISSING = object()
+
+
+def _join(path: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+def _type_name(tp: Any) -> str:
+    if dataclasses.is_dataclass(tp):
+        return "a mapping"
+    origin = get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in get_args(tp))
+    if origin is tuple:
+        args = get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of {_type_name(args[0])}"
+        return f"a list of {len(args)} numbers"
+    if origin in (Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in get_args(tp))
+    if tp is type(None):
+        return "null"
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is bool:
+        return "true or false"
+    if tp is str:
+        return "a string"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _check_range(value: float, meta: Mapping[str, Any], path: str, problems: list[Problem]):
+    lo, hi = meta.get("min"), meta.get("max")
+    unit = meta.get("unit", "")
+    unit = f" {unit}" if unit and unit != "-" else ""
+    if lo is not None:
+        if meta.get("exclusive_min", False) and not value > lo:
+            problems.append(Problem(path, f"got {value!r}, expected a value > {lo}{unit}"))
+            return
+        if value < lo:
+            problems.append(Problem(path, f"got {value!r}, expected a value >= {lo}{unit}"))
+            return
+    if hi is not None and value > hi:
+        problems.append(Problem(path, f"got {value!r}, expected a value <= {hi}{unit}"))
+
+
+def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], problems: list[Problem]):
+    """Convert ``value`` to type ``tp``; append problems and return _MISSING on failure."""
+    origin = get_origin(tp)
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        non_none = [a for a in args if a is not type(None)]
+        if len(non_none) == 1:
+            return _parse_value(non_none[0], value, path, meta, problems)
+        for a in non_none:
+            trial: list[Problem] = []
+            out = _parse_value(a, value, path, meta, trial)
+            if not trial:
+                return out
+        problems.append(Problem(path, f"got {value!r}, expected {_type_name(tp)}"))
+        return _MISSING
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            problems.append(Problem(path, f"got {value!r}, expected a mapping"))
+            return _MISSING
+        return parse_record(tp, value, path, problems)
+    if origin is Literal:
+        choices = get_args(tp)
+        if value not in choices or isinstance(value, bool) != isinstance(choices[0], bool):
+            problems.append(Problem(path, f"got {value!r}, expected {_type_name(tp)}"))
+            return _MISSING
+        return value
+    if origin is tuple:
+        args = get_args(tp)
+        if not isinstance(value, list | tuple):
+            problems.append(Problem(path, f"got {value!r}, expected {_type_name(tp)}"))
+            return _MISSING
+        if len(args) == 2 and args[1] is Ellipsis:
+            item_types = [args[0]] * len(value)
+        else:
+            if len(value) != len(args):
+                problems.append(
+                    Problem(path, f"got {len(value)} items, expected {len(args)} items")
+                )
+                return _MISSING
+            item_types = list(args)
+        n_before = len(problems)
+        items = [
+            _parse_value(t, v, _join(path, i), meta, problems)
+            for i, (t, v) in enumerate(zip(item_types, value, strict=True))
+        ]
+        return tuple(items) if len(problems) == n_before else _MISSING
+    if tp is bool:
+        if not isinstance(value, bool):
+            problems.append(Problem(path, f"got {value!r}, expected true or false"))
+            return _MISSING
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            problems.append(Problem(path, f"got {value!r}, expected an integer"))
+            return _MISSING
+        _check_range(value, meta, path, problems)
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            problems.append(Problem(path, f"got {value!r}, expected a number"))
+            return _MISSING
+        value = float(value)
+        if value != value or value in (float("inf"), float("-inf")):
+            problems.append(Problem(path, f"got {value!r}, expected a finite number"))
+            return _MISSING
+        _check_range(value, meta, path, problems)
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            problems.append(Problem(path, f"got {value!r}, expected a string"))
+            return _MISSING
+        return value
+    if tp is Any:
+        return value
+    raise TypeError(f"schema: unsupported field type {tp!r} at {path}")
+
+
+def parse_record(cls: type[T], data: Mapping[str, Any], path: str, problems: list[Problem]) -> T:
+    """Build the dataclass ``cls`` from ``data``, appending every problem to ``problems``.
+
+    Unknown keys, wrong types and out-of-range values are problems with their dotted
+    path. Missing keys take the field default (a field without default is required).
+    Returns the instance, or ``None`` when problems were found inside it. The
+    dataclass's own ``__post_init__`` checks (cross-field rules) run last; a
+    ``ValueError`` from it becomes a problem at ``path``.
+    """
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    n_before = len(problems)
+    for key in data:
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            problems.append(Problem(_join(path, str(key)), f"unknown key (known keys: {known})"))
+    kwargs: dict[str, Any] = {}
+    for name, f in fields.items():
+        if name in data:
+            out = _parse_value(hints[name], data[name], _join(path, name), f.metadata, problems)
+            if out is not _MISSING:
+                kwargs[name] = out
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            problems.append(Problem(_join(path, name), "missing required key"))
+    if len(problems) != n_before:
+        return None  # type: ignore[return-value]
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        problems.append(Problem(path, str(exc)))
+        return None  # type: ignore[return-value]
+
+
+def to_plain(obj: Any) -> Any:
+    """A dataclass record as plain YAML/JSON data (tuples become lists)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple | list):
+        return [to_plain(v) for v in obj]
+    return obj
+
+
+def describe(cls: type, prefix: str = "") -> list[dict[str, Any]]:
+    """Flat list of ``{path, type, unit, default, doc}`` rows for documentation."""
+    rows: list[dict[str, Any]] = []
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        path = _join(prefix, f.name)
+        if dataclasses.is_dataclass(tp):
+            rows.extend(describe(tp, path))
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            default = "(required)"
+        if dataclasses.is_dataclass(default):
+            rows.extend(describe(type(default), path))
+            continue
+        rows.append(
+            {
+                "path": path,
+                "type": _type_name(tp),
+                "unit": f.metadata.get("unit", "-"),
+                "default": to_plain(default),
+                "doc": f.metadata.get("doc", ""),
+            }
+        )
+    return rows
+
+
+def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set ``data['a']['b'] = value`` for ``dotted == 'a.b'``, creating mappings as needed."""
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        nxt = node.get(k)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            node[k] = nxt
+        node = nxt
+    node[keys[-1]] = value
+
+
+__all__ = ["describe", "parse_record", "set_dotted", "to_plain"]
