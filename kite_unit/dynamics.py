@@ -1,0 +1,438 @@
+"""Compiled kernel of the kite unit: forces, RK4 integration, flight controller, planners.
+
+This is the one implementation of the kite physics of MODEL.md section 1 (compiled with
+numba; set ``NUMBA_DISABLE_JIT=1`` to run it as plain Python for debugging):
+
+* Newton's law in inertial Cartesian coordinates, ``m p_ddot = F_grav + F_aer + F_tether``
+  (MODEL.md 0, recommended form; no apparent forces, no singularity at theta = 90 deg),
+  with m = m_K + rho_t pi d_t^2 L / 8.
+* Elastic tether ``F_t = max(0, k(L) (|p - P_WK| - L))``, ``k(L) = F_break / (eps L)``.
+* Vector-form aerodynamics with steering by roll angle ``psi = arcsin(delta / d_s)``
+  (MODEL.md 1.4), tether drag lumped on the kite.
+* The discrete-time hierarchical controller (MODEL.md 1.5) and the ``baseline`` and
+  ``frequency_targeting`` planners (MODEL.md 1.6), sampled every ``T_s``.
+
+Vectors are passed as 3-tuples of floats so that the compiled code allocates nothing in
+the inner loop. Time is an integer count of nanoseconds (``clock``), never accumulated
+from floats. The mutable state lives in three small arrays (``x``, ``ctrl``, ``clock``)
+owned by :class:`kite_unit.unit.KiteUnit`, which makes saving and restoring the full
+state a copy of three arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+#: Packed constants of the kernel (all floats; built by ``KiteUnit`` from the parameters).
+KiteConstants = namedtuple(
+    "KiteConstants",
+    [
+        "mass",  # total moving mass m [kg]
+        "gravity",  # g [m/s^2]
+        "half_rho_area",  # 0.5 rho A [kg/m]
+        "lift_coefficient",  # C_L [-]
+        "drag_coefficient_eq",  # C_D,eq [-]
+        "wind_x",  # W [m/s] (inertial)
+        "wind_y",
+        "wind_z",
+        "stiffness",  # k(L) [N/m]
+        "length",  # L [m]
+        "steering_span",  # d_s [m]
+        "breaking_load",  # F_break [N]
+        "gain",  # K_gamma [m/rad]
+        "steering_limit",  # delta_max [m]
+        "frequency_targeting",  # 0.0 baseline, 1.0 frequency targeting
+        "theta_minus",  # baseline P- [rad]
+        "phi_minus",
+        "theta_plus",  # baseline P+ [rad]
+        "phi_plus",
+        "target_frequency",  # f* [Hz]
+        "turning_radius",  # R [m]
+        "span_min",  # clamp of Delta_phi* [rad]
+        "span_max",
+    ],
+)
+
+# Steering sign. With the transversal axis e_t of MODEL.md 1.4, a positive roll angle psi
+# tilts the lift towards e_r x e_v, i.e. towards the course gamma - 90 deg: a positive
+# delta turns the kite towards *smaller* gamma. A positive course error (gamma_ref > gamma)
+# must therefore give a negative delta (tested in tests/test_kite_controller.py).
+STEERING_SIGN = -1.0
+
+# Indices of the controller/planner state array ``ctrl``.
+C_DELTA = 0  # steering input delta [m], held between samples
+C_TARGET = 1  # active target: +1.0 = P+, -1.0 = P-
+C_GAMMA = 2  # last measured velocity angle gamma [rad]
+C_GAMMA_REF = 3  # last reference gamma_ref [rad]
+C_PHI_PREV = 4  # azimuth at the previous sample [rad] (NaN before the first)
+C_T_CROSS = 5  # time of the last azimuth zero up-crossing [s] (-1: none yet)
+C_SPEED_SUM = 6  # sum of sampled speeds since the last up-crossing [m/s]
+C_SPEED_COUNT = 7  # number of those samples
+C_V_BAR = 8  # mean kite speed over the last completed figure-eight [m/s]
+C_SPAN = 9  # current azimuth span Delta_phi between the targets [rad]
+C_N_EIGHTS = 10  # completed figure-eights (up-crossing to up-crossing)
+C_TH_MINUS = 11  # current target P- (theta, phi) [rad]
+C_PH_MINUS = 12
+C_TH_PLUS = 13  # current target P+ (theta, phi) [rad]
+C_PH_PLUS = 14
+C_F_LAST = 15  # frequency of the last completed figure-eight [Hz]
+C_F_MAX = 16  # largest tether force seen [N]
+C_OVERLOAD = 17  # 1.0 once the tether force exceeded the breaking load
+N_CTRL = 18
+
+# Clock array: [time, next controller sample], integer nanoseconds.
+K_TIME = 0
+K_NEXT_SAMPLE = 1
+
+# Columns of an output row (see OUTPUT_COLUMNS in kite_unit.unit for names and units).
+N_OUT = 28
+
+
+@njit(cache=True, inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, inline="always")
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, inline="always")
+def _scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True, inline="always")
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True, inline="always")
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, inline="always")
+def _norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@njit(cache=True, inline="always")
+def _clip(v, lo, hi):
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    """Wrap an angle to (-pi, pi] [rad]."""
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def tether_force(p, e, c):
+    """Tether force magnitude and unit vector from the exit point to the kite.
+
+    Parameters
+    ----------
+    p, e : 3-tuples
+        Kite and exit-point positions [m] (inertial).
+    c : KiteConstants
+
+    Returns
+    -------
+    force : float
+        ``max(0, k(L) (|p - e| - L))`` [N] (zero when slack).
+    u : 3-tuple
+        Unit vector from the exit point to the kite [-].
+    """
+    d = _sub(p, e)
+    dist = _norm(d)
+    u = _scale(1.0 / dist, d)
+    stretch = dist - c.length
+    force = c.stiffness * stretch if stretch > 0.0 else 0.0
+    return force, u
+
+
+@njit(cache=True)
+def aerodynamic_force(v, u, delta, c):
+    """Aerodynamic force on the kite, vector form of MODEL.md 1.4 [N].
+
+    Parameters
+    ----------
+    v : 3-tuple
+        Kite velocity [m/s] (inertial).
+    u : 3-tuple
+        Tether direction e_r (exit point -> kite) [-].
+    delta : float
+        Steering input [m].
+    c : KiteConstants
+
+    Returns
+    -------
+    force : 3-tuple
+        ``0.5 rho A |W_e|^2 (C_L e_L + C_D,eq e_D)`` [N].
+    """
+    we = (c.wind_x - v[0], c.wind_y - v[1], c.wind_z - v[2])
+    we_norm = _norm(we)
+    if we_norm < 1e-9:
+        return (0.0, 0.0, 0.0)
+    a = _dot(we, u)
+    wt = _sub(we, _scale(a, u))
+    wt_norm = _norm(wt)
+    if wt_norm < 1e-9:
+        # Apparent wind along the tether: no tangential direction, no lift; drag only.
+        return _scale(c.half_rho_area * we_norm * c.drag_coefficient_eq, we)
+    e_w = _scale(1.0 / wt_norm, wt)
+    e_o = _cross(u, e_w)
+    psi = math.asin(_clip(delta / c.steering_span, -1.0, 1.0))
+    eta = math.asin(_clip(a * math.tan(psi) / wt_norm, -1.0, 1.0))
+    cp = math.cos(psi)
+    e_t = _add(
+        _add(_scale(-cp * math.sin(eta), e_w), _scale(cp * math.cos(eta), e_o)),
+        _scale(math.sin(psi), u),
+    )
+    e_d = _scale(1.0 / we_norm, we)
+    e_l = _cross(e_d, e_t)
+    q = c.half_rho_area * we_norm * we_norm
+    return _add(_scale(q * c.lift_coefficient, e_l), _scale(q * c.drag_coefficient_eq, e_d))
+
+
+@njit(cache=True)
+def acceleration(p, v, e, delta, c):
+    """Kite acceleration ``(F_grav + F_aer - F_t u) / m`` [m/s^2] and the tether force [N]."""
+    ft, u = tether_force(p, e, c)
+    fa = aerodynamic_force(v, u, delta, c)
+    inv_m = 1.0 / c.mass
+    acc = (
+        (fa[0] - ft * u[0]) * inv_m,
+        (fa[1] - ft * u[1]) * inv_m,
+        (fa[2] - ft * u[2]) * inv_m - c.gravity,
+    )
+    return acc, ft
+
+
+@njit(cache=True)
+def spherical_state(p, v):
+    """Elevation, azimuth, distance and their rates about the inertial origin O_W.
+
+    Returns ``(r, theta, phi, r_dot, theta_dot, phi_dot)`` [m, rad, rad, m/s, rad/s, rad/s]
+    with p = r [cos(theta) cos(phi), cos(theta) sin(phi), sin(theta)] (MODEL.md 0).
+    """
+    r = _norm(p)
+    theta = math.asin(_clip(p[2] / r, -1.0, 1.0))
+    phi = math.atan2(p[1], p[0])
+    st, ct = math.sin(theta), math.cos(theta)
+    sp, cph = math.sin(phi), math.cos(phi)
+    e_theta = (-st * cph, -st * sp, ct)
+    e_phi = (-sp, cph, 0.0)
+    r_dot = _dot(v, p) / r
+    theta_dot = _dot(v, e_theta) / r
+    ct_safe = ct if ct > 1e-9 else 1e-9
+    phi_dot = _dot(v, e_phi) / (r * ct_safe)
+    return r, theta, phi, r_dot, theta_dot, phi_dot
+
+
+@njit(cache=True)
+def velocity_angle(p, v):
+    """gamma = atan2(phi_dot cos(theta), theta_dot) = atan2(v.e_phi, v.e_theta) [rad].
+
+    0 = moving up (increasing elevation), +pi/2 = moving towards +phi.
+    """
+    r = _norm(p)
+    theta = math.asin(_clip(p[2] / r, -1.0, 1.0))
+    phi = math.atan2(p[1], p[0])
+    st, ct = math.sin(theta), math.cos(theta)
+    sp, cph = math.sin(phi), math.cos(phi)
+    return math.atan2(-sp * v[0] + cph * v[1], -st * cph * v[0] - st * sp * v[1] + ct * v[2])
+
+
+@njit(cache=True)
+def frequency_targeting_span(v_bar, length, c):
+    """Azimuth span Delta_phi* of the frequency-targeting planner [rad] (MODEL.md 1.6).
+
+    ``Delta_phi* = v_bar / (2 f* L) - arcsin(2 R / L + sin(theta-)) + theta-``, clamped to
+    ``[span_min, span_max]``.
+    """
+    turn = math.asin(_clip(2.0 * c.turning_radius / length + math.sin(c.theta_minus), -1.0, 1.0))
+    span = v_bar / (2.0 * c.target_frequency * length) - turn + c.theta_minus
+    return _clip(span, c.span_min, c.span_max)
+
+
+@njit(cache=True)
+def controller_sample(x, ctrl, t, c):
+    """One sample of planner and flight controller at time ``t`` [s]; updates ``ctrl``.
+
+    Order: cycle bookkeeping (azimuth zero up-crossings, mean speed of the last
+    figure-eight), planner (targets), target switching (Algorithm 1), course reference,
+    proportional steering with saturation.
+    """
+    p = (x[0], x[1], x[2])
+    v = (x[3], x[4], x[5])
+    r = _norm(p)
+    theta = math.asin(_clip(p[2] / r, -1.0, 1.0))
+    phi = math.atan2(p[1], p[0])
+    speed = _norm(v)
+
+    # --- figure-eight bookkeeping: one azimuth zero up-crossing per figure-eight
+    phi_prev = ctrl[C_PHI_PREV]
+    if phi_prev == phi_prev and phi_prev < 0.0 <= phi:  # (NaN check: first sample)
+        if ctrl[C_T_CROSS] >= 0.0 and ctrl[C_SPEED_COUNT] > 0.0:
+            ctrl[C_V_BAR] = ctrl[C_SPEED_SUM] / ctrl[C_SPEED_COUNT]
+            ctrl[C_F_LAST] = 1.0 / (t - ctrl[C_T_CROSS])
+            ctrl[C_N_EIGHTS] += 1.0
+        ctrl[C_T_CROSS] = t
+        ctrl[C_SPEED_SUM] = 0.0
+        ctrl[C_SPEED_COUNT] = 0.0
+    ctrl[C_PHI_PREV] = phi
+    ctrl[C_SPEED_SUM] += speed
+    ctrl[C_SPEED_COUNT] += 1.0
+
+    # --- planner
+    if c.frequency_targeting > 0.5:
+        span = frequency_targeting_span(ctrl[C_V_BAR], c.length, c)
+        ctrl[C_SPAN] = span
+        ctrl[C_TH_MINUS] = c.theta_minus
+        ctrl[C_PH_MINUS] = -0.5 * span
+        ctrl[C_TH_PLUS] = c.theta_minus
+        ctrl[C_PH_PLUS] = 0.5 * span
+
+    # --- Algorithm 1: active target
+    if phi < ctrl[C_PH_MINUS]:
+        ctrl[C_TARGET] = 1.0
+    elif phi > ctrl[C_PH_PLUS]:
+        ctrl[C_TARGET] = -1.0
+    if ctrl[C_TARGET] > 0.0:
+        theta_a, phi_a = ctrl[C_TH_PLUS], ctrl[C_PH_PLUS]
+    else:
+        theta_a, phi_a = ctrl[C_TH_MINUS], ctrl[C_PH_MINUS]
+
+    # --- course reference and proportional steering
+    gamma = velocity_angle(p, v)
+    gamma_ref = math.atan2((phi_a - phi) * math.cos(theta), theta_a - theta)
+    error = wrap_angle(gamma_ref - gamma)
+    ctrl[C_GAMMA] = gamma
+    ctrl[C_GAMMA_REF] = gamma_ref
+    ctrl[C_DELTA] = _clip(STEERING_SIGN * c.gain * error, -c.steering_limit, c.steering_limit)
+
+
+@njit(cache=True)
+def rk4_step(x, dt, e_start, e_vel, delta, c):
+    """Advance ``x`` (position, velocity) in place by one RK4 step of ``dt`` [s].
+
+    The exit point moves linearly over the step: e(tau) = e_start + e_vel tau.
+    Returns the tether force at the start of the step [N].
+    """
+    p0 = (x[0], x[1], x[2])
+    v0 = (x[3], x[4], x[5])
+    e_mid = _add(e_start, _scale(0.5 * dt, e_vel))
+    e_end = _add(e_start, _scale(dt, e_vel))
+    a1, ft = acceleration(p0, v0, e_start, delta, c)
+    p2 = _add(p0, _scale(0.5 * dt, v0))
+    v2 = _add(v0, _scale(0.5 * dt, a1))
+    a2, _ = acceleration(p2, v2, e_mid, delta, c)
+    p3 = _add(p0, _scale(0.5 * dt, v2))
+    v3 = _add(v0, _scale(0.5 * dt, a2))
+    a3, _ = acceleration(p3, v3, e_mid, delta, c)
+    p4 = _add(p0, _scale(dt, v3))
+    v4 = _add(v0, _scale(dt, a3))
+    a4, _ = acceleration(p4, v4, e_end, delta, c)
+    w = dt / 6.0
+    x[0] = p0[0] + w * (v0[0] + 2.0 * v2[0] + 2.0 * v3[0] + v4[0])
+    x[1] = p0[1] + w * (v0[1] + 2.0 * v2[1] + 2.0 * v3[1] + v4[1])
+    x[2] = p0[2] + w * (v0[2] + 2.0 * v2[2] + 2.0 * v3[2] + v4[2])
+    x[3] = v0[0] + w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+    x[4] = v0[1] + w * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+    x[5] = v0[2] + w * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+    return ft
+
+
+@njit(cache=True)
+def advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev):
+    """Advance the unit by ``h_ns`` nanoseconds with the exit point e0 + ev tau.
+
+    The step is split into ``ceil(h_ns / dt_ns)`` equal internal RK4 steps (exactly
+    ``dt_ns`` when ``h_ns`` is a multiple of it). The controller samples at every
+    multiple of ``ts_ns`` reached at the start of an internal step, and holds delta.
+    """
+    n = (h_ns + dt_ns - 1) // dt_ns
+    t_start = clock[K_TIME]
+    for i in range(n):
+        t_i = t_start + (i * h_ns) // n
+        t_next = t_start + ((i + 1) * h_ns) // n
+        while t_i >= clock[K_NEXT_SAMPLE]:
+            controller_sample(x, ctrl, t_i * 1e-9, c)
+            clock[K_NEXT_SAMPLE] += ts_ns
+        tau = (t_i - t_start) * 1e-9
+        e_i = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
+        ft = rk4_step(x, (t_next - t_i) * 1e-9, e_i, ev, ctrl[C_DELTA], c)
+        if ft > ctrl[C_F_MAX]:
+            ctrl[C_F_MAX] = ft
+            if ft > c.breaking_load:
+                ctrl[C_OVERLOAD] = 1.0
+    clock[K_TIME] = t_start + h_ns
+
+
+@njit(cache=True)
+def write_outputs(x, ctrl, clock, c, e, row):
+    """Fill ``row`` (length N_OUT) with the unit outputs for exit point ``e`` (MODEL.md 1.7)."""
+    p = (x[0], x[1], x[2])
+    v = (x[3], x[4], x[5])
+    r, theta, phi, r_dot, theta_dot, phi_dot = spherical_state(p, v)
+    ft, u = tether_force(p, e, c)
+    we = (c.wind_x - v[0], c.wind_y - v[1], c.wind_z - v[2])
+    if ctrl[C_TARGET] > 0.0:
+        theta_a, phi_a = ctrl[C_TH_PLUS], ctrl[C_PH_PLUS]
+    else:
+        theta_a, phi_a = ctrl[C_TH_MINUS], ctrl[C_PH_MINUS]
+    row[0] = clock[K_TIME] * 1e-9
+    row[1] = p[0]
+    row[2] = p[1]
+    row[3] = p[2]
+    row[4] = v[0]
+    row[5] = v[1]
+    row[6] = v[2]
+    row[7] = r
+    row[8] = theta
+    row[9] = phi
+    row[10] = r_dot
+    row[11] = theta_dot
+    row[12] = phi_dot
+    row[13] = _norm(v)
+    row[14] = ctrl[C_GAMMA]
+    row[15] = ctrl[C_GAMMA_REF]
+    row[16] = ctrl[C_DELTA]
+    row[17] = ctrl[C_TARGET]
+    row[18] = theta_a
+    row[19] = phi_a
+    row[20] = ctrl[C_SPAN]
+    row[21] = ft
+    row[22] = ft * u[0]
+    row[23] = ft * u[1]
+    row[24] = ft * u[2]
+    row[25] = _norm(we)
+    row[26] = ctrl[C_N_EIGHTS]
+    row[27] = ctrl[C_V_BAR]
+
+
+@njit(cache=True)
+def advance_recorded(x, ctrl, clock, c, n_records, record_ns, dt_ns, ts_ns, e0, ev, out):
+    """Advance ``n_records`` times by ``record_ns`` and write an output row after each.
+
+    The exit point moves as e0 + ev (t - t_call_start). Stops early (returning the
+    number of rows written) if the state stops being finite.
+    """
+    for k in range(n_records):
+        tau0 = k * record_ns * 1e-9
+        e_k = (e0[0] + ev[0] * tau0, e0[1] + ev[1] * tau0, e0[2] + ev[2] * tau0)
+        advance(x, ctrl, clock, c, record_ns, dt_ns, ts_ns, e_k, ev)
+        tau1 = (k + 1) * record_ns * 1e-9
+        e_end = (e0[0] + ev[0] * tau1, e0[1] + ev[1] * tau1, e0[2] + ev[2] * tau1)
+        write_outputs(x, ctrl, clock, c, e_end, out[k])
+        if not (np.isfinite(x[0]) and np.isfinite(x[3])):
+            return k + 1
+    return n_records

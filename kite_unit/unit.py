@@ -1,0 +1,357 @@
+"""The kite unit's stepping interface, used by the FMU slave and the in-process runners.
+
+Call order: construct with parameters -> :meth:`KiteUnit.reset` (initial state at the
+exit point) -> :meth:`KiteUnit.step` any number of times (or
+:meth:`KiteUnit.run_recorded` for long runs with a fixed or uniformly moving exit
+point) -> read :meth:`KiteUnit.outputs`. :meth:`get_state` / :meth:`set_state` save and
+restore everything (integrator, controller, planner, clock).
+
+Within a caller's step of length h the exit point moves linearly,
+e(tau) = e_start + v_e tau, using the exit-point velocity the caller gives; the internal
+RK4 step is fixed (``KiteParameters.internal_step_s``) and independent of h. The kite is
+an impedance with direct feedthrough: its tether force output depends on the current
+exit-point position, so :meth:`outputs` takes it as an argument.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from kite_unit import dynamics as dyn
+from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
+
+log = logging.getLogger(__name__)
+
+#: Names (with units) of the columns of an output row, in order.
+OUTPUT_COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_m_s",
+    "vy_m_s",
+    "vz_m_s",
+    "r_m",
+    "theta_rad",
+    "phi_rad",
+    "r_dot_m_s",
+    "theta_dot_rad_s",
+    "phi_dot_rad_s",
+    "speed_m_s",
+    "gamma_rad",
+    "gamma_ref_rad",
+    "delta_m",
+    "active_target",
+    "target_theta_rad",
+    "target_phi_rad",
+    "span_rad",
+    "tether_force_N",
+    "tether_force_x_N",
+    "tether_force_y_N",
+    "tether_force_z_N",
+    "apparent_wind_m_s",
+    "figure_eights",
+    "mean_speed_m_s",
+)
+assert len(OUTPUT_COLUMNS) == dyn.N_OUT
+
+#: Human-readable meaning of each output column (for the docs and file headers).
+OUTPUT_DOCS: dict[str, str] = {
+    "t_s": "time",
+    "x_m": "kite position x (inertial, origin at the platform c.o.g. at rest)",
+    "y_m": "kite position y",
+    "z_m": "kite position z",
+    "vx_m_s": "kite velocity x",
+    "vy_m_s": "kite velocity y",
+    "vz_m_s": "kite velocity z",
+    "r_m": "distance of the kite from the inertial origin O_W",
+    "theta_rad": "elevation theta about O_W",
+    "phi_rad": "azimuth phi about O_W (0 = downwind)",
+    "r_dot_m_s": "rate of r",
+    "theta_dot_rad_s": "rate of theta",
+    "phi_dot_rad_s": "rate of phi",
+    "speed_m_s": "kite speed |v|",
+    "gamma_rad": "velocity angle gamma at the last controller sample (0 = up, +pi/2 = +phi)",
+    "gamma_ref_rad": "reference velocity angle gamma_ref at the last controller sample",
+    "delta_m": "steering input delta (held between samples)",
+    "active_target": "active target point: +1 = P+, -1 = P-",
+    "target_theta_rad": "elevation of the active target",
+    "target_phi_rad": "azimuth of the active target",
+    "span_rad": "azimuth span Delta_phi between the targets (planner)",
+    "tether_force_N": "tether force magnitude F_t",
+    "tether_force_x_N": "tether force on the platform at the exit point, x",
+    "tether_force_y_N": "tether force on the platform at the exit point, y",
+    "tether_force_z_N": "tether force on the platform at the exit point, z",
+    "apparent_wind_m_s": "apparent wind speed |W - v|",
+    "figure_eights": "completed figure-eights (azimuth zero up-crossings after the first)",
+    "mean_speed_m_s": "mean kite speed over the last completed figure-eight (planner estimate)",
+}
+
+COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(OUTPUT_COLUMNS)}
+
+NS_PER_S = 1_000_000_000
+
+
+class TetherOverloadError(RuntimeError):
+    """The tether force exceeded the breaking load and ``overload_action`` is ``stop``."""
+
+    def __init__(self, time_s: float, force_n: float, breaking_load_n: float):
+        self.time_s = time_s
+        self.force_n = force_n
+        super().__init__(
+            f"tether force {force_n / 1e3:.1f} kN exceeded the breaking load "
+            f"{breaking_load_n / 1e3:.1f} kN"
+        )
+
+
+def seconds_to_ns(seconds: float) -> int:
+    """Round a time in seconds to integer nanoseconds."""
+    return round(seconds * NS_PER_S)
+
+
+@dataclass
+class KiteState:
+    """A full copy of the unit's mutable state (see :meth:`KiteUnit.get_state`)."""
+
+    x: np.ndarray
+    ctrl: np.ndarray
+    clock: np.ndarray
+    overload_reported: bool
+
+
+class KiteUnit:
+    """Point-mass kite, elastic tether, flight controller and path planner.
+
+    Parameters
+    ----------
+    kite, controller, planner :
+        The unit's parameter records (:mod:`kite_unit.parameters`).
+    """
+
+    def __init__(
+        self,
+        kite: KiteParameters | None = None,
+        controller: ControllerParameters | None = None,
+        planner: PlannerParameters | None = None,
+    ):
+        self.kite = kite or KiteParameters()
+        self.controller = controller or ControllerParameters()
+        self.planner = planner or PlannerParameters()
+        self.dt_ns = seconds_to_ns(self.kite.internal_step_s)
+        self.ts_ns = seconds_to_ns(self.controller.sample_time_s)
+        if self.ts_ns % self.dt_ns:
+            raise ValueError(
+                f"controller sample time {self.controller.sample_time_s} s is not a multiple "
+                f"of the internal step {self.kite.internal_step_s} s"
+            )
+        self.constants = self._pack_constants()
+        self.x = np.zeros(6)
+        self.ctrl = np.zeros(dyn.N_CTRL)
+        self.clock = np.zeros(2, dtype=np.int64)
+        self._row = np.zeros(dyn.N_OUT)
+        self._overload_reported = False
+        self._warned_steps: set[int] = set()
+        self.reset((0.0, 0.0, 0.0))
+
+    # ------------------------------------------------------------------ set-up
+    def _pack_constants(self) -> dyn.KiteConstants:
+        k, c, pl = self.kite, self.controller, self.planner
+        return dyn.KiteConstants(
+            mass=k.total_mass_kg,
+            gravity=k.gravity_m_s2,
+            half_rho_area=0.5 * k.air_density_kg_m3 * k.area_m2,
+            lift_coefficient=k.lift_coefficient,
+            drag_coefficient_eq=k.equivalent_drag_coefficient,
+            wind_x=k.wind_speed_m_s,
+            wind_y=0.0,
+            wind_z=0.0,
+            stiffness=k.tether_stiffness_n_m,
+            length=k.tether_length_m,
+            steering_span=k.steering_span_m,
+            breaking_load=k.tether_breaking_load_n,
+            gain=c.gain_m_per_rad,
+            steering_limit=c.steering_limit_m,
+            frequency_targeting=1.0 if pl.name == "frequency_targeting" else 0.0,
+            theta_minus=pl.target_minus[0],
+            phi_minus=pl.target_minus[1],
+            theta_plus=pl.target_plus[0],
+            phi_plus=pl.target_plus[1],
+            target_frequency=pl.target_frequency_hz,
+            turning_radius=pl.turning_radius_m,
+            span_min=pl.span_min_rad,
+            span_max=pl.span_max_rad,
+        )
+
+    def crosswind_speed_estimate(self, elevation_rad: float) -> float:
+        """Ideal crosswind speed W cos(theta) C_L / C_D,eq at phi = 0 [m/s] (Loyd)."""
+        k = self.kite
+        return (
+            k.wind_speed_m_s
+            * math.cos(elevation_rad)
+            * k.lift_coefficient
+            / k.equivalent_drag_coefficient
+        )
+
+    def reset(
+        self,
+        exit_point_position: Sequence[float],
+        exit_point_velocity: Sequence[float] = (0.0, 0.0, 0.0),
+        t0_s: float = 0.0,
+    ) -> None:
+        """Set the initial state: the kite at the initial angles seen from the exit point.
+
+        The kite starts on the initial course at the initial speed (default: the ideal
+        crosswind speed) with the tether pre-stretched to carry the matching ideal
+        crosswind force, so the start-up transient is short.
+        """
+        k = self.kite
+        e = np.asarray(exit_point_position, dtype=float)
+        ev = np.asarray(exit_point_velocity, dtype=float)
+        th, ph, course = k.initial_elevation_rad, k.initial_azimuth_rad, k.initial_course_rad
+        speed = k.initial_speed_m_s
+        if speed is None:
+            speed = self.crosswind_speed_estimate(th)
+        force = 0.5 * k.air_density_kg_m3 * k.area_m2 * speed**2 * math.hypot(
+            k.lift_coefficient, k.equivalent_drag_coefficient
+        )
+        force = min(force, 0.8 * k.tether_breaking_load_n)
+        dist = k.tether_length_m + force / k.tether_stiffness_n_m
+        e_r = np.array([math.cos(th) * math.cos(ph), math.cos(th) * math.sin(ph), math.sin(th)])
+        e_th = np.array([-math.sin(th) * math.cos(ph), -math.sin(th) * math.sin(ph), math.cos(th)])
+        e_ph = np.array([-math.sin(ph), math.cos(ph), 0.0])
+        self.x[:3] = e + dist * e_r
+        self.x[3:] = ev + speed * (math.cos(course) * e_th + math.sin(course) * e_ph)
+
+        pl = self.planner
+        self.ctrl[:] = 0.0
+        self.ctrl[dyn.C_TARGET] = 1.0 if math.sin(course) >= 0.0 else -1.0
+        self.ctrl[dyn.C_PHI_PREV] = math.nan
+        self.ctrl[dyn.C_T_CROSS] = -1.0
+        v_bar = pl.initial_mean_speed_m_s
+        if v_bar is None:
+            v_bar = self.crosswind_speed_estimate(pl.target_minus[0])
+        self.ctrl[dyn.C_V_BAR] = v_bar
+        self.ctrl[dyn.C_TH_MINUS], self.ctrl[dyn.C_PH_MINUS] = pl.target_minus
+        self.ctrl[dyn.C_TH_PLUS], self.ctrl[dyn.C_PH_PLUS] = pl.target_plus
+        self.ctrl[dyn.C_SPAN] = pl.target_plus[1] - pl.target_minus[1]
+        t0 = seconds_to_ns(t0_s)
+        self.clock[dyn.K_TIME] = t0
+        self.clock[dyn.K_NEXT_SAMPLE] = t0
+        self._overload_reported = False
+        self._exit_point = tuple(float(v) for v in e)
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def time_s(self) -> float:
+        """Current time of the unit [s]."""
+        return int(self.clock[dyn.K_TIME]) / NS_PER_S
+
+    def _step_ns(self, h: float) -> int:
+        h_ns = seconds_to_ns(h)
+        if h_ns <= 0:
+            raise ValueError(f"step size must be positive, got {h} s")
+        if h_ns % self.dt_ns and h_ns not in self._warned_steps:
+            self._warned_steps.add(h_ns)
+            log.warning(
+                "kite unit: step %.9g s is not a multiple of the internal step %.9g s; "
+                "using %d equal internal steps",
+                h, self.kite.internal_step_s, -(-h_ns // self.dt_ns),
+            )
+        return h_ns
+
+    def step(
+        self,
+        h: float,
+        exit_point_position: Sequence[float],
+        exit_point_velocity: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> np.ndarray:
+        """Advance by ``h`` [s]; return the output row at the end of the step.
+
+        Parameters
+        ----------
+        h : float
+            Step [s]; ideally a multiple of the internal step.
+        exit_point_position : (3,) array_like
+            Exit-point position at the start of the step [m] (inertial).
+        exit_point_velocity : (3,) array_like
+            Exit-point velocity over the step [m/s].
+
+        Returns
+        -------
+        (N_OUT,) ndarray
+            Outputs (``OUTPUT_COLUMNS``) with the exit point at the end of the step.
+        """
+        e0 = (float(exit_point_position[0]), float(exit_point_position[1]),
+              float(exit_point_position[2]))
+        ev = (float(exit_point_velocity[0]), float(exit_point_velocity[1]),
+              float(exit_point_velocity[2]))
+        h_ns = self._step_ns(h)
+        dyn.advance(self.x, self.ctrl, self.clock, self.constants, h_ns, self.dt_ns,
+                    self.ts_ns, e0, ev)
+        tau = h_ns * 1e-9
+        self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
+        self._check_health()
+        return self.outputs()
+
+    def outputs(self, exit_point_position: Sequence[float] | None = None) -> np.ndarray:
+        """The output row (a copy) for the given or the last exit-point position."""
+        if exit_point_position is not None:
+            self._exit_point = tuple(float(v) for v in exit_point_position)
+        dyn.write_outputs(self.x, self.ctrl, self.clock, self.constants, self._exit_point,
+                          self._row)
+        return self._row.copy()
+
+    def run_recorded(
+        self,
+        n_records: int,
+        record_interval_s: float,
+        exit_point_position: Sequence[float],
+        exit_point_velocity: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> np.ndarray:
+        """Advance ``n_records`` intervals, returning an ``(n, N_OUT)`` array of outputs.
+
+        Same physics as repeated :meth:`step` calls, without per-step Python overhead.
+        The exit point moves as e0 + v_e (t - t_start). Fewer rows are returned if the
+        state stops being finite.
+        """
+        e0 = tuple(float(v) for v in exit_point_position)
+        ev = tuple(float(v) for v in exit_point_velocity)
+        out = np.empty((n_records, dyn.N_OUT))
+        rec_ns = self._step_ns(record_interval_s)
+        n = dyn.advance_recorded(self.x, self.ctrl, self.clock, self.constants, n_records,
+                                 rec_ns, self.dt_ns, self.ts_ns, e0, ev, out)
+        tau = n_records * rec_ns * 1e-9
+        self._exit_point = tuple(a + b * tau for a, b in zip(e0, ev, strict=True))
+        self._check_health()
+        return out[:n]
+
+    def _check_health(self) -> None:
+        if not np.all(np.isfinite(self.x)):
+            raise FloatingPointError(f"kite state is not finite at t = {self.time_s:.3f} s")
+        if self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported:
+            self._overload_reported = True
+            fmax = float(self.ctrl[dyn.C_F_MAX])
+            if self.kite.overload_action == "stop":
+                raise TetherOverloadError(self.time_s, fmax, self.kite.tether_breaking_load_n)
+            log.warning(
+                "t = %.2f s: tether force %.1f kN exceeded the breaking load %.1f kN",
+                self.time_s, fmax / 1e3, self.kite.tether_breaking_load_n / 1e3,
+            )
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> KiteState:
+        """A deep copy of the full mutable state."""
+        return KiteState(self.x.copy(), self.ctrl.copy(), self.clock.copy(),
+                         self._overload_reported)
+
+    def set_state(self, state: KiteState) -> None:
+        """Restore a state saved with :meth:`get_state`."""
+        self.x[:] = state.x
+        self.ctrl[:] = state.ctrl
+        self.clock[:] = state.clock
+        self._overload_reported = state.overload_reported

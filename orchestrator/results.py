@@ -1,0 +1,39 @@
+"""Result files: time series (CSV with units in the column names) and their description.
+
+A time series is written as ``timeseries.csv``: one header row of column names that carry
+their unit as a suffix (``t_s``, ``tether_force_N``, ``phi_rad`` ...), then one row per
+recorded sample, comma separated. ``columns.json`` beside it gives every column's meaning.
+Read it with ``numpy.genfromtxt(path, delimiter=",", names=True)`` or
+``pandas.read_csv(path)``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+
+def write_timeseries(
+    out_dir: Path,
+    data: np.ndarray,
+    columns: Sequence[str],
+    docs: Mapping[str, str],
+    *,
+    name: str = "timeseries.csv",
+) -> Path:
+    """Write ``data`` (n, len(columns)) as CSV and ``columns.json``; return the CSV path."""
+    path = out_dir / name
+    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.8g")
+    (out_dir / "columns.json").write_text(
+        json.dumps({c: docs.get(c, "") for c in columns}, indent=2) + "\n", encoding="utf-8"
+    )
+    return path
+
+
+def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a time-series CSV back into a mapping of column name -> array."""
+    arr = np.genfromtxt(path, delimiter=",", names=True)
+    return {name: np.asarray(arr[name]) for name in arr.dtype.names}
