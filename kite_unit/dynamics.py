@@ -54,6 +54,8 @@ KiteConstants = namedtuple(
         "turning_radius",  # R [m]
         "span_min",  # clamp of Delta_phi* [rad]
         "span_max",
+        "up_loop_turns",  # 1.0: enforce up-loop turns after a target switch; 0.0: shortest
+        "frequency_feedback_gain",  # per-cycle correction gain of the span [-] (0 = paper law)
     ],
 )
 
@@ -82,7 +84,9 @@ C_PH_PLUS = 14
 C_F_LAST = 15  # frequency of the last completed figure-eight [Hz]
 C_F_MAX = 16  # largest tether force seen [N]
 C_OVERLOAD = 17  # 1.0 once the tether force exceeded the breaking load
-N_CTRL = 18
+C_TURN = 18  # turn in progress after a target switch: -1/+1 = required sign of the error, 0 none
+C_SPAN_CORR = 19  # frequency_targeting: learned span correction [rad]
+N_CTRL = 20
 
 # Clock array: [time, next controller sample], integer nanoseconds.
 K_TIME = 0
@@ -252,14 +256,14 @@ def velocity_angle(p, v):
 
 
 @njit(cache=True)
-def frequency_targeting_span(v_bar, length, c):
+def frequency_targeting_span(v_bar, length, c, correction=0.0):
     """Azimuth span Delta_phi* of the frequency-targeting planner [rad] (MODEL.md 1.6).
 
-    ``Delta_phi* = v_bar / (2 f* L) - arcsin(2 R / L + sin(theta-)) + theta-``, clamped to
-    ``[span_min, span_max]``.
+    ``Delta_phi* = v_bar / (2 f* L) - arcsin(2 R / L + sin(theta-)) + theta-`` (the paper's
+    law) plus the learned ``correction`` [rad], clamped to ``[span_min, span_max]``.
     """
     turn = math.asin(_clip(2.0 * c.turning_radius / length + math.sin(c.theta_minus), -1.0, 1.0))
-    span = v_bar / (2.0 * c.target_frequency * length) - turn + c.theta_minus
+    span = v_bar / (2.0 * c.target_frequency * length) - turn + c.theta_minus + correction
     return _clip(span, c.span_min, c.span_max)
 
 
@@ -285,6 +289,12 @@ def controller_sample(x, ctrl, t, c):
             ctrl[C_V_BAR] = ctrl[C_SPEED_SUM] / ctrl[C_SPEED_COUNT]
             ctrl[C_F_LAST] = 1.0 / (t - ctrl[C_T_CROSS])
             ctrl[C_N_EIGHTS] += 1.0
+            if c.frequency_targeting > 0.5 and c.frequency_feedback_gain > 0.0:
+                # Path-length error of the last figure-eight, v_bar / f* - v_bar / f, spread
+                # over the two azimuth legs (d L_traj / d Delta_phi = 2 L).
+                path_error = ctrl[C_V_BAR] * (1.0 / c.target_frequency - 1.0 / ctrl[C_F_LAST])
+                ctrl[C_SPAN_CORR] += c.frequency_feedback_gain * path_error / (2.0 * c.length)
+                ctrl[C_SPAN_CORR] = _clip(ctrl[C_SPAN_CORR], -c.span_max, c.span_max)
         ctrl[C_T_CROSS] = t
         ctrl[C_SPEED_SUM] = 0.0
         ctrl[C_SPEED_COUNT] = 0.0
@@ -294,7 +304,7 @@ def controller_sample(x, ctrl, t, c):
 
     # --- planner
     if c.frequency_targeting > 0.5:
-        span = frequency_targeting_span(ctrl[C_V_BAR], c.length, c)
+        span = frequency_targeting_span(ctrl[C_V_BAR], c.length, c, ctrl[C_SPAN_CORR])
         ctrl[C_SPAN] = span
         ctrl[C_TH_MINUS] = c.theta_minus
         ctrl[C_PH_MINUS] = -0.5 * span
@@ -302,6 +312,7 @@ def controller_sample(x, ctrl, t, c):
         ctrl[C_PH_PLUS] = 0.5 * span
 
     # --- Algorithm 1: active target
+    previous = ctrl[C_TARGET]
     if phi < ctrl[C_PH_MINUS]:
         ctrl[C_TARGET] = 1.0
     elif phi > ctrl[C_PH_PLUS]:
@@ -310,11 +321,24 @@ def controller_sample(x, ctrl, t, c):
         theta_a, phi_a = ctrl[C_TH_PLUS], ctrl[C_PH_PLUS]
     else:
         theta_a, phi_a = ctrl[C_TH_MINUS], ctrl[C_PH_MINUS]
+    if ctrl[C_TARGET] != previous and theta > theta_a:
+        # Switched while above the new target: the shortest turn would go down through
+        # gamma = +-pi (a down-loop). An up-loop turn towards P- decreases gamma through 0,
+        # towards P+ it increases it. Remembered until the turn is nearly complete.
+        ctrl[C_TURN] = -1.0 if ctrl[C_TARGET] < 0.0 else 1.0
 
     # --- course reference and proportional steering
     gamma = velocity_angle(p, v)
     gamma_ref = math.atan2((phi_a - phi) * math.cos(theta), theta_a - theta)
     error = wrap_angle(gamma_ref - gamma)
+    turn = ctrl[C_TURN]
+    if turn != 0.0:
+        if abs(error) < 0.5 * math.pi:
+            ctrl[C_TURN] = 0.0  # turn complete: back to the shortest-way error
+        elif c.up_loop_turns > 0.5 and error * turn < 0.0:
+            # The shortest way would turn down through gamma = +-pi (a down-loop, when the
+            # kite passes the switching azimuth above the target): go the long way, up.
+            error += turn * 2.0 * math.pi
     ctrl[C_GAMMA] = gamma
     ctrl[C_GAMMA_REF] = gamma_ref
     ctrl[C_DELTA] = _clip(STEERING_SIGN * c.gain * error, -c.steering_limit, c.steering_limit)

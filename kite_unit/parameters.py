@@ -28,51 +28,74 @@ class KiteParameters:
     area_m2: float = param(360.0, "m^2", "kite effective area A (paper)", min=0, exclusive_min=True)
     mass_kg: float = param(90.0, "kg", "kite mass m_K (paper)", min=0, exclusive_min=True)
     tether_length_m: float = param(
-        900.0, "m", "nominal (unstretched) tether length L, constant in a run (paper: 600-1300)",
-        min=0, exclusive_min=True,
+        900.0,
+        "m",
+        "nominal (unstretched) tether length L, constant in a run (paper: 600-1300)",
+        min=0,
+        exclusive_min=True,
     )
-    tether_diameter_m: float = param(0.035, "m", "tether diameter d_t (paper)", min=0,
-                                     exclusive_min=True)
-    tether_density_kg_m3: float = param(980.0, "kg/m^3", "tether density rho_t (paper)", min=0,
-                                        exclusive_min=True)
-    tether_breaking_load_n: float = param(490e3, "N", "tether breaking load F_break (paper)",
-                                          min=0, exclusive_min=True)
+    tether_diameter_m: float = param(
+        0.035, "m", "tether diameter d_t (paper)", min=0, exclusive_min=True
+    )
+    tether_density_kg_m3: float = param(
+        980.0, "kg/m^3", "tether density rho_t (paper)", min=0, exclusive_min=True
+    )
+    tether_breaking_load_n: float = param(
+        490e3, "N", "tether breaking load F_break (paper)", min=0, exclusive_min=True
+    )
     tether_breaking_strain: float = param(
-        0.03, "-", "tether elongation at the breaking load eps_break (paper)", min=0,
-        exclusive_min=True, max=1.0,
+        0.03,
+        "-",
+        "tether elongation at the breaking load eps_break (paper)",
+        min=0,
+        exclusive_min=True,
+        max=1.0,
     )
     overload_action: Literal["warn", "stop"] = param(
         "warn", "-", "what to do when the tether force exceeds the breaking load"
     )
     wind_speed_m_s: float = param(8.5, "m/s", "uniform relative wind along +x (paper)", min=0)
-    air_density_kg_m3: float = param(1.2, "kg/m^3", "air density (cited kite model's value)",
-                                     min=0, exclusive_min=True)
-    lift_coefficient: float = param(0.72, "-", "kite lift coefficient C_L (calibrated)", min=0)
-    drag_coefficient: float = param(0.1, "-", "kite drag coefficient C_D (calibrated)", min=0,
-                                    exclusive_min=True)
+    air_density_kg_m3: float = param(
+        1.2, "kg/m^3", "air density (cited kite model's value)", min=0, exclusive_min=True
+    )
+    lift_coefficient: float = param(1.04, "-", "kite lift coefficient C_L (calibrated)", min=0)
+    drag_coefficient: float = param(
+        0.208, "-", "kite drag coefficient C_D (C_L / 5, calibrated)", min=0, exclusive_min=True
+    )
     tether_drag_coefficient: float = param(
         1.2, "-", "tether (cylinder) drag coefficient C_D,t, lumped on the kite", min=0
     )
     steering_span_m: float = param(
-        40.0, "m", "wing span d_s of the steering model psi = arcsin(delta/d_s)", min=0,
+        40.0,
+        "m",
+        "wing span d_s of the steering model psi = arcsin(delta/d_s)",
+        min=0,
         exclusive_min=True,
     )
     gravity_m_s2: float = param(9.81, "m/s^2", "gravitational acceleration", min=0)
     internal_step_s: float = param(
-        0.01, "s", "fixed internal step of the RK4 integrator, independent of the caller's step",
-        min=0, exclusive_min=True, max=0.1,
+        0.01,
+        "s",
+        "fixed internal step of the RK4 integrator, independent of the caller's step",
+        min=0,
+        exclusive_min=True,
+        max=0.1,
     )
     initial_elevation_rad: float = param(
         0.75, "rad", "initial elevation of the kite (seen from the exit point)", min=0.05, max=1.5
     )
-    initial_azimuth_rad: float = param(0.0, "rad", "initial azimuth of the kite", min=-1.5,
-                                       max=1.5)
+    initial_azimuth_rad: float = param(0.0, "rad", "initial azimuth of the kite", min=-1.5, max=1.5)
     initial_course_rad: float = param(
-        1.9, "rad", "initial velocity angle gamma (pi/2 = towards +phi)", min=-math.pi,
+        1.9,
+        "rad",
+        "initial velocity angle gamma (pi/2 = towards +phi)",
+        min=-math.pi,
         max=math.pi,
     )
     initial_speed_m_s: float | None = param(
-        None, "m/s", "initial kite speed; null = the ideal crosswind speed W cos(theta) C_L/C_D,eq",
+        None,
+        "m/s",
+        "initial kite speed; null = the ideal crosswind speed W cos(theta) C_L/C_D,eq",
         min=0,
     )
 
@@ -86,8 +109,11 @@ class KiteParameters:
         """m = m_K + rho_t pi d_t^2 L / 8: the kite plus half the tether [kg] (MODEL.md 1.3)."""
         return (
             self.mass_kg
-            + self.tether_density_kg_m3 * math.pi * self.tether_diameter_m**2
-            * self.tether_length_m / 8.0
+            + self.tether_density_kg_m3
+            * math.pi
+            * self.tether_diameter_m**2
+            * self.tether_length_m
+            / 8.0
         )
 
     @property
@@ -102,12 +128,26 @@ class KiteParameters:
 class ControllerParameters:
     """Hierarchical flight controller (MODEL.md 1.5): target switching and course tracking."""
 
-    sample_time_s: float = param(0.05, "s", "controller sample time T_s (a multiple of the "
-                                 "kite's internal step)", min=0, exclusive_min=True)
-    gain_m_per_rad: float = param(2.0, "m/rad", "proportional course gain K_gamma", min=0,
-                                  exclusive_min=True)
-    steering_limit_m: float = param(1.25, "m", "steering saturation delta_max (calibrated)",
-                                    min=0, exclusive_min=True)
+    sample_time_s: float = param(
+        0.05,
+        "s",
+        "controller sample time T_s (a multiple of the kite's internal step)",
+        min=0,
+        exclusive_min=True,
+    )
+    gain_m_per_rad: float = param(
+        2.0, "m/rad", "proportional course gain K_gamma", min=0, exclusive_min=True
+    )
+    turn_direction: Literal["up_loop", "shortest"] = param(
+        "up_loop",
+        "-",
+        "turn after a target switch: 'up_loop' always turns through gamma = 0 "
+        "(up); 'shortest' uses the wrapped error alone (the paper's literal law, which turns "
+        "down when the kite passes the switching azimuth above the target)",
+    )
+    steering_limit_m: float = param(
+        2.37, "m", "steering saturation delta_max (calibrated)", min=0, exclusive_min=True
+    )
 
 
 @dataclass(frozen=True)
@@ -124,20 +164,46 @@ class PlannerParameters:
         (0.6, 0.4), "rad", "baseline target P+ as (theta, phi) (paper)"
     )
     target_frequency_hz: float = param(
-        0.0305, "Hz", "frequency_targeting: desired figure-eight frequency f* (paper)", min=0,
+        0.0305,
+        "Hz",
+        "frequency_targeting: desired figure-eight frequency f* (paper)",
+        min=0,
         exclusive_min=True,
     )
     turning_radius_m: float = param(
-        120.0, "m", "frequency_targeting: kite turning radius R (paper: about three wing spans)",
-        min=0, exclusive_min=True,
+        120.0,
+        "m",
+        "frequency_targeting: kite turning radius R (paper: about three wing spans)",
+        min=0,
+        exclusive_min=True,
     )
-    span_min_rad: float = param(0.1, "rad", "frequency_targeting: lower clamp of Delta_phi*",
-                                min=0, exclusive_min=True)
-    span_max_rad: float = param(0.8, "rad", "frequency_targeting: upper clamp of Delta_phi*",
-                                min=0, exclusive_min=True, max=3.0)
+    span_min_rad: float = param(
+        0.1, "rad", "frequency_targeting: lower clamp of Delta_phi*", min=0, exclusive_min=True
+    )
+    span_max_rad: float = param(
+        0.8,
+        "rad",
+        "frequency_targeting: upper clamp of Delta_phi*",
+        min=0,
+        exclusive_min=True,
+        max=3.0,
+    )
+    frequency_feedback_gain: float = param(
+        0.5,
+        "-",
+        "frequency_targeting: per-figure-eight correction of the span from the "
+        "measured frequency (fraction of the path-length error removed per cycle; 0 = the "
+        "paper's feed-forward law alone)",
+        min=0,
+        max=1.0,
+    )
     initial_mean_speed_m_s: float | None = param(
-        None, "m/s", "frequency_targeting: mean kite speed before the first figure-eight is "
-        "complete; null = the ideal crosswind speed at theta-", min=0, exclusive_min=True,
+        None,
+        "m/s",
+        "frequency_targeting: mean kite speed before the first figure-eight is "
+        "complete; null = the ideal crosswind speed at theta-",
+        min=0,
+        exclusive_min=True,
     )
 
     def __post_init__(self) -> None:

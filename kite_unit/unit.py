@@ -97,6 +97,14 @@ COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(OUTPUT_COLUMNS)
 NS_PER_S = 1_000_000_000
 
 
+class KiteCrashError(RuntimeError):
+    """The kite came down to the height of the exit point (it hit the sea or the ground)."""
+
+    def __init__(self, time_s: float):
+        self.time_s = time_s
+        super().__init__("the kite came down below the tether exit point (crash)")
+
+
 class TetherOverloadError(RuntimeError):
     """The tether force exceeded the breaking load and ``overload_action`` is ``stop``."""
 
@@ -185,6 +193,8 @@ class KiteUnit:
             turning_radius=pl.turning_radius_m,
             span_min=pl.span_min_rad,
             span_max=pl.span_max_rad,
+            up_loop_turns=1.0 if c.turn_direction == "up_loop" else 0.0,
+            frequency_feedback_gain=pl.frequency_feedback_gain,
         )
 
     def crosswind_speed_estimate(self, elevation_rad: float) -> float:
@@ -216,8 +226,12 @@ class KiteUnit:
         speed = k.initial_speed_m_s
         if speed is None:
             speed = self.crosswind_speed_estimate(th)
-        force = 0.5 * k.air_density_kg_m3 * k.area_m2 * speed**2 * math.hypot(
-            k.lift_coefficient, k.equivalent_drag_coefficient
+        force = (
+            0.5
+            * k.air_density_kg_m3
+            * k.area_m2
+            * speed**2
+            * math.hypot(k.lift_coefficient, k.equivalent_drag_coefficient)
         )
         force = min(force, 0.8 * k.tether_breaking_load_n)
         dist = k.tether_length_m + force / k.tether_stiffness_n_m
@@ -260,7 +274,9 @@ class KiteUnit:
             log.warning(
                 "kite unit: step %.9g s is not a multiple of the internal step %.9g s; "
                 "using %d equal internal steps",
-                h, self.kite.internal_step_s, -(-h_ns // self.dt_ns),
+                h,
+                self.kite.internal_step_s,
+                -(-h_ns // self.dt_ns),
             )
         return h_ns
 
@@ -286,13 +302,20 @@ class KiteUnit:
         (N_OUT,) ndarray
             Outputs (``OUTPUT_COLUMNS``) with the exit point at the end of the step.
         """
-        e0 = (float(exit_point_position[0]), float(exit_point_position[1]),
-              float(exit_point_position[2]))
-        ev = (float(exit_point_velocity[0]), float(exit_point_velocity[1]),
-              float(exit_point_velocity[2]))
+        e0 = (
+            float(exit_point_position[0]),
+            float(exit_point_position[1]),
+            float(exit_point_position[2]),
+        )
+        ev = (
+            float(exit_point_velocity[0]),
+            float(exit_point_velocity[1]),
+            float(exit_point_velocity[2]),
+        )
         h_ns = self._step_ns(h)
-        dyn.advance(self.x, self.ctrl, self.clock, self.constants, h_ns, self.dt_ns,
-                    self.ts_ns, e0, ev)
+        dyn.advance(
+            self.x, self.ctrl, self.clock, self.constants, h_ns, self.dt_ns, self.ts_ns, e0, ev
+        )
         tau = h_ns * 1e-9
         self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
         self._check_health()
@@ -302,8 +325,9 @@ class KiteUnit:
         """The output row (a copy) for the given or the last exit-point position."""
         if exit_point_position is not None:
             self._exit_point = tuple(float(v) for v in exit_point_position)
-        dyn.write_outputs(self.x, self.ctrl, self.clock, self.constants, self._exit_point,
-                          self._row)
+        dyn.write_outputs(
+            self.x, self.ctrl, self.clock, self.constants, self._exit_point, self._row
+        )
         return self._row.copy()
 
     def run_recorded(
@@ -323,8 +347,19 @@ class KiteUnit:
         ev = tuple(float(v) for v in exit_point_velocity)
         out = np.empty((n_records, dyn.N_OUT))
         rec_ns = self._step_ns(record_interval_s)
-        n = dyn.advance_recorded(self.x, self.ctrl, self.clock, self.constants, n_records,
-                                 rec_ns, self.dt_ns, self.ts_ns, e0, ev, out)
+        n = dyn.advance_recorded(
+            self.x,
+            self.ctrl,
+            self.clock,
+            self.constants,
+            n_records,
+            rec_ns,
+            self.dt_ns,
+            self.ts_ns,
+            e0,
+            ev,
+            out,
+        )
         tau = n_records * rec_ns * 1e-9
         self._exit_point = tuple(a + b * tau for a, b in zip(e0, ev, strict=True))
         self._check_health()
@@ -333,6 +368,8 @@ class KiteUnit:
     def _check_health(self) -> None:
         if not np.all(np.isfinite(self.x)):
             raise FloatingPointError(f"kite state is not finite at t = {self.time_s:.3f} s")
+        if self.x[2] < self._exit_point[2]:
+            raise KiteCrashError(self.time_s)
         if self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported:
             self._overload_reported = True
             fmax = float(self.ctrl[dyn.C_F_MAX])
@@ -340,14 +377,17 @@ class KiteUnit:
                 raise TetherOverloadError(self.time_s, fmax, self.kite.tether_breaking_load_n)
             log.warning(
                 "t = %.2f s: tether force %.1f kN exceeded the breaking load %.1f kN",
-                self.time_s, fmax / 1e3, self.kite.tether_breaking_load_n / 1e3,
+                self.time_s,
+                fmax / 1e3,
+                self.kite.tether_breaking_load_n / 1e3,
             )
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> KiteState:
         """A deep copy of the full mutable state."""
-        return KiteState(self.x.copy(), self.ctrl.copy(), self.clock.copy(),
-                         self._overload_reported)
+        return KiteState(
+            self.x.copy(), self.ctrl.copy(), self.clock.copy(), self._overload_reported
+        )
 
     def set_state(self, state: KiteState) -> None:
         """Restore a state saved with :meth:`get_state`."""

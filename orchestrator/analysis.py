@@ -22,6 +22,7 @@ Definitions (documented once, here):
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,7 +84,7 @@ def steady_window(
 def cycle_maxima(t: np.ndarray, x: np.ndarray, window: SteadyWindow) -> np.ndarray:
     """Per-figure-eight maximum of ``x`` over the window's cycles."""
     edges = np.searchsorted(t, window.crossings_s)
-    return np.array([x[a:b].max() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    return np.array([x[a:b].max() for a, b in itertools.pairwise(edges)])
 
 
 def spectrum(t: np.ndarray, x: np.ndarray, segment_s: float | None = None):

@@ -43,10 +43,15 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="KEY=VALUE",
-                   help="override a scenario field, e.g. --set kite.tether_length_m=1100 "
-                        "(repeatable; the value is parsed as YAML)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field, e.g. --set kite.tether_length_m=1100 "
+        "(repeatable; the value is parsed as YAML)",
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -58,8 +63,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         summary = run_scenario(scenario, out, progress=not args.no_progress)
     except RunError as exc:
         partial = exc.partial if isinstance(exc.partial, dict) else {}
-        write_json(out / "summary.json", {"status": "failed", "error": str(exc), **partial,
-                                          "scenario": scenario.to_dict()})
+        write_json(
+            out / "summary.json",
+            {"status": "failed", "error": str(exc), **partial, "scenario": scenario.to_dict()},
+        )
         raise UserError(f"{args.scenario}: {exc} (partial results kept in {out})") from None
     write_json(out / "summary.json", summary)
     _print_summary(summary, out)

@@ -16,7 +16,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from kite_unit.unit import COLUMN_INDEX, OUTPUT_COLUMNS, OUTPUT_DOCS, KiteUnit, TetherOverloadError
+from kite_unit.unit import (
+    COLUMN_INDEX,
+    OUTPUT_COLUMNS,
+    OUTPUT_DOCS,
+    KiteCrashError,
+    KiteUnit,
+    TetherOverloadError,
+)
 from orchestrator import analysis, plots
 from orchestrator.errors import RunError
 from orchestrator.results import write_timeseries
@@ -50,17 +57,22 @@ def simulate_onshore(scenario: Scenario, *, progress: bool = False) -> tuple[np.
     i_eights = COLUMN_INDEX["figure_eights"]
     eights_at_transient: float | None = None
     t_wall = time.perf_counter()
-    bar = tqdm(total=round(duration), unit="s", desc=scenario.name, disable=not progress,
-               leave=False, dynamic_ncols=True)
+    bar = tqdm(
+        total=round(duration),
+        unit="s",
+        desc=scenario.name,
+        disable=not progress,
+        leave=False,
+        dynamic_ncols=True,
+    )
     done = 0
     try:
         while done < n_total:
             n = min(per_chunk, n_total - done)
             try:
                 rec = unit.run_recorded(n, interval, e)
-            except (TetherOverloadError, FloatingPointError) as exc:
-                raise RunError(str(exc), time_s=unit.time_s,
-                               partial=_stack(chunks)) from None
+            except (TetherOverloadError, KiteCrashError, FloatingPointError) as exc:
+                raise RunError(str(exc), time_s=unit.time_s, partial=_stack(chunks)) from None
             chunks.append(rec)
             done += n
             bar.update(round(n * interval))
@@ -69,16 +81,22 @@ def simulate_onshore(scenario: Scenario, *, progress: bool = False) -> tuple[np.
                 if eights_at_transient is None and t_rec[-1] >= sim.transient_s:
                     k = int(np.searchsorted(t_rec, sim.transient_s))
                     eights_at_transient = float(rec[min(k, len(rec) - 1), i_eights])
-                if (eights_at_transient is not None
-                        and rec[-1, i_eights] >= eights_at_transient + sim.figure_eights + 1):
+                if (
+                    eights_at_transient is not None
+                    and rec[-1, i_eights] >= eights_at_transient + sim.figure_eights + 1
+                ):
                     break
     finally:
         bar.close()
     wall = time.perf_counter() - t_wall
     data = _stack(chunks)
     if until_cycles and done >= n_total:
-        log.warning("%s: stopped at the cap max_duration_s = %.0f s before %d figure-eights",
-                    scenario.name, sim.max_duration_s, sim.figure_eights)
+        log.warning(
+            "%s: stopped at the cap max_duration_s = %.0f s before %d figure-eights",
+            scenario.name,
+            sim.max_duration_s,
+            sim.figure_eights,
+        )
     return data, wall
 
 
@@ -92,18 +110,27 @@ def kite_metrics(data: np.ndarray, scenario: Scenario) -> dict[str, Any]:
     t = col["t_s"]
     sim = scenario.simulation
     m = analysis.tether_force_metrics(
-        t, col["tether_force_N"], col["tether_force_y_N"], col["phi_rad"],
-        transient_s=sim.transient_s, max_cycles=sim.figure_eights,
+        t,
+        col["tether_force_N"],
+        col["tether_force_y_N"],
+        col["phi_rad"],
+        transient_s=sim.transient_s,
+        max_cycles=sim.figure_eights,
     )
     sel = slice(*np.searchsorted(t, [m["window_start_s"], m["window_end_s"]]))
-    peaks = analysis.cycle_maxima(t, col["tether_force_N"], analysis.steady_window(
-        t, col["phi_rad"], sim.transient_s, sim.figure_eights))
+    peaks = analysis.cycle_maxima(
+        t,
+        col["tether_force_N"],
+        analysis.steady_window(t, col["phi_rad"], sim.transient_s, sim.figure_eights),
+    )
     m.update(
         {
-            "cycle_peak_std_over_delta": float(peaks.std() / max(m["tether_force_delta_kN"] *
-                                                                 1e3, 1e-9)),
-            "up_loop": analysis.is_up_loop(col["theta_dot_rad_s"], col["phi_rad"], t,
-                                           m["window_start_s"]),
+            "cycle_peak_std_over_delta": float(
+                peaks.std() / max(m["tether_force_delta_kN"] * 1e3, 1e-9)
+            ),
+            "up_loop": analysis.is_up_loop(
+                col["theta_dot_rad_s"], col["phi_rad"], t, m["window_start_s"]
+            ),
             "theta_min_rad": float(col["theta_rad"][sel].min()),
             "theta_max_rad": float(col["theta_rad"][sel].max()),
             "phi_min_rad": float(col["phi_rad"][sel].min()),
@@ -130,8 +157,9 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     try:
         metrics = kite_metrics(data, scenario)
     except ValueError as exc:
-        raise RunError(f"cannot evaluate the metrics: {exc}", time_s=t_end,
-                       partial={"sim_time_s": t_end}) from None
+        raise RunError(
+            f"cannot evaluate the metrics: {exc}", time_s=t_end, partial={"sim_time_s": t_end}
+        ) from None
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)
     summary.update(
@@ -149,8 +177,9 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     return summary
 
 
-def write_kite_plots(out_dir: Path, data: np.ndarray, scenario: Scenario,
-                     metrics: dict[str, Any]) -> None:
+def write_kite_plots(
+    out_dir: Path, data: np.ndarray, scenario: Scenario, metrics: dict[str, Any]
+) -> None:
     """Kite path with targets, tether force over time, tether force spectrum."""
     col = {k: data[:, i] for k, i in COLUMN_INDEX.items()}
     t = col["t_s"]
@@ -171,15 +200,23 @@ def write_kite_plots(out_dir: Path, data: np.ndarray, scenario: Scenario,
     )
     period = 1.0 / metrics["f_traj_hz"]
     plots.plot_time_series(
-        out_dir / "tether_force.png", t,
+        out_dir / "tether_force.png",
+        t,
         {"|F|": col["tether_force_N"] / 1e3, "F_y": col["tether_force_y_N"] / 1e3},
-        "tether force [kN]", title=f"Tether force, {scenario.name}",
+        "tether force [kN]",
+        title=f"Tether force, {scenario.name}",
         zoom_s=(t1 - 3 * period, t1),
     )
     plots.plot_spectra(
-        out_dir / "tether_force_spectrum.png", t[sel],
-        {"|F|": col["tether_force_N"][sel] / 1e3, "F_x": col["tether_force_x_N"][sel] / 1e3,
-         "F_y": col["tether_force_y_N"][sel] / 1e3, "F_z": col["tether_force_z_N"][sel] / 1e3},
-        "PSD [kN^2/Hz]", title=f"Tether force spectrum, {scenario.name}",
+        out_dir / "tether_force_spectrum.png",
+        t[sel],
+        {
+            "|F|": col["tether_force_N"][sel] / 1e3,
+            "F_x": col["tether_force_x_N"][sel] / 1e3,
+            "F_y": col["tether_force_y_N"][sel] / 1e3,
+            "F_z": col["tether_force_z_N"][sel] / 1e3,
+        },
+        "PSD [kN^2/Hz]",
+        title=f"Tether force spectrum, {scenario.name}",
         markers={"f_traj": metrics["f_traj_hz"]},
     )

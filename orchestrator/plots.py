@@ -8,10 +8,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from orchestrator.analysis import spectrum  # noqa: E402
+from orchestrator.analysis import spectrum
 
 
 def plot_kite_path(
@@ -31,8 +31,15 @@ def plot_kite_path(
     markers = "*o^s"
     for i, (label, pts) in enumerate(targets):
         pts = np.atleast_2d(pts)
-        ax.plot(np.degrees(pts[:, 1]), np.degrees(pts[:, 0]), markers[i % 4], ms=10,
-                color=f"C{i}", mec="k", label=label)
+        ax.plot(
+            np.degrees(pts[:, 1]),
+            np.degrees(pts[:, 0]),
+            markers[i % 4],
+            ms=10,
+            color=f"C{i}",
+            mec="k",
+            label=label,
+        )
     ax.set_xlabel("azimuth phi [deg]")
     ax.set_ylabel("elevation theta [deg]")
     ax.set_title(title)

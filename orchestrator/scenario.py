@@ -26,17 +26,22 @@ class SimulationSettings:
     """Run length, transient and the metrics window (MODEL.md section 4)."""
 
     duration_s: float | None = param(
-        None, "s", "simulated time; null = run until `figure_eights` complete figure-eights "
-        "follow the transient (onshore runs only)", min=0, exclusive_min=True,
+        None,
+        "s",
+        "simulated time; null = run until `figure_eights` complete figure-eights "
+        "follow the transient (onshore runs only)",
+        min=0,
+        exclusive_min=True,
     )
-    transient_s: float = param(
-        400.0, "s", "initial transient excluded from the metrics", min=0
-    )
+    transient_s: float = param(400.0, "s", "initial transient excluded from the metrics", min=0)
     figure_eights: int = param(
         100, "-", "figure-eights evaluated after the transient (paper: 100)", min=1
     )
     max_duration_s: float = param(
-        20000.0, "s", "safety cap on the simulated time when duration_s is null", min=0,
+        20000.0,
+        "s",
+        "safety cap on the simulated time when duration_s is null",
+        min=0,
         exclusive_min=True,
     )
     exit_point_m: tuple[float, float, float] = param(
@@ -48,8 +53,9 @@ class SimulationSettings:
 class OutputSettings:
     """What a run writes."""
 
-    interval_s: float = param(0.1, "s", "sampling interval of the recorded time series",
-                              min=0, exclusive_min=True)
+    interval_s: float = param(
+        0.1, "s", "sampling interval of the recorded time series", min=0, exclusive_min=True
+    )
     plots: bool = param(True, "-", "write PNG plots")
 
 
