@@ -448,7 +448,8 @@ def advance_recorded(x, ctrl, clock, c, n_records, record_ns, dt_ns, ts_ns, e0, 
     """Advance ``n_records`` times by ``record_ns`` and write an output row after each.
 
     The exit point moves as e0 + ev (t - t_call_start). Stops early (returning the
-    number of rows written) if the state stops being finite.
+    number of rows written) if the state stops being finite or the kite comes down
+    below the exit point.
     """
     for k in range(n_records):
         tau0 = k * record_ns * 1e-9
@@ -457,6 +458,6 @@ def advance_recorded(x, ctrl, clock, c, n_records, record_ns, dt_ns, ts_ns, e0, 
         tau1 = (k + 1) * record_ns * 1e-9
         e_end = (e0[0] + ev[0] * tau1, e0[1] + ev[1] * tau1, e0[2] + ev[2] * tau1)
         write_outputs(x, ctrl, clock, c, e_end, out[k])
-        if not (np.isfinite(x[0]) and np.isfinite(x[3])):
+        if not (np.isfinite(x[0]) and np.isfinite(x[3])) or x[2] < e_end[2]:
             return k + 1
     return n_records

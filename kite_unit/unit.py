@@ -340,8 +340,9 @@ class KiteUnit:
         """Advance ``n_records`` intervals, returning an ``(n, N_OUT)`` array of outputs.
 
         Same physics as repeated :meth:`step` calls, without per-step Python overhead.
-        The exit point moves as e0 + v_e (t - t_start). Fewer rows are returned if the
-        state stops being finite.
+        The exit point moves as e0 + v_e (t - t_start). If the run fails (non-finite
+        state, crash, overload with ``stop``) the exception carries the rows computed
+        up to the failure as ``exc.records``.
         """
         e0 = tuple(float(v) for v in exit_point_position)
         ev = tuple(float(v) for v in exit_point_velocity)
@@ -360,9 +361,13 @@ class KiteUnit:
             ev,
             out,
         )
-        tau = n_records * rec_ns * 1e-9
+        tau = n * rec_ns * 1e-9
         self._exit_point = tuple(a + b * tau for a, b in zip(e0, ev, strict=True))
-        self._check_health()
+        try:
+            self._check_health()
+        except (FloatingPointError, KiteCrashError, TetherOverloadError) as exc:
+            exc.records = out[:n]  # type: ignore[attr-defined]
+            raise
         return out[:n]
 
     def _check_health(self) -> None:

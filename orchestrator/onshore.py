@@ -72,6 +72,7 @@ def simulate_onshore(scenario: Scenario, *, progress: bool = False) -> tuple[np.
             try:
                 rec = unit.run_recorded(n, interval, e)
             except (TetherOverloadError, KiteCrashError, FloatingPointError) as exc:
+                chunks.append(getattr(exc, "records", np.empty((0, len(OUTPUT_COLUMNS)))))
                 raise RunError(str(exc), time_s=unit.time_s, partial=_stack(chunks)) from None
             chunks.append(rec)
             done += n

@@ -1,0 +1,76 @@
+"""Closed-loop onshore flights: calibration targets, periodicity, planners, state save."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
+from kite_unit.unit import KiteUnit
+from orchestrator.calibration import CALIBRATION_TARGETS, onshore_metrics
+from orchestrator.scenario import scenario_from_data
+
+LENGTHS = [600, 700, 800, 900, 1000, 1100, 1200, 1300]
+
+
+def onshore(L, planner_name="baseline", cycles=100, **extra):
+    data = {"kind": "onshore", "kite": {"tether_length_m": float(L)},
+            "planner": {"name": planner_name}, "simulation": {"figure_eights": cycles}}
+    for k, v in extra.items():
+        data.setdefault(k, {}).update(v)
+    return onshore_metrics(scenario_from_data(data))
+
+
+@pytest.fixture(scope="module")
+def baseline_runs():
+    return {L: onshore(L) for L in LENGTHS}
+
+
+def test_calibration_targets_of_model_section_6(baseline_runs):
+    for key, L, target in CALIBRATION_TARGETS:
+        assert baseline_runs[int(L)][key] == pytest.approx(target, rel=0.08), (key, L)
+
+
+@pytest.mark.parametrize("L", LENGTHS)
+def test_baseline_flies_100_periodic_up_loop_figure_eights(baseline_runs, L):
+    m = baseline_runs[L]
+    assert m["n_figure_eights"] >= 100
+    assert m["up_loop"]
+    assert m["tether_force_peaks_std_kN"] < 0.01 * m["tether_force_delta_kN"]
+    assert m["n_force_peaks"] == pytest.approx(2 * m["n_figure_eights"], abs=2)
+    # f_traj from the azimuth crossings agrees with the F_y spectrum peak
+    assert m["f_traj_spectral_hz"] == pytest.approx(m["f_traj_hz"], rel=0.02)
+    assert abs(m["theta_min_rad"] - 0.6) < 0.2  # theta_min close to theta-
+
+
+def test_baseline_frequency_falls_with_tether_length(baseline_runs):
+    f = [baseline_runs[L]["f_traj_hz"] for L in LENGTHS]
+    assert np.all(np.diff(f) < 0)
+
+
+@pytest.mark.parametrize("L", LENGTHS[1:])
+def test_frequency_targeting_holds_f_star(L):
+    m = onshore(L, "frequency_targeting", cycles=60)
+    assert m["f_traj_hz"] == pytest.approx(0.0305, rel=0.05)
+    assert m["up_loop"]
+
+
+def test_frequency_targeting_feed_forward_alone_narrows_the_span_with_length():
+    """The paper's law without the feedback correction: span shrinks as L grows."""
+    spans = [onshore(L, "frequency_targeting", cycles=10,
+                     planner={"frequency_feedback_gain": 0.0})["span_final_rad"]
+             for L in (800, 1100)]
+    assert spans[1] < spans[0]
+
+
+def test_state_save_restore_reproduces_outputs():
+    unit = KiteUnit(KiteParameters(tether_length_m=1000.0), ControllerParameters(),
+                    PlannerParameters(name="frequency_targeting"))
+    e = (0.0, 0.0, 7.8475)
+    unit.reset(e)
+    unit.run_recorded(3000, 0.1, e)
+    saved = unit.get_state()
+    first = unit.run_recorded(500, 0.1, e)
+    unit.set_state(saved)
+    again = unit.run_recorded(500, 0.1, e)
+    assert np.array_equal(first, again)
