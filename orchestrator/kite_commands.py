@@ -52,8 +52,10 @@ def cmd_kite_table(args: argparse.Namespace) -> int:
         w.writerows(rows)
     md = markdown_table(rows, TABLE_COLUMNS)
     (out / "table.md").write_text(md, encoding="utf-8")
-    write_json(out / "table.json", {"rows": rows, "wall_time_s": time.perf_counter() - t0,
-                                    "base_scenario": base.to_dict()})
+    write_json(
+        out / "table.json",
+        {"rows": rows, "wall_time_s": time.perf_counter() - t0, "base_scenario": base.to_dict()},
+    )
     print(md, end="")
     print(f"results in {out}")
     return 0
@@ -65,8 +67,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     base = _base(args)
     out = prepare_out_dir(args.out, force=args.force)
     result = calibrate(base, glide_ratio=args.glide_ratio)
-    result["targets"] = [{"quantity": q, "L_m": L, "target": v} for q, L, v in
-                         CALIBRATION_TARGETS]
+    result["targets"] = [{"quantity": q, "L_m": L, "target": v} for q, L, v in CALIBRATION_TARGETS]
     write_json(out / "calibration.json", result)
     print(f"kite.lift_coefficient      = {result['lift_coefficient']:.4f}")
     print(f"kite.drag_coefficient      = {result['drag_coefficient']:.4f}")
@@ -79,22 +80,41 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     for name, func, helptext in (
-        ("kite-table", cmd_kite_table,
-         "onshore table f_traj, F_mean, Peaks_mean, Delta_F over tether lengths"),
-        ("calibrate-kite", cmd_calibrate,
-         "calibrate C_L and delta_max to the onshore targets of MODEL.md section 6"),
+        (
+            "kite-table",
+            cmd_kite_table,
+            "onshore table f_traj, F_mean, Peaks_mean, Delta_F over tether lengths",
+        ),
+        (
+            "calibrate-kite",
+            cmd_calibrate,
+            "calibrate C_L and delta_max to the onshore targets of MODEL.md section 6",
+        ),
     ):
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--scenario", help="base onshore scenario (default: built-in defaults)")
-        p.add_argument("--set", dest="overrides", action="append", default=[],
-                       metavar="KEY=VALUE", help="override a scenario field (repeatable)")
+        p.add_argument(
+            "--set",
+            dest="overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a scenario field (repeatable)",
+        )
         p.add_argument("--out", required=True, help="output directory")
         p.add_argument("--force", action="store_true", help="overwrite a non-empty --out")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
         if name == "kite-table":
-            p.add_argument("--lengths", default=DEFAULT_LENGTHS,
-                           help=f"tether lengths in m (default {DEFAULT_LENGTHS})")
+            p.add_argument(
+                "--lengths",
+                default=DEFAULT_LENGTHS,
+                help=f"tether lengths in m (default {DEFAULT_LENGTHS})",
+            )
         else:
-            p.add_argument("--glide-ratio", type=float, default=5.0,
-                           help="kite lift-to-drag ratio C_L/C_D held fixed (default 5)")
+            p.add_argument(
+                "--glide-ratio",
+                type=float,
+                default=5.0,
+                help="kite lift-to-drag ratio C_L/C_D held fixed (default 5)",
+            )
         p.set_defaults(func=func)

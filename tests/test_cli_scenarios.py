@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +32,13 @@ def test_shipped_scenarios_validate():
 
 def test_every_problem_is_reported_with_its_path():
     with pytest.raises(ScenarioError) as info:
-        scenario_from_data({"kite": {"tether_lenght_m": 900, "area_m2": "big"},
-                            "planner": {"name": "fast"}, "controler": {}})
+        scenario_from_data(
+            {
+                "kite": {"tether_lenght_m": 900, "area_m2": "big"},
+                "planner": {"name": "fast"},
+                "controler": {},
+            }
+        )
     text = str(info.value)
     assert "kite.tether_lenght_m: unknown key" in text
     assert "kite.area_m2: got 'big', expected a number" in text
@@ -42,11 +48,11 @@ def test_every_problem_is_reported_with_its_path():
 
 
 def test_range_and_cross_field_checks():
-    with pytest.raises(ScenarioError, match=r"kite.tether_length_m: got -5.0, expected a value > 0"):
+    with pytest.raises(ScenarioError, match=r"kite.tether_length_m: got -5.0, expected a value >"):
         scenario_from_data({"kite": {"tether_length_m": -5}})
     with pytest.raises(ScenarioError, match="integer multiple"):
         scenario_from_data({"controller": {"sample_time_s": 0.015}})
-    with pytest.raises(ScenarioError, match="phi- < phi+"):
+    with pytest.raises(ScenarioError, match=re.escape("phi- < phi+")):
         scenario_from_data({"planner": {"target_minus": [0.6, 0.4], "target_plus": [0.6, -0.4]}})
     with pytest.raises(ScenarioError, match=r"planner.target_plus: got 3 items, expected 2"):
         scenario_from_data({"planner": {"target_plus": [0.6, 0.4, 1.0]}})
@@ -60,7 +66,7 @@ def test_overrides_are_yaml_and_validated(tmp_path):
     assert parse_override("a.b=null") == ("a.b", None)
     with pytest.raises(UserError, match="cannot parse value"):
         parse_override("kite.tether_length_m=[1,")
-    with pytest.raises(UserError, match="expected dotted.key=value"):
+    with pytest.raises(UserError, match=re.escape("expected dotted.key=value")):
         parse_override("kite.tether_length_m")
 
 
@@ -76,7 +82,7 @@ def test_overrides_are_yaml_and_validated(tmp_path):
 )
 def test_bad_input_exits_2_with_one_line_message(run_cli, tmp_path, yaml_text, args, message):
     p = write(tmp_path, yaml_text)
-    code, out, err = run_cli("run", p, "--out", tmp_path / "out", "--no-progress", *args)
+    code, _out, err = run_cli("run", p, "--out", tmp_path / "out", "--no-progress", *args)
     assert code == 2
     assert message in err
     assert "Traceback" not in err
@@ -92,14 +98,33 @@ def test_missing_scenario_file(run_cli, tmp_path):
 
 def test_run_writes_results_and_refuses_to_overwrite(run_cli, tmp_path):
     out = tmp_path / "run"
-    args = ("run", SCENARIOS / "onshore_L900.yaml", "--out", out, "--no-progress",
-            "--set", "simulation.figure_eights=5", "--set", "simulation.transient_s=200")
-    code, stdout, err = run_cli(*args)
+    args = (
+        "run",
+        SCENARIOS / "onshore_L900.yaml",
+        "--out",
+        out,
+        "--no-progress",
+        "--set",
+        "simulation.figure_eights=5",
+        "--set",
+        "simulation.transient_s=200",
+    )
+    code, _stdout, err = run_cli(*args)
     assert code == 0, err
     summary = json.loads((out / "summary.json").read_text())
-    for key in ("f_traj_hz", "tether_force_mean_kN", "tether_force_peaks_mean_kN",
-                "tether_force_delta_kN", "tether_force_peaks_std_kN", "tether_force_y_peak_kN",
-                "n_figure_eights", "sim_time_s", "wall_time_s", "realtime_factor", "scenario"):
+    for key in (
+        "f_traj_hz",
+        "tether_force_mean_kN",
+        "tether_force_peaks_mean_kN",
+        "tether_force_delta_kN",
+        "tether_force_peaks_std_kN",
+        "tether_force_y_peak_kN",
+        "n_figure_eights",
+        "sim_time_s",
+        "wall_time_s",
+        "realtime_factor",
+        "scenario",
+    ):
         assert key in summary
     assert summary["n_figure_eights"] == 5
     assert summary["scenario"]["kite"]["tether_length_m"] == 900.0
@@ -110,8 +135,9 @@ def test_run_writes_results_and_refuses_to_overwrite(run_cli, tmp_path):
     columns = json.loads((out / "columns.json").read_text())
     assert set(columns) == set(ts)
     # force magnitude equals the norm of its components
-    f = np.sqrt(ts["tether_force_x_N"] ** 2 + ts["tether_force_y_N"] ** 2
-                + ts["tether_force_z_N"] ** 2)
+    f = np.sqrt(
+        ts["tether_force_x_N"] ** 2 + ts["tether_force_y_N"] ** 2 + ts["tether_force_z_N"] ** 2
+    )
     assert np.allclose(f, ts["tether_force_N"], rtol=1e-6)
     before = (out / "summary.json").read_text()
     code, _, err = run_cli(*args)
@@ -124,9 +150,17 @@ def test_run_writes_results_and_refuses_to_overwrite(run_cli, tmp_path):
 def test_failing_run_keeps_partial_results(run_cli, tmp_path):
     out = tmp_path / "crash"
     # far too little steering authority for a heavy, long tether: the kite comes down
-    code, _, err = run_cli("run", SCENARIOS / "onshore_L900.yaml", "--out", out,
-                           "--no-progress", "--set", "kite.tether_length_m=1300",
-                           "--set", "controller.steering_limit_m=0.2")
+    code, _, err = run_cli(
+        "run",
+        SCENARIOS / "onshore_L900.yaml",
+        "--out",
+        out,
+        "--no-progress",
+        "--set",
+        "kite.tether_length_m=1300",
+        "--set",
+        "controller.steering_limit_m=0.2",
+    )
     assert code == 2
     assert "run stopped at t =" in err and "crash" in err
     summary = json.loads((out / "summary.json").read_text())

@@ -14,8 +14,12 @@ LENGTHS = [600, 700, 800, 900, 1000, 1100, 1200, 1300]
 
 
 def onshore(L, planner_name="baseline", cycles=100, **extra):
-    data = {"kind": "onshore", "kite": {"tether_length_m": float(L)},
-            "planner": {"name": planner_name}, "simulation": {"figure_eights": cycles}}
+    data = {
+        "kind": "onshore",
+        "kite": {"tether_length_m": float(L)},
+        "planner": {"name": planner_name},
+        "simulation": {"figure_eights": cycles},
+    }
     for k, v in extra.items():
         data.setdefault(k, {}).update(v)
     return onshore_metrics(scenario_from_data(data))
@@ -57,15 +61,21 @@ def test_frequency_targeting_holds_f_star(L):
 
 def test_frequency_targeting_feed_forward_alone_narrows_the_span_with_length():
     """The paper's law without the feedback correction: span shrinks as L grows."""
-    spans = [onshore(L, "frequency_targeting", cycles=10,
-                     planner={"frequency_feedback_gain": 0.0})["span_final_rad"]
-             for L in (800, 1100)]
+    spans = [
+        onshore(L, "frequency_targeting", cycles=10, planner={"frequency_feedback_gain": 0.0})[
+            "span_final_rad"
+        ]
+        for L in (800, 1100)
+    ]
     assert spans[1] < spans[0]
 
 
 def test_state_save_restore_reproduces_outputs():
-    unit = KiteUnit(KiteParameters(tether_length_m=1000.0), ControllerParameters(),
-                    PlannerParameters(name="frequency_targeting"))
+    unit = KiteUnit(
+        KiteParameters(tether_length_m=1000.0),
+        ControllerParameters(),
+        PlannerParameters(name="frequency_targeting"),
+    )
     e = (0.0, 0.0, 7.8475)
     unit.reset(e)
     unit.run_recorded(3000, 0.1, e)

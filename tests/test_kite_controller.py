@@ -38,8 +38,15 @@ def test_velocity_angle_matches_rate_definition():
 
 @pytest.mark.parametrize(
     ("a", "expected"),
-    [(0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi),
-     (1.5 * math.pi, -0.5 * math.pi), (-1.5 * math.pi, 0.5 * math.pi), (7.0, 7.0 - 2 * math.pi)],
+    [
+        (0.0, 0.0),
+        (math.pi, math.pi),
+        (-math.pi, math.pi),
+        (3 * math.pi, math.pi),
+        (1.5 * math.pi, -0.5 * math.pi),
+        (-1.5 * math.pi, 0.5 * math.pi),
+        (7.0, 7.0 - 2 * math.pi),
+    ],
 )
 def test_wrap_angle_to_half_open_interval(a, expected):
     assert dyn.wrap_angle(a) == pytest.approx(expected, abs=1e-12)
@@ -122,7 +129,7 @@ def test_delta_phi_star_formula():
     u = KiteUnit(planner=pl)
     c = u.constants
     v_bar, L = 30.0, 1100.0
-    expected = (v_bar / (2 * 0.0305 * L) - math.asin(2 * 120.0 / L + math.sin(0.6)) + 0.6)
+    expected = v_bar / (2 * 0.0305 * L) - math.asin(2 * 120.0 / L + math.sin(0.6)) + 0.6
     assert dyn.frequency_targeting_span(v_bar, L, c) == pytest.approx(expected, rel=1e-12)
     # the derivation: path 2 (Delta_theta + Delta_phi) L equals v_bar / f*
     d_theta = math.asin(2 * 120.0 / L + math.sin(0.6)) - 0.6
@@ -144,8 +151,11 @@ def test_planner_targets_follow_the_span():
 
 
 def test_online_mean_speed_is_the_mean_over_the_last_figure_eight():
-    unit = KiteUnit(KiteParameters(tether_length_m=900.0), ControllerParameters(),
-                    PlannerParameters(name="frequency_targeting"))
+    unit = KiteUnit(
+        KiteParameters(tether_length_m=900.0),
+        ControllerParameters(),
+        PlannerParameters(name="frequency_targeting"),
+    )
     e = (0.0, 0.0, 7.8475)
     unit.reset(e)
     rec = unit.run_recorded(round(600 / 0.05), 0.05, e)  # records at the controller rate

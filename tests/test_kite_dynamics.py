@@ -82,7 +82,7 @@ def test_lift_points_outwards_along_the_tether_without_steering():
 def test_positive_steering_tilts_lift_towards_smaller_course_angle():
     """delta > 0 pushes the kite towards e_r x e_v, i.e. course gamma - 90 deg."""
     c = constants()
-    theta, phi = 0.6, 0.0
+    theta, _phi = 0.6, 0.0
     e_r = np.array([math.cos(theta), 0.0, math.sin(theta)])
     e_phi = np.array([0.0, 1.0, 0.0])
     v = 40.0 * e_phi  # gamma = +pi/2
@@ -120,8 +120,9 @@ def test_cartesian_equations_agree_with_spherical_form(delta):
     theta, phi, r = 0.7, 0.2, 605.0
     th_d, ph_d, r_d = -0.02, 0.06, 0.5
     s0 = [theta, phi, r, th_d, ph_d, r_d]
-    sol = solve_ivp(_spherical_rhs(c, delta), (0.0, 5.0), s0, rtol=1e-11, atol=1e-11,
-                    method="DOP853")
+    sol = solve_ivp(
+        _spherical_rhs(c, delta), (0.0, 5.0), s0, rtol=1e-11, atol=1e-11, method="DOP853"
+    )
     th1, ph1, r1 = sol.y[0, -1], sol.y[1, -1], sol.y[2, -1]
     st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
     e_th = np.array([-st * cp, -st * sp, ct])
@@ -139,8 +140,14 @@ def test_cartesian_equations_agree_with_spherical_form(delta):
 
 def test_free_fall_under_gravity_is_exact():
     """Slack tether, (almost) no air: z(t) = z0 + w0 t - g t^2 / 2 (RK4 is exact here)."""
-    unit = KiteUnit(KiteParameters(tether_length_m=900.0, air_density_kg_m3=1e-30,
-                                   initial_speed_m_s=5.0, initial_course_rad=0.0))
+    unit = KiteUnit(
+        KiteParameters(
+            tether_length_m=900.0,
+            air_density_kg_m3=1e-30,
+            initial_speed_m_s=5.0,
+            initial_course_rad=0.0,
+        )
+    )
     e = (0.0, 0.0, 7.8475)
     unit.reset(e)
     unit.x[:3] = [100.0, 50.0, 400.0]  # well inside the tether sphere: slack
@@ -217,5 +224,9 @@ def test_moving_exit_point_gives_same_relative_motion_in_a_moving_frame():
     rel_a = ra[:, 1:4]
     rel_b = rb[:, 1:4] - t[:, None] * U
     assert np.allclose(rel_a, rel_b, atol=1e-8)
-    assert np.allclose(ra[:, COLUMN_INDEX["tether_force_N"]],
-                       rb[:, COLUMN_INDEX["tether_force_N"]], rtol=1e-9, atol=1e-6)
+    assert np.allclose(
+        ra[:, COLUMN_INDEX["tether_force_N"]],
+        rb[:, COLUMN_INDEX["tether_force_N"]],
+        rtol=1e-9,
+        atol=1e-6,
+    )
