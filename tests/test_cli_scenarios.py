@@ -174,3 +174,11 @@ def test_validate_and_params(run_cli):
     code, out, _ = run_cli("params")
     assert code == 0
     assert "`kite.tether_length_m` | m | `900.0`" in out
+
+
+def test_parameter_docs_are_in_sync(run_cli):
+    code, out, _ = run_cli("params")
+    assert code == 0
+    assert (ROOT / "docs" / "parameters.md").read_text() == out, (
+        "docs/parameters.md is stale: regenerate with `awe-cosim params > docs/parameters.md`"
+    )
