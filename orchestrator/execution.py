@@ -1,0 +1,369 @@
+"""The execution: owns simulation time and the run loop of a coupled system.
+
+Separated as in libcosim: the *slaves* (:mod:`orchestrator.slaves`) compute, the
+*algorithm* (:mod:`orchestrator.coupling`: scheme, input approximation) decides what is
+exchanged and in which order, the *execution* (this module) owns time and the loop, and
+*observers* (:class:`Recorder`) sample outputs. Time is ``t = t0 + k H`` from an integer
+step counter, never accumulated.
+
+The hot loop uses only preallocated arrays and prepared value-reference handles.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from orchestrator.coupling import Connection, CouplingSettings, approximation_weights
+from orchestrator.slaves import Slave, SlaveError
+
+log = logging.getLogger(__name__)
+
+HISTORY = 3  # samples kept per source output (order 2 needs three)
+
+
+@dataclass
+class Recorder:
+    """Observer: records variables of the units every ``every`` communication steps.
+
+    ``variables`` maps a unit name to the variable names to record. After the run,
+    :meth:`columns` and :meth:`data` give the records (time first), trimmed to what was
+    actually recorded (also after a failure).
+    """
+
+    variables: Mapping[str, Sequence[str]]
+    every: int = 1
+    _handles: dict[str, Any] = field(default_factory=dict, init=False)
+    _data: np.ndarray | None = field(default=None, init=False)
+    _n: int = field(default=0, init=False)
+    _buffers: dict[str, np.ndarray] = field(default_factory=dict, init=False)
+
+    def start(self, slaves: Mapping[str, Slave], n_steps: int) -> None:
+        n_cols = 1 + sum(len(v) for v in self.variables.values())
+        self._data = np.full((n_steps // self.every + 1, n_cols), np.nan)
+        self._n = 0
+        for unit, names in self.variables.items():
+            self._handles[unit] = slaves[unit].prepare_outputs(list(names))
+            self._buffers[unit] = np.zeros(len(names))
+
+    def observe(self, k: int, t: float, slaves: Mapping[str, Slave]) -> None:
+        if k % self.every or self._data is None or self._n >= len(self._data):
+            return
+        row = self._data[self._n]
+        row[0] = t
+        j = 1
+        for unit, handle in self._handles.items():
+            buf = self._buffers[unit]
+            slaves[unit].get_outputs(handle, buf)
+            row[j : j + len(buf)] = buf
+            j += len(buf)
+        self._n += 1
+
+    def columns(self) -> list[str]:
+        return ["t_s"] + [f"{u}.{n}" for u, names in self.variables.items() for n in names]
+
+    def data(self) -> np.ndarray:
+        return np.empty((0, 1)) if self._data is None else self._data[: self._n]
+
+
+@dataclass
+class RunStats:
+    """What a run did: steps, iterations, wall time."""
+
+    steps: int = 0
+    iterations: int = 0
+    max_iterations_hit: int = 0
+    wall_time_s: float = 0.0
+
+
+class _Group:
+    """Inputs of one target fed by one source with one mode (vectorised)."""
+
+    def __init__(
+        self, source: str, mode: str, out_idx: list[int], in_idx: list[int], scales: list[float]
+    ):
+        self.source = source
+        self.mode = mode
+        self.out_idx = np.array(out_idx, dtype=int)
+        self.in_idx = np.array(in_idx, dtype=int)
+        self.scales = np.array(scales)
+
+
+class Execution:
+    """A coupled system of slaves advanced with a fixed communication step.
+
+    Parameters
+    ----------
+    slaves : mapping of name -> Slave
+    connections : sequence of Connection
+    settings : CouplingSettings
+    step_s : float
+        Communication step H [s].
+    parameters : mapping of unit name -> {variable: value}
+        Parameter values set before initialisation.
+    feedthrough : mapping of unit name -> bool
+        Units whose outputs depend directly on their inputs (re-read after inputs change).
+    """
+
+    def __init__(
+        self,
+        slaves: Mapping[str, Slave],
+        connections: Sequence[Connection],
+        settings: CouplingSettings,
+        step_s: float,
+        *,
+        parameters: Mapping[str, Mapping[str, Any]] | None = None,
+        feedthrough: Mapping[str, bool] | None = None,
+        start_s: float = 0.0,
+        observers: Sequence[Recorder] = (),
+    ):
+        self.slaves = dict(slaves)
+        self.connections = list(connections)
+        self.settings = settings
+        self.step_ns = round(step_s * 1e9)
+        if self.step_ns <= 0:
+            raise ValueError(f"communication step must be positive, got {step_s} s")
+        self.start_ns = round(start_s * 1e9)
+        self.parameters = {k: dict(v) for k, v in (parameters or {}).items()}
+        self.feedthrough = dict(feedthrough or {})
+        self.observers = list(observers)
+        self.stats = RunStats()
+        order = list(settings.sequence) or list(self.slaves)
+        missing = [u for u in self.slaves if u not in order]
+        unknown = [u for u in order if u not in self.slaves]
+        if unknown:
+            raise ValueError(f"coupling.sequence names unknown units: {unknown}")
+        self.sequence = order + missing
+        self._build_tables()
+        self._k = 0
+
+    # ------------------------------------------------------------------ set-up
+    def _build_tables(self) -> None:
+        # outputs read from each source (unique, in connection order)
+        self.source_outputs: dict[str, list[str]] = {}
+        for c in self.connections:
+            outs = self.source_outputs.setdefault(c.source, [])
+            if c.output not in outs:
+                outs.append(c.output)
+        self.target_inputs: dict[str, list[str]] = {}
+        for c in self.connections:
+            self.target_inputs.setdefault(c.target, []).append(c.input)
+        self.groups: dict[str, list[_Group]] = {}
+        for target, inputs in self.target_inputs.items():
+            by_key: dict[tuple[str, str], tuple[list[int], list[int], list[float]]] = {}
+            for c in self.connections:
+                if c.target != target:
+                    continue
+                o, i, s = by_key.setdefault((c.source, c.mode), ([], [], []))
+                o.append(self.source_outputs[c.source].index(c.output))
+                i.append(inputs.index(c.input))
+                s.append(c.scale)
+            self.groups[target] = [_Group(src, mode, *v) for (src, mode), v in by_key.items()]
+        self.history = {u: np.zeros((HISTORY, len(o))) for u, o in self.source_outputs.items()}
+        self.latest = {u: 0 for u in self.source_outputs}  # step index of history[u][0]
+        self.n_samples = {u: 0 for u in self.source_outputs}
+        self.input_values = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
+        self._weights: dict[tuple[tuple[int, ...], str], np.ndarray] = {}
+
+    def _weights_for(self, positions: tuple[int, ...], mode: str) -> np.ndarray:
+        key = (positions, mode)
+        w = self._weights.get(key)
+        if w is None:
+            w = approximation_weights(positions, mode)
+            self._weights[key] = w
+        return w
+
+    def time_at(self, k: int) -> float:
+        """t = t0 + k H [s] from the integer step counter."""
+        return (self.start_ns + k * self.step_ns) / 1e9
+
+    @property
+    def step_s(self) -> float:
+        return self.step_ns / 1e9
+
+    # ------------------------------------------------------------------ exchange
+    def _compute_inputs(self, target: str, k: int) -> np.ndarray:
+        """Inputs of ``target`` over the step starting at step index ``k``."""
+        values = self.input_values[target]
+        order = self.settings.order
+        for g in self.groups[target]:
+            hist = self.history[g.source]
+            n = min(order + 1, self.n_samples[g.source])
+            first = self.latest[g.source] - k  # position of the newest sample (0 or 1)
+            positions = tuple(first - j for j in range(n))
+            if n == 1:
+                values[g.in_idx] = g.scales * hist[0, g.out_idx]
+            else:
+                w = self._weights_for(positions, g.mode)
+                values[g.in_idx] = g.scales * (w @ hist[:n, g.out_idx])
+        return values
+
+    def _push(self, unit: str, k: int) -> None:
+        """Read ``unit``'s connected outputs as the newest sample at step index ``k``."""
+        if unit not in self.history:
+            return
+        hist = self.history[unit]
+        hist[2] = hist[1]
+        hist[1] = hist[0]
+        self.slaves[unit].get_outputs(self._out_handles[unit], hist[0])
+        self.latest[unit] = k
+        self.n_samples[unit] = min(self.n_samples[unit] + 1, HISTORY)
+
+    def _refresh(self, unit: str) -> None:
+        """Re-read the newest sample (a feedthrough unit's inputs changed)."""
+        if unit in self.history:
+            self.slaves[unit].get_outputs(self._out_handles[unit], self.history[unit][0])
+
+    def _set_inputs(self, unit: str, k: int) -> None:
+        if unit in self.target_inputs:
+            self.slaves[unit].set_inputs(self._in_handles[unit], self._compute_inputs(unit, k))
+
+    def _communication_point(self) -> None:
+        """Make the newest samples consistent at a communication point.
+
+        A feedthrough unit's outputs depend on its current inputs; after a step they were
+        computed with the inputs held over that step. Its inputs are therefore set to the
+        sources' newest point values and its outputs re-read, before anyone uses them.
+        """
+        for u in self._feedthrough_units:
+            values = self.input_values[u]
+            for g in self.groups[u]:
+                values[g.in_idx] = g.scales * self.history[g.source][0, g.out_idx]
+            self.slaves[u].set_inputs(self._in_handles[u], values)
+            self._refresh(u)
+
+    # ------------------------------------------------------------------ run
+    def initialize(self) -> None:
+        """Set up every slave, initialise, and make the first exchange at t0."""
+        t0 = self.time_at(0)
+        for name, slave in self.slaves.items():
+            slave.setup(t0, self.parameters.get(name, {}))
+        self._in_handles = {
+            u: self.slaves[u].prepare_inputs(v) for u, v in self.target_inputs.items()
+        }
+        self._out_handles = {
+            u: self.slaves[u].prepare_outputs(v) for u, v in self.source_outputs.items()
+        }
+        for slave in self.slaves.values():
+            slave.initialize()
+        self._feedthrough_units = [
+            u for u in self.sequence if self.feedthrough.get(u, False) and u in self.target_inputs
+        ]
+        for u in self.slaves:
+            self._push(u, 0)
+        self._communication_point()
+
+    def run(
+        self,
+        n_steps: int,
+        *,
+        progress: Callable[[int], None] | None = None,
+        progress_every: int = 1000,
+    ) -> RunStats:
+        """Initialise, then advance ``n_steps`` communication steps.
+
+        Raises
+        ------
+        SlaveError
+            A unit failed; ``self.stats.steps`` tells how far the run got and the
+            observers hold the records up to the failure.
+        """
+        wall0 = time.perf_counter()
+        self.initialize()
+        for obs in self.observers:
+            obs.start(self.slaves, n_steps)
+            obs.observe(0, self.time_at(0), self.slaves)
+        step = {
+            "jacobi": self._step_jacobi,
+            "gauss_seidel": self._step_gauss_seidel,
+            "iterative": self._step_iterative,
+        }[self.settings.scheme]
+        try:
+            for k in range(n_steps):
+                step(k)
+                self.stats.steps = k + 1
+                for obs in self.observers:
+                    obs.observe(k + 1, self.time_at(k + 1), self.slaves)
+                if progress is not None and (k + 1) % progress_every == 0:
+                    progress(progress_every)
+        finally:
+            self.stats.wall_time_s = time.perf_counter() - wall0
+        return self.stats
+
+    def terminate(self) -> None:
+        for slave in self.slaves.values():
+            try:
+                slave.terminate()
+            except SlaveError as exc:
+                log.warning("%s", exc)
+
+    def _step_jacobi(self, k: int) -> None:
+        t, h = self.time_at(k), self.step_s
+        for u in self.sequence:
+            self._set_inputs(u, k)
+        for u in self.sequence:
+            self.slaves[u].do_step(t, h)
+        for u in self.sequence:
+            self._push(u, k + 1)
+        self._communication_point()
+
+    def _step_gauss_seidel(self, k: int) -> None:
+        t, h = self.time_at(k), self.step_s
+        for u in self.sequence:
+            self._set_inputs(u, k)
+            self.slaves[u].do_step(t, h)
+            self._push(u, k + 1)
+        self._communication_point()
+
+    def _step_iterative(self, k: int) -> None:
+        """Fixed-point iteration of the step with rollback (strong coupling)."""
+        s = self.settings
+        t, h = self.time_at(k), self.step_s
+        saved = {u: self.slaves[u].get_state() for u in self.sequence}
+        # initial guess of the step-end outputs: the current ones
+        base = {u: hist.copy() for u, hist in self.history.items()}
+        base_n = dict(self.n_samples)
+        guess = {u: hist[0].copy() for u, hist in self.history.items()}
+        new = {u: np.zeros_like(g) for u, g in guess.items()}
+        converged = False
+        for it in range(s.max_iterations):
+            if it:
+                for u in self.sequence:
+                    self.slaves[u].set_state(saved[u])
+            # history as if the sources were at t + H with the guessed outputs
+            for u, hist in self.history.items():
+                hist[1:] = base[u][:-1]
+                hist[0] = guess[u]
+                self.latest[u] = k + 1
+                self.n_samples[u] = min(base_n[u] + 1, HISTORY)
+            for u in self.sequence:
+                if u in self.target_inputs:
+                    self.slaves[u].set_inputs(self._in_handles[u], self._compute_inputs(u, k))
+            for u in self.sequence:
+                self.slaves[u].do_step(t, h)
+            for u, hist in self.history.items():
+                self.slaves[u].get_outputs(self._out_handles[u], hist[0])
+            self._communication_point()  # feedthrough outputs at the step end's inputs
+            residual = 0.0
+            for u, hist in self.history.items():
+                new[u][:] = hist[0]
+                d = np.abs(new[u] - guess[u]) / np.maximum(np.abs(guess[u]), 1.0)
+                residual = max(residual, float(d.max(initial=0.0)))
+                guess[u] = s.relaxation * new[u] + (1.0 - s.relaxation) * guess[u]
+            self.stats.iterations += 1
+            if residual <= s.tolerance:
+                converged = True
+                break
+        if not converged:
+            self.stats.max_iterations_hit += 1
+        for u, hist in self.history.items():
+            hist[0] = new[u]
+        for u in self.sequence:
+            free = getattr(self.slaves[u], "free_state", None)
+            if free is not None:
+                free(saved[u])

@@ -1,0 +1,341 @@
+"""Slaves: the units a master steps (FMUs through fmpy, or in-process physics units).
+
+The slave interface follows the FMI co-simulation call order, as libcosim's ``slave``
+does: construct -> :meth:`Slave.setup` (start time, parameters) -> :meth:`Slave.initialize`
+(leave initialisation mode) -> any number of ``set_inputs`` / :meth:`Slave.do_step` /
+``get_outputs`` -> :meth:`Slave.terminate`. Values are exchanged as numpy arrays in the
+order of a prepared variable list (``prepare_inputs`` / ``prepare_outputs`` return handles),
+so the hot loop allocates nothing. ``get_state`` / ``set_state`` support rollback.
+
+Failures raise :class:`SlaveError` with the unit, the call, the simulation time and the
+FMI status, so the master can say where and why a run stopped.
+"""
+
+from __future__ import annotations
+
+import abc
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """What the master needs to know of a slave variable."""
+
+    name: str
+    causality: str  # "input", "output", "parameter", "local", ...
+    type: str  # "Real", "Integer", "Boolean", "String"
+    unit: str | None = None
+    start: Any = None
+
+
+class SlaveError(RuntimeError):
+    """A slave call failed.
+
+    Attributes
+    ----------
+    unit : str
+        The slave's name in the scenario.
+    call : str
+        The failing call (e.g. ``fmi2DoStep``).
+    time_s : float or None
+        Simulation time of the failure.
+    status : str or None
+        FMI status name (``fmi2Error``, ``fmi2Discard``...), if any.
+    """
+
+    def __init__(
+        self,
+        unit: str,
+        call: str,
+        message: str,
+        *,
+        time_s: float | None = None,
+        status: str | None = None,
+    ):
+        self.unit, self.call, self.time_s, self.status = unit, call, time_s, status
+        where = f" at t = {time_s:.6g} s" if time_s is not None else ""
+        st = f" (status {status})" if status else ""
+        super().__init__(f"unit {unit!r}: {call} failed{where}{st}: {message}")
+
+
+class Slave(abc.ABC):
+    """A unit stepped by the master (see the module docstring for the call order)."""
+
+    name: str
+
+    @property
+    @abc.abstractmethod
+    def variables(self) -> Mapping[str, VariableInfo]:
+        """All variables by name."""
+
+    @abc.abstractmethod
+    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+        """Instantiate, set parameters and enter initialisation at ``start_time`` [s]."""
+
+    @abc.abstractmethod
+    def initialize(self) -> None:
+        """Leave initialisation mode (inputs set before this call are the initial ones)."""
+
+    @abc.abstractmethod
+    def prepare_inputs(self, names: Sequence[str]) -> Any:
+        """A handle for setting the Real inputs ``names`` in this order."""
+
+    @abc.abstractmethod
+    def prepare_outputs(self, names: Sequence[str]) -> Any:
+        """A handle for reading the Real variables ``names`` in this order."""
+
+    @abc.abstractmethod
+    def set_inputs(self, handle: Any, values: np.ndarray) -> None:
+        """Set the inputs of ``handle`` to ``values``."""
+
+    @abc.abstractmethod
+    def get_outputs(self, handle: Any, out: np.ndarray) -> None:
+        """Read the variables of ``handle`` into ``out``."""
+
+    @abc.abstractmethod
+    def do_step(self, t: float, h: float) -> None:
+        """Advance from ``t`` by ``h`` [s]."""
+
+    def get_state(self) -> Any:
+        """Save the full state (for rollback)."""
+        raise SlaveError(self.name, "get_state", "this unit cannot save its state")
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state from :meth:`get_state`."""
+        raise SlaveError(self.name, "set_state", "this unit cannot restore its state")
+
+    def terminate(self) -> None:  # noqa: B027 (optional hook)
+        """Release resources."""
+
+    @property
+    def can_rollback(self) -> bool:
+        return False
+
+
+class FMUSlave(Slave):
+    """An FMI 2.0 co-simulation FMU loaded with fmpy.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    name : str
+        The unit's name in the scenario (used in messages).
+    """
+
+    def __init__(self, path: Any, name: str):
+        from fmpy import extract, read_model_description
+
+        self.name = name
+        self.path = str(path)
+        try:
+            self.model_description = read_model_description(self.path)
+        except Exception as exc:  # fmpy raises plain exceptions for broken files
+            raise SlaveError(name, "read_model_description", f"{self.path}: {exc}") from None
+        md = self.model_description
+        if md.coSimulation is None:
+            raise SlaveError(name, "load", f"{self.path} is not a co-simulation FMU")
+        self.fmi_version = md.fmiVersion
+        self._vars: dict[str, VariableInfo] = {}
+        self._vr: dict[str, int] = {}
+        for v in md.modelVariables:
+            unit = v.declaredType.unit if v.unit is None and v.declaredType else v.unit
+            self._vars[v.name] = VariableInfo(v.name, v.causality, v.type, unit, v.start)
+            self._vr[v.name] = v.valueReference
+        self._unzipdir = extract(self.path)
+        self._fmu: Any = None
+        self._time = 0.0
+
+    @property
+    def variables(self) -> Mapping[str, VariableInfo]:
+        return self._vars
+
+    @property
+    def can_rollback(self) -> bool:
+        return bool(self.model_description.coSimulation.canGetAndSetFMUstate)
+
+    def _check(self, call: str, func: Any, *args: Any) -> Any:
+        try:
+            return func(*args)
+        except Exception as exc:
+            status = getattr(exc, "status", None)
+            status_name = {
+                1: "fmi2Warning",
+                2: "fmi2Discard",
+                3: "fmi2Error",
+                4: "fmi2Fatal",
+                5: "fmi2Pending",
+            }.get(status, None)
+            raise SlaveError(
+                self.name, call, str(exc), time_s=self._time, status=status_name
+            ) from None
+
+    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        if not self.fmi_version.startswith("2."):
+            raise SlaveError(
+                self.name,
+                "setup",
+                f"FMI {self.fmi_version} is not supported (FMI 2.0 co-simulation only)",
+            )
+        md = self.model_description
+        self._fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
+        self._time = start_time
+        self._check("fmi2Instantiate", self._fmu.instantiate)
+        self._check("fmi2SetupExperiment", self._fmu.setupExperiment, None, None, start_time)
+        self._set_parameters(parameters)
+        self._check("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+
+    def _set_parameters(self, parameters: Mapping[str, Any]) -> None:
+        by_type: dict[str, tuple[list[int], list[Any]]] = {}
+        for key, value in parameters.items():
+            info = self._vars.get(key)
+            if info is None:
+                raise SlaveError(self.name, "set parameter", f"no variable named {key!r}")
+            vrs, vals = by_type.setdefault(info.type, ([], []))
+            vrs.append(self._vr[key])
+            vals.append(value)
+        setters = {
+            "Real": self._fmu.setReal,
+            "Integer": self._fmu.setInteger,
+            "Boolean": self._fmu.setBoolean,
+            "String": self._fmu.setString,
+        }
+        for typ, (vrs, vals) in by_type.items():
+            if typ == "String":
+                vals = [str(v).encode() if isinstance(v, str) else v for v in vals]
+            self._check(f"fmi2Set{typ}", setters[typ], vrs, vals)
+
+    def initialize(self) -> None:
+        self._check("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+
+    def _handle(self, names: Sequence[str]) -> tuple[Any, Any, int]:
+        import ctypes
+
+        from fmpy.fmi2 import fmi2ValueReference
+
+        n = len(names)
+        vr = (fmi2ValueReference * n)(*[self._vr[k] for k in names])
+        buf = (ctypes.c_double * n)()
+        return vr, buf, n
+
+    def prepare_inputs(self, names: Sequence[str]) -> Any:
+        return self._handle(names)
+
+    def prepare_outputs(self, names: Sequence[str]) -> Any:
+        return self._handle(names)
+
+    def set_inputs(self, handle: Any, values: np.ndarray) -> None:
+        vr, buf, n = handle
+        for i in range(n):
+            buf[i] = values[i]
+        status = self._fmu.fmi2SetReal(self._fmu.component, vr, n, buf)
+        if status > 1:
+            raise SlaveError(
+                self.name,
+                "fmi2SetReal",
+                "could not set inputs",
+                time_s=self._time,
+                status=_status_name(status),
+            )
+
+    def get_outputs(self, handle: Any, out: np.ndarray) -> None:
+        vr, buf, n = handle
+        status = self._fmu.fmi2GetReal(self._fmu.component, vr, n, buf)
+        if status > 1:
+            raise SlaveError(
+                self.name,
+                "fmi2GetReal",
+                "could not read outputs",
+                time_s=self._time,
+                status=_status_name(status),
+            )
+        out[:n] = buf
+
+    def do_step(self, t: float, h: float) -> None:
+        self._time = t
+        status = self._fmu.fmi2DoStep(self._fmu.component, t, h, 1)
+        if status > 1:
+            raise SlaveError(
+                self.name,
+                "fmi2DoStep",
+                f"step of {h:g} s refused",
+                time_s=t,
+                status=_status_name(status),
+            )
+
+    def get_state(self) -> Any:
+        return self._check("fmi2GetFMUstate", self._fmu.getFMUState)
+
+    def set_state(self, state: Any) -> None:
+        self._check("fmi2SetFMUstate", self._fmu.setFMUState, state)
+
+    def free_state(self, state: Any) -> None:
+        self._check("fmi2FreeFMUstate", self._fmu.freeFMUState, state)
+
+    def terminate(self) -> None:
+        if self._fmu is not None:
+            try:
+                self._fmu.terminate()
+            finally:
+                self._fmu.freeInstance()
+                self._fmu = None
+
+
+def _status_name(status: int) -> str:
+    return {
+        0: "fmi2OK",
+        1: "fmi2Warning",
+        2: "fmi2Discard",
+        3: "fmi2Error",
+        4: "fmi2Fatal",
+        5: "fmi2Pending",
+    }.get(int(status), str(status))
+
+
+class PythonSlave(Slave):
+    """Base for in-process slaves: variables are Python attributes read/written by name.
+
+    Subclasses define ``_variables`` (name -> VariableInfo), keep their inputs and
+    outputs in two float arrays indexed by ``_index``, and implement the physics calls.
+    """
+
+    _variables: dict[str, VariableInfo]
+    _index: dict[str, int]
+
+    def __init__(self, name: str):
+        self.name = name
+        self.values = np.zeros(len(self._variables))
+
+    @property
+    def variables(self) -> Mapping[str, VariableInfo]:
+        return self._variables
+
+    def prepare_inputs(self, names: Sequence[str]) -> Any:
+        return np.array([self._index[n] for n in names], dtype=int)
+
+    def prepare_outputs(self, names: Sequence[str]) -> Any:
+        return np.array([self._index[n] for n in names], dtype=int)
+
+    def set_inputs(self, handle: Any, values: np.ndarray) -> None:
+        self.values[handle] = values
+        self.inputs_changed()
+
+    def get_outputs(self, handle: Any, out: np.ndarray) -> None:
+        out[: len(handle)] = self.values[handle]
+
+    def inputs_changed(self) -> None:
+        """Called after inputs are set (direct-feedthrough outputs are updated here)."""
