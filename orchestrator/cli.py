@@ -18,7 +18,7 @@ from orchestrator.errors import UserError
 log = logging.getLogger(__name__)
 
 # Modules that contribute sub-commands (each has register(subparsers)).
-COMMAND_MODULES = ("orchestrator.commands",)
+COMMAND_MODULES = ("orchestrator.commands", "orchestrator.platform_commands")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -29,7 +29,12 @@ def register_runner(kind: str) -> Callable[[Runner], Runner]:
 
 def get_runner(kind: str) -> Runner:
     """The runner of ``kind`` (importing the modules that register runners)."""
-    import orchestrator.onshore  # noqa: F401  (registers "onshore")
+    import importlib
+
+    # each kind's runner module is imported on demand (registers the runner)
+    module = {"onshore": "orchestrator.onshore", "platform": "orchestrator.platform_run"}
+    if kind in module and kind not in RUNNERS:
+        importlib.import_module(module[kind])
 
     try:
         return RUNNERS[kind]

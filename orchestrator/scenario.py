@@ -19,6 +19,7 @@ import yaml
 from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters, param
 from orchestrator.errors import Problem, ScenarioError, UserError
 from orchestrator.schema import parse_record, set_dotted, to_plain
+from platform_unit.parameters import PlatformParameters, TetherLoadParameters, WaveParameters
 
 
 @dataclass(frozen=True)
@@ -58,8 +59,9 @@ class Scenario:
     """One run: which units, their parameters, how long, what to write."""
 
     name: str = param("scenario", "-", "scenario name (used in reports)")
-    kind: Literal["onshore"] = param(
-        "onshore", "-", "onshore = the kite unit with the exit point fixed at exit_point_m"
+    kind: Literal["onshore", "platform"] = param(
+        "onshore", "-", "onshore = the kite unit with the exit point fixed at exit_point_m; "
+        "platform = the platform unit alone in waves under a prescribed tether force"
     )
     description: str = param("", "-", "free text")
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
@@ -67,6 +69,9 @@ class Scenario:
     controller: ControllerParameters = field(default_factory=ControllerParameters)
     planner: PlannerParameters = field(default_factory=PlannerParameters)
     output: OutputSettings = field(default_factory=OutputSettings)
+    platform: PlatformParameters = field(default_factory=PlatformParameters)
+    waves: WaveParameters = field(default_factory=WaveParameters)
+    tether_load: TetherLoadParameters = field(default_factory=TetherLoadParameters)
 
     def __post_init__(self) -> None:
         ratio = self.controller.sample_time_s / self.kite.internal_step_s

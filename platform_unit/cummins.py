@@ -1,0 +1,327 @@
+"""Cummins model of the moored spar with a stepping interface (MODEL.md 2.2, 2.8).
+
+(M + A_inf + M_m) nu'' + C_r x_r + B_m nu' + (K_h + K_m) nu = F_exc(t) + F_t(t),
+x_r' = A_r x_r + B_r nu',   F_t = [F; r_K x F].
+
+The state s = [nu, nu', x_r] obeys the LTI system s' = A s + B u with u the generalised
+force. It is discretised exactly on the internal step dt with the matrix exponential:
+first-order hold on the wave excitation (known on the whole record in advance) and zero-
+order hold on the tether force (an FMU holds its inputs over a step),
+
+    s_{k+1} = Phi s_k + G_a f_k + G_b (f_{k+1} - f_k) + G_a T(r_K) F,
+
+so the only approximation is the hold of the inputs. Time is integer bookkeeping:
+t = k dt from the step counter. ``get_state``/``set_state`` copy the full internal state
+(for FMU rollback).
+
+Call order: build, ``reset()`` (optional: the constructor resets), then ``step(h, F)``
+repeatedly with h a multiple of the internal step.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+from platform_unit.database import HydroDatabase, load_database
+from platform_unit.frf import exit_point_map
+from platform_unit.parameters import PlatformParameters, WaveParameters
+from platform_unit.radiation import RadiationModel
+from platform_unit.waves import WaveRecord, realise
+
+log = logging.getLogger(__name__)
+
+_BLOCK = 4096  # internal steps of precomputed excitation input per block
+
+
+class PlatformOutputs:
+    """Outputs of the platform unit at the end of a step (inertial frame, SI).
+
+    Computed lazily from a snapshot of the state (so that a step costs little when only
+    some outputs are read).
+
+    Attributes
+    ----------
+    time_s : float
+        t = k dt [s].
+    nu, nu_dot, nu_ddot : ndarray (6,)
+        Displacement [m, rad], velocity [m/s, rad/s], acceleration [m/s^2, rad/s^2].
+    exit_point : ndarray (3,)
+        Tether exit point P_WK [m] (at rest P_OK).
+    exit_velocity : ndarray (3,)
+        Its velocity [m/s].
+    wave_elevation : float
+        Free-surface elevation at the origin [m].
+    excitation : ndarray (6,)
+        Wave excitation force and moment [N, N m].
+    tether_force : ndarray (3,)
+        The tether force held over the step [N].
+    """
+
+    __slots__ = ("_j", "_model", "_u", "_x", "tether_force", "time_s")
+
+    def __init__(self, model: CumminsModel, k: int, x: np.ndarray, u: np.ndarray,
+                 force: np.ndarray):
+        self._model = model
+        self._x = x
+        self._u = u
+        self._j = k % model._n_rec
+        self.time_s = k * model.dt
+        self.tether_force = force
+
+    @property
+    def nu(self) -> np.ndarray:
+        return self._x[0:6].copy()
+
+    @property
+    def nu_dot(self) -> np.ndarray:
+        return self._x[6:12].copy()
+
+    @property
+    def nu_ddot(self) -> np.ndarray:
+        m = self._model
+        return m._acc_rows @ self._x + m._minv @ (m.waves.excitation[self._j] + self._u)
+
+    @property
+    def exit_point(self) -> np.ndarray:
+        return self._x[0:3] + self._model.lever(self._x)
+
+    @property
+    def exit_velocity(self) -> np.ndarray:
+        m = self._model
+        vel = self._x[6:9].copy()
+        if m.params.exit_point_follows_rotation:
+            w = self._x[9:12]
+            p = m.p_ok
+            vel += np.array([w[1] * p[2] - w[2] * p[1], w[2] * p[0] - w[0] * p[2],
+                             w[0] * p[1] - w[1] * p[0]])
+        return vel
+
+    @property
+    def wave_elevation(self) -> float:
+        return float(self._model.waves.elevation[self._j])
+
+    @property
+    def excitation(self) -> np.ndarray:
+        return self._model.waves.excitation[self._j].copy()
+
+
+class CumminsModel:
+    """The platform unit: Cummins equation, exact discretisation, waves, exit point.
+
+    Parameters
+    ----------
+    params : PlatformParameters
+        Database, exit point, mooring overrides, radiation realisation, internal step.
+    waves : WaveParameters
+        Sea state (``enabled: false`` = still water).
+    duration_s : float
+        Length of the wave record when ``waves.record_length_s`` is None [s]; a run
+        longer than the record sees it repeat.
+    db : HydroDatabase, optional
+        Use this database instead of loading ``params.database``.
+    """
+
+    def __init__(self, params: PlatformParameters | None = None,
+                 waves: WaveParameters | None = None, *, duration_s: float = 3600.0,
+                 db: HydroDatabase | None = None):
+        self.params = params or PlatformParameters()
+        self.wave_params = waves or WaveParameters()
+        base = db if db is not None else load_database(self.params.database)
+        self.db = base.with_mooring(
+            damping_diag=(None if self.params.mooring_damping is None
+                          else np.asarray(self.params.mooring_damping)),
+            mass_diag=(None if self.params.mooring_mass is None
+                       else np.asarray(self.params.mooring_mass)),
+        )
+        self.dt = float(self.params.internal_step_s)
+        self.radiation = RadiationModel(self.db, order=self.params.radiation_order,
+                                        method=self.params.radiation_method)
+        self.p_ok = np.asarray(self.params.exit_point_m, dtype=float)
+        self._p = tuple(float(v) for v in self.p_ok)
+        self._follows = bool(self.params.exit_point_follows_rotation)
+        self._build_system()
+        self.waves: WaveRecord = realise(self.wave_params, self.db, duration_s=duration_s,
+                                         dt=self.dt)
+        self._n_rec = self.waves.n_samples
+        self._warned_step = False
+        self.reset()
+
+    # ------------------------------------------------------------------ set-up
+    def _build_system(self) -> None:
+        db, rad = self.db, self.radiation
+        nr = rad.n_states
+        n = 12 + nr
+        m_tot = db.mass_matrix + db.added_mass_inf + db.mooring_mass
+        minv = np.linalg.inv(m_tot)
+        a = np.zeros((n, n))
+        a[0:6, 6:12] = np.eye(6)
+        a[6:12, 0:6] = -minv @ db.total_stiffness
+        a[6:12, 6:12] = -minv @ db.mooring_damping
+        a[6:12, 12:] = -minv @ rad.c_r
+        a[12:, 6:12] = rad.b_r
+        a[12:, 12:] = rad.a_r
+        b = np.zeros((n, 6))
+        b[6:12] = minv
+        self.system_matrix = a
+        self.input_matrix = b
+        self._minv = minv
+        self._acc_rows = a[6:12]  # nu'' = acc_rows @ s + minv @ u
+        # exact FOH/ZOH discretisation via one augmented matrix exponential
+        aug = np.zeros((n + 12, n + 12))
+        aug[:n, :n] = a * self.dt
+        aug[:n, n:n + 6] = b * self.dt
+        aug[n:n + 6, n + 6:] = np.eye(6)
+        e = expm(aug)
+        self._phi = np.ascontiguousarray(e[:n, :n])
+        self._g_a = np.ascontiguousarray(e[:n, n:n + 6])  # ZOH: int_0^dt e^{A tau} d tau B
+        self._g_b = np.ascontiguousarray(e[:n, n + 6:])   # FOH ramp part
+        self._g0 = self._g_a - self._g_b
+        self._acc_rows = np.ascontiguousarray(a[6:12])
+        self.n_states = n
+        if np.any(np.linalg.eigvals(a).real >= 0):
+            log.warning("the platform system matrix has poles with Re >= 0")
+
+    def _excitation_block(self, start: int) -> np.ndarray:
+        idx = (np.arange(start, start + _BLOCK + 1)) % self._n_rec
+        f = self.waves.excitation[idx]
+        return f[:-1] @ self._g0.T + f[1:] @ self._g_b.T
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, nu0: np.ndarray | None = None, nu_dot0: np.ndarray | None = None) -> None:
+        """Back to t = 0, at rest (or at the given displacement [m, rad] and velocity)."""
+        self._k = 0
+        self._x = np.zeros(self.n_states)
+        if nu0 is not None:
+            self._x[0:6] = np.asarray(nu0, dtype=float)
+        if nu_dot0 is not None:
+            self._x[6:12] = np.asarray(nu_dot0, dtype=float)
+        self._force = (0.0, 0.0, 0.0)
+        self._u = np.zeros(6)
+        self._block_start = 0
+        self._block = self._excitation_block(0)
+
+    @property
+    def time_s(self) -> float:
+        """Current time t = k dt [s]."""
+        return self._k * self.dt
+
+    @property
+    def step_count(self) -> int:
+        return self._k
+
+    def lever(self, nu: np.ndarray | None = None) -> np.ndarray:
+        """r_K: c.o.g. -> exit point, inertial [m] (linearised rotation if it follows)."""
+        if not self.params.exit_point_follows_rotation:
+            return self.p_ok
+        x = self._x if nu is None else nu
+        p = self.p_ok
+        rx, ry, rz = x[3], x[4], x[5]
+        return np.array([p[0] + ry * p[2] - rz * p[1], p[1] + rz * p[0] - rx * p[2],
+                         p[2] + rx * p[1] - ry * p[0]])
+
+    def generalised_tether_force(self, force: np.ndarray) -> np.ndarray:
+        """[F; r_K x F] for the tether force F [N] at the exit point (current lever)."""
+        r = self.lever()
+        f = np.asarray(force, dtype=float)
+        return np.array([f[0], f[1], f[2], r[1] * f[2] - r[2] * f[1],
+                         r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]])
+
+    def step(self, h: float, tether_force: Any) -> PlatformOutputs:
+        """Advance by the caller step h [s] with the tether force held constant.
+
+        Parameters
+        ----------
+        h : float
+            Caller step [s], an integer multiple of the internal step (otherwise it is
+            rounded to the nearest multiple, at least one, with a warning).
+        tether_force : array-like (3,)
+            Force on the platform at the exit point, inertial [N].
+        """
+        ratio = h / self.dt
+        n = round(ratio)
+        if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+            n = max(1, n)
+            if not self._warned_step:
+                log.warning("caller step %.6g s is not a multiple of the internal step %.6g s;"
+                            " using %d internal steps", h, self.dt, n)
+                self._warned_step = True
+        if isinstance(tether_force, np.ndarray):
+            tether_force = tether_force.tolist()
+        fx, fy, fz = tether_force
+        fx, fy, fz = float(fx), float(fy), float(fz)
+        x = self._x
+        if self._follows:
+            rx, ry, rz = x[3:6].tolist()
+            px, py, pz = self._p
+            lx, ly, lz = px + ry * pz - rz * py, py + rz * px - rx * pz, pz + rx * py - ry * px
+        else:
+            lx, ly, lz = self._p
+        u = np.array([fx, fy, fz, ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx])
+        g_f = self._g_a @ u
+        phi = self._phi
+        k = self._k
+        block, b0 = self._block, self._block_start
+        for _ in range(n):
+            i = k - b0
+            if i >= _BLOCK:
+                b0 = k
+                block = self._excitation_block(b0)
+                i = 0
+            x = phi @ x
+            x += block[i]
+            x += g_f
+            k += 1
+        self._x, self._k, self._block, self._block_start = x, k, block, b0
+        self._force = (fx, fy, fz)
+        self._u = u
+        return PlatformOutputs(self, k, x, u, self._force)
+
+    def outputs(self) -> PlatformOutputs:
+        """Outputs at the current time, with the last tether force."""
+        return PlatformOutputs(self, self._k, self._x, self._u, self._force)
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> dict[str, Any]:
+        """A deep copy of the full internal state (for FMU rollback)."""
+        return {"k": self._k, "x": self._x.copy(), "force": tuple(self._force),
+                "u": self._u.copy(),
+                "block_start": self._block_start, "block": self._block.copy(),
+                "warned_step": self._warned_step}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state returned by :meth:`get_state`."""
+        x = np.asarray(state["x"], dtype=float)
+        if x.shape != (self.n_states,):
+            raise ValueError(f"state vector has shape {x.shape}, expected ({self.n_states},)")
+        self._k = int(state["k"])
+        self._x = x.copy()
+        self._force = tuple(float(v) for v in state["force"])
+        self._u = np.asarray(state["u"], dtype=float).copy()
+        self._block_start = int(state["block_start"])
+        self._block = np.asarray(state["block"]).copy()
+        self._warned_step = bool(state["warned_step"])
+
+    # ------------------------------------------------------------------ helpers
+    def exit_point_force_map(self) -> np.ndarray:
+        """T (6x3) at rest: generalised force per unit tether force at P_OK."""
+        return exit_point_map(self.p_ok)
+
+    def static_offset(self, force: np.ndarray) -> np.ndarray:
+        """Static displacement nu [m, rad] under a constant tether force [N] (at rest lever)."""
+        return np.linalg.solve(self.db.total_stiffness + 1e-12 * np.eye(6),
+                               exit_point_map(self.p_ok) @ np.asarray(force, dtype=float))
+
+
+def natural_period_check(model: CumminsModel) -> float:
+    """Shortest oscillation period of the system [s] (for choosing output rates)."""
+    lam = np.linalg.eigvals(model.system_matrix)
+    osc = lam[np.abs(lam.imag) > 1e-9]
+    return float(2 * math.pi / np.abs(osc.imag).max()) if osc.size else math.inf
+
+
+__all__ = ["CumminsModel", "PlatformOutputs", "natural_period_check"]

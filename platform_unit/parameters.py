@@ -1,0 +1,151 @@
+"""Typed, documented parameters of the platform unit (MODEL.md section 2).
+
+Immutable records: :class:`PlatformParameters` (database, exit point, mooring overrides,
+radiation realisation, internal step), :class:`WaveParameters` (JONSWAP sea state of
+MODEL.md 2.5) and :class:`TetherLoadParameters` (the prescribed tether force of a
+platform-only run). Every field carries a unit, a default and a short doc in its metadata
+(the project's convention, see :mod:`orchestrator.schema`); the records check their values
+when built, so they can also be used directly from Python.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+
+def param(default: Any, unit: str, doc: str, **bounds: Any) -> Any:
+    """A dataclass field with the project's metadata convention (unit, doc, bounds)."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, **bounds})
+
+
+def _check_bounds(obj: Any) -> None:
+    """Apply the ``min``/``max``/``exclusive_min`` metadata of every numeric field."""
+    import dataclasses
+
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        if not math.isfinite(value):
+            raise ValueError(f"{f.name} = {value!r}: expected a finite number")
+        lo, hi = f.metadata.get("min"), f.metadata.get("max")
+        unit = f.metadata.get("unit", "")
+        if lo is not None:
+            if f.metadata.get("exclusive_min", False) and not value > lo:
+                raise ValueError(f"{f.name} = {value!r}: expected a value > {lo} {unit}")
+            if value < lo:
+                raise ValueError(f"{f.name} = {value!r}: expected a value >= {lo} {unit}")
+        if hi is not None and value > hi:
+            raise ValueError(f"{f.name} = {value!r}: expected a value <= {hi} {unit}")
+
+
+@dataclass(frozen=True)
+class PlatformParameters:
+    """The moored spar: hydrodynamic database, exit point and the Cummins integrator."""
+
+    database: str | None = param(
+        None, "-", "hydrodynamic database file (NetCDF-3); null = the committed default "
+        "platform_unit/data/spar_default.nc"
+    )
+    exit_point_m: tuple[float, float, float] = param(
+        (0.0, 0.0, 7.8475), "m", "tether exit point P_OK in the platform frame, from the c.o.g. "
+        "(paper)"
+    )
+    exit_point_follows_rotation: bool = param(
+        True, "-", "true: P_WK = x + R(r) P_OK (linearised) and the tether lever rotates with the "
+        "platform; false: the paper's fixed P_OK"
+    )
+    internal_step_s: float = param(
+        0.05, "s", "internal step of the exact (matrix-exponential) discretisation; a caller "
+        "step must be an integer multiple", min=0, exclusive_min=True, max=1.0,
+    )
+    mooring_damping: tuple[float, ...] | None = param(
+        None, "N s/m, N m s/rad", "override of the diagonal of the mooring damping B_m "
+        "(6 values, surge..yaw); null = the database's"
+    )
+    mooring_mass: tuple[float, ...] | None = param(
+        None, "kg, kg m^2", "override of the diagonal of the mooring inertia M_m "
+        "(6 values, surge..yaw); null = the database's"
+    )
+    radiation_method: Literal["fit", "era"] = param(
+        "fit", "-", "radiation memory realisation: frequency-domain rational fit (MODEL.md 2.4) "
+        "or the time-domain Hankel-SVD (ERA) cross-check"
+    )
+    radiation_order: int = param(
+        4, "-", "order (number of states) of each radiation kernel entry", min=2, max=10
+    )
+
+    def __post_init__(self) -> None:
+        _check_bounds(self)
+        for name in ("mooring_damping", "mooring_mass"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if len(value) != 6:
+                raise ValueError(f"{name}: got {len(value)} values, expected 6 (surge..yaw)")
+            if any((not math.isfinite(v)) or v < 0 for v in value):
+                raise ValueError(f"{name}: expected 6 finite values >= 0, got {list(value)}")
+
+
+@dataclass(frozen=True)
+class WaveParameters:
+    """JONSWAP sea state and its random-amplitude realisation (MODEL.md 2.5)."""
+
+    enabled: bool = param(True, "-", "false = still water (no elevation, no excitation)")
+    significant_height_m: float = param(
+        0.5, "m", "significant wave height Hs (wave A: 0.5, wave B: 2.0)", min=0,
+        exclusive_min=True,
+    )
+    peak_period_s: float = param(
+        3.7, "s", "peak period Tp (wave A: 3.7, wave B: 7.5)", min=0, exclusive_min=True
+    )
+    gamma: float = param(3.1, "-", "JONSWAP peak-shape parameter (paper: 3.1)", min=1.0)
+    heading: float = param(0.0, "heading_unit", "propagation direction of the waves, from +x "
+                           "towards +y (0 = along +x)")
+    heading_unit: Literal["deg", "rad"] = param("deg", "-", "unit of `heading`")
+    seed: int = param(1, "-", "seed of the random amplitudes (every run is reproducible)", min=0)
+    record_length_s: float | None = param(
+        None, "s", "length T of the wave record (Delta_omega = 2 pi / T); null = the run "
+        "duration. The record repeats after T.", min=0, exclusive_min=True,
+    )
+    max_frequency_rad_s: float = param(
+        5.0, "rad/s", "highest wave component (at most the database's highest frequency); "
+        "the spectrum is normalised over the represented band", min=0, exclusive_min=True,
+    )
+
+    def __post_init__(self) -> None:
+        _check_bounds(self)
+
+    @property
+    def heading_rad(self) -> float:
+        """The heading in radians."""
+        return math.radians(self.heading) if self.heading_unit == "deg" else float(self.heading)
+
+    @property
+    def peak_frequency_rad_s(self) -> float:
+        """omega_p = 2 pi / Tp [rad/s]."""
+        return 2.0 * math.pi / self.peak_period_s
+
+
+@dataclass(frozen=True)
+class TetherLoadParameters:
+    """Prescribed tether force on the platform for platform-only runs (no kite unit).
+
+    F(t) = F_0 + F_a sin(2 pi f t), inertial frame, applied at the exit point.
+    """
+
+    force_n: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), "N", "constant tether force F_0 on the platform at the exit point"
+    )
+    amplitude_n: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), "N", "amplitude F_a of an optional sinusoidal part"
+    )
+    frequency_hz: float = param(0.0, "Hz", "frequency f of the sinusoidal part", min=0)
+
+    def __post_init__(self) -> None:
+        _check_bounds(self)
+
+
+__all__ = ["PlatformParameters", "TetherLoadParameters", "WaveParameters", "param"]

@@ -1,0 +1,168 @@
+"""Irregular waves: JONSWAP spectrum and the random-amplitude scheme (MODEL.md 2.5).
+
+S(omega) = C (5/16) Hs^2 omega_p^4 omega^-5 exp(-1.25 (omega_p/omega)^4)
+gamma^exp(-(omega - omega_p)^2 / (2 sigma^2 omega_p^2)), sigma = 0.07 below omega_p and 0.09
+above; C is computed numerically so that 4 sqrt(m0) = Hs over the represented band.
+
+Random amplitudes (Merigaud and Ringwood): omega_k = k Delta_omega, Delta_omega = 2 pi / T,
+Z_k = a_k + i b_k with a_k, b_k ~ N(0, S(omega_k) Delta_omega). Then
+eta(t) = Re sum_k Z_k e^{-i omega_k t} and F_exc,j(t) = Re sum_k X_j(omega_k) Z_k
+e^{-i omega_k t} (Capytaine's convention), each evaluated on the whole record by one
+inverse real FFT. Every realisation has its own m0 (Rayleigh amplitudes); only the
+expectation equals (Hs/4)^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from platform_unit.database import HydroDatabase
+from platform_unit.parameters import WaveParameters
+
+
+def jonswap_shape(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
+    """Un-normalised JONSWAP S(omega) with C = 1 [m^2 s/rad]; zero at omega <= 0."""
+    w = np.asarray(omega, dtype=float)
+    wp = 2 * math.pi / tp_s
+    out = np.zeros_like(w)
+    pos = w > 0
+    wpos = w[pos]
+    sigma = np.where(wpos <= wp, 0.07, 0.09)
+    peak = gamma ** np.exp(-((wpos - wp) ** 2) / (2 * sigma**2 * wp**2))
+    out[pos] = (5.0 / 16.0) * hs_m**2 * wp**4 * wpos**-5 * np.exp(-1.25 * (wp / wpos) ** 4) * peak
+    return out
+
+
+def jonswap(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float, *,
+            band: tuple[float, float] | None = None, n_quad: int = 20001) -> np.ndarray:
+    """JONSWAP S(omega) [m^2 s/rad], normalised numerically: 4 sqrt(m0) = Hs.
+
+    Parameters
+    ----------
+    omega : array
+        Frequencies [rad/s].
+    hs_m, tp_s, gamma : float
+        Significant height [m], peak period [s], peak-shape parameter [-].
+    band : (float, float), optional
+        The band [rad/s] over which m0 is integrated (default: 0.05 omega_p to 20 omega_p,
+        which holds all but a negligible tail).
+    """
+    wp = 2 * math.pi / tp_s
+    lo, hi = band if band is not None else (0.05 * wp, 20 * wp)
+    grid = np.linspace(lo, hi, n_quad)
+    m0 = np.trapezoid(jonswap_shape(grid, hs_m, tp_s, gamma), grid)
+    c = (hs_m / 4.0) ** 2 / m0
+    return c * jonswap_shape(omega, hs_m, tp_s, gamma)
+
+
+@dataclass(frozen=True, eq=False)
+class WaveRecord:
+    """A realised wave record on the grid t_n = n dt, n = 0 .. N-1 (periodic, T = N dt).
+
+    Attributes
+    ----------
+    dt : float
+        Sample interval [s].
+    elevation : ndarray (N,)
+        Free-surface elevation at the origin [m].
+    excitation : ndarray (N, 6)
+        Wave excitation force and moment about the c.o.g. [N, N m].
+    omega : ndarray (K,)
+        Component frequencies [rad/s]; ``amplitudes`` (K,) complex Z_k [m];
+        ``spectrum`` (K,) the target S(omega_k) [m^2 s/rad].
+    """
+
+    dt: float
+    elevation: np.ndarray
+    excitation: np.ndarray
+    omega: np.ndarray
+    amplitudes: np.ndarray
+    spectrum: np.ndarray
+
+    @property
+    def n_samples(self) -> int:
+        return self.elevation.size
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples * self.dt
+
+
+def _synthesise(coeffs: np.ndarray, n: int) -> np.ndarray:
+    """Re sum_k c_k e^{-i omega_k t_n} for omega_k = k 2pi/(n dt), k = 0..n/2, by irfft."""
+    spec = np.zeros((n // 2 + 1, *coeffs.shape[1:]), dtype=complex)
+    m = min(coeffs.shape[0], n // 2 + 1)
+    spec[:m] = np.conj(coeffs[:m]) * (n / 2.0)
+    spec[0] = 0.0
+    return np.fft.irfft(spec, n=n, axis=0)
+
+
+def realise(params: WaveParameters, db: HydroDatabase | None, *, duration_s: float,
+            dt: float) -> WaveRecord:
+    """Draw one random-amplitude realisation and synthesise eta and F_exc (one irfft each).
+
+    Parameters
+    ----------
+    params : WaveParameters
+        Sea state, heading, seed, record length and highest component.
+    db : HydroDatabase or None
+        Source of X(omega, heading); None gives the elevation only (zero excitation).
+    duration_s : float
+        Record length T [s] when ``params.record_length_s`` is None.
+    dt : float
+        Sample interval [s] (the platform's internal step).
+    """
+    t_rec = params.record_length_s if params.record_length_s is not None else duration_s
+    n = round(t_rec / dt)
+    if n < 4:
+        raise ValueError(f"wave record of {t_rec} s is too short for dt = {dt} s")
+    n += n % 2  # even length: the Nyquist bin is never used for a component
+    dw = 2 * math.pi / (n * dt)
+    w_max = params.max_frequency_rad_s
+    if db is not None:
+        w_max = min(w_max, float(db.omega[-1]))
+    w_max = min(w_max, math.pi / dt * 0.999)
+    k = np.arange(1, int(w_max / dw) + 1)
+    omega = k * dw
+    s = jonswap(omega, params.significant_height_m, params.peak_period_s, params.gamma,
+                band=(dw * 0.5, w_max + dw * 0.5))
+    rng = np.random.default_rng(params.seed)
+    std = np.sqrt(s * dw)
+    z = rng.standard_normal(omega.size) * std + 1j * rng.standard_normal(omega.size) * std
+    if not params.enabled:
+        z = np.zeros_like(z)
+    coeffs = np.zeros(k[-1] + 1 if k.size else 1, dtype=complex)
+    coeffs[k] = z
+    eta = _synthesise(coeffs, n)
+    if db is not None:
+        x = excitation_coefficients(db, params.heading_rad, omega)
+        fcoef = np.zeros((coeffs.size, 6), dtype=complex)
+        fcoef[k] = x * z[:, None]
+        force = _synthesise(fcoef, n)
+    else:
+        force = np.zeros((n, 6))
+    return WaveRecord(dt=dt, elevation=eta, excitation=force, omega=omega, amplitudes=z,
+                      spectrum=s)
+
+
+def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray
+                            ) -> np.ndarray:
+    """X(omega) (K, 6) interpolated in amplitude-phase-free form (real and imaginary parts).
+
+    Below the lowest database frequency the excitation goes linearly to zero at omega = 0;
+    above the highest it is zero.
+    """
+    x = db.excitation_at(heading_rad)
+    wg = np.concatenate([[0.0], db.omega])
+    xg = np.concatenate([np.zeros((1, 6), dtype=complex), x], axis=0)
+    out = np.empty((omega.size, 6), dtype=complex)
+    for j in range(6):
+        out[:, j] = (np.interp(omega, wg, xg[:, j].real, right=0.0)
+                     + 1j * np.interp(omega, wg, xg[:, j].imag, right=0.0))
+    return out
+
+
+__all__ = ["WaveRecord", "excitation_coefficients", "jonswap", "jonswap_shape", "realise"]

@@ -1,0 +1,24 @@
+"""Shared, cached objects of the platform tests (not a conftest: that file belongs to all)."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+
+@lru_cache(maxsize=1)
+def default_db():
+    """The committed default database."""
+    from platform_unit.database import load_database
+
+    return load_database()
+
+
+@lru_cache(maxsize=4)
+def still_model(follows: bool = True, dt: float = 0.05):
+    """The platform in still water (no waves) with the default database."""
+    from platform_unit.cummins import CumminsModel
+    from platform_unit.parameters import PlatformParameters, WaveParameters
+
+    params = PlatformParameters(exit_point_follows_rotation=follows, internal_step_s=dt)
+    return CumminsModel(params, WaveParameters(enabled=False), duration_s=100.0,
+                        db=default_db())

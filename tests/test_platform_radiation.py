@@ -1,0 +1,80 @@
+"""Radiation realisation: fit quality, stability, passivity, structure, ERA cross-check."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from platform_helpers import default_db
+
+from platform_unit.radiation import RadiationModel, nonzero_entries
+
+
+@pytest.fixture(scope="module")
+def db():
+    return default_db()
+
+
+@pytest.fixture(scope="module")
+def rad(db):
+    return RadiationModel(db, order=4)
+
+
+def test_entries_are_those_of_an_axisymmetric_body(db):
+    # 11, 22, 33, 44, 55, 15 (=51), 24 (=42); yaw has no radiation for an axisymmetric hull
+    assert set(nonzero_entries(db)) == {(0, 0), (1, 1), (2, 2), (3, 3), (4, 4), (0, 4), (1, 3)}
+
+
+def test_fit_quality_r2_on_added_mass_and_damping(rad):
+    for e in rad.report()["entries"]:
+        assert e["r2_added_mass"] >= 0.99, e["entry"]
+        assert e["r2_damping"] >= 0.99, e["entry"]
+        assert e["stable"], e["entry"]
+
+
+def test_stable_and_passive(rad):
+    assert np.all(np.linalg.eigvals(rad.a_r).real < 0)
+    p = rad.passivity()
+    assert p["passive"], p
+
+
+def test_zero_at_origin_and_relative_degree_one(rad):
+    k_small = rad.kernel_response(np.array([1e-6]))[0]
+    k_peak = np.abs(rad.kernel_response(np.linspace(0.1, 5, 200))).max()
+    assert np.abs(k_small).max() < 1e-4 * k_peak
+    # relative degree 1: K(i w) ~ c / (i w) at high frequency, so w |K| tends to a constant
+    hi = rad.kernel_response(np.array([1e3, 1e4]))
+    for e in rad.entries:
+        a, b = 1e3 * abs(hi[0, e.i, e.j]), 1e4 * abs(hi[1, e.i, e.j])
+        assert b == pytest.approx(a, rel=0.02), (e.i, e.j)
+
+
+def test_impulse_response_matches_cosine_transform_of_damping(db, rad):
+    # two independent computations of K(t): matrix exponential of the realisation and
+    # K(t) = (2/pi) int B(w) cos(w t) dw from the BEM damping (densely interpolated)
+    from scipy.interpolate import PchipInterpolator
+
+    t = np.linspace(0.0, 30.0, 61)
+    k_ss = rad.impulse_response(t)
+    w = np.linspace(0.0, db.omega[-1], 6001)
+    for i in range(5):
+        b = PchipInterpolator(np.r_[0.0, db.omega], np.r_[0.0, db.radiation_damping[:, i, i]])(w)
+        k_ref = (2 / np.pi) * np.trapezoid(b[None, :] * np.cos(np.outer(t, w)), w, axis=1)
+        err = np.sqrt(np.mean((k_ss[:, i, i] - k_ref) ** 2)) / np.abs(k_ref).max()
+        assert err < 0.05, (i, err)
+
+
+def test_era_cross_check_agrees_with_fit(db, rad):
+    era = RadiationModel(db, order=4, method="era")
+    w = np.linspace(0.1, 4.0, 300)
+    kf = rad.kernel_response(w)
+    ke = era.kernel_response(w)
+    for i in range(5):
+        scale = np.abs(kf[:, i, i]).max()
+        assert np.abs(ke[:, i, i] - kf[:, i, i]).max() < 0.15 * scale, i
+
+
+def test_order_is_a_parameter(db):
+    r6 = RadiationModel(db, order=6)
+    assert r6.n_states == 6 * 9
+    with pytest.raises(ValueError, match="method"):
+        RadiationModel(db, method="magic")
