@@ -1,0 +1,121 @@
+"""Waves: JONSWAP normalisation, random-amplitude statistics, synthesis, excitation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from platform_helpers import default_db
+
+from platform_unit.parameters import WaveParameters
+from platform_unit.waves import jonswap, jonswap_shape, realise
+
+WAVE_A = dict(significant_height_m=0.5, peak_period_s=3.7, gamma=3.1)
+WAVE_B = dict(significant_height_m=2.0, peak_period_s=7.5, gamma=3.1)
+
+
+@pytest.mark.parametrize("wave", [WAVE_A, WAVE_B])
+def test_jonswap_normalised_to_hs(wave):
+    # independent quadrature (Simpson on a log grid) over a very wide band
+    from scipy.integrate import simpson
+
+    w = np.geomspace(0.01, 100.0, 200001)
+    s = jonswap(w, wave["significant_height_m"], wave["peak_period_s"], wave["gamma"])
+    m0 = simpson(s, x=w)
+    assert 4 * math.sqrt(m0) == pytest.approx(wave["significant_height_m"], rel=2e-3)
+    wp = 2 * math.pi / wave["peak_period_s"]
+    assert w[np.argmax(s)] == pytest.approx(wp, rel=1e-3)
+
+
+def test_jonswap_gamma_one_is_pierson_moskowitz_shape():
+    w = np.linspace(0.2, 4, 50)
+    s = jonswap_shape(w, 1.0, 5.0, 1.0)
+    wp = 2 * math.pi / 5.0
+    pm = (5 / 16) * wp**4 * w**-5 * np.exp(-1.25 * (wp / w) ** 4)
+    assert np.allclose(s, pm)
+
+
+def _elevations(wave: dict, seeds: range, duration: float, dt: float) -> list[np.ndarray]:
+    return [realise(WaveParameters(**wave, seed=s), None, duration_s=duration, dt=dt).elevation
+            for s in seeds]
+
+
+def test_random_amplitudes_hs_statistics_over_50_seeds():
+    etas = _elevations(WAVE_A, range(50), 1800.0, 0.1)
+    hs = np.array([4 * e.std() for e in etas])
+    assert hs.mean() == pytest.approx(0.5, rel=0.03)
+    # random amplitudes: each realisation has its own m0 (deterministic amplitudes with
+    # random phases would give the same 4 std for every seed up to round-off)
+    assert hs.std() > 0.005 * 0.5
+    assert len(set(np.round(hs, 6))) == 50
+
+
+def test_band_integrated_spectrum_matches_jonswap():
+    dt, duration = 0.1, 1800.0
+    etas = _elevations(WAVE_A, range(50), duration, dt)
+    n = etas[0].size
+    w = 2 * math.pi * np.fft.rfftfreq(n, dt)
+    # periodogram, one-sided, in rad/s, averaged over the seeds
+    p = np.mean([np.abs(np.fft.rfft(e)) ** 2 for e in etas], axis=0) * 2 * dt / (n * 2 * math.pi)
+    wp = 2 * math.pi / 3.7
+    target = jonswap(w, 0.5, 3.7, 3.1)
+    for lo, hi in ((0.6, 0.9), (0.9, 1.1), (1.1, 1.5), (1.5, 2.5)):
+        band = (w >= lo * wp) & (w < hi * wp)
+        sim = np.trapezoid(p[band], w[band])
+        ref = np.trapezoid(target[band], w[band])
+        assert sim == pytest.approx(ref, rel=0.10), (lo, hi)
+
+
+def test_irfft_synthesis_equals_direct_sum():
+    rec = realise(WaveParameters(**WAVE_B, seed=3), None, duration_s=200.0, dt=0.5)
+    t = rec.dt * np.arange(rec.n_samples)
+    direct = np.real(np.exp(-1j * np.outer(t, rec.omega)) @ rec.amplitudes)
+    assert np.allclose(rec.elevation, direct, atol=1e-12)
+
+
+def test_excitation_equals_direct_sum_with_capytaine_convention():
+    db = default_db()
+    rec = realise(WaveParameters(**WAVE_A, seed=4), db, duration_s=100.0, dt=0.25)
+    t = rec.dt * np.arange(rec.n_samples)
+    x = np.array([np.interp(rec.omega, db.omega, db.excitation[0, :, j].real)
+                  + 1j * np.interp(rec.omega, db.omega, db.excitation[0, :, j].imag)
+                  for j in range(6)]).T
+    inside = rec.omega >= db.omega[0]
+    f = np.real(np.exp(-1j * np.outer(t, rec.omega[inside])) @ (x[inside]
+                                                               * rec.amplitudes[inside, None]))
+    ref = f  # the few components below the lowest BEM frequency are negligible
+    scale = np.abs(rec.excitation).max(axis=0)
+    for j in (0, 2, 4):
+        assert np.abs(rec.excitation[:, j] - ref[:, j]).max() < 0.02 * scale[j]
+
+
+def test_seed_reproducible_and_heading_rotates_force():
+    db = default_db()
+    a = realise(WaveParameters(**WAVE_A, seed=7), db, duration_s=300.0, dt=0.1)
+    b = realise(WaveParameters(**WAVE_A, seed=7), db, duration_s=300.0, dt=0.1)
+    c = realise(WaveParameters(**WAVE_A, seed=8), db, duration_s=300.0, dt=0.1)
+    assert np.array_equal(a.elevation, b.elevation)
+    assert not np.allclose(a.elevation, c.elevation)
+    d = realise(WaveParameters(**WAVE_A, seed=7, heading=90.0, heading_unit="deg"), db,
+                duration_s=300.0, dt=0.1)
+    e = realise(WaveParameters(**WAVE_A, seed=7, heading=math.pi / 2, heading_unit="rad"), db,
+                duration_s=300.0, dt=0.1)
+    assert np.allclose(d.excitation, e.excitation)
+    assert np.allclose(d.excitation[:, 1], a.excitation[:, 0])
+    assert np.abs(d.excitation[:, 0]).max() < 1e-9 * np.abs(a.excitation[:, 0]).max()
+    assert np.array_equal(d.elevation, a.elevation)  # elevation at the origin
+
+
+def test_disabled_waves_are_still_water():
+    rec = realise(WaveParameters(enabled=False), default_db(), duration_s=100.0, dt=0.1)
+    assert not rec.elevation.any() and not rec.excitation.any()
+
+
+def test_parameter_checks():
+    with pytest.raises(ValueError, match="significant_height_m"):
+        WaveParameters(significant_height_m=0.0)
+    with pytest.raises(ValueError, match="peak_period_s"):
+        WaveParameters(peak_period_s=-1.0)
+    with pytest.raises(ValueError, match="gamma"):
+        WaveParameters(gamma=0.5)
