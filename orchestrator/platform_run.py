@@ -165,7 +165,10 @@ def _plots(out: Path, data: np.ndarray, steady: np.ndarray, dt: float, w_target:
     fig, axes = plt.subplots(3, 2, figsize=(9, 8))
     for j, ax in enumerate(axes.T.ravel()):
         w, p = _welch(data[steady, 1 + j], dt)
-        ax.semilogy(w / (2 * np.pi), np.maximum(p, 1e-30), lw=0.8)
+        if p.max() <= 1e-25:
+            ax.text(0.5, 0.5, "no motion in this DOF", ha="center", transform=ax.transAxes)
+        else:
+            ax.semilogy(w / (2 * np.pi), np.maximum(p, p.max() * 1e-12), lw=0.8)
         ax.set_title(DOF_COLUMNS[j], fontsize=9)
         ax.set_xlim(0, 0.6)
         ax.grid(alpha=0.3)
@@ -177,8 +180,8 @@ def _plots(out: Path, data: np.ndarray, steady: np.ndarray, dt: float, w_target:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    w, p = _welch(data[:, 13], dt)
-    ax.plot(w, p, label="simulated elevation (Welch)")
+    w, p = _welch(data[:, 13], dt, seg_s=200.0)
+    ax.plot(w, p, label="simulated elevation (Welch, 200 s segments)")
     ax.plot(w_target, s_target, "--", label="JONSWAP target")
     ax.set_xlim(0, min(6.0, w_target[-1] * 1.1 if w_target.size else 6.0))
     ax.set_xlabel("omega [rad/s]")

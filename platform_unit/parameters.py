@@ -102,8 +102,8 @@ class WaveParameters:
         3.7, "s", "peak period Tp (wave A: 3.7, wave B: 7.5)", min=0, exclusive_min=True
     )
     gamma: float = param(3.1, "-", "JONSWAP peak-shape parameter (paper: 3.1)", min=1.0)
-    heading: float = param(0.0, "heading_unit", "propagation direction of the waves, from +x "
-                           "towards +y (0 = along +x)")
+    heading: float = param(0.0, "deg or rad (heading_unit)", "propagation direction of the waves, "
+                           "from +x towards +y (0 = along +x)")
     heading_unit: Literal["deg", "rad"] = param("deg", "-", "unit of `heading`")
     seed: int = param(1, "-", "seed of the random amplitudes (every run is reproducible)", min=0)
     record_length_s: float | None = param(

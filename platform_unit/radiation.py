@@ -344,7 +344,7 @@ class RadiationModel:
             alpha = float(min(1.0, ratio.min() * (1 - 1e-9))) if ratio.size else 1.0
             self.coupling_scale[f"{e.i + 1}{e.j + 1}"] = alpha
             if alpha < 1.0:
-                log.info("radiation K_%d%d scaled by %.6f for passivity", e.i + 1, e.j + 1,
+                log.debug("radiation K_%d%d scaled by %.6f for passivity", e.i + 1, e.j + 1,
                          alpha)
                 e = _with_quality(EntryFit(e.i, e.j, e.num * alpha, e.den, e.a, e.b,
                                            e.c * alpha, 0.0, 0.0, e.method), self.db)
