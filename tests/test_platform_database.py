@@ -49,8 +49,9 @@ def test_added_mass_in_expected_range(db):
     # slender-cylinder reading: surge added mass of the order of the displaced mass
     disp = RHO * math.pi * R**2 * 9.0
     assert 0.5 * disp < db.added_mass_zero[0, 0] < 1.0 * disp
-    # heave added mass at infinite frequency of a disk-ended cylinder ~ (1/3) rho (2R)^3 scale
-    disk = RHO * 8 / 3 * R**3 * 0.5  # half of a disk's added mass in infinite fluid
+    # heave added mass at infinite frequency: of the order of half the added mass of a disk
+    # in infinite fluid, (8/3) rho R^3 / 2 (the bottom of a floating cylinder)
+    disk = RHO * 8 / 3 * R**3 * 0.5
     assert 0.5 * disk < db.added_mass_inf[2, 2] < 2.0 * disk
 
 
@@ -82,10 +83,12 @@ def test_mass_decomposition_reproduces_cog_and_mass(db):
     assert moment / total == pytest.approx(s.height_m - s.cog_below_deck_m, abs=1e-9)
     # the committed database uses this decomposition, not a uniform-density inertia
     assert np.allclose(db.mass_matrix, mp["mass_matrix"], rtol=1e-9)
-    # roll inertia below that of the same mass spread uniformly over the hull volume
-    # (heavy ballast at the bottom, hollow above) would not hold; just check the bounds of
-    # a thin shell (upper) and a point mass on the axis (lower)
-    assert 0 < db.mass_matrix[3, 3] < 760e3 * (R**2 / 2 + 10.0**2 / 3)
+    # bounds: positive, and below the whole mass on a thin shell at the largest distance
+    assert 0 < db.mass_matrix[3, 3] < 760e3 * (R**2 / 2 + 7.0**2)
+    # and different from Capytaine's uniform-density assumption (solid cylinder, 10 m high,
+    # about its own centroid 2 m above our c.o.g.)
+    uniform = 760e3 * ((3 * R**2 + 10.0**2) / 12 + 2.0**2)
+    assert abs(db.mass_matrix[3, 3] / uniform - 1) > 0.05
 
 
 def test_database_records_settings_and_versions(db):
