@@ -32,7 +32,8 @@ def get_runner(kind: str) -> Runner:
     import importlib
 
     # each kind's runner module is imported on demand (registers the runner)
-    module = {"onshore": "orchestrator.onshore", "platform": "orchestrator.platform_run"}
+    module = {"onshore": "orchestrator.onshore", "platform": "orchestrator.platform_run",
+              "coupled": "orchestrator.coupled"}
     if kind in module and kind not in RUNNERS:
         importlib.import_module(module[kind])
 
@@ -42,6 +43,14 @@ def get_runner(kind: str) -> Runner:
         raise KeyError(f"no runner for scenario kind {kind!r}") from None
 
 
-def run_scenario(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> dict[str, Any]:
-    """Run ``scenario`` and return its summary (the runner writes its files to out_dir)."""
-    return get_runner(scenario.kind)(scenario, out_dir, progress=progress)
+def run_scenario(scenario: Scenario, out_dir: Path, *, progress: bool = True,
+                 source: str = "<scenario>", base_dir: Path | None = None) -> dict[str, Any]:
+    """Run ``scenario`` and return its summary (the runner writes its files to out_dir).
+
+    ``source`` (the scenario file) and ``base_dir`` (where relative FMU paths start) are
+    used by the coupled runner for its messages and unit paths.
+    """
+    runner = get_runner(scenario.kind)
+    if scenario.kind == "coupled":
+        return runner(scenario, out_dir, progress=progress, source=source, base_dir=base_dir)
+    return runner(scenario, out_dir, progress=progress)

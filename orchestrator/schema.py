@@ -39,6 +39,8 @@ def _type_name(tp: Any) -> str:
     if dataclasses.is_dataclass(tp):
         return "a mapping"
     origin = get_origin(tp)
+    if origin is dict:
+        return f"a mapping of {_type_name(get_args(tp)[1])}"
     if origin is Literal:
         return "one of " + ", ".join(repr(a) for a in get_args(tp))
     if origin is tuple:
@@ -104,6 +106,19 @@ def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], proble
             problems.append(Problem(path, f"got {value!r}, expected {_type_name(tp)}"))
             return _MISSING
         return value
+    if origin is dict:
+        key_type, value_type = get_args(tp)
+        if not isinstance(value, Mapping):
+            problems.append(Problem(path, f"got {value!r}, expected a mapping"))
+            return _MISSING
+        n_before = len(problems)
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                problems.append(Problem(path, f"key {k!r} is not a string"))
+                continue
+            out[k] = _parse_value(value_type, v, _join(path, k), {}, problems)
+        return out if len(problems) == n_before else _MISSING
     if origin is tuple:
         args = get_args(tp)
         if not isinstance(value, list | tuple):
@@ -194,6 +209,8 @@ def to_plain(obj: Any) -> Any:
         return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, tuple | list):
         return [to_plain(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_plain(v) for k, v in obj.items()}
     return obj
 
 
