@@ -107,7 +107,7 @@ def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], proble
             return _MISSING
         return value
     if origin is dict:
-        key_type, value_type = get_args(tp)
+        _, value_type = get_args(tp)
         if not isinstance(value, Mapping):
             problems.append(Problem(path, f"got {value!r}, expected a mapping"))
             return _MISSING
