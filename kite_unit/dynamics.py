@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numpy as np
 from numba import njit
 
 #: Packed constants of the kernel (all floats; built by ``KiteUnit`` from the parameters).
@@ -91,6 +90,11 @@ N_CTRL = 20
 # Clock array: [time, next controller sample], integer nanoseconds.
 K_TIME = 0
 K_NEXT_SAMPLE = 1
+
+# Return codes of ``advance``.
+STATUS_OK = 0
+STATUS_NOT_FINITE = 1
+STATUS_CRASH = 2
 
 # Columns of an output row (see OUTPUT_COLUMNS in kite_unit.unit for names and units).
 N_OUT = 28
@@ -382,6 +386,7 @@ def advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev):
     The step is split into ``ceil(h_ns / dt_ns)`` equal internal RK4 steps (exactly
     ``dt_ns`` when ``h_ns`` is a multiple of it). The controller samples at every
     multiple of ``ts_ns`` reached at the start of an internal step, and holds delta.
+    Returns STATUS_OK, STATUS_NOT_FINITE or STATUS_CRASH (kite below the exit point).
     """
     n = (h_ns + dt_ns - 1) // dt_ns
     t_start = clock[K_TIME]
@@ -399,6 +404,12 @@ def advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev):
             if ft > c.breaking_load:
                 ctrl[C_OVERLOAD] = 1.0
     clock[K_TIME] = t_start + h_ns
+    tau = h_ns * 1e-9
+    if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])):
+        return STATUS_NOT_FINITE
+    if x[2] < e0[2] + ev[2] * tau:
+        return STATUS_CRASH
+    return STATUS_OK
 
 
 @njit(cache=True)
@@ -454,10 +465,10 @@ def advance_recorded(x, ctrl, clock, c, n_records, record_ns, dt_ns, ts_ns, e0, 
     for k in range(n_records):
         tau0 = k * record_ns * 1e-9
         e_k = (e0[0] + ev[0] * tau0, e0[1] + ev[1] * tau0, e0[2] + ev[2] * tau0)
-        advance(x, ctrl, clock, c, record_ns, dt_ns, ts_ns, e_k, ev)
+        status = advance(x, ctrl, clock, c, record_ns, dt_ns, ts_ns, e_k, ev)
         tau1 = (k + 1) * record_ns * 1e-9
         e_end = (e0[0] + ev[0] * tau1, e0[1] + ev[1] * tau1, e0[2] + ev[2] * tau1)
         write_outputs(x, ctrl, clock, c, e_end, out[k])
-        if not (np.isfinite(x[0]) and np.isfinite(x[3])) or x[2] < e_end[2]:
+        if status != STATUS_OK:
             return k + 1
     return n_records

@@ -164,6 +164,7 @@ class KiteUnit:
         self._row = np.zeros(dyn.N_OUT)
         self._overload_reported = False
         self._warned_steps: set[int] = set()
+        self._step_cache: dict[float, int] = {}
         self.reset((0.0, 0.0, 0.0))
 
     # ------------------------------------------------------------------ set-up
@@ -266,6 +267,9 @@ class KiteUnit:
         return int(self.clock[dyn.K_TIME]) / NS_PER_S
 
     def _step_ns(self, h: float) -> int:
+        h_ns = self._step_cache.get(h)
+        if h_ns is not None:
+            return h_ns
         h_ns = seconds_to_ns(h)
         if h_ns <= 0:
             raise ValueError(f"step size must be positive, got {h} s")
@@ -278,6 +282,7 @@ class KiteUnit:
                 self.kite.internal_step_s,
                 -(-h_ns // self.dt_ns),
             )
+        self._step_cache[h] = h_ns
         return h_ns
 
     def step(
@@ -300,7 +305,8 @@ class KiteUnit:
         Returns
         -------
         (N_OUT,) ndarray
-            Outputs (``OUTPUT_COLUMNS``) with the exit point at the end of the step.
+            Outputs (``OUTPUT_COLUMNS``) with the exit point at the end of the step (the
+            unit's own buffer: copy it to keep it past the next call).
         """
         e0 = (
             float(exit_point_position[0]),
@@ -313,18 +319,23 @@ class KiteUnit:
             float(exit_point_velocity[2]),
         )
         h_ns = self._step_ns(h)
-        dyn.advance(
+        status = dyn.advance(
             self.x, self.ctrl, self.clock, self.constants, h_ns, self.dt_ns, self.ts_ns, e0, ev
         )
         tau = h_ns * 1e-9
         self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
-        self._check_health()
-        return self.outputs()
+        if status != dyn.STATUS_OK or (self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported):
+            self._check_health()
+        dyn.write_outputs(
+            self.x, self.ctrl, self.clock, self.constants, self._exit_point, self._row
+        )
+        return self._row
 
     def outputs(self, exit_point_position: Sequence[float] | None = None) -> np.ndarray:
         """The output row (a copy) for the given or the last exit-point position."""
         if exit_point_position is not None:
-            self._exit_point = tuple(float(v) for v in exit_point_position)
+            e = exit_point_position
+            self._exit_point = (float(e[0]), float(e[1]), float(e[2]))
         dyn.write_outputs(
             self.x, self.ctrl, self.clock, self.constants, self._exit_point, self._row
         )

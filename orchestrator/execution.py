@@ -168,7 +168,9 @@ class Execution:
         self.latest = {u: 0 for u in self.source_outputs}  # step index of history[u][0]
         self.n_samples = {u: 0 for u in self.source_outputs}
         self.input_values = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
+        self.target_sources = {u: sorted({g.source for g in gs}) for u, gs in self.groups.items()}
         self._weights: dict[tuple[tuple[int, ...], str], np.ndarray] = {}
+        self._matrices: dict[tuple[str, str, int, int, bool], np.ndarray] = {}
 
     def _weights_for(self, positions: tuple[int, ...], mode: str) -> np.ndarray:
         key = (positions, mode)
@@ -187,20 +189,42 @@ class Execution:
         return self.step_ns / 1e9
 
     # ------------------------------------------------------------------ exchange
-    def _compute_inputs(self, target: str, k: int) -> np.ndarray:
-        """Inputs of ``target`` over the step starting at step index ``k``."""
+    def _exchange_matrix(self, target: str, source: str, first: int, n: int,
+                         point: bool = False) -> np.ndarray:
+        """Matrix M with inputs(target) += M @ history[source].ravel() (cached).
+
+        ``first`` is the position of the source's newest sample relative to the step
+        start (0: not stepped yet, 1: already at t + H), ``n`` the samples used;
+        ``point`` gives the newest sample itself (communication-point values).
+        """
+        key = (target, source, first, n, point)
+        m = self._matrices.get(key)
+        if m is None:
+            n_out = len(self.source_outputs[source])
+            m = np.zeros((len(self.target_inputs[target]), HISTORY * n_out))
+            for g in self.groups[target]:
+                if g.source != source:
+                    continue
+                if point or n == 1:
+                    w = np.array([1.0])
+                else:
+                    w = self._weights_for(tuple(first - j for j in range(n)), g.mode)
+                for j, wj in enumerate(w):
+                    m[g.in_idx, j * n_out + g.out_idx] += g.scales * wj
+            self._matrices[key] = m
+        return m
+
+    def _compute_inputs(self, target: str, k: int, point: bool = False) -> np.ndarray:
+        """Inputs of ``target`` over the step starting at step index ``k`` (or, with
+        ``point``, the sources' newest values)."""
         values = self.input_values[target]
+        values[:] = 0.0
         order = self.settings.order
-        for g in self.groups[target]:
-            hist = self.history[g.source]
-            n = min(order + 1, self.n_samples[g.source])
-            first = self.latest[g.source] - k  # position of the newest sample (0 or 1)
-            positions = tuple(first - j for j in range(n))
-            if n == 1:
-                values[g.in_idx] = g.scales * hist[0, g.out_idx]
-            else:
-                w = self._weights_for(positions, g.mode)
-                values[g.in_idx] = g.scales * (w @ hist[:n, g.out_idx])
+        for source in self.target_sources[target]:
+            n = min(order + 1, self.n_samples[source])
+            first = self.latest[source] - k
+            m = self._exchange_matrix(target, source, first, n, point)
+            values += m @ self.history[source].ravel()
         return values
 
     def _push(self, unit: str, k: int) -> None:
@@ -231,9 +255,7 @@ class Execution:
         sources' newest point values and its outputs re-read, before anyone uses them.
         """
         for u in self._feedthrough_units:
-            values = self.input_values[u]
-            for g in self.groups[u]:
-                values[g.in_idx] = g.scales * self.history[g.source][0, g.out_idx]
+            values = self._compute_inputs(u, 0, point=True)
             self.slaves[u].set_inputs(self._in_handles[u], values)
             self._refresh(u)
 

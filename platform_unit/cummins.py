@@ -191,6 +191,46 @@ class CumminsModel:
         f = self.waves.excitation[idx]
         return f[:-1] @ self._g0.T + f[1:] @ self._g_b.T
 
+    def _multi_matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Phi^n, the excitation weights C_j (j = 0..n) and the force matrix of n steps.
+
+        n internal steps with the tether force held: x_{k+n} = Phi^n x_k
+        + sum_{j=0}^{n} C_j f_{k+j} + Gamma_n u, the same exact FOH/ZOH discretisation as
+        n single steps, in one matrix product per caller step.
+        """
+        m = self._multi.get(n)
+        if m is None:
+            powers = [np.eye(self.n_states)]
+            for _ in range(n):
+                powers.append(self._phi @ powers[-1])
+            c = np.zeros((n + 1, self.n_states, 6))
+            gamma = np.zeros((self.n_states, 6))
+            for i in range(n):
+                p = powers[n - 1 - i]
+                c[i] += p @ self._g0
+                c[i + 1] += p @ self._g_b
+                gamma += p @ self._g_a
+            m = (np.ascontiguousarray(powers[n]), c, gamma)
+            self._multi[n] = m
+        return m
+
+    def _multi_block(self, n: int, k: int) -> np.ndarray:
+        """Excitation terms of _BLOCK caller steps of n internal steps from step k."""
+        _, c, _ = self._multi_matrices(n)
+        idx = (k + n * np.arange(_BLOCK)[:, None] + np.arange(n + 1)[None, :]) % self._n_rec
+        return np.einsum("bjk,jnk->bn", self.waves.excitation[idx], c, optimize=True)
+
+    def _multi_step(self, n: int, x: np.ndarray, k: int, u: np.ndarray) -> tuple[np.ndarray, int]:
+        phi_n, _, gamma = self._multi_matrices(n)
+        blk = self._mblock
+        if blk is None or blk[0] != n or (k - blk[1]) % n or not 0 <= (k - blk[1]) // n < _BLOCK:
+            blk = (n, k, self._multi_block(n, k))
+            self._mblock = blk
+        x = phi_n @ x
+        x += blk[2][(k - blk[1]) // n]
+        x += gamma @ u
+        return x, k + n
+
     # ------------------------------------------------------------------ interface
     def reset(self, nu0: np.ndarray | None = None, nu_dot0: np.ndarray | None = None) -> None:
         """Back to t = 0, at rest (or at the given displacement [m, rad] and velocity)."""
@@ -204,6 +244,9 @@ class CumminsModel:
         self._u = np.zeros(6)
         self._block_start = 0
         self._block = self._excitation_block(0)
+        self._multi: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = getattr(
+            self, "_multi", {})
+        self._mblock: tuple[int, int, np.ndarray] | None = None
 
     @property
     def time_s(self) -> float:
@@ -262,21 +305,19 @@ class CumminsModel:
         else:
             lx, ly, lz = self._p
         u = np.array([fx, fy, fz, ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx])
-        g_f = self._g_a @ u
-        phi = self._phi
         k = self._k
-        block, b0 = self._block, self._block_start
-        for _ in range(n):
-            i = k - b0
-            if i >= _BLOCK:
-                b0 = k
-                block = self._excitation_block(b0)
-                i = 0
-            x = phi @ x
-            x += block[i]
-            x += g_f
+        if n == 1:
+            i = k - self._block_start
+            if not 0 <= i < _BLOCK:
+                self._block_start, i = k, 0
+                self._block = self._excitation_block(k)
+            x = self._phi @ x
+            x += self._block[i]
+            x += self._g_a @ u
             k += 1
-        self._x, self._k, self._block, self._block_start = x, k, block, b0
+        else:
+            x, k = self._multi_step(n, x, k, u)
+        self._x, self._k = x, k
         self._force = (fx, fy, fz)
         self._u = u
         return PlatformOutputs(self, k, x, u, self._force)
@@ -291,7 +332,7 @@ class CumminsModel:
         return {"k": self._k, "x": self._x.copy(), "force": tuple(self._force),
                 "u": self._u.copy(),
                 "block_start": self._block_start, "block": self._block.copy(),
-                "warned_step": self._warned_step}
+                "mblock": self._mblock, "warned_step": self._warned_step}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore a state returned by :meth:`get_state`."""
@@ -304,6 +345,7 @@ class CumminsModel:
         self._u = np.asarray(state["u"], dtype=float).copy()
         self._block_start = int(state["block_start"])
         self._block = np.asarray(state["block"]).copy()
+        self._mblock = state.get("mblock")  # read-only cache of the excitation terms
         self._warned_step = bool(state["warned_step"])
 
     # ------------------------------------------------------------------ helpers

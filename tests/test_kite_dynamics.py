@@ -201,7 +201,7 @@ def test_recorded_run_equals_repeated_steps_and_is_independent_of_the_call_step(
     for u in units:
         u.reset(e)
     ra = units[0].run_recorded(100, 0.1, e)
-    rb = np.array([units[1].step(0.1, e) for _ in range(100)])
+    rb = np.array([units[1].step(0.1, e).copy() for _ in range(100)])
     for _ in range(20):
         units[2].step(0.5, e)
     assert np.array_equal(ra, rb)

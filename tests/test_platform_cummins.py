@@ -132,3 +132,29 @@ def test_mooring_overrides_change_the_model():
     assert base.db.mooring_damping[0, 0] > 0
     with pytest.raises(ValueError, match="6"):
         PlatformParameters(mooring_damping=(1.0, 2.0))
+
+
+def test_caller_step_of_several_internal_steps_equals_single_steps():
+    """The multi-step fast path (Phi^n, excitation weights) is the same discretisation.
+
+    (With a fixed lever the generalised tether force is the same whatever the caller
+    step; with ``exit_point_follows_rotation`` it is evaluated once per caller step.)
+    """
+    params = PlatformParameters(internal_step_s=0.01, exit_point_follows_rotation=False)
+    waves = WaveParameters(significant_height_m=2.0, peak_period_s=7.5, seed=3)
+    a = CumminsModel(params, waves, duration_s=60.0, db=default_db())
+    b = CumminsModel(params, waves, duration_s=60.0, db=default_db())
+    rng = np.random.default_rng(0)
+    for _ in range(2000):  # 100 s: across excitation blocks and the 60 s record's wrap
+        force = rng.normal(0.0, 1e5, 3) + np.array([2e5, 0.0, 1e5])
+        out_a = a.step(0.05, force)
+        for _ in range(5):
+            out_b = b.step(0.01, force)
+    scale = np.abs(b.outputs().nu).max()
+    assert np.allclose(out_a.nu, out_b.nu, rtol=0, atol=1e-9 * scale)
+    assert np.allclose(out_a.exit_velocity, out_b.exit_velocity, atol=1e-9)
+    assert a.time_s == b.time_s == pytest.approx(100.0)
+    saved = a.get_state()
+    first = a.step(0.05, (1e5, 0, 0)).nu
+    a.set_state(saved)
+    assert np.array_equal(a.step(0.05, (1e5, 0, 0)).nu, first)
