@@ -20,8 +20,9 @@ from platform_unit.parameters import PlatformParameters, WaveParameters
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=4000.0, help="simulated time [s]")
-    ap.add_argument("--step", type=float, default=None,
-                    help="caller step h [s] (default: the internal step)")
+    ap.add_argument(
+        "--step", type=float, default=None, help="caller step h [s] (default: the internal step)"
+    )
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs")
     args = ap.parse_args()
 
@@ -41,8 +42,10 @@ def main() -> None:
         for _k in range(n):
             out = step(h, force)
         best = min(best, time.perf_counter() - t0)
-    print(f"platform unit, wave A, {args.duration:g} s, internal step {params.internal_step_s} s, "
-          f"caller step {h} s, {model.n_states} states")
+    print(
+        f"platform unit, wave A, {args.duration:g} s, internal step {params.internal_step_s} s, "
+        f"caller step {h} s, {model.n_states} states"
+    )
     print(f"set-up {setup:.2f} s (not timed); stepping {best:.3f} s (best of {args.repeat})")
     print(f"real-time factor: {args.duration / best:.0f}x  (target >= 5000x)")
     print(f"final surge {out.nu[0]:.4f} m, heave {out.nu[2]:.4f} m")

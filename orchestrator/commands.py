@@ -60,8 +60,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     out = prepare_out_dir(args.out, force=args.force)
     try:
-        summary = run_scenario(scenario, out, progress=not args.no_progress,
-                               source=str(args.scenario), base_dir=Path(args.scenario).parent)
+        summary = run_scenario(
+            scenario,
+            out,
+            progress=not args.no_progress,
+            source=str(args.scenario),
+            base_dir=Path(args.scenario).parent,
+        )
     except RunError as exc:
         partial = exc.partial if isinstance(exc.partial, dict) else {}
         write_json(

@@ -54,17 +54,29 @@ PLATFORM_COLUMNS: dict[str, tuple[str, str]] = {
     "exit_point_vx_m_s": ("exit_point.vx", "exit point velocity x"),
     "exit_point_vy_m_s": ("exit_point.vy", "exit point velocity y"),
     "exit_point_vz_m_s": ("exit_point.vz", "exit point velocity z"),
-    **{f"{d}_{u}": (f"platform.{d}", f"platform {d} about/at the c.o.g.")
-       for d, u in zip(DOF, ("m", "m", "m", "rad", "rad", "rad"), strict=True)},
-    **{f"{d}_rate_{u}": (f"platform.{d}_rate", f"platform {d} rate")
-       for d, u in zip(DOF, ("m_s", "m_s", "m_s", "rad_s", "rad_s", "rad_s"), strict=True)},
+    **{
+        f"{d}_{u}": (f"platform.{d}", f"platform {d} about/at the c.o.g.")
+        for d, u in zip(DOF, ("m", "m", "m", "rad", "rad", "rad"), strict=True)
+    },
+    **{
+        f"{d}_rate_{u}": (f"platform.{d}_rate", f"platform {d} rate")
+        for d, u in zip(DOF, ("m_s", "m_s", "m_s", "rad_s", "rad_s", "rad_s"), strict=True)
+    },
     "wave_elevation_m": ("wave.elevation", "wave elevation at the origin"),
 }
 
 #: Ports a third-party platform FMU must provide (the builtin interface).
-PLATFORM_PORTS = ("tether_force.x", "tether_force.y", "tether_force.z",
-                  "exit_point.x", "exit_point.y", "exit_point.z",
-                  "exit_point.vx", "exit_point.vy", "exit_point.vz")
+PLATFORM_PORTS = (
+    "tether_force.x",
+    "tether_force.y",
+    "tether_force.z",
+    "exit_point.x",
+    "exit_point.y",
+    "exit_point.z",
+    "exit_point.vx",
+    "exit_point.vy",
+    "exit_point.vz",
+)
 
 
 def estimate_duration(scenario: Scenario) -> float:
@@ -90,13 +102,23 @@ def _settings(scenario: Scenario) -> CouplingSettings:
     c = scenario.coupling
     if c.scheme == "monolithic":
         return CouplingSettings(scheme="gauss_seidel", order=1, sequence=("kite", "platform"))
-    return CouplingSettings(scheme=c.scheme, order=c.extrapolation_order,
-                            sequence=tuple(c.sequence), max_iterations=c.max_iterations,
-                            tolerance=c.tolerance, relaxation=c.relaxation)
+    return CouplingSettings(
+        scheme=c.scheme,
+        order=c.extrapolation_order,
+        sequence=tuple(c.sequence),
+        max_iterations=c.max_iterations,
+        tolerance=c.tolerance,
+        relaxation=c.relaxation,
+    )
 
 
-def build_system(scenario: Scenario, duration_s: float, *, source: str = "<scenario>",
-                 base_dir: Path | None = None) -> dict[str, Any]:
+def build_system(
+    scenario: Scenario,
+    duration_s: float,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+) -> dict[str, Any]:
     """Slaves, connections, parameters and recorder variables of a coupled scenario.
 
     Raises
@@ -107,16 +129,23 @@ def build_system(scenario: Scenario, duration_s: float, *, source: str = "<scena
     from platform_unit.cummins import CumminsModel
 
     inprocess = scenario.coupling.scheme == "monolithic" or scenario.coupling.backend == (
-        "inprocess")
+        "inprocess"
+    )
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
     slaves: dict[str, Any] = {}
     parameters: dict[str, dict[str, Any]] = {}
     if inprocess:
         if spec_k.fmu != "builtin" or spec_p.fmu != "builtin":
-            raise ScenarioError(source, [Problem("coupling.backend",
-                                "inprocess and monolithic need builtin units")])
-        slaves["kite"] = KiteSlave("kite", scenario.kite, scenario.controller,
-                                   scenario.planner, scenario.platform.exit_point_m)
+            raise ScenarioError(
+                source, [Problem("coupling.backend", "inprocess and monolithic need builtin units")]
+            )
+        slaves["kite"] = KiteSlave(
+            "kite",
+            scenario.kite,
+            scenario.controller,
+            scenario.planner,
+            scenario.platform.exit_point_m,
+        )
         model = CumminsModel(scenario.platform, scenario.waves, duration_s=duration_s)
         slaves["platform"] = PlatformSlave("platform", model)
     else:
@@ -124,8 +153,10 @@ def build_system(scenario: Scenario, duration_s: float, *, source: str = "<scena
         from orchestrator.slaves import FMUSlave
 
         paths = ensure_fmus() if "builtin" in (spec_k.fmu, spec_p.fmu) else {}
-        for name, spec, builtin in (("kite", spec_k, "AWEKite"),
-                                    ("platform", spec_p, "SparPlatform")):
+        for name, spec, builtin in (
+            ("kite", spec_k, "AWEKite"),
+            ("platform", spec_p, "SparPlatform"),
+        ):
             path = paths[builtin] if spec.fmu == "builtin" else _resolve(spec.fmu, base_dir)
             try:
                 slaves[name] = FMUSlave(path, name)
@@ -140,8 +171,11 @@ def build_system(scenario: Scenario, duration_s: float, *, source: str = "<scena
     for name, values in parameters.items():
         for key in values:
             if key not in slaves[name].variables:
-                problems.append(Problem(f"units.{name}.parameters.{key}",
-                                        f"unit {name!r} has no variable {key!r}"))
+                problems.append(
+                    Problem(
+                        f"units.{name}.parameters.{key}", f"unit {name!r} has no variable {key!r}"
+                    )
+                )
     if problems:
         raise ScenarioError(source, problems)
     kite_vars = [n for n, _ in KITE_OUTPUTS if n != "kite.time"]
@@ -172,27 +206,48 @@ def _connections(scenario: Scenario, source: str) -> list[Connection]:
         return conns
     missing = [p for p in PLATFORM_PORTS if p not in spec.ports]
     unknown = [p for p in spec.ports if p not in PLATFORM_PORTS]
-    problems = [Problem(f"units.platform.ports.{p}", "missing (a third-party platform needs "
-                        "a port map for every port)") for p in missing]
-    problems += [Problem(f"units.platform.ports.{p}", f"unknown port (known: "
-                         f"{', '.join(PLATFORM_PORTS)})") for p in unknown]
+    problems = [
+        Problem(
+            f"units.platform.ports.{p}",
+            "missing (a third-party platform needs a port map for every port)",
+        )
+        for p in missing
+    ]
+    problems += [
+        Problem(f"units.platform.ports.{p}", f"unknown port (known: {', '.join(PLATFORM_PORTS)})")
+        for p in unknown
+    ]
     if problems:
         raise ScenarioError(source, problems)
     out = []
     for c in conns:
         if c.source == "platform":
             pm = spec.ports[c.output]
-            out.append(dataclasses.replace(c, output=pm.variable, scale=pm.scale or 1.0,
-                                           scale_declared=pm.scale is not None))
+            out.append(
+                dataclasses.replace(
+                    c,
+                    output=pm.variable,
+                    scale=pm.scale or 1.0,
+                    scale_declared=pm.scale is not None,
+                )
+            )
         else:
             pm = spec.ports[c.input]
-            out.append(dataclasses.replace(c, input=pm.variable, scale=pm.scale or 1.0,
-                                           scale_declared=pm.scale is not None))
+            out.append(
+                dataclasses.replace(
+                    c, input=pm.variable, scale=pm.scale or 1.0, scale_declared=pm.scale is not None
+                )
+            )
     return out
 
 
-def simulate_coupled(scenario: Scenario, *, progress: bool = False, source: str = "<scenario>",
-                     base_dir: Path | None = None) -> dict[str, Any]:
+def simulate_coupled(
+    scenario: Scenario,
+    *,
+    progress: bool = False,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+) -> dict[str, Any]:
     """Run a coupled scenario; return records, column names, stats and timing.
 
     Raises
@@ -205,13 +260,27 @@ def simulate_coupled(scenario: Scenario, *, progress: bool = False, source: str 
     h = communication_step(scenario)
     n_steps = round(duration / h)
     every = round(scenario.output.interval_s / h)
-    rec = Recorder({"kite": system["kite_variables"],
-                    "platform": list(system["platform_columns"].values())}, every=every)
-    ex = Execution(system["slaves"], system["connections"], _settings(scenario), h,
-                   parameters=system["parameters"], feedthrough=system["feedthrough"],
-                   observers=[rec])
-    bar = tqdm(total=round(duration), unit="s", desc=scenario.name, disable=not progress,
-               leave=False, dynamic_ncols=True)
+    rec = Recorder(
+        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
+        every=every,
+    )
+    ex = Execution(
+        system["slaves"],
+        system["connections"],
+        _settings(scenario),
+        h,
+        parameters=system["parameters"],
+        feedthrough=system["feedthrough"],
+        observers=[rec],
+    )
+    bar = tqdm(
+        total=round(duration),
+        unit="s",
+        desc=scenario.name,
+        disable=not progress,
+        leave=False,
+        dynamic_ncols=True,
+    )
     per = max(1, round(10.0 / h))
     t_wall = time.perf_counter()
     error = None
@@ -223,13 +292,22 @@ def simulate_coupled(scenario: Scenario, *, progress: bool = False, source: str 
         bar.close()
         ex.terminate()
     wall = time.perf_counter() - t_wall
-    columns = ["t_s"] + [c for c in OUTPUT_COLUMNS if c != "t_s"] + list(
-        system["platform_columns"])
-    result = {"data": rec.data(), "columns": columns, "stats": ex.stats, "wall_time_s": wall,
-              "duration_s": duration, "step_s": h, "n_steps": n_steps}
+    columns = ["t_s"] + [c for c in OUTPUT_COLUMNS if c != "t_s"] + list(system["platform_columns"])
+    result = {
+        "data": rec.data(),
+        "columns": columns,
+        "stats": ex.stats,
+        "wall_time_s": wall,
+        "duration_s": duration,
+        "step_s": h,
+        "n_steps": n_steps,
+    }
     if error is not None:
-        raise RunError(str(error), time_s=error.time_s if error.time_s is not None else
-                       ex.time_at(ex.stats.steps), partial=result) from None
+        raise RunError(
+            str(error),
+            time_s=error.time_s if error.time_s is not None else ex.time_at(ex.stats.steps),
+            partial=result,
+        ) from None
     return result
 
 
@@ -238,8 +316,9 @@ def _kite_array(data: np.ndarray) -> np.ndarray:
     return data[:, : len(OUTPUT_COLUMNS)]
 
 
-def platform_metrics(t: np.ndarray, cols: dict[str, np.ndarray], window: analysis.SteadyWindow,
-                     fy_peak_kn: float) -> dict[str, Any]:
+def platform_metrics(
+    t: np.ndarray, cols: dict[str, np.ndarray], window: analysis.SteadyWindow, fy_peak_kn: float
+) -> dict[str, Any]:
     """Motion statistics over the steady window; sway peak and eta (MODEL.md section 4)."""
     sel = slice(window.i0, window.i1)
     out: dict[str, Any] = {}
@@ -251,8 +330,9 @@ def platform_metrics(t: np.ndarray, cols: dict[str, np.ndarray], window: analysi
         xs = x[sel]
         out[f"{d}_mean_{unit}"] = float(xs.mean())
         out[f"{d}_std_{unit}"] = float(xs.std())
-        out[f"{d}_peak_{unit}"] = float(analysis.cycle_maxima(t, np.abs(x - xs.mean()),
-                                                              window).mean())
+        out[f"{d}_peak_{unit}"] = float(
+            analysis.cycle_maxima(t, np.abs(x - xs.mean()), window).mean()
+        )
         out[f"{d}_max_abs_{unit}"] = float(np.abs(xs).max())
     if "sway_m" in cols:
         out["eta_m_per_kN"] = out["sway_peak_m"] / fy_peak_kn if fy_peak_kn > 0 else math.nan
@@ -262,8 +342,14 @@ def platform_metrics(t: np.ndarray, cols: dict[str, np.ndarray], window: analysi
 
 
 @register_runner("coupled")
-def run_coupled(scenario: Scenario, out_dir: Path, *, progress: bool = True,
-                source: str = "<scenario>", base_dir: Path | None = None) -> dict[str, Any]:
+def run_coupled(
+    scenario: Scenario,
+    out_dir: Path,
+    *,
+    progress: bool = True,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+) -> dict[str, Any]:
     """Run a coupled scenario; write the time series and plots; return the summary."""
     try:
         res = simulate_coupled(scenario, progress=progress, source=source, base_dir=base_dir)
@@ -281,25 +367,34 @@ def run_coupled(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     try:
         metrics = kite_metrics(kite, scenario)
     except ValueError as exc:
-        raise RunError(f"cannot evaluate the metrics: {exc}", time_s=float(t[-1]),
-                       partial={"sim_time_s": float(t[-1])}) from None
-    window = analysis.steady_window(t, cols["phi_rad"], scenario.simulation.transient_s,
-                                    scenario.simulation.figure_eights)
+        raise RunError(
+            f"cannot evaluate the metrics: {exc}",
+            time_s=float(t[-1]),
+            partial={"sim_time_s": float(t[-1])},
+        ) from None
+    window = analysis.steady_window(
+        t, cols["phi_rad"], scenario.simulation.transient_s, scenario.simulation.figure_eights
+    )
     metrics.update(platform_metrics(t, cols, window, metrics["tether_force_y_peak_kN"]))
     stats = res["stats"]
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)
-    summary.update({
-        "sim_time_s": float(t[-1]),
-        "wall_time_s": res["wall_time_s"],
-        "realtime_factor": float(t[-1]) / res["wall_time_s"],
-        "tether_length_m": scenario.kite.tether_length_m,
-        "planner": scenario.planner.name,
-        "coupling": {**dataclasses.asdict(scenario.coupling),
-                     "communication_step_s": res["step_s"], "steps": stats.steps,
-                     "iterations": stats.iterations,
-                     "steps_without_convergence": stats.max_iterations_hit},
-    })
+    summary.update(
+        {
+            "sim_time_s": float(t[-1]),
+            "wall_time_s": res["wall_time_s"],
+            "realtime_factor": float(t[-1]) / res["wall_time_s"],
+            "tether_length_m": scenario.kite.tether_length_m,
+            "planner": scenario.planner.name,
+            "coupling": {
+                **dataclasses.asdict(scenario.coupling),
+                "communication_step_s": res["step_s"],
+                "steps": stats.steps,
+                "iterations": stats.iterations,
+                "steps_without_convergence": stats.max_iterations_hit,
+            },
+        }
+    )
     if scenario.output.plots:
         write_kite_plots(out_dir, kite, scenario, metrics)
         write_platform_plots(out_dir, t, cols, scenario, metrics)
@@ -313,23 +408,36 @@ def _write(out_dir: Path, res: dict[str, Any]) -> None:
     write_timeseries(out_dir, res["data"], res["columns"], docs)
 
 
-def write_platform_plots(out_dir: Path, t: np.ndarray, cols: dict[str, np.ndarray],
-                         scenario: Scenario, metrics: dict[str, Any]) -> None:
+def write_platform_plots(
+    out_dir: Path,
+    t: np.ndarray,
+    cols: dict[str, np.ndarray],
+    scenario: Scenario,
+    metrics: dict[str, Any],
+) -> None:
     """Platform motions over time and their spectra."""
     motions = {k: cols[k] for k in ("surge_m", "sway_m", "heave_m") if k in cols}
     if not motions:
         return
     period = 1.0 / metrics["f_traj_hz"]
     t1 = metrics["window_end_s"]
-    plots.plot_time_series(out_dir / "platform_motions.png", t, motions, "displacement [m]",
-                           title=f"Platform motions, {scenario.name}",
-                           zoom_s=(t1 - 5 * period, t1))
+    plots.plot_time_series(
+        out_dir / "platform_motions.png",
+        t,
+        motions,
+        "displacement [m]",
+        title=f"Platform motions, {scenario.name}",
+        zoom_s=(t1 - 5 * period, t1),
+    )
     sel = (t >= metrics["window_start_s"]) & (t <= t1)
-    plots.plot_spectra(out_dir / "platform_spectra.png", t[sel],
-                       {k: v[sel] for k, v in motions.items()}, "PSD [m^2/Hz]",
-                       title=f"Platform motion spectra, {scenario.name}",
-                       markers={"f_traj": metrics["f_traj_hz"], "sway/surge res.": 0.0185})
+    plots.plot_spectra(
+        out_dir / "platform_spectra.png",
+        t[sel],
+        {k: v[sel] for k, v in motions.items()},
+        "PSD [m^2/Hz]",
+        title=f"Platform motion spectra, {scenario.name}",
+        markers={"f_traj": metrics["f_traj_hz"], "sway/surge res.": 0.0185},
+    )
 
 
-__all__ = ["build_system", "estimate_duration", "kite_port", "run_coupled",
-           "simulate_coupled"]
+__all__ = ["build_system", "estimate_duration", "kite_port", "run_coupled", "simulate_coupled"]

@@ -189,8 +189,9 @@ class Execution:
         return self.step_ns / 1e9
 
     # ------------------------------------------------------------------ exchange
-    def _exchange_matrix(self, target: str, source: str, first: int, n: int,
-                         point: bool = False) -> np.ndarray:
+    def _exchange_matrix(
+        self, target: str, source: str, first: int, n: int, point: bool = False
+    ) -> np.ndarray:
         """Matrix M with inputs(target) += M @ history[source].ravel() (cached).
 
         ``first`` is the position of the source's newest sample relative to the step

@@ -15,15 +15,31 @@ from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerPa
 from kite_unit.unit import OUTPUT_COLUMNS, KiteUnit
 from orchestrator.slaves import PythonSlave, SlaveError, VariableInfo
 
-EXIT_POINT_PORTS = ("exit_point.x", "exit_point.y", "exit_point.z",
-                    "exit_point.vx", "exit_point.vy", "exit_point.vz")
+EXIT_POINT_PORTS = (
+    "exit_point.x",
+    "exit_point.y",
+    "exit_point.z",
+    "exit_point.vx",
+    "exit_point.vy",
+    "exit_point.vz",
+)
 TETHER_FORCE_PORTS = ("tether_force.x", "tether_force.y", "tether_force.z")
 
-_SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_rad", "rad"), ("_N", "N"),
-                 ("_m", "m"), ("_s", "s"))
-_SPECIAL = {"t_s": "kite.time", "tether_force_N": "tether_force.magnitude",
-            "tether_force_x_N": "tether_force.x", "tether_force_y_N": "tether_force.y",
-            "tether_force_z_N": "tether_force.z"}
+_SUFFIX_UNITS = (
+    ("_rad_s", "rad/s"),
+    ("_m_s", "m/s"),
+    ("_rad", "rad"),
+    ("_N", "N"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+_SPECIAL = {
+    "t_s": "kite.time",
+    "tether_force_N": "tether_force.magnitude",
+    "tether_force_x_N": "tether_force.x",
+    "tether_force_y_N": "tether_force.y",
+    "tether_force_z_N": "tether_force.z",
+}
 
 
 def kite_port(column: str) -> tuple[str, str | None]:
@@ -63,8 +79,14 @@ class KiteSlave(PythonSlave):
 
     _variables, _index = _table(zip(EXIT_POINT_PORTS, _EXIT_UNITS, strict=True), KITE_OUTPUTS)
 
-    def __init__(self, name: str, kite: KiteParameters, controller: ControllerParameters,
-                 planner: PlannerParameters, exit_point_m=(0.0, 0.0, 7.8475)):
+    def __init__(
+        self,
+        name: str,
+        kite: KiteParameters,
+        controller: ControllerParameters,
+        planner: PlannerParameters,
+        exit_point_m=(0.0, 0.0, 7.8475),
+    ):
         super().__init__(name)
         self.unit = KiteUnit(kite, controller, planner)
         self.values[0:3] = exit_point_m
@@ -160,5 +182,11 @@ def default_connections(kite: str = "kite", platform: str = "platform"):
     return conns
 
 
-__all__ = ["KITE_OUTPUTS", "PLATFORM_OUTPUTS", "KiteSlave", "PlatformSlave",
-           "default_connections", "kite_port"]
+__all__ = [
+    "KITE_OUTPUTS",
+    "PLATFORM_OUTPUTS",
+    "KiteSlave",
+    "PlatformSlave",
+    "default_connections",
+    "kite_port",
+]

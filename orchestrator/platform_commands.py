@@ -32,8 +32,7 @@ def _model(db_path: str | None, *, order: int = 4, method: str = "fit") -> Any:
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
     db = _load_db(db_path)
-    params = PlatformParameters(database=db_path, radiation_order=order,
-                                radiation_method=method)
+    params = PlatformParameters(database=db_path, radiation_order=order, radiation_method=method)
     return CumminsModel(params, WaveParameters(enabled=False), duration_s=100.0, db=db)
 
 
@@ -59,9 +58,16 @@ def cmd_build_db(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     db.save(out)
     print(f"wrote {out}")
-    for key in ("ballast_kg", "shell_kg", "line_length_m", "vertical_line_load_n",
-                "mooring_mass_surge_kg", "mooring_damping_surge_n_s_m", "hull_panels",
-                "lid_panels"):
+    for key in (
+        "ballast_kg",
+        "shell_kg",
+        "line_length_m",
+        "vertical_line_load_n",
+        "mooring_mass_surge_kg",
+        "mooring_damping_surge_n_s_m",
+        "hull_panels",
+        "lid_panels",
+    ):
         print(f"  {key:<28} {report[key]:.6g}")
     return 0
 
@@ -76,15 +82,18 @@ def fit_report_markdown(report: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for r in report["entries"]:
-        poles = ", ".join(
-            f"{p.real:.3g}{p.imag:+.3g}j" for p in r["poles"] if p.imag >= 0
+        poles = ", ".join(f"{p.real:.3g}{p.imag:+.3g}j" for p in r["poles"] if p.imag >= 0)
+        lines.append(
+            f"| {r['entry']} | {r['dofs']} | {r['r2_added_mass']:.4f} | "
+            f"{r['r2_damping']:.4f} | {'yes' if r['stable'] else 'NO'} | {poles} |"
         )
-        lines.append(f"| {r['entry']} | {r['dofs']} | {r['r2_added_mass']:.4f} | "
-                     f"{r['r2_damping']:.4f} | {'yes' if r['stable'] else 'NO'} | {poles} |")
     p = report["passivity"]
-    lines += ["", f"Passivity (min eigenvalue of Re K(i omega) over 1e-3..1e3 rad/s, relative "
-              f"to max B): {p['min_eigenvalue_rel']:.3g} at {p['at_omega_rad_s']:.3g} rad/s "
-              f"-> {'passive' if p['passive'] else 'NOT passive'}"]
+    lines += [
+        "",
+        f"Passivity (min eigenvalue of Re K(i omega) over 1e-3..1e3 rad/s, relative "
+        f"to max B): {p['min_eigenvalue_rel']:.3g} at {p['at_omega_rad_s']:.3g} rad/s "
+        f"-> {'passive' if p['passive'] else 'NOT passive'}",
+    ]
     return "\n".join(lines)
 
 
@@ -101,8 +110,9 @@ def cmd_fit_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bode_plot(path: Path, f: np.ndarray, bem: np.ndarray, ss: np.ndarray, title: str,
-               unit: str) -> None:
+def _bode_plot(
+    path: Path, f: np.ndarray, bem: np.ndarray, ss: np.ndarray, title: str, unit: str
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -136,19 +146,29 @@ def cmd_frf(args: argparse.Namespace) -> int:
     rep["database"] = str(model.db.source)
     write_json(out / "frf.json", rep)
     f = bode["frequency_hz"]
-    titles = (("x_P/F_x", "bode_surge.png"), ("y_P/F_y", "bode_sway.png"),
-              ("z_P/F_z", "bode_heave.png"))
+    titles = (
+        ("x_P/F_x", "bode_surge.png"),
+        ("y_P/F_y", "bode_sway.png"),
+        ("z_P/F_z", "bode_heave.png"),
+    )
     for c, (title, name) in enumerate(titles):
-        _bode_plot(out / name, f, bode["bem"][:, c], bode["state_space"][:, c],
-                   f"{title}, tether force at the exit point", "m/N")
+        _bode_plot(
+            out / name,
+            f,
+            bode["bem"][:, c],
+            bode["state_space"][:, c],
+            f"{title}, tether force at the exit point",
+            "m/N",
+        )
     cols, names = [f], ["frequency_Hz"]
     for kind, unit, fn in (("mag", "m_per_N", np.abs), ("phase", "rad", np.angle)):
         for src in ("bem", "state_space"):
             for c, pair in enumerate(("xP_Fx", "yP_Fy", "zP_Fz")):
                 cols.append(fn(bode[src][:, c]))
                 names.append(f"{kind}_{src}_{pair}_{unit}")
-    np.savetxt(out / "bode.csv", np.column_stack(cols), delimiter=",",
-               header=",".join(names), comments="")
+    np.savetxt(
+        out / "bode.csv", np.column_stack(cols), delimiter=",", header=",".join(names), comments=""
+    )
     for name in ("surge", "sway", "heave", "roll", "pitch"):
         print(f"  {name + '_hz':<10} {rep[name + '_hz']:.5g}")
     for k, v in rep["max_relative_difference"].items():
@@ -162,12 +182,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     psub = p.add_subparsers(dest="platform_command", metavar="PLATFORM_COMMAND")
     psub.required = True
 
-    b = psub.add_parser("build-db", help="compute the hydrodynamic database (needs the "
-                        "'design' extra: capytaine, moorpy)")
+    b = psub.add_parser(
+        "build-db",
+        help="compute the hydrodynamic database (needs the 'design' extra: capytaine, moorpy)",
+    )
     b.add_argument("--out", required=True, help="output NetCDF-3 file")
     b.add_argument("--force", action="store_true", help="overwrite an existing file")
-    b.add_argument("--coarse", action="store_true", help="quick coarse mesh and few "
-                   "frequencies (for tests)")
+    b.add_argument(
+        "--coarse", action="store_true", help="quick coarse mesh and few frequencies (for tests)"
+    )
     b.add_argument("--panel-size", type=float, default=None, help="panel size [m]")
     b.add_argument("--n-omega", type=int, default=None, help="number of BEM frequencies")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -50,8 +50,10 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     n_total = round(sim.duration_s / dt)
     every = round(scenario.output.interval_s / dt)
     if every < 1 or abs(scenario.output.interval_s / dt - every) > 1e-9 * every:
-        raise UserError(f"output.interval_s = {scenario.output.interval_s} s must be an integer "
-                        f"multiple of platform.internal_step_s = {dt} s")
+        raise UserError(
+            f"output.interval_s = {scenario.output.interval_s} s must be an integer "
+            f"multiple of platform.internal_step_s = {dt} s"
+        )
     try:
         model = CumminsModel(pp, scenario.waves, duration_s=sim.duration_s)
     except DatabaseError as exc:
@@ -61,9 +63,20 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     fa = np.asarray(load.amplitude_n, dtype=float)
     omega_l = 2 * math.pi * load.frequency_hz
     n_rec = n_total // every + 1
-    cols = ["time_s", *DOF_COLUMNS, "exit_x_m", "exit_y_m", "exit_z_m", "exit_vx_m_s",
-            "exit_vy_m_s", "exit_vz_m_s", "wave_elevation_m", "tether_fx_N", "tether_fy_N",
-            "tether_fz_N"]
+    cols = [
+        "time_s",
+        *DOF_COLUMNS,
+        "exit_x_m",
+        "exit_y_m",
+        "exit_z_m",
+        "exit_vx_m_s",
+        "exit_vy_m_s",
+        "exit_vz_m_s",
+        "wave_elevation_m",
+        "tether_fx_N",
+        "tether_fy_N",
+        "tether_fz_N",
+    ]
     data = np.zeros((n_rec, len(cols)))
 
     def record(row: int, o: Any) -> None:
@@ -101,8 +114,9 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         bar.close()
     data = data[:row]
     header = ",".join(cols)
-    np.savetxt(out_dir / "timeseries.csv", data, delimiter=",", header=header, comments="",
-               fmt="%.9g")
+    np.savetxt(
+        out_dir / "timeseries.csv", data, delimiter=",", header=header, comments="", fmt="%.9g"
+    )
 
     t = data[:, 0]
     steady = t >= sim.transient_s
@@ -111,8 +125,13 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     stats = {}
     for j, name in enumerate(DOF_COLUMNS):
         x = data[steady, 1 + j]
-        stats[name] = {"mean": float(x.mean()), "std": float(x.std()), "min": float(x.min()),
-                       "max": float(x.max()), "significant_amplitude": float(2 * x.std())}
+        stats[name] = {
+            "mean": float(x.mean()),
+            "std": float(x.std()),
+            "min": float(x.min()),
+            "max": float(x.max()),
+            "significant_amplitude": float(2 * x.std()),
+        }
     eta = data[:, 13]
     hs_measured = float(4 * eta.std())
     rec_dt = scenario.output.interval_s
@@ -135,16 +154,26 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         w_target = model.waves.omega
         s_target = model.waves.spectrum
         if scenario.waves.enabled:
-            s_target = jonswap(w_target, scenario.waves.significant_height_m,
-                               scenario.waves.peak_period_s, scenario.waves.gamma,
-                               band=(w_target[0] * 0.5, w_target[-1] + 0.5 * (w_target[1]
-                                                                             - w_target[0])))
+            s_target = jonswap(
+                w_target,
+                scenario.waves.significant_height_m,
+                scenario.waves.peak_period_s,
+                scenario.waves.gamma,
+                band=(w_target[0] * 0.5, w_target[-1] + 0.5 * (w_target[1] - w_target[0])),
+            )
         _plots(out_dir, data, steady, rec_dt, w_target, s_target, scenario.name)
     return summary
 
 
-def _plots(out: Path, data: np.ndarray, steady: np.ndarray, dt: float, w_target: np.ndarray,
-           s_target: np.ndarray, name: str) -> None:
+def _plots(
+    out: Path,
+    data: np.ndarray,
+    steady: np.ndarray,
+    dt: float,
+    w_target: np.ndarray,
+    s_target: np.ndarray,
+    name: str,
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

@@ -32,8 +32,11 @@ def get_runner(kind: str) -> Runner:
     import importlib
 
     # each kind's runner module is imported on demand (registers the runner)
-    module = {"onshore": "orchestrator.onshore", "platform": "orchestrator.platform_run",
-              "coupled": "orchestrator.coupled"}
+    module = {
+        "onshore": "orchestrator.onshore",
+        "platform": "orchestrator.platform_run",
+        "coupled": "orchestrator.coupled",
+    }
     if kind in module and kind not in RUNNERS:
         importlib.import_module(module[kind])
 
@@ -43,8 +46,14 @@ def get_runner(kind: str) -> Runner:
         raise KeyError(f"no runner for scenario kind {kind!r}") from None
 
 
-def run_scenario(scenario: Scenario, out_dir: Path, *, progress: bool = True,
-                 source: str = "<scenario>", base_dir: Path | None = None) -> dict[str, Any]:
+def run_scenario(
+    scenario: Scenario,
+    out_dir: Path,
+    *,
+    progress: bool = True,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+) -> dict[str, Any]:
     """Run ``scenario`` and return its summary (the runner writes its files to out_dir).
 
     ``source`` (the scenario file) and ``base_dir`` (where relative FMU paths start) are

@@ -66,7 +66,9 @@ class PortMap:
 
     variable: str = param("", "-", "the FMU variable that carries this port")
     scale: float | None = param(
-        None, "-", "value in the receiving unit's unit = scale x value in the sending unit's "
+        None,
+        "-",
+        "value in the receiving unit's unit = scale x value in the sending unit's "
         "unit (e.g. 0.001 for an FMU output in mm feeding the kite's m); required when the "
         "units differ, checked against the declared units",
     )
@@ -77,13 +79,18 @@ class UnitSpec:
     """Which implementation of a unit a coupled scenario uses."""
 
     fmu: str = param(
-        "builtin", "-", "'builtin' (this project's FMU, built on demand) or a path to an "
-        "FMI 2.0 co-simulation FMU (relative to the scenario file)"
+        "builtin",
+        "-",
+        "'builtin' (this project's FMU, built on demand) or a path to an "
+        "FMI 2.0 co-simulation FMU (relative to the scenario file)",
     )
     ports: dict[str, PortMap] = field(
         default_factory=dict,
-        metadata={"unit": "-", "doc": "port map for a non-builtin FMU: builtin port name "
-                  "(e.g. tether_force.x) -> {variable, scale}"},
+        metadata={
+            "unit": "-",
+            "doc": "port map for a non-builtin FMU: builtin port name "
+            "(e.g. tether_force.x) -> {variable, scale}",
+        },
     )
     parameters: dict[str, bool | int | float | str] = field(
         default_factory=dict,
@@ -104,23 +111,36 @@ class CouplingConfig:
     """Master algorithm of a coupled scenario (orchestrator.coupling)."""
 
     scheme: Literal["jacobi", "gauss_seidel", "iterative", "monolithic"] = param(
-        "gauss_seidel", "-", "coupling scheme; monolithic = both units in process, exchanged "
-        "at every internal step (the reference)"
+        "gauss_seidel",
+        "-",
+        "coupling scheme; monolithic = both units in process, exchanged "
+        "at every internal step (the reference)",
     )
     step_s: float = param(0.05, "s", "communication step H", min=0, exclusive_min=True)
     extrapolation_order: int = param(
-        0, "-", "order of the input approximation (0 = zero-order hold, 1 linear, 2 "
-        "quadratic); the step mean of the polynomial is fed", min=0, max=2,
+        0,
+        "-",
+        "order of the input approximation (0 = zero-order hold, 1 linear, 2 "
+        "quadratic); the step mean of the polynomial is fed",
+        min=0,
+        max=2,
     )
     sequence: tuple[str, ...] = param(
-        ("platform", "kite"), "-", "gauss_seidel order of the units (platform first: the "
-        "admittance before the impedance)"
+        ("platform", "kite"),
+        "-",
+        "gauss_seidel order of the units (platform first: the admittance before the impedance)",
     )
     max_iterations: int = param(10, "-", "iterative: iterations per step", min=1)
-    tolerance: float = param(1e-6, "-", "iterative: relative change of the exchanged values "
-                             "that ends the iteration", min=0, exclusive_min=True)
-    relaxation: float = param(1.0, "-", "iterative: under-relaxation factor", min=0,
-                              exclusive_min=True, max=1.0)
+    tolerance: float = param(
+        1e-6,
+        "-",
+        "iterative: relative change of the exchanged values that ends the iteration",
+        min=0,
+        exclusive_min=True,
+    )
+    relaxation: float = param(
+        1.0, "-", "iterative: under-relaxation factor", min=0, exclusive_min=True, max=1.0
+    )
     backend: Literal["fmu", "inprocess"] = param(
         "fmu", "-", "fmu: step the FMUs through fmpy; inprocess: the same units without FMI"
     )
@@ -132,9 +152,11 @@ class Scenario:
 
     name: str = param("scenario", "-", "scenario name (used in reports)")
     kind: Literal["onshore", "platform", "coupled"] = param(
-        "onshore", "-", "onshore = the kite unit with the exit point fixed at exit_point_m; "
+        "onshore",
+        "-",
+        "onshore = the kite unit with the exit point fixed at exit_point_m; "
         "platform = the platform unit alone in waves under a prescribed tether force; "
-        "coupled = kite and platform co-simulated"
+        "coupled = kite and platform co-simulated",
     )
     description: str = param("", "-", "free text")
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
@@ -174,16 +196,23 @@ class Scenario:
         for key, dt in steps.items():
             ratio = h / dt
             if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                what = "the kite's internal step" if c.scheme == "monolithic" else (
-                    f"coupling.step_s = {c.step_s} s")
+                what = (
+                    "the kite's internal step"
+                    if c.scheme == "monolithic"
+                    else (f"coupling.step_s = {c.step_s} s")
+                )
                 raise ValueError(f"{what} must be an integer multiple of {key} = {dt} s")
         ratio = self.output.interval_s / h
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-            raise ValueError(f"output.interval_s = {self.output.interval_s} s must be an "
-                             f"integer multiple of the communication step {h} s")
+            raise ValueError(
+                f"output.interval_s = {self.output.interval_s} s must be an "
+                f"integer multiple of the communication step {h} s"
+            )
         if sorted(c.sequence) != ["kite", "platform"]:
-            raise ValueError(f"coupling.sequence must name 'kite' and 'platform' once each, "
-                             f"got {list(c.sequence)}")
+            raise ValueError(
+                f"coupling.sequence must name 'kite' and 'platform' once each, "
+                f"got {list(c.sequence)}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """The fully resolved scenario as plain data (every default filled in)."""

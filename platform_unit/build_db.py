@@ -58,9 +58,12 @@ class BuildSettings:
     g_m_s2: float = param(9.81, "m/s^2", "gravitational acceleration")
     panel_size_m: float = param(0.4, "m", "target panel size of the hull mesh")
     lid_depth_m: float | None = param(
-        None, "m", "depth of the irregular-frequency lid below the water line; null = "
+        None,
+        "m",
+        "depth of the irregular-frequency lid below the water line; null = "
         "Capytaine's lowest_lid_position(omega_max) (a lid too close to the surface leaves "
-        "a spurious spike near 4.6 rad/s)")
+        "a spurious spike near 4.6 rad/s)",
+    )
     omega_min_rad_s: float = param(0.02, "rad/s", "lowest finite BEM frequency")
     omega_max_rad_s: float = param(5.0, "rad/s", "highest finite BEM frequency")
     n_omega: int = param(80, "-", "number of finite BEM frequencies (linear spacing)")
@@ -72,10 +75,15 @@ class BuildSettings:
     target_surge_stiffness_n_m: float = param(27e3, "N/m", "surge/sway stiffness target")
     target_peak_hz: float = param(0.0185, "Hz", "surge/sway Bode magnitude-peak target")
     target_damping_ratio: float = param(0.28, "-", "surge/sway equivalent damping ratio")
-    other_damping_ratio: float = param(0.01, "-", "B_m of heave, roll, pitch as a fraction "
-                                       "of critical")
-    yaw_damping_ratio: float = param(0.05, "-", "B_m of yaw as a fraction of critical (no "
-                                     "hydrodynamic yaw damping on an axisymmetric hull)")
+    other_damping_ratio: float = param(
+        0.01, "-", "B_m of heave, roll, pitch as a fraction of critical"
+    )
+    yaw_damping_ratio: float = param(
+        0.05,
+        "-",
+        "B_m of yaw as a fraction of critical (no "
+        "hydrodynamic yaw damping on an axisymmetric hull)",
+    )
     exit_point_m: tuple[float, float, float] = param((0.0, 0.0, 7.8475), "m", "P_OK")
     n_jobs: int = param(1, "-", "Capytaine worker processes")
 
@@ -85,8 +93,10 @@ class BuildSettings:
         return (self.height_m - self.draft_m) - self.cog_below_deck_m
 
     def to_dict(self) -> dict[str, Any]:
-        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
-                for f in dataclasses.fields(self)}
+        return {
+            f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+            for f in dataclasses.fields(self)
+        }
 
 
 COARSE = dict(panel_size_m=1.0, n_omega=12, omega_min_rad_s=0.1, omega_max_rad_s=3.0)
@@ -104,9 +114,9 @@ def mass_properties(s: BuildSettings) -> dict[str, Any]:
         heights above the keel of the c.o.g., ballast and shell centroids [m].
     """
     r, h = s.radius_m, s.height_m
-    z_g = h - s.cog_below_deck_m           # above the keel
-    z_b = s.ballast_height_m / 2.0         # ballast centroid
-    z_s = h / 2.0                          # wall centroid; equal bottom/deck plates keep it
+    z_g = h - s.cog_below_deck_m  # above the keel
+    z_b = s.ballast_height_m / 2.0  # ballast centroid
+    z_s = h / 2.0  # wall centroid; equal bottom/deck plates keep it
     if not z_b < z_g < z_s:
         raise ValueError("c.o.g. must lie between the ballast and the shell centroids")
     m_b = s.mass_kg * (z_s - z_g) / (z_s - z_b)
@@ -116,15 +126,25 @@ def mass_properties(s: BuildSettings) -> dict[str, Any]:
     m_plate = (m_s - m_wall) / 2.0
     # moments of inertia about the c.o.g. (x = y by symmetry)
     hb = s.ballast_height_m
-    ixx = (m_b * (3 * r**2 + hb**2) / 12 + m_b * (z_b - z_g) ** 2
-           + m_wall * (r**2 / 2 + h**2 / 12) + m_wall * (z_s - z_g) ** 2
-           + m_plate * (r**2 / 4 + z_g**2) + m_plate * (r**2 / 4 + (h - z_g) ** 2))
+    ixx = (
+        m_b * (3 * r**2 + hb**2) / 12
+        + m_b * (z_b - z_g) ** 2
+        + m_wall * (r**2 / 2 + h**2 / 12)
+        + m_wall * (z_s - z_g) ** 2
+        + m_plate * (r**2 / 4 + z_g**2)
+        + m_plate * (r**2 / 4 + (h - z_g) ** 2)
+    )
     izz = m_b * r**2 / 2 + m_wall * r**2 + 2 * m_plate * r**2 / 2
     mass = np.diag([s.mass_kg, s.mass_kg, s.mass_kg, ixx, ixx, izz])
     return {
-        "mass_matrix": mass, "ballast_kg": m_b, "shell_kg": m_s, "wall_kg": m_wall,
-        "plate_kg": m_plate, "ballast_density_kg_m3": m_b / (math.pi * r**2 * hb),
-        "cog_above_keel_m": z_g, "ballast_centroid_above_keel_m": z_b,
+        "mass_matrix": mass,
+        "ballast_kg": m_b,
+        "shell_kg": m_s,
+        "wall_kg": m_wall,
+        "plate_kg": m_plate,
+        "ballast_density_kg_m3": m_b / (math.pi * r**2 * hb),
+        "cog_above_keel_m": z_g,
+        "ballast_centroid_above_keel_m": z_b,
         "shell_centroid_above_keel_m": z_s,
     }
 
@@ -143,23 +163,34 @@ def make_body(s: BuildSettings) -> Any:
     n_z = round(h / dz)
     n_r = math.ceil(r / dx)
     full = cpt.mesh_vertical_cylinder(
-        length=h, radius=r, center=(0.0, 0.0, freeboard - h / 2), resolution=(n_r, n_theta, n_z),
-        reflection_symmetry=True, name="spar",
+        length=h,
+        radius=r,
+        center=(0.0, 0.0, freeboard - h / 2),
+        resolution=(n_r, n_theta, n_z),
+        reflection_symmetry=True,
+        name="spar",
     )
     quarter = full.half.clipped(origin=(0.0, 0.0, 0.0), normal=(0.0, -1.0, 0.0))
     mesh = cpt.ReflectionSymmetricMesh(
         cpt.ReflectionSymmetricMesh(quarter, plane="xOz"), plane="yOz", name="spar"
     ).immersed_part()
-    z_lid = (mesh.lowest_lid_position(s.omega_max_rad_s, g=s.g_m_s2) if s.lid_depth_m is None
-             else -s.lid_depth_m)
+    z_lid = (
+        mesh.lowest_lid_position(s.omega_max_rad_s, g=s.g_m_s2)
+        if s.lid_depth_m is None
+        else -s.lid_depth_m
+    )
     lid = mesh.generate_lid(z=z_lid)
     log.info("lid at z = %.3f m", z_lid)
     if lid.nb_faces == 0:
         raise RuntimeError("generate_lid returned an empty lid")
     cog = (0.0, 0.0, s.cog_z_fs)
     body = cpt.FloatingBody(
-        mesh=mesh, lid_mesh=lid, dofs=cpt.rigid_body_dofs(rotation_center=cog),
-        center_of_mass=cog, mass=s.mass_kg, name="spar",
+        mesh=mesh,
+        lid_mesh=lid,
+        dofs=cpt.rigid_body_dofs(rotation_center=cog),
+        center_of_mass=cog,
+        mass=s.mass_kg,
+        name="spar",
     )
     log.info("mesh: %d hull panels, %d lid panels", mesh.nb_faces, lid.nb_faces)
     return body
@@ -175,14 +206,16 @@ def run_bem(s: BuildSettings, body: Any, *, progress: bool = False) -> dict[str,
 
     omega = np.linspace(s.omega_min_rad_s, s.omega_max_rad_s, s.n_omega)
     dofs = list(body.dofs)
-    ds = xr.Dataset(coords={
-        "omega": np.concatenate([[0.0], omega, [np.inf]]),
-        "wave_direction": [0.0],
-        "radiating_dof": dofs,
-        "water_depth": [np.inf],
-        "rho": [s.rho_kg_m3],
-        "g": [s.g_m_s2],
-    })
+    ds = xr.Dataset(
+        coords={
+            "omega": np.concatenate([[0.0], omega, [np.inf]]),
+            "wave_direction": [0.0],
+            "radiating_dof": dofs,
+            "water_depth": [np.inf],
+            "rho": [s.rho_kg_m3],
+            "g": [s.g_m_s2],
+        }
+    )
     t0 = time.perf_counter()
     cap_log = logging.getLogger("capytaine")
     level = cap_log.level
@@ -194,14 +227,17 @@ def run_bem(s: BuildSettings, body: Any, *, progress: bool = False) -> dict[str,
     log.info("BEM: %d frequencies in %.1f s", omega.size + 2, time.perf_counter() - t0)
     am = out["added_mass"].transpose("omega", "influenced_dof", "radiating_dof").values
     bd = out["radiation_damping"].transpose("omega", "influenced_dof", "radiating_dof").values
-    ex = out["excitation_force"].sel(wave_direction=0.0).transpose(
-        "omega", "influenced_dof").values
+    ex = out["excitation_force"].sel(wave_direction=0.0).transpose("omega", "influenced_dof").values
     kh = body.compute_hydrostatic_stiffness(rho=s.rho_kg_m3, g=s.g_m_s2)
     kh = np.asarray(kh.transpose("influenced_dof", "radiating_dof").values, dtype=float)
     return {
-        "omega": omega, "added_mass": am[1:-1], "radiation_damping": bd[1:-1],
-        "added_mass_zero": am[0], "added_mass_inf": am[-1],
-        "excitation": ex[1:-1][None, :, :], "hydrostatic_stiffness": kh,
+        "omega": omega,
+        "added_mass": am[1:-1],
+        "radiation_damping": bd[1:-1],
+        "added_mass_zero": am[0],
+        "added_mass_inf": am[-1],
+        "excitation": ex[1:-1][None, :, :],
+        "hydrostatic_stiffness": kh,
         "disp_volume_m3": float(body.disp_volume),
     }
 
@@ -216,11 +252,11 @@ def _mooring_system(s: BuildSettings, length_m: float) -> tuple[Any, Any]:
     z_f = -s.fairlead_depth_m
     for ang in np.radians([45.0, 135.0, 225.0, 315.0]):
         c, sn = math.cos(ang), math.sin(ang)
-        anchor = ms.addPoint(1, [s.anchor_radius_m * c, s.anchor_radius_m * sn,
-                                 -s.water_depth_m])
+        anchor = ms.addPoint(1, [s.anchor_radius_m * c, s.anchor_radius_m * sn, -s.water_depth_m])
         fair = ms.addPoint(1, [s.fairlead_radius_m * c, s.fairlead_radius_m * sn, z_f - cog])
-        body.attachPoint(fair.number, [s.fairlead_radius_m * c, s.fairlead_radius_m * sn,
-                                       z_f - cog])
+        body.attachPoint(
+            fair.number, [s.fairlead_radius_m * c, s.fairlead_radius_m * sn, z_f - cog]
+        )
         ms.addLine(length_m, "chain", pointA=anchor.number, pointB=fair.number)
     ms.initialize()
     ms.solveEquilibrium()
@@ -231,8 +267,7 @@ def mooring_stiffness(s: BuildSettings) -> dict[str, Any]:
     """Solve the line length for the target surge stiffness; return K_m and the design."""
     from scipy.optimize import brentq
 
-    span = math.hypot(s.anchor_radius_m - s.fairlead_radius_m,
-                      s.water_depth_m - s.fairlead_depth_m)
+    span = math.hypot(s.anchor_radius_m - s.fairlead_radius_m, s.water_depth_m - s.fairlead_depth_m)
 
     def k11(length: float) -> float:
         ms, _ = _mooring_system(s, length)
@@ -247,7 +282,8 @@ def mooring_stiffness(s: BuildSettings) -> dict[str, Any]:
     km = 0.5 * (km + km.T)
     f = body.getForces(lines_only=True)
     return {
-        "mooring_stiffness": km, "line_length_m": float(length),
+        "mooring_stiffness": km,
+        "line_length_m": float(length),
         "vertical_line_load_n": float(-f[2]),
         "line_mass_kg_m": float(ms.lineTypes["chain"]["m"]),
         "line_ea_n": float(ms.lineTypes["chain"]["EA"]),
@@ -298,8 +334,12 @@ def tune_mooring_dynamics(db: HydroDatabase, s: BuildSettings) -> HydroDatabase:
 
     wn = undamped_natural_frequencies(out)
     damp = out.mooring_damping.copy()
-    for i, ratio in ((2, s.other_damping_ratio), (3, s.other_damping_ratio),
-                     (4, s.other_damping_ratio), (5, s.yaw_damping_ratio)):
+    for i, ratio in (
+        (2, s.other_damping_ratio),
+        (3, s.other_damping_ratio),
+        (4, s.other_damping_ratio),
+        (5, s.yaw_damping_ratio),
+    ):
         if np.isfinite(wn[i]):
             a, _b = interpolated_coefficients(out, np.array([wn[i]]))
             m_i = out.mass_matrix[i, i] + out.mooring_mass[i, i] + a[0, i, i]
@@ -320,8 +360,9 @@ def library_versions() -> dict[str, str]:
     return out
 
 
-def build_database(settings: BuildSettings | None = None, *, progress: bool = False
-                   ) -> tuple[HydroDatabase, dict[str, Any]]:
+def build_database(
+    settings: BuildSettings | None = None, *, progress: bool = False
+) -> tuple[HydroDatabase, dict[str, Any]]:
     """Compute the full database; returns it and a report of the design quantities."""
     s = settings or BuildSettings()
     try:
@@ -341,14 +382,21 @@ def build_database(settings: BuildSettings | None = None, *, progress: bool = Fa
     report["hull_panels"] = int(body.mesh.nb_faces)
     report["lid_panels"] = int(body.lid_mesh.nb_faces)
     db = HydroDatabase(
-        omega=bem["omega"], added_mass=bem["added_mass"],
-        radiation_damping=bem["radiation_damping"], added_mass_zero=bem["added_mass_zero"],
-        added_mass_inf=bem["added_mass_inf"], heading=np.array([0.0]),
-        excitation=bem["excitation"], mass_matrix=mp["mass_matrix"],
+        omega=bem["omega"],
+        added_mass=bem["added_mass"],
+        radiation_damping=bem["radiation_damping"],
+        added_mass_zero=bem["added_mass_zero"],
+        added_mass_inf=bem["added_mass_inf"],
+        heading=np.array([0.0]),
+        excitation=bem["excitation"],
+        mass_matrix=mp["mass_matrix"],
         hydrostatic_stiffness=bem["hydrostatic_stiffness"],
-        mooring_stiffness=moor["mooring_stiffness"], mooring_damping=np.zeros((6, 6)),
-        mooring_mass=np.zeros((6, 6)), axisymmetric=True,
-        settings={**s.to_dict(), "design": report}, versions=library_versions(),
+        mooring_stiffness=moor["mooring_stiffness"],
+        mooring_damping=np.zeros((6, 6)),
+        mooring_mass=np.zeros((6, 6)),
+        axisymmetric=True,
+        settings={**s.to_dict(), "design": report},
+        versions=library_versions(),
     )
     db = tune_mooring_dynamics(db, s)
     report["mooring_mass_surge_kg"] = float(db.mooring_mass[0, 0])

@@ -64,8 +64,9 @@ class PlatformOutputs:
 
     __slots__ = ("_j", "_model", "_u", "_x", "tether_force", "time_s")
 
-    def __init__(self, model: CumminsModel, k: int, x: np.ndarray, u: np.ndarray,
-                 force: np.ndarray):
+    def __init__(
+        self, model: CumminsModel, k: int, x: np.ndarray, u: np.ndarray, force: np.ndarray
+    ):
         self._model = model
         self._x = x
         self._u = u
@@ -97,8 +98,9 @@ class PlatformOutputs:
         if m.params.exit_point_follows_rotation:
             w = self._x[9:12]
             p = m.p_ok
-            vel += np.array([w[1] * p[2] - w[2] * p[1], w[2] * p[0] - w[0] * p[2],
-                             w[0] * p[1] - w[1] * p[0]])
+            vel += np.array(
+                [w[1] * p[2] - w[2] * p[1], w[2] * p[0] - w[0] * p[2], w[0] * p[1] - w[1] * p[0]]
+            )
         return vel
 
     @property
@@ -126,27 +128,38 @@ class CumminsModel:
         Use this database instead of loading ``params.database``.
     """
 
-    def __init__(self, params: PlatformParameters | None = None,
-                 waves: WaveParameters | None = None, *, duration_s: float = 3600.0,
-                 db: HydroDatabase | None = None):
+    def __init__(
+        self,
+        params: PlatformParameters | None = None,
+        waves: WaveParameters | None = None,
+        *,
+        duration_s: float = 3600.0,
+        db: HydroDatabase | None = None,
+    ):
         self.params = params or PlatformParameters()
         self.wave_params = waves or WaveParameters()
         base = db if db is not None else load_database(self.params.database)
         self.db = base.with_mooring(
-            damping_diag=(None if self.params.mooring_damping is None
-                          else np.asarray(self.params.mooring_damping)),
-            mass_diag=(None if self.params.mooring_mass is None
-                       else np.asarray(self.params.mooring_mass)),
+            damping_diag=(
+                None
+                if self.params.mooring_damping is None
+                else np.asarray(self.params.mooring_damping)
+            ),
+            mass_diag=(
+                None if self.params.mooring_mass is None else np.asarray(self.params.mooring_mass)
+            ),
         )
         self.dt = float(self.params.internal_step_s)
-        self.radiation = RadiationModel(self.db, order=self.params.radiation_order,
-                                        method=self.params.radiation_method)
+        self.radiation = RadiationModel(
+            self.db, order=self.params.radiation_order, method=self.params.radiation_method
+        )
         self.p_ok = np.asarray(self.params.exit_point_m, dtype=float)
         self._p = tuple(float(v) for v in self.p_ok)
         self._follows = bool(self.params.exit_point_follows_rotation)
         self._build_system()
-        self.waves: WaveRecord = realise(self.wave_params, self.db, duration_s=duration_s,
-                                         dt=self.dt)
+        self.waves: WaveRecord = realise(
+            self.wave_params, self.db, duration_s=duration_s, dt=self.dt
+        )
         self._n_rec = self.waves.n_samples
         self._warned_step = False
         self.reset()
@@ -174,12 +187,12 @@ class CumminsModel:
         # exact FOH/ZOH discretisation via one augmented matrix exponential
         aug = np.zeros((n + 12, n + 12))
         aug[:n, :n] = a * self.dt
-        aug[:n, n:n + 6] = b * self.dt
-        aug[n:n + 6, n + 6:] = np.eye(6)
+        aug[:n, n : n + 6] = b * self.dt
+        aug[n : n + 6, n + 6 :] = np.eye(6)
         e = expm(aug)
         self._phi = np.ascontiguousarray(e[:n, :n])
-        self._g_a = np.ascontiguousarray(e[:n, n:n + 6])  # ZOH: int_0^dt e^{A tau} d tau B
-        self._g_b = np.ascontiguousarray(e[:n, n + 6:])   # FOH ramp part
+        self._g_a = np.ascontiguousarray(e[:n, n : n + 6])  # ZOH: int_0^dt e^{A tau} d tau B
+        self._g_b = np.ascontiguousarray(e[:n, n + 6 :])  # FOH ramp part
         self._g0 = self._g_a - self._g_b
         self._acc_rows = np.ascontiguousarray(a[6:12])
         self.n_states = n
@@ -245,7 +258,8 @@ class CumminsModel:
         self._block_start = 0
         self._block = self._excitation_block(0)
         self._multi: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = getattr(
-            self, "_multi", {})
+            self, "_multi", {}
+        )
         self._mblock: tuple[int, int, np.ndarray] | None = None
 
     @property
@@ -264,15 +278,28 @@ class CumminsModel:
         x = self._x if nu is None else nu
         p = self.p_ok
         rx, ry, rz = x[3], x[4], x[5]
-        return np.array([p[0] + ry * p[2] - rz * p[1], p[1] + rz * p[0] - rx * p[2],
-                         p[2] + rx * p[1] - ry * p[0]])
+        return np.array(
+            [
+                p[0] + ry * p[2] - rz * p[1],
+                p[1] + rz * p[0] - rx * p[2],
+                p[2] + rx * p[1] - ry * p[0],
+            ]
+        )
 
     def generalised_tether_force(self, force: np.ndarray) -> np.ndarray:
         """[F; r_K x F] for the tether force F [N] at the exit point (current lever)."""
         r = self.lever()
         f = np.asarray(force, dtype=float)
-        return np.array([f[0], f[1], f[2], r[1] * f[2] - r[2] * f[1],
-                         r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]])
+        return np.array(
+            [
+                f[0],
+                f[1],
+                f[2],
+                r[1] * f[2] - r[2] * f[1],
+                r[2] * f[0] - r[0] * f[2],
+                r[0] * f[1] - r[1] * f[0],
+            ]
+        )
 
     def step(self, h: float, tether_force: Any) -> PlatformOutputs:
         """Advance by the caller step h [s] with the tether force held constant.
@@ -290,8 +317,13 @@ class CumminsModel:
         if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
             n = max(1, n)
             if not self._warned_step:
-                log.warning("caller step %.6g s is not a multiple of the internal step %.6g s;"
-                            " using %d internal steps", h, self.dt, n)
+                log.warning(
+                    "caller step %.6g s is not a multiple of the internal step %.6g s;"
+                    " using %d internal steps",
+                    h,
+                    self.dt,
+                    n,
+                )
                 self._warned_step = True
         if isinstance(tether_force, np.ndarray):
             tether_force = tether_force.tolist()
@@ -329,10 +361,16 @@ class CumminsModel:
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict[str, Any]:
         """A deep copy of the full internal state (for FMU rollback)."""
-        return {"k": self._k, "x": self._x.copy(), "force": tuple(self._force),
-                "u": self._u.copy(),
-                "block_start": self._block_start, "block": self._block.copy(),
-                "mblock": self._mblock, "warned_step": self._warned_step}
+        return {
+            "k": self._k,
+            "x": self._x.copy(),
+            "force": tuple(self._force),
+            "u": self._u.copy(),
+            "block_start": self._block_start,
+            "block": self._block.copy(),
+            "mblock": self._mblock,
+            "warned_step": self._warned_step,
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore a state returned by :meth:`get_state`."""
@@ -355,8 +393,10 @@ class CumminsModel:
 
     def static_offset(self, force: np.ndarray) -> np.ndarray:
         """Static displacement nu [m, rad] under a constant tether force [N] (at rest lever)."""
-        return np.linalg.solve(self.db.total_stiffness + 1e-12 * np.eye(6),
-                               exit_point_map(self.p_ok) @ np.asarray(force, dtype=float))
+        return np.linalg.solve(
+            self.db.total_stiffness + 1e-12 * np.eye(6),
+            exit_point_map(self.p_ok) @ np.asarray(force, dtype=float),
+        )
 
 
 def natural_period_check(model: CumminsModel) -> float:

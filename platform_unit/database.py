@@ -49,8 +49,13 @@ DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 DEFAULT_DATABASE = Path(__file__).resolve().parent / "data" / "spar_default.nc"
 
 _MATRICES = (
-    "added_mass_zero", "added_mass_inf", "mass_matrix", "hydrostatic_stiffness",
-    "mooring_stiffness", "mooring_damping", "mooring_mass",
+    "added_mass_zero",
+    "added_mass_inf",
+    "mass_matrix",
+    "hydrostatic_stiffness",
+    "mooring_stiffness",
+    "mooring_damping",
+    "mooring_mass",
 )
 
 
@@ -100,8 +105,9 @@ class HydroDatabase:
         om = np.asarray(self.omega, dtype=float)
         nw = om.size
         if om.ndim != 1 or nw < 4:
-            raise DatabaseError(src, f"omega must be a 1-D array of >= 4 frequencies, got "
-                                f"{om.shape}")
+            raise DatabaseError(
+                src, f"omega must be a 1-D array of >= 4 frequencies, got {om.shape}"
+            )
         if not (np.all(np.isfinite(om)) and np.all(om > 0) and np.all(np.diff(om) > 0)):
             raise DatabaseError(src, "omega must be finite, positive and strictly increasing")
         for name, shape in (("added_mass", (nw, 6, 6)), ("radiation_damping", (nw, 6, 6))):
@@ -219,14 +225,21 @@ class HydroDatabase:
             var("omega", ("omega",), self.omega, "rad/s")
             var("heading", ("heading",), self.heading, "rad")
             var("added_mass", ("omega", "dof", "dof2"), self.added_mass, "kg, kg m, kg m^2")
-            var("radiation_damping", ("omega", "dof", "dof2"), self.radiation_damping,
-                "N s/m, N s, N m s")
+            var(
+                "radiation_damping",
+                ("omega", "dof", "dof2"),
+                self.radiation_damping,
+                "N s/m, N s, N m s",
+            )
             var("excitation_re", ("heading", "omega", "dof"), self.excitation.real, "N/m, N")
             var("excitation_im", ("heading", "omega", "dof"), self.excitation.imag, "N/m, N")
             units = {
-                "added_mass_zero": "kg, kg m, kg m^2", "added_mass_inf": "kg, kg m, kg m^2",
-                "mass_matrix": "kg, kg m, kg m^2", "hydrostatic_stiffness": "N/m, N, N m/rad",
-                "mooring_stiffness": "N/m, N, N m/rad", "mooring_damping": "N s/m, N s, N m s",
+                "added_mass_zero": "kg, kg m, kg m^2",
+                "added_mass_inf": "kg, kg m, kg m^2",
+                "mass_matrix": "kg, kg m, kg m^2",
+                "hydrostatic_stiffness": "N/m, N, N m/rad",
+                "mooring_stiffness": "N/m, N, N m/rad",
+                "mooring_damping": "N s/m, N s, N m s",
                 "mooring_mass": "kg, kg m, kg m^2",
             }
             for name in _MATRICES:
@@ -264,15 +277,17 @@ def load_database(path: str | Path | None = None) -> HydroDatabase:
     try:
         f = netcdf_file(p, "r", mmap=False)
     except Exception as exc:  # scipy raises TypeError/ValueError/OSError on junk
-        raise DatabaseError(src, f"not a readable NetCDF-3 file ({type(exc).__name__}: {exc})"
-                            ) from None
+        raise DatabaseError(
+            src, f"not a readable NetCDF-3 file ({type(exc).__name__}: {exc})"
+        ) from None
     try:
         if _attr(f, "format") != FORMAT:
             raise DatabaseError(src, "not a platform hydrodynamic database (wrong 'format')")
         version = _attr(f, "format_version")
         if version is None or int(np.asarray(version).ravel()[0]) != FORMAT_VERSION:
-            raise DatabaseError(src, f"unsupported format_version {version!r}, expected "
-                                f"{FORMAT_VERSION}")
+            raise DatabaseError(
+                src, f"unsupported format_version {version!r}, expected {FORMAT_VERSION}"
+            )
         v = f.variables
 
         def get(name: str) -> np.ndarray:

@@ -33,8 +33,9 @@ def exit_point_map(exit_point_m: np.ndarray | tuple[float, float, float]) -> np.
     return np.vstack([np.eye(3), skew])
 
 
-def interpolated_coefficients(db: HydroDatabase, omega: np.ndarray
-                              ) -> tuple[np.ndarray, np.ndarray]:
+def interpolated_coefficients(
+    db: HydroDatabase, omega: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """A(omega), B(omega) interpolated (PCHIP, with A(0) and B(0) = 0 as anchors).
 
     Above the highest database frequency A and B are held at their last values (a warning
@@ -56,19 +57,20 @@ def frf_bem(db: HydroDatabase, omega: np.ndarray) -> np.ndarray:
     a, b = interpolated_coefficients(db, w)
     m = db.mass_matrix + db.mooring_mass
     k = db.total_stiffness
-    z = (-(w**2)[:, None, None] * (m + a) + 1j * w[:, None, None] * (b + db.mooring_damping)
-         + k)
+    z = -(w**2)[:, None, None] * (m + a) + 1j * w[:, None, None] * (b + db.mooring_damping) + k
     return np.linalg.inv(z)
 
 
-def frf_state_space(db: HydroDatabase, radiation: RadiationModel, omega: np.ndarray
-                    ) -> np.ndarray:
+def frf_state_space(db: HydroDatabase, radiation: RadiationModel, omega: np.ndarray) -> np.ndarray:
     """H(omega) (nw, 6, 6) from A_inf and the realised radiation kernel."""
     w = np.asarray(omega, dtype=float)
     kr = radiation.kernel_response(w)  # (nw, 6, 6) = B + i w (A - A_inf), fitted
     m = db.mass_matrix + db.mooring_mass + db.added_mass_inf
-    z = (-(w**2)[:, None, None] * m + 1j * w[:, None, None] * (kr + db.mooring_damping)
-         + db.total_stiffness)
+    z = (
+        -(w**2)[:, None, None] * m
+        + 1j * w[:, None, None] * (kr + db.mooring_damping)
+        + db.total_stiffness
+    )
     return np.linalg.inv(z)
 
 
@@ -82,8 +84,8 @@ def peak_frequency(omega: np.ndarray, mag: np.ndarray) -> float:
     """Frequency [rad/s] of the global magnitude maximum, refined by a parabola in log."""
     i = int(np.argmax(mag))
     if 0 < i < len(omega) - 1:
-        x = np.log(omega[i - 1:i + 2])
-        y = np.log(mag[i - 1:i + 2])
+        x = np.log(omega[i - 1 : i + 2])
+        y = np.log(mag[i - 1 : i + 2])
         c = np.polyfit(x, y, 2)
         if c[0] < 0:
             return float(np.exp(-c[1] / (2 * c[0])))
@@ -100,8 +102,7 @@ def undamped_natural_frequencies(db: HydroDatabase) -> np.ndarray:
     for i in range(6):
         if k[i] <= 0:
             continue
-        w = np.sqrt(k[i] / (db.mass_matrix[i, i] + db.mooring_mass[i, i]
-                            + db.added_mass_inf[i, i]))
+        w = np.sqrt(k[i] / (db.mass_matrix[i, i] + db.mooring_mass[i, i] + db.added_mass_inf[i, i]))
         for _ in range(200):
             a, _b = interpolated_coefficients(db, np.array([w]))
             w_new = np.sqrt(k[i] / (db.mass_matrix[i, i] + db.mooring_mass[i, i] + a[0, i, i]))
@@ -134,12 +135,14 @@ def modes(model: CumminsModel) -> list[dict[str, Any]]:
             best[j] = (share, lam)
     out = []
     for j, (_share, lam) in sorted(best.items()):
-        out.append({
-            "dof": DOF_NAMES[j],
-            "natural_frequency_hz": float(abs(lam) / (2 * np.pi)),
-            "damped_frequency_hz": float(lam.imag / (2 * np.pi)),
-            "damping_ratio": float(-lam.real / abs(lam)),
-        })
+        out.append(
+            {
+                "dof": DOF_NAMES[j],
+                "natural_frequency_hz": float(abs(lam) / (2 * np.pi)),
+                "damped_frequency_hz": float(lam.imag / (2 * np.pi)),
+                "damping_ratio": float(-lam.real / abs(lam)),
+            }
+        )
     return out
 
 
@@ -156,8 +159,9 @@ __all__ = [
 ]
 
 
-def frequency_report(model: CumminsModel, *, f_min_hz: float = 0.005, f_max_hz: float = 0.5,
-                     n: int = 4000) -> dict[str, Any]:
+def frequency_report(
+    model: CumminsModel, *, f_min_hz: float = 0.005, f_max_hz: float = 0.5, n: int = 4000
+) -> dict[str, Any]:
     """Everything ``awe-cosim frf`` writes: peaks, natural frequencies, damping, Bode data.
 
     Parameters
@@ -204,7 +208,8 @@ def frequency_report(model: CumminsModel, *, f_min_hz: float = 0.005, f_max_hz: 
     out["damping_ratios"] = {m["dof"]: m["damping_ratio"] for m in md}
     rel = np.abs(np.abs(pairs_ss) - np.abs(pairs_bem)) / np.abs(pairs_bem)
     out["max_relative_difference"] = {
-        "x_P/F_x": float(rel[:, 0].max()), "y_P/F_y": float(rel[:, 1].max()),
+        "x_P/F_x": float(rel[:, 0].max()),
+        "y_P/F_y": float(rel[:, 1].max()),
         "z_P/F_z": float(rel[:, 2].max()),
     }
     out["frequency_range_hz"] = [f_min_hz, f_max_hz]

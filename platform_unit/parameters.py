@@ -46,32 +46,48 @@ class PlatformParameters:
     """The moored spar: hydrodynamic database, exit point and the Cummins integrator."""
 
     database: str | None = param(
-        None, "-", "hydrodynamic database file (NetCDF-3); null = the committed default "
-        "platform_unit/data/spar_default.nc"
+        None,
+        "-",
+        "hydrodynamic database file (NetCDF-3); null = the committed default "
+        "platform_unit/data/spar_default.nc",
     )
     exit_point_m: tuple[float, float, float] = param(
-        (0.0, 0.0, 7.8475), "m", "tether exit point P_OK in the platform frame, from the c.o.g. "
-        "(paper)"
+        (0.0, 0.0, 7.8475),
+        "m",
+        "tether exit point P_OK in the platform frame, from the c.o.g. (paper)",
     )
     exit_point_follows_rotation: bool = param(
-        True, "-", "true: P_WK = x + R(r) P_OK (linearised) and the tether lever rotates with the "
-        "platform; false: the paper's fixed P_OK"
+        True,
+        "-",
+        "true: P_WK = x + R(r) P_OK (linearised) and the tether lever rotates with the "
+        "platform; false: the paper's fixed P_OK",
     )
     internal_step_s: float = param(
-        0.05, "s", "internal step of the exact (matrix-exponential) discretisation; a caller "
-        "step must be an integer multiple", min=0, exclusive_min=True, max=1.0,
+        0.05,
+        "s",
+        "internal step of the exact (matrix-exponential) discretisation; a caller "
+        "step must be an integer multiple",
+        min=0,
+        exclusive_min=True,
+        max=1.0,
     )
     mooring_damping: tuple[float, ...] | None = param(
-        None, "N s/m, N m s/rad", "override of the diagonal of the mooring damping B_m "
-        "(6 values, surge..yaw); null = the database's"
+        None,
+        "N s/m, N m s/rad",
+        "override of the diagonal of the mooring damping B_m "
+        "(6 values, surge..yaw); null = the database's",
     )
     mooring_mass: tuple[float, ...] | None = param(
-        None, "kg, kg m^2", "override of the diagonal of the mooring inertia M_m "
-        "(6 values, surge..yaw); null = the database's"
+        None,
+        "kg, kg m^2",
+        "override of the diagonal of the mooring inertia M_m "
+        "(6 values, surge..yaw); null = the database's",
     )
     radiation_method: Literal["fit", "era"] = param(
-        "fit", "-", "radiation memory realisation: frequency-domain rational fit (MODEL.md 2.4) "
-        "or the time-domain Hankel-SVD (ERA) cross-check"
+        "fit",
+        "-",
+        "radiation memory realisation: frequency-domain rational fit (MODEL.md 2.4) "
+        "or the time-domain Hankel-SVD (ERA) cross-check",
     )
     radiation_order: int = param(
         4, "-", "order (number of states) of each radiation kernel entry", min=2, max=10
@@ -95,24 +111,38 @@ class WaveParameters:
 
     enabled: bool = param(True, "-", "false = still water (no elevation, no excitation)")
     significant_height_m: float = param(
-        0.5, "m", "significant wave height Hs (wave A: 0.5, wave B: 2.0)", min=0,
+        0.5,
+        "m",
+        "significant wave height Hs (wave A: 0.5, wave B: 2.0)",
+        min=0,
         exclusive_min=True,
     )
     peak_period_s: float = param(
         3.7, "s", "peak period Tp (wave A: 3.7, wave B: 7.5)", min=0, exclusive_min=True
     )
     gamma: float = param(3.1, "-", "JONSWAP peak-shape parameter (paper: 3.1)", min=1.0)
-    heading: float = param(0.0, "deg or rad (heading_unit)", "propagation direction of the waves, "
-                           "from +x towards +y (0 = along +x)")
+    heading: float = param(
+        0.0,
+        "deg or rad (heading_unit)",
+        "propagation direction of the waves, from +x towards +y (0 = along +x)",
+    )
     heading_unit: Literal["deg", "rad"] = param("deg", "-", "unit of `heading`")
     seed: int = param(1, "-", "seed of the random amplitudes (every run is reproducible)", min=0)
     record_length_s: float | None = param(
-        None, "s", "length T of the wave record (Delta_omega = 2 pi / T); null = the run "
-        "duration. The record repeats after T.", min=0, exclusive_min=True,
+        None,
+        "s",
+        "length T of the wave record (Delta_omega = 2 pi / T); null = the run "
+        "duration. The record repeats after T.",
+        min=0,
+        exclusive_min=True,
     )
     max_frequency_rad_s: float = param(
-        5.0, "rad/s", "highest wave component (at most the database's highest frequency); "
-        "the spectrum is normalised over the represented band", min=0, exclusive_min=True,
+        5.0,
+        "rad/s",
+        "highest wave component (at most the database's highest frequency); "
+        "the spectrum is normalised over the represented band",
+        min=0,
+        exclusive_min=True,
     )
 
     def __post_init__(self) -> None:

@@ -75,8 +75,9 @@ def _r2(fit: np.ndarray, ref: np.ndarray) -> float:
     return 1.0 - ss_res / ss_tot if ss_tot > 0 else (1.0 if ss_res == 0 else -np.inf)
 
 
-def nonzero_entries(db: HydroDatabase, *, rtol: float = 1e-3, length_m: float = 10.0
-                    ) -> list[tuple[int, int]]:
+def nonzero_entries(
+    db: HydroDatabase, *, rtol: float = 1e-3, length_m: float = 10.0
+) -> list[tuple[int, int]]:
     """Entries (i <= j) whose radiation data are not negligible (numerical noise).
 
     A DOF is active when its damping, made comparable across DOFs by dividing rotations
@@ -108,15 +109,22 @@ def _realise(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     b = np.zeros((n, 1))
     b[0, 0] = 1.0
     c = np.zeros((1, n))
-    c[0, n - len(num):] = np.asarray(num) / den[0]
+    c[0, n - len(num) :] = np.asarray(num) / den[0]
     _ab, t = matrix_balance(a, permute=False, separate=False)
     tinv = np.diag(1.0 / np.diag(t))
     return tinv @ a @ t, tinv @ b, c @ t
 
 
-def _fit_rational(omega: np.ndarray, a_dev: np.ndarray, b: np.ndarray, a0_dev: float,
-                  order: int, *, passive: bool = False, bound: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def _fit_rational(
+    omega: np.ndarray,
+    a_dev: np.ndarray,
+    b: np.ndarray,
+    a0_dev: float,
+    order: int,
+    *,
+    passive: bool = False,
+    bound: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Fit K(s) = N(s)/D(s) (see module docstring); returns (num, den) highest power first.
 
     With ``passive`` (diagonal entries), negative Re K(i omega) on a wide grid
@@ -141,8 +149,8 @@ def _fit_rational(omega: np.ndarray, a_dev: np.ndarray, b: np.ndarray, a0_dev: f
         mat_r = np.vstack([mat.real, mat.imag])
         rhs_r = np.concatenate([rhs.real, rhs.imag])
         sol, *_ = np.linalg.lstsq(mat_r, rhs_r, rcond=None)
-        num_p = np.concatenate([sol[: n - 1][::-1], [0.0]])        # b_{n-1}..b_1, 0
-        den_p = np.concatenate([[1.0], sol[n - 1:][::-1]])         # 1, a_{n-1}..a_0
+        num_p = np.concatenate([sol[: n - 1][::-1], [0.0]])  # b_{n-1}..b_1, 0
+        den_p = np.concatenate([[1.0], sol[n - 1 :][::-1]])  # 1, a_{n-1}..a_0
         d = np.polyval(den_p, s)
         new_w = 1.0 / np.maximum(np.abs(d), 1e-12)
         if np.allclose(new_w, weight, rtol=1e-8):
@@ -162,7 +170,7 @@ def _fit_rational(omega: np.ndarray, a_dev: np.ndarray, b: np.ndarray, a0_dev: f
 
     def model(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         num = np.concatenate([p[: n - 1], [0.0]])
-        den = np.concatenate([[1.0], p[n - 1:]])
+        den = np.concatenate([[1.0], p[n - 1 :]])
         kk = np.polyval(num, s) / np.polyval(den, s) * k_scale
         a_fit = kk.imag / omega
         # omega -> 0: K(s)/s -> b_1/a_0 (scaled back to physical frequency)
@@ -173,32 +181,37 @@ def _fit_rational(omega: np.ndarray, a_dev: np.ndarray, b: np.ndarray, a0_dev: f
 
     def resid(p: np.ndarray) -> np.ndarray:
         b_fit, a_fit, a0_fit = model(p)
-        parts = [(b_fit - b) / b_scale, (a_fit - a_dev) / a_scale,
-                 [(a0_fit - a0_dev) / a_scale]]
+        parts = [(b_fit - b) / b_scale, (a_fit - a_dev) / a_scale, [(a0_fit - a0_dev) / a_scale]]
         if passive:
             num = np.concatenate([p[: n - 1], [0.0]])
-            den = np.concatenate([[1.0], p[n - 1:]])
+            den = np.concatenate([[1.0], p[n - 1 :]])
             re = (np.polyval(num, s_pen) / np.polyval(den, s_pen)).real * k_scale
             parts.append(1000.0 * np.minimum(re, 0.0) / b_scale)
         if bound is not None:
             num = np.concatenate([p[: n - 1], [0.0]])
-            den = np.concatenate([[1.0], p[n - 1:]])
+            den = np.concatenate([[1.0], p[n - 1 :]])
             re = (np.polyval(num, s_pen) / np.polyval(den, s_pen)).real * k_scale
             parts.append(1000.0 * np.maximum(np.abs(re) - bound, 0.0) / b_scale)
         return np.concatenate(parts)
 
     p0 = np.concatenate([num_p[:-1], den_p[1:]])
     try:
-        res = least_squares(resid, p0, method="lm", max_nfev=300 if bound is not None else 4000,
-                            xtol=1e-12, ftol=1e-12)
+        res = least_squares(
+            resid,
+            p0,
+            method="lm",
+            max_nfev=300 if bound is not None else 4000,
+            xtol=1e-12,
+            ftol=1e-12,
+        )
         p = res.x
-        den_try = np.concatenate([[1.0], p[n - 1:]])
+        den_try = np.concatenate([[1.0], p[n - 1 :]])
         if np.all(np.roots(den_try).real < 0) and np.sum(res.fun**2) <= np.sum(resid(p0) ** 2):
             p0 = p
     except (ValueError, np.linalg.LinAlgError):  # keep the linear fit
         pass
     num = np.concatenate([p0[: n - 1], [0.0]])
-    den = np.concatenate([[1.0], p0[n - 1:]])
+    den = np.concatenate([[1.0], p0[n - 1 :]])
     # back to physical frequency: s_phys = w_s s, coefficient of s^p scales by w_s^-p
     powers_n = np.arange(len(num) - 1, -1, -1)
     powers_d = np.arange(len(den) - 1, -1, -1)
@@ -212,8 +225,9 @@ PASSIVITY_GRID = np.geomspace(1e-3, 1e3, 400)
 """Frequencies [rad/s] on which the fits are kept passive."""
 
 
-def fit_entry(db: HydroDatabase, i: int, j: int, order: int,
-              bound: np.ndarray | None = None) -> EntryFit:
+def fit_entry(
+    db: HydroDatabase, i: int, j: int, order: int, bound: np.ndarray | None = None
+) -> EntryFit:
     """Frequency-domain fit of K_ij with a stable, relative-degree-1 model (zero at s=0).
 
     ``bound`` (off-diagonal entries only): sqrt(Re K_ii Re K_jj) of the fitted diagonal
@@ -237,8 +251,9 @@ def _with_quality(fit: EntryFit, db: HydroDatabase) -> EntryFit:
     return EntryFit(i, j, fit.num, fit.den, fit.a, fit.b, fit.c, r2_a, r2_b, fit.method)
 
 
-def era_entry(db: HydroDatabase, i: int, j: int, order: int, *, dt: float = 0.2,
-              n_samples: int = 300) -> EntryFit:
+def era_entry(
+    db: HydroDatabase, i: int, j: int, order: int, *, dt: float = 0.2, n_samples: int = 300
+) -> EntryFit:
     """Hankel-SVD (ERA) realisation of K_ij(t) computed from B_ij(omega) (cross-check)."""
     from scipy.interpolate import PchipInterpolator
 
@@ -249,8 +264,8 @@ def era_entry(db: HydroDatabase, i: int, j: int, order: int, *, dt: float = 0.2,
     t = np.arange(n_samples) * dt
     kt = (2 / np.pi) * np.trapezoid(bb[None, :] * np.cos(np.outer(t, om)), om, axis=1)
     rows = n_samples // 2
-    h0 = np.array([kt[r:r + rows] for r in range(rows)])
-    h1 = np.array([kt[r + 1:r + 1 + rows] for r in range(rows)])
+    h0 = np.array([kt[r : r + rows] for r in range(rows)])
+    h1 = np.array([kt[r + 1 : r + 1 + rows] for r in range(rows)])
     u, sv, vt = np.linalg.svd(h0)
     u, sv, vt = u[:, :order], sv[:order], vt[:order]
     sq = np.sqrt(sv)
@@ -292,8 +307,10 @@ class RadiationModel:
             elif i == j:
                 e = fit_entry(db, i, j, order)
             else:
-                bound = np.sqrt(np.maximum(diag[i].response(PASSIVITY_GRID).real, 0.0)
-                                * np.maximum(diag[j].response(PASSIVITY_GRID).real, 0.0))
+                bound = np.sqrt(
+                    np.maximum(diag[i].response(PASSIVITY_GRID).real, 0.0)
+                    * np.maximum(diag[j].response(PASSIVITY_GRID).real, 0.0)
+                )
                 e = fit_entry(db, i, j, order, bound=bound)
             if i == j:
                 diag[i] = e
@@ -315,9 +332,9 @@ class RadiationModel:
         k = 0
         for row, col, e in blocks:
             m = e.order
-            self.a_r[k:k + m, k:k + m] = e.a
-            self.b_r[k:k + m, col] = e.b[:, 0]
-            self.c_r[row, k:k + m] = e.c[0]
+            self.a_r[k : k + m, k : k + m] = e.a
+            self.b_r[k : k + m, col] = e.b[:, 0]
+            self.c_r[row, k : k + m] = e.c[0]
             k += m
         self.n_states = n
 
@@ -337,17 +354,23 @@ class RadiationModel:
                 out.append(e)
                 continue
             kij = e.response(w).real
-            big = ((np.abs(kij) > 1e-2 * np.abs(kij).max())
-                   & (diag[e.i] > 1e-3 * diag[e.i].max()) & (diag[e.j] > 1e-3 * diag[e.j].max()))
+            big = (
+                (np.abs(kij) > 1e-2 * np.abs(kij).max())
+                & (diag[e.i] > 1e-3 * diag[e.i].max())
+                & (diag[e.j] > 1e-3 * diag[e.j].max())
+            )
             prod = np.maximum(diag[e.i], 0.0) * np.maximum(diag[e.j], 0.0)
             ratio = np.sqrt(prod[big]) / np.abs(kij[big])
             alpha = float(min(1.0, ratio.min() * (1 - 1e-9))) if ratio.size else 1.0
             self.coupling_scale[f"{e.i + 1}{e.j + 1}"] = alpha
             if alpha < 1.0:
-                log.debug("radiation K_%d%d scaled by %.6f for passivity", e.i + 1, e.j + 1,
-                         alpha)
-                e = _with_quality(EntryFit(e.i, e.j, e.num * alpha, e.den, e.a, e.b,
-                                           e.c * alpha, 0.0, 0.0, e.method), self.db)
+                log.debug("radiation K_%d%d scaled by %.6f for passivity", e.i + 1, e.j + 1, alpha)
+                e = _with_quality(
+                    EntryFit(
+                        e.i, e.j, e.num * alpha, e.den, e.a, e.b, e.c * alpha, 0.0, 0.0, e.method
+                    ),
+                    self.db,
+                )
             out.append(e)
         self.entries = out
 
@@ -386,26 +409,36 @@ class RadiationModel:
         scale = max(np.abs(self.db.radiation_damping).max(), 1e-300)
         k = int(np.argmin(eig))
         rel = float(eig[k] / scale)
-        return {"min_eigenvalue_rel": rel, "at_omega_rad_s": float(w[k]),
-                "passive": bool(rel >= -1e-5)}
+        return {
+            "min_eigenvalue_rel": rel,
+            "at_omega_rad_s": float(w[k]),
+            "passive": bool(rel >= -1e-5),
+        }
 
     def report(self) -> dict[str, Any]:
         """Fit quality per entry: R^2 on A and B, poles, stability; plus passivity."""
         rows = []
         for e in self.entries:
             poles = e.poles
-            rows.append({
-                "entry": f"{e.i + 1}{e.j + 1}",
-                "dofs": f"{DOF_NAMES[e.i]}-{DOF_NAMES[e.j]}",
-                "order": e.order,
-                "r2_added_mass": e.r2_a,
-                "r2_damping": e.r2_b,
-                "stable": bool(np.all(poles.real < 0)),
-                "poles": [complex(p) for p in sorted(poles, key=lambda z: (abs(z), z.imag))],
-            })
-        return {"method": self.method, "order": self.order, "states": self.n_states,
-                "entries": rows, "passivity": self.passivity(),
-                "coupling_scale": dict(self.coupling_scale)}
+            rows.append(
+                {
+                    "entry": f"{e.i + 1}{e.j + 1}",
+                    "dofs": f"{DOF_NAMES[e.i]}-{DOF_NAMES[e.j]}",
+                    "order": e.order,
+                    "r2_added_mass": e.r2_a,
+                    "r2_damping": e.r2_b,
+                    "stable": bool(np.all(poles.real < 0)),
+                    "poles": [complex(p) for p in sorted(poles, key=lambda z: (abs(z), z.imag))],
+                }
+            )
+        return {
+            "method": self.method,
+            "order": self.order,
+            "states": self.n_states,
+            "entries": rows,
+            "passivity": self.passivity(),
+            "coupling_scale": dict(self.coupling_scale),
+        }
 
 
 __all__ = ["EntryFit", "RadiationModel", "era_entry", "fit_entry", "nonzero_entries"]

@@ -36,8 +36,15 @@ def jonswap_shape(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> 
     return out
 
 
-def jonswap(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float, *,
-            band: tuple[float, float] | None = None, n_quad: int = 20001) -> np.ndarray:
+def jonswap(
+    omega: np.ndarray,
+    hs_m: float,
+    tp_s: float,
+    gamma: float,
+    *,
+    band: tuple[float, float] | None = None,
+    n_quad: int = 20001,
+) -> np.ndarray:
     """JONSWAP S(omega) [m^2 s/rad], normalised numerically: 4 sqrt(m0) = Hs.
 
     Parameters
@@ -100,8 +107,9 @@ def _synthesise(coeffs: np.ndarray, n: int) -> np.ndarray:
     return np.fft.irfft(spec, n=n, axis=0)
 
 
-def realise(params: WaveParameters, db: HydroDatabase | None, *, duration_s: float,
-            dt: float) -> WaveRecord:
+def realise(
+    params: WaveParameters, db: HydroDatabase | None, *, duration_s: float, dt: float
+) -> WaveRecord:
     """Draw one random-amplitude realisation and synthesise eta and F_exc (one irfft each).
 
     Parameters
@@ -127,8 +135,13 @@ def realise(params: WaveParameters, db: HydroDatabase | None, *, duration_s: flo
     w_max = min(w_max, math.pi / dt * 0.999)
     k = np.arange(1, int(w_max / dw) + 1)
     omega = k * dw
-    s = jonswap(omega, params.significant_height_m, params.peak_period_s, params.gamma,
-                band=(dw * 0.5, w_max + dw * 0.5))
+    s = jonswap(
+        omega,
+        params.significant_height_m,
+        params.peak_period_s,
+        params.gamma,
+        band=(dw * 0.5, w_max + dw * 0.5),
+    )
     rng = np.random.default_rng(params.seed)
     std = np.sqrt(s * dw)
     z = rng.standard_normal(omega.size) * std + 1j * rng.standard_normal(omega.size) * std
@@ -144,12 +157,10 @@ def realise(params: WaveParameters, db: HydroDatabase | None, *, duration_s: flo
         force = _synthesise(fcoef, n)
     else:
         force = np.zeros((n, 6))
-    return WaveRecord(dt=dt, elevation=eta, excitation=force, omega=omega, amplitudes=z,
-                      spectrum=s)
+    return WaveRecord(dt=dt, elevation=eta, excitation=force, omega=omega, amplitudes=z, spectrum=s)
 
 
-def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray
-                            ) -> np.ndarray:
+def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray) -> np.ndarray:
     """X(omega) (K, 6) interpolated in amplitude-phase-free form (real and imaginary parts).
 
     Below the lowest database frequency the excitation goes linearly to zero at omega = 0;
@@ -160,8 +171,9 @@ def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.nda
     xg = np.concatenate([np.zeros((1, 6), dtype=complex), x], axis=0)
     out = np.empty((omega.size, 6), dtype=complex)
     for j in range(6):
-        out[:, j] = (np.interp(omega, wg, xg[:, j].real, right=0.0)
-                     + 1j * np.interp(omega, wg, xg[:, j].imag, right=0.0))
+        out[:, j] = np.interp(omega, wg, xg[:, j].real, right=0.0) + 1j * np.interp(
+            omega, wg, xg[:, j].imag, right=0.0
+        )
     return out
 
 

@@ -20,5 +20,4 @@ def still_model(follows: bool = True, dt: float = 0.05):
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
     params = PlatformParameters(exit_point_follows_rotation=follows, internal_step_s=dt)
-    return CumminsModel(params, WaveParameters(enabled=False), duration_s=100.0,
-                        db=default_db())
+    return CumminsModel(params, WaveParameters(enabled=False), duration_s=100.0, db=default_db())

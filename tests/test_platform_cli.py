@@ -27,8 +27,16 @@ def test_frf_command_writes_json_and_plots(tmp_path, capsys):
     out = tmp_path / "frf"
     assert main(["frf", "--out", str(out)]) == 0
     data = json.loads((out / "frf.json").read_text())
-    for key in ("surge_hz", "sway_hz", "heave_hz", "roll_hz", "pitch_hz",
-                "natural_frequencies_hz", "undamped_natural_frequencies_hz", "damping_ratios"):
+    for key in (
+        "surge_hz",
+        "sway_hz",
+        "heave_hz",
+        "roll_hz",
+        "pitch_hz",
+        "natural_frequencies_hz",
+        "undamped_natural_frequencies_hz",
+        "damping_ratios",
+    ):
         assert key in data
     assert abs(data["surge_hz"] / 0.0185 - 1) < 0.05
     for name in ("bode_surge.png", "bode_sway.png", "bode_heave.png", "bode.csv"):
@@ -62,15 +70,18 @@ def test_build_db_refuses_to_overwrite(tmp_path, capsys):
     assert "--force" in _one_line_error(capsys)
 
 
-@pytest.mark.parametrize(("override", "needle"), [
-    ("waves.significant_height_m=0", "waves.significant_height_m"),
-    ("waves.significant_height_m=-1", "waves.significant_height_m"),
-    ("waves.peak_period_s=0", "waves.peak_period_s"),
-    ("waves.peak_period_s=-3", "waves.peak_period_s"),
-    ("waves.gamma=0.9", "waves.gamma"),
-    ("waves.heading_unit=grad", "waves.heading_unit"),
-    ("platform.internal_step_s=0", "platform.internal_step_s"),
-])
+@pytest.mark.parametrize(
+    ("override", "needle"),
+    [
+        ("waves.significant_height_m=0", "waves.significant_height_m"),
+        ("waves.significant_height_m=-1", "waves.significant_height_m"),
+        ("waves.peak_period_s=0", "waves.peak_period_s"),
+        ("waves.peak_period_s=-3", "waves.peak_period_s"),
+        ("waves.gamma=0.9", "waves.gamma"),
+        ("waves.heading_unit=grad", "waves.heading_unit"),
+        ("platform.internal_step_s=0", "platform.internal_step_s"),
+    ],
+)
 def test_bad_wave_input_exit_2(tmp_path, capsys, override, needle):
     code = main(["run", WAVE_A, "--set", override, "--out", str(tmp_path / "o")])
     assert code == 2
@@ -78,8 +89,17 @@ def test_bad_wave_input_exit_2(tmp_path, capsys, override, needle):
 
 
 def test_run_with_missing_database(tmp_path, capsys):
-    code = main(["run", WAVE_A, "--set", f"platform.database={tmp_path / 'no.nc'}",
-                 "--out", str(tmp_path / "o"), "--no-progress"])
+    code = main(
+        [
+            "run",
+            WAVE_A,
+            "--set",
+            f"platform.database={tmp_path / 'no.nc'}",
+            "--out",
+            str(tmp_path / "o"),
+            "--no-progress",
+        ]
+    )
     assert code == 2
     assert "not found" in _one_line_error(capsys)
 
@@ -87,13 +107,30 @@ def test_run_with_missing_database(tmp_path, capsys):
 @pytest.mark.parametrize("scenario", [WAVE_A, WAVE_B])
 def test_platform_run_outputs(tmp_path, capsys, scenario):
     out = tmp_path / "run"
-    code = main(["run", scenario, "--set", "simulation.duration_s=300",
-                 "--set", "simulation.transient_s=60", "--out", str(out), "--no-progress"])
+    code = main(
+        [
+            "run",
+            scenario,
+            "--set",
+            "simulation.duration_s=300",
+            "--set",
+            "simulation.transient_s=60",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["kind"] == "platform"
-    assert set(summary["motion_statistics"]) == {"surge_m", "sway_m", "heave_m", "roll_rad",
-                                                 "pitch_rad", "yaw_rad"}
+    assert set(summary["motion_statistics"]) == {
+        "surge_m",
+        "sway_m",
+        "heave_m",
+        "roll_rad",
+        "pitch_rad",
+        "yaw_rad",
+    }
     assert summary["realtime_factor"] > 0 and summary["wall_time_s"] > 0
     assert 0.5 < summary["measured_hs_m"] / summary["target_hs_m"] < 1.5
     assert summary["scenario"]["kind"] == "platform"

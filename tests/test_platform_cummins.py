@@ -26,8 +26,9 @@ def test_integer_time_bookkeeping():
 
 
 def test_non_multiple_step_warns_and_rounds(caplog):
-    m = CumminsModel(PlatformParameters(), WaveParameters(enabled=False), duration_s=50.0,
-                     db=default_db())
+    m = CumminsModel(
+        PlatformParameters(), WaveParameters(enabled=False), duration_s=50.0, db=default_db()
+    )
     with caplog.at_level(logging.WARNING):
         m.step(0.07, (0.0, 0.0, 0.0))
     assert "not a multiple" in caplog.text
@@ -97,8 +98,9 @@ def test_discretisation_is_exact_for_held_input():
 
 
 def test_state_rollback_reproduces_the_future():
-    m = CumminsModel(PlatformParameters(), WaveParameters(seed=5), duration_s=400.0,
-                     db=default_db())
+    m = CumminsModel(
+        PlatformParameters(), WaveParameters(seed=5), duration_s=400.0, db=default_db()
+    )
     for _ in range(500):
         m.step(0.05, (1e5, 0.0, 5e4))
     saved = m.get_state()
@@ -111,8 +113,9 @@ def test_state_rollback_reproduces_the_future():
 
 
 def test_wave_outputs_and_acceleration():
-    m = CumminsModel(PlatformParameters(), WaveParameters(seed=2), duration_s=600.0,
-                     db=default_db())
+    m = CumminsModel(
+        PlatformParameters(), WaveParameters(seed=2), duration_s=600.0, db=default_db()
+    )
     outs = [m.step(0.05, (0.0, 0.0, 0.0)) for _ in range(4000)]
     eta = np.array([o.wave_elevation for o in outs])
     assert np.array_equal(eta, m.waves.elevation[1:4001])
@@ -126,8 +129,12 @@ def test_wave_outputs_and_acceleration():
 
 def test_mooring_overrides_change_the_model():
     base = still_model()
-    m = CumminsModel(PlatformParameters(mooring_damping=(0.0,) * 6, mooring_mass=(0.0,) * 6),
-                     WaveParameters(enabled=False), duration_s=50.0, db=default_db())
+    m = CumminsModel(
+        PlatformParameters(mooring_damping=(0.0,) * 6, mooring_mass=(0.0,) * 6),
+        WaveParameters(enabled=False),
+        duration_s=50.0,
+        db=default_db(),
+    )
     assert not m.db.mooring_damping.any()
     assert base.db.mooring_damping[0, 0] > 0
     with pytest.raises(ValueError, match="6"):

@@ -31,8 +31,7 @@ def test_roll_pitch_hydrostatics_match_cylinder_formula(db):
     v = math.pi * R**2 * 9.0
     expected = RHO * G * (math.pi * R**4 / 4 + v * 1.5)
     assert db.hydrostatic_stiffness[3, 3] == pytest.approx(expected, rel=0.02)
-    assert db.hydrostatic_stiffness[4, 4] == pytest.approx(db.hydrostatic_stiffness[3, 3],
-                                                           rel=1e-6)
+    assert db.hydrostatic_stiffness[4, 4] == pytest.approx(db.hydrostatic_stiffness[3, 3], rel=1e-6)
 
 
 def test_surge_sway_added_mass_equal_by_axial_symmetry(db):
@@ -41,8 +40,9 @@ def test_surge_sway_added_mass_equal_by_axial_symmetry(db):
     assert abs(db.added_mass_inf[0, 0] - db.added_mass_inf[1, 1]) < 1e-3 * scale
     assert abs(db.added_mass_zero[0, 0] - db.added_mass_zero[1, 1]) < 1e-3 * scale
     bscale = np.abs(db.radiation_damping[:, 0, 0]).max()
-    assert np.abs(db.radiation_damping[:, 0, 0]
-                  - db.radiation_damping[:, 1, 1]).max() < 1e-3 * bscale
+    assert (
+        np.abs(db.radiation_damping[:, 0, 0] - db.radiation_damping[:, 1, 1]).max() < 1e-3 * bscale
+    )
 
 
 def test_added_mass_in_expected_range(db):
@@ -78,8 +78,12 @@ def test_mass_decomposition_reproduces_cog_and_mass(db):
     total = mp["ballast_kg"] + mp["wall_kg"] + 2 * mp["plate_kg"]
     assert total == pytest.approx(760e3, rel=1e-12)
     # first moment about the keel: the c.o.g. 7 m below the deck = 3 m above the keel
-    moment = (mp["ballast_kg"] * s.ballast_height_m / 2 + mp["wall_kg"] * s.height_m / 2
-              + mp["plate_kg"] * 0.0 + mp["plate_kg"] * s.height_m)
+    moment = (
+        mp["ballast_kg"] * s.ballast_height_m / 2
+        + mp["wall_kg"] * s.height_m / 2
+        + mp["plate_kg"] * 0.0
+        + mp["plate_kg"] * s.height_m
+    )
     assert moment / total == pytest.approx(s.height_m - s.cog_below_deck_m, abs=1e-9)
     # the committed database uses this decomposition, not a uniform-density inertia
     assert np.allclose(db.mass_matrix, mp["mass_matrix"], rtol=1e-9)
@@ -102,8 +106,16 @@ def test_round_trip(tmp_path, db):
     path = tmp_path / "copy.nc"
     db.save(path)
     back = load_database(path)
-    for name in ("omega", "added_mass", "radiation_damping", "excitation", "mass_matrix",
-                 "mooring_stiffness", "mooring_damping", "mooring_mass"):
+    for name in (
+        "omega",
+        "added_mass",
+        "radiation_damping",
+        "excitation",
+        "mass_matrix",
+        "mooring_stiffness",
+        "mooring_damping",
+        "mooring_mass",
+    ):
         assert np.array_equal(getattr(back, name), getattr(db, name)), name
     assert back.settings == db.settings
 

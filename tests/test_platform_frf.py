@@ -62,7 +62,7 @@ def _decay_estimates(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
     # parabolic refinement of each maximum
     tp, xp = [], []
     for k in i:
-        c = np.polyfit(t[k - 1:k + 2] - t[k], x[k - 1:k + 2], 2)
+        c = np.polyfit(t[k - 1 : k + 2] - t[k], x[k - 1 : k + 2], 2)
         tv = -c[1] / (2 * c[0])
         tp.append(t[k] + tv)
         xp.append(np.polyval(c, tv))

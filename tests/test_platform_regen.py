@@ -34,11 +34,16 @@ def coarse(tmp_path_factory):
 def test_coarse_database_matches_committed(coarse):
     ref = default_db()
     assert coarse.versions["capytaine"] and coarse.settings["panel_size_m"] == 1.0
-    assert coarse.hydrostatic_stiffness[2, 2] == pytest.approx(ref.hydrostatic_stiffness[2, 2],
-                                                               rel=0.015)
+    assert coarse.hydrostatic_stiffness[2, 2] == pytest.approx(
+        ref.hydrostatic_stiffness[2, 2], rel=0.015
+    )
     assert np.allclose(coarse.mass_matrix, ref.mass_matrix, rtol=1e-3)
-    assert np.allclose(coarse.mooring_stiffness, ref.mooring_stiffness, rtol=1e-3,
-                       atol=1e-3 * np.abs(ref.mooring_stiffness).max())
+    assert np.allclose(
+        coarse.mooring_stiffness,
+        ref.mooring_stiffness,
+        rtol=1e-3,
+        atol=1e-3 * np.abs(ref.mooring_stiffness).max(),
+    )
     for i in (0, 2, 4):
         assert coarse.added_mass_zero[i, i] == pytest.approx(ref.added_mass_zero[i, i], rel=0.05)
         assert coarse.added_mass_inf[i, i] == pytest.approx(ref.added_mass_inf[i, i], rel=0.05)

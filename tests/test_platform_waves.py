@@ -37,8 +37,10 @@ def test_jonswap_gamma_one_is_pierson_moskowitz_shape():
 
 
 def _elevations(wave: dict, seeds: range, duration: float, dt: float) -> list[np.ndarray]:
-    return [realise(WaveParameters(**wave, seed=s), None, duration_s=duration, dt=dt).elevation
-            for s in seeds]
+    return [
+        realise(WaveParameters(**wave, seed=s), None, duration_s=duration, dt=dt).elevation
+        for s in seeds
+    ]
 
 
 def test_random_amplitudes_hs_statistics_over_50_seeds():
@@ -78,12 +80,17 @@ def test_excitation_equals_direct_sum_with_capytaine_convention():
     db = default_db()
     rec = realise(WaveParameters(**WAVE_A, seed=4), db, duration_s=100.0, dt=0.25)
     t = rec.dt * np.arange(rec.n_samples)
-    x = np.array([np.interp(rec.omega, db.omega, db.excitation[0, :, j].real)
-                  + 1j * np.interp(rec.omega, db.omega, db.excitation[0, :, j].imag)
-                  for j in range(6)]).T
+    x = np.array(
+        [
+            np.interp(rec.omega, db.omega, db.excitation[0, :, j].real)
+            + 1j * np.interp(rec.omega, db.omega, db.excitation[0, :, j].imag)
+            for j in range(6)
+        ]
+    ).T
     inside = rec.omega >= db.omega[0]
-    f = np.real(np.exp(-1j * np.outer(t, rec.omega[inside])) @ (x[inside]
-                                                               * rec.amplitudes[inside, None]))
+    f = np.real(
+        np.exp(-1j * np.outer(t, rec.omega[inside])) @ (x[inside] * rec.amplitudes[inside, None])
+    )
     ref = f  # the few components below the lowest BEM frequency are negligible
     scale = np.abs(rec.excitation).max(axis=0)
     for j in (0, 2, 4):
@@ -97,10 +104,18 @@ def test_seed_reproducible_and_heading_rotates_force():
     c = realise(WaveParameters(**WAVE_A, seed=8), db, duration_s=300.0, dt=0.1)
     assert np.array_equal(a.elevation, b.elevation)
     assert not np.allclose(a.elevation, c.elevation)
-    d = realise(WaveParameters(**WAVE_A, seed=7, heading=90.0, heading_unit="deg"), db,
-                duration_s=300.0, dt=0.1)
-    e = realise(WaveParameters(**WAVE_A, seed=7, heading=math.pi / 2, heading_unit="rad"), db,
-                duration_s=300.0, dt=0.1)
+    d = realise(
+        WaveParameters(**WAVE_A, seed=7, heading=90.0, heading_unit="deg"),
+        db,
+        duration_s=300.0,
+        dt=0.1,
+    )
+    e = realise(
+        WaveParameters(**WAVE_A, seed=7, heading=math.pi / 2, heading_unit="rad"),
+        db,
+        duration_s=300.0,
+        dt=0.1,
+    )
     assert np.allclose(d.excitation, e.excitation)
     assert np.allclose(d.excitation[:, 1], a.excitation[:, 0])
     assert np.abs(d.excitation[:, 0]).max() < 1e-9 * np.abs(a.excitation[:, 0]).max()

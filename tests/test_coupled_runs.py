@@ -1,0 +1,102 @@
+"""Coupled kite-platform runs with the in-process units (no FMUs): physics and schemes."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.analysis import spectrum
+from orchestrator.calibration import onshore_metrics
+from orchestrator.coupled import simulate_coupled
+from orchestrator.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SHORT = ["simulation.duration_s=700", "simulation.transient_s=300", "simulation.figure_eights=8"]
+
+
+@lru_cache(maxsize=16)
+def coupled(*overrides: str):
+    s = load_scenario(
+        SCENARIOS / "wave_a_L900.yaml", ["coupling.backend=inprocess", *SHORT, *overrides]
+    )
+    res = simulate_coupled(s)
+    cols = {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+    return s, res, cols
+
+
+def test_mean_force_offshore_close_to_onshore_and_wave_band_in_spectrum():
+    s, res, cols = coupled()
+    from orchestrator.coupled import _kite_array
+    from orchestrator.onshore import kite_metrics
+
+    off = kite_metrics(_kite_array(res["data"]), s)
+    import dataclasses
+
+    on_s = dataclasses.replace(s, kind="onshore")
+    on = onshore_metrics(on_s)
+    assert off["tether_force_mean_kN"] == pytest.approx(on["tether_force_mean_kN"], rel=0.03)
+    # wave-induced band of wave A (Tp = 3.7 s: 0.22-0.3 Hz) in the tether force
+    t, f = cols["t_s"], cols["tether_force_N"]
+    sel = t > 300
+    fr, p = spectrum(t[sel], f[sel], segment_s=200.0)
+    band = (fr > 0.22) & (fr < 0.32)
+    quiet = (fr > 0.6) & (fr < 0.8)
+    assert p[band].mean() > 100 * p[quiet].mean()
+    # the platform moves: sway oscillates at the figure-eight frequency
+    fs, ps = spectrum(t[sel], cols["sway_m"][sel], segment_s=300.0)
+    assert fs[np.argmax(ps[fs > 0.005]) + np.count_nonzero(fs <= 0.005)] == pytest.approx(
+        off["f_traj_hz"], rel=0.25
+    )
+
+
+def _difference(a, b, key):
+    ca, cb = a[2], b[2]
+    n = min(len(ca[key]), len(cb[key]))
+    assert np.allclose(ca["t_s"][:n], cb["t_s"][:n])
+    return np.max(np.abs(ca[key][:n] - cb[key][:n]))
+
+
+def test_co_simulation_converges_to_the_monolithic_reference():
+    mono = coupled("coupling.scheme=monolithic", "simulation.duration_s=300")
+    sway = np.abs(mono[2]["sway_m"]).max()
+    d = [
+        _difference(
+            coupled(
+                "coupling.scheme=gauss_seidel", f"coupling.step_s={h}", "simulation.duration_s=300"
+            ),
+            mono,
+            "sway_m",
+        )
+        for h in (0.01, 0.05, 0.1)
+    ]
+    # documented tolerance at H = internal step (default scheme, platform first, ZOH):
+    # 0.1 % of the sway amplitude over 300 s; then the difference grows with H
+    assert d[0] < 1e-3 * sway
+    assert d[0] < d[1] < d[2]
+    # the monolithic exchange itself run through the master at H = dt: identical
+    same = coupled(
+        "coupling.scheme=gauss_seidel",
+        "coupling.step_s=0.01",
+        "coupling.sequence=[kite, platform]",
+        "coupling.extrapolation_order=1",
+        "simulation.duration_s=300",
+    )
+    assert _difference(same, mono, "sway_m") < 1e-9 * sway
+
+
+def test_iterative_is_closer_to_monolithic_than_gauss_seidel_at_a_large_step():
+    common = ("simulation.duration_s=300", "output.interval_s=0.2")
+    mono = coupled("coupling.scheme=monolithic", *common)
+    gs = coupled("coupling.scheme=gauss_seidel", "coupling.step_s=0.2", *common)
+    it = coupled(
+        "coupling.scheme=iterative",
+        "coupling.step_s=0.2",
+        "coupling.extrapolation_order=1",
+        *common,
+    )
+    for key in ("tether_force_N", "sway_m"):
+        assert _difference(it, mono, key) < _difference(gs, mono, key)
+    assert it[1]["stats"].max_iterations_hit == 0
