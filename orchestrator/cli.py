@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "orchestrator.commands",
     "orchestrator.kite_commands",
     "orchestrator.platform_commands",
+    "orchestrator.study_commands",
 )
 
 

@@ -356,10 +356,11 @@ def run_coupled(
     except RunError as exc:
         part = exc.partial
         if isinstance(part, dict) and len(part["data"]):
-            _write(out_dir, part)
+            fmt = scenario.output.timeseries
+            _write(out_dir, part, "npz" if fmt == "none" else fmt)
         exc.partial = {"sim_time_s": exc.time_s}
         raise
-    _write(out_dir, res)
+    _write(out_dir, res, scenario.output.timeseries)
     data, columns = res["data"], res["columns"]
     cols = {c: data[:, i] for i, c in enumerate(columns)}
     t = cols["t_s"]
@@ -402,10 +403,10 @@ def run_coupled(
     return summary
 
 
-def _write(out_dir: Path, res: dict[str, Any]) -> None:
+def _write(out_dir: Path, res: dict[str, Any], fmt: str) -> None:
     docs = dict(OUTPUT_DOCS)
     docs.update({c: d for c, (_, d) in PLATFORM_COLUMNS.items()})
-    write_timeseries(out_dir, res["data"], res["columns"], docs)
+    write_timeseries(out_dir, res["data"], res["columns"], docs, fmt=fmt)
 
 
 def write_platform_plots(

@@ -150,10 +150,11 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
         data, wall = simulate_onshore(scenario, progress=progress)
     except RunError as exc:
         if isinstance(exc.partial, np.ndarray) and len(exc.partial):
-            write_timeseries(out_dir, exc.partial, OUTPUT_COLUMNS, OUTPUT_DOCS)
+            fmt = "npz" if scenario.output.timeseries == "none" else scenario.output.timeseries
+            write_timeseries(out_dir, exc.partial, OUTPUT_COLUMNS, OUTPUT_DOCS, fmt=fmt)
         exc.partial = {"sim_time_s": exc.time_s}
         raise
-    write_timeseries(out_dir, data, OUTPUT_COLUMNS, OUTPUT_DOCS)
+    write_timeseries(out_dir, data, OUTPUT_COLUMNS, OUTPUT_DOCS, fmt=scenario.output.timeseries)
     t_end = float(data[-1, 0])
     try:
         metrics = kite_metrics(data, scenario)

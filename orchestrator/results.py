@@ -4,7 +4,9 @@ A time series is written as ``timeseries.csv``: one header row of column names t
 their unit as a suffix (``t_s``, ``tether_force_N``, ``phi_rad`` ...), then one row per
 recorded sample, comma separated. ``columns.json`` beside it gives every column's meaning.
 Read it with ``numpy.genfromtxt(path, delimiter=",", names=True)`` or
-``pandas.read_csv(path)``.
+``pandas.read_csv(path)``. With ``output.timeseries: npz`` the same table is stored as
+``timeseries.npz`` (``data`` float32, ``columns``), e.g. for sweeps;
+:func:`read_timeseries` reads both.
 """
 
 from __future__ import annotations
@@ -22,11 +24,21 @@ def write_timeseries(
     columns: Sequence[str],
     docs: Mapping[str, str],
     *,
-    name: str = "timeseries.csv",
-) -> Path:
-    """Write ``data`` (n, len(columns)) as CSV and ``columns.json``; return the CSV path."""
-    path = out_dir / name
-    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.8g")
+    fmt: str = "csv",
+) -> Path | None:
+    """Write ``data`` (n, len(columns)) and ``columns.json``; return the file written.
+
+    ``fmt``: ``csv`` (timeseries.csv), ``npz`` (timeseries.npz: arrays ``data``
+    (float32) and ``columns``) or ``none``.
+    """
+    if fmt == "none":
+        return None
+    if fmt == "npz":
+        path = out_dir / "timeseries.npz"
+        np.savez_compressed(path, data=data.astype(np.float32), columns=np.array(columns))
+    else:
+        path = out_dir / "timeseries.csv"
+        np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.8g")
     (out_dir / "columns.json").write_text(
         json.dumps({c: docs.get(c, "") for c in columns}, indent=2) + "\n", encoding="utf-8"
     )
@@ -34,6 +46,9 @@ def write_timeseries(
 
 
 def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a time-series CSV back into a mapping of column name -> array."""
+    """Read a time-series file (CSV or npz) into a mapping of column name -> array."""
+    if str(path).endswith(".npz"):
+        with np.load(path) as z:
+            return {str(c): z["data"][:, i].astype(float) for i, c in enumerate(z["columns"])}
     arr = np.genfromtxt(path, delimiter=",", names=True)
     return {name: np.asarray(arr[name]) for name in arr.dtype.names}

@@ -58,6 +58,12 @@ class OutputSettings:
         0.1, "s", "sampling interval of the recorded time series", min=0, exclusive_min=True
     )
     plots: bool = param(True, "-", "write PNG plots")
+    timeseries: Literal["csv", "npz", "none"] = param(
+        "csv",
+        "-",
+        "time-series file: timeseries.csv, timeseries.npz (compressed, float32) or "
+        "none (a failing run still writes what it computed, as npz)",
+    )
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,138 @@
+"""Sweeps (cache, resume, failures, tables, Dask) and the quick study's stated findings."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def write_sweep(tmp_path: Path, text: str) -> Path:
+    (tmp_path / "base.yaml").write_text(
+        "kind: onshore\nsimulation: {figure_eights: 4, transient_s: 200}\n"
+    )
+    p = tmp_path / "sweep.yaml"
+    p.write_text(text)
+    return p
+
+
+SWEEP = """
+base: base.yaml
+grid:
+  kite.tether_length_m: [600, 900]
+cases:
+  - {kite.tether_length_m: 1300, controller.steering_limit_m: 0.2}
+"""
+
+
+def test_sweep_runs_caches_resumes_and_records_failures(run_cli, tmp_path):
+    sweep = write_sweep(tmp_path, SWEEP)
+    out = tmp_path / "out"
+    code, stdout, err = run_cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
+    assert code == 1  # one case fails (the kite crashes), the others complete
+    assert "2 of 3 cases ok" in stdout
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert [r["status"] for r in rows] == ["ok", "ok", "failed"]
+    assert "crash" in rows[2]["error"]
+    assert float(rows[0]["f_traj_hz"]) > float(rows[1]["f_traj_hz"])  # shorter is faster
+    assert (out / "table.md").read_text().count("\n") == 5
+    # resume: the two good cases come from the cache (unchanged files), the failed reruns
+    dirs = {r["case"]: out / "cases" / r["case"] / "summary.json" for r in rows}
+    stamps = {k: p.stat().st_mtime_ns for k, p in dirs.items()}
+    code, stdout, _ = run_cli("sweep", sweep, "--out", out, "--no-progress")
+    assert code == 1
+    after = {k: p.stat().st_mtime_ns for k, p in dirs.items()}
+    assert [after[r["case"]] == stamps[r["case"]] for r in rows] == [True, True, False]
+
+
+def test_sweep_cache_key_is_the_resolved_scenario():
+    from orchestrator.scenario import scenario_from_data
+    from orchestrator.sweep import case_key
+
+    a = scenario_from_data({"kite": {"tether_length_m": 900.0}})
+    b = scenario_from_data({})  # 900 m is the default: same resolved scenario
+    c = scenario_from_data({"kite": {"tether_length_m": 901.0}})
+    assert case_key(a) == case_key(b) != case_key(c)
+
+
+def test_sweep_errors_name_the_case_and_key(run_cli, tmp_path):
+    sweep = write_sweep(tmp_path, "base: base.yaml\ngrid:\n  kite.tether_length_m: [600, -1]\n")
+    code, _, err = run_cli("sweep", sweep, "--out", tmp_path / "o")
+    assert code == 2
+    assert "case 1 ({'kite.tether_length_m': -1}): kite.tether_length_m: got -1.0" in err
+    sweep = write_sweep(tmp_path, "base: base.yaml\ngrids: {}\n")
+    code, _, err = run_cli("sweep", sweep, "--out", tmp_path / "o")
+    assert code == 2 and "grids: unknown key" in err
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "mine.txt").write_text("user data")
+    sweep = write_sweep(tmp_path, SWEEP)
+    code, _, err = run_cli("sweep", sweep, "--out", tmp_path / "other")
+    assert code == 2 and "not a sweep directory" in err
+    assert (tmp_path / "other" / "mine.txt").read_text() == "user data"
+
+
+def test_sweep_on_a_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from orchestrator.sweep import load_sweep, run_cases
+
+    sweep = write_sweep(tmp_path, "base: base.yaml\ngrid:\n  kite.tether_length_m: [700, 800]\n")
+    _, cases = load_sweep(sweep)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        summaries = run_cases(cases, tmp_path / "out", scheduler=cluster.scheduler_address)
+    assert [s["status"] for s in summaries] == ["ok", "ok"]
+    assert summaries[0]["tether_length_m"] == 700.0
+
+
+@pytest.fixture(scope="module")
+def quick_study(tmp_path_factory):
+    from orchestrator.study import reproduce
+
+    out = tmp_path_factory.mktemp("study")
+    return out, reproduce(out, quick=True, workers=2)
+
+
+def test_quick_study_writes_its_files(quick_study):
+    out, r = quick_study
+    assert not r["failed"]
+    for f in (
+        "tether_force_stats.csv",
+        "eta_baseline.csv",
+        "eta_frequency_targeting.csv",
+        "resonances.json",
+        "report.md",
+        *r["figures"],
+    ):
+        assert (out / f).stat().st_size > 100, f
+    assert len(r["figures"]) == 7
+    header = open(out / "tether_force_stats.csv").readline().strip()
+    assert header == "scenario,L_m,F_mean_kN,peaks_mean_kN,delta_F_kN,std_peaks_kN"
+    header = open(out / "eta_baseline.csv").readline().strip()
+    assert header == "L_m,f_traj_hz,Fy_peak_kN,yP_peak_m,eta_m_per_kN"
+    res = json.loads((out / "resonances.json").read_text())
+    assert res["sway_hz"] == pytest.approx(0.0185, rel=0.05)
+
+
+def test_quick_study_findings(quick_study):
+    _, r = quick_study
+    stats = {(s["scenario"], s["L_m"]): s for s in r["stats"]}
+    for L in r["lengths"]:
+        on = stats[("onshore", L)]["F_mean_kN"]
+        for wave in ("wave_a", "wave_b"):  # mean force practically unaffected by waves
+            assert stats[(wave, L)]["F_mean_kN"] == pytest.approx(on, rel=0.05)
+        # peaks vary much more in wave B than in wave A
+        assert stats[("wave_b", L)]["std_peaks_kN"] > 3 * stats[("wave_a", L)]["std_peaks_kN"]
+    base = r["eta"]["wave_a_baseline"]
+    eta = [row["eta_m_per_kN"] for row in base]
+    assert eta[0] < eta[1] < eta[2]  # rising from 600 m towards the resonant length
+    ft = {row["L_m"]: row for row in r["eta"]["wave_a_frequency_targeting"]}
+    for L, row in ft.items():
+        if L >= 700:
+            assert row["f_traj_hz"] == pytest.approx(0.0305, rel=0.05)
+    b1100 = next(row for row in base if row["L_m"] == 1100)
+    assert ft[1100]["eta_m_per_kN"] < 0.6 * b1100["eta_m_per_kN"]
