@@ -32,7 +32,7 @@ cases:
 def test_sweep_runs_caches_resumes_and_records_failures(run_cli, tmp_path):
     sweep = write_sweep(tmp_path, SWEEP)
     out = tmp_path / "out"
-    code, stdout, err = run_cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
+    code, stdout, _ = run_cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
     assert code == 1  # one case fails (the kite crashes), the others complete
     assert "2 of 3 cases ok" in stdout
     rows = list(csv.DictReader(open(out / "table.csv")))
