@@ -472,3 +472,65 @@ def advance_recorded(x, ctrl, clock, c, n_records, record_ns, dt_ns, ts_ns, e0, 
         if status != STATUS_OK:
             return k + 1
     return n_records
+
+
+# ---------------------------------------------------------------------------------------
+# Entry points taking the constants as a float array. Passing a 25-field namedtuple from
+# Python costs several microseconds of type resolution per call; an array costs almost
+# nothing, and the namedtuple is rebuilt inside compiled code (free after inlining).
+
+
+if len(KiteConstants._fields) != 25:  # constants_from_array lists every field by index
+    raise ImportError("KiteConstants changed: update constants_from_array")
+
+
+@njit(cache=True, inline="always")
+def constants_from_array(a):
+    """The KiteConstants packed in ``a`` (order of KiteConstants._fields)."""
+    return KiteConstants(
+        a[0],
+        a[1],
+        a[2],
+        a[3],
+        a[4],
+        a[5],
+        a[6],
+        a[7],
+        a[8],
+        a[9],
+        a[10],
+        a[11],
+        a[12],
+        a[13],
+        a[14],
+        a[15],
+        a[16],
+        a[17],
+        a[18],
+        a[19],
+        a[20],
+        a[21],
+        a[22],
+        a[23],
+        a[24],
+    )
+
+
+@njit(cache=True)
+def advance_packed(x, ctrl, clock, a, h_ns, dt_ns, ts_ns, e0, ev):
+    """:func:`advance` with packed constants."""
+    return advance(x, ctrl, clock, constants_from_array(a), h_ns, dt_ns, ts_ns, e0, ev)
+
+
+@njit(cache=True)
+def write_outputs_packed(x, ctrl, clock, a, e, row):
+    """:func:`write_outputs` with packed constants."""
+    write_outputs(x, ctrl, clock, constants_from_array(a), e, row)
+
+
+@njit(cache=True)
+def advance_recorded_packed(x, ctrl, clock, a, n_records, record_ns, dt_ns, ts_ns, e0, ev, out):
+    """:func:`advance_recorded` with packed constants."""
+    return advance_recorded(
+        x, ctrl, clock, constants_from_array(a), n_records, record_ns, dt_ns, ts_ns, e0, ev, out
+    )

@@ -158,6 +158,7 @@ class KiteUnit:
                 f"of the internal step {self.kite.internal_step_s} s"
             )
         self.constants = self._pack_constants()
+        self._packed = np.array(self.constants, dtype=float)
         self.x = np.zeros(6)
         self.ctrl = np.zeros(dyn.N_CTRL)
         self.clock = np.zeros(2, dtype=np.int64)
@@ -319,15 +320,15 @@ class KiteUnit:
             float(exit_point_velocity[2]),
         )
         h_ns = self._step_ns(h)
-        status = dyn.advance(
-            self.x, self.ctrl, self.clock, self.constants, h_ns, self.dt_ns, self.ts_ns, e0, ev
+        status = dyn.advance_packed(
+            self.x, self.ctrl, self.clock, self._packed, h_ns, self.dt_ns, self.ts_ns, e0, ev
         )
         tau = h_ns * 1e-9
         self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
         if status != dyn.STATUS_OK or (self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported):
             self._check_health()
-        dyn.write_outputs(
-            self.x, self.ctrl, self.clock, self.constants, self._exit_point, self._row
+        dyn.write_outputs_packed(
+            self.x, self.ctrl, self.clock, self._packed, self._exit_point, self._row
         )
         return self._row
 
@@ -336,8 +337,8 @@ class KiteUnit:
         if exit_point_position is not None:
             e = exit_point_position
             self._exit_point = (float(e[0]), float(e[1]), float(e[2]))
-        dyn.write_outputs(
-            self.x, self.ctrl, self.clock, self.constants, self._exit_point, self._row
+        dyn.write_outputs_packed(
+            self.x, self.ctrl, self.clock, self._packed, self._exit_point, self._row
         )
         return self._row.copy()
 
@@ -359,11 +360,11 @@ class KiteUnit:
         ev = tuple(float(v) for v in exit_point_velocity)
         out = np.empty((n_records, dyn.N_OUT))
         rec_ns = self._step_ns(record_interval_s)
-        n = dyn.advance_recorded(
+        n = dyn.advance_recorded_packed(
             self.x,
             self.ctrl,
             self.clock,
-            self.constants,
+            self._packed,
             n_records,
             rec_ns,
             self.dt_ns,

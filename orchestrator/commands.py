@@ -90,7 +90,17 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     scenario: Scenario = load_scenario(args.scenario, args.overrides)
-    print(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r})")
+    extra = ""
+    if scenario.kind == "coupled":
+        from orchestrator.coupled import build_system
+
+        system = build_system(
+            scenario, 100.0, source=str(args.scenario), base_dir=Path(args.scenario).parent
+        )
+        for slave in system["slaves"].values():
+            slave.terminate()
+        extra = f", {len(system['connections'])} connections checked"
+    print(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r}{extra})")
     return 0
 
 

@@ -170,7 +170,11 @@ class Execution:
         self.input_values = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
         self.target_sources = {u: sorted({g.source for g in gs}) for u, gs in self.groups.items()}
         self._weights: dict[tuple[tuple[int, ...], str], np.ndarray] = {}
-        self._matrices: dict[tuple[str, str, int, int, bool], np.ndarray] = {}
+        # per target: (source, cache of exchange matrices by slot), slot = 4 first + n
+        # (first in {0, 1}, n in {1, 2, 3}) or 8 for communication-point values
+        self._plans: dict[str, list[tuple[str, list[np.ndarray | None]]]] = {
+            u: [(src, [None] * 9) for src in srcs] for u, srcs in self.target_sources.items()
+        }
 
     def _weights_for(self, positions: tuple[int, ...], mode: str) -> np.ndarray:
         key = (positions, mode)
@@ -192,40 +196,46 @@ class Execution:
     def _exchange_matrix(
         self, target: str, source: str, first: int, n: int, point: bool = False
     ) -> np.ndarray:
-        """Matrix M with inputs(target) += M @ history[source].ravel() (cached).
+        """Matrix M with inputs(target) += M @ history[source].ravel().
 
         ``first`` is the position of the source's newest sample relative to the step
         start (0: not stepped yet, 1: already at t + H), ``n`` the samples used;
         ``point`` gives the newest sample itself (communication-point values).
         """
-        key = (target, source, first, n, point)
-        m = self._matrices.get(key)
-        if m is None:
-            n_out = len(self.source_outputs[source])
-            m = np.zeros((len(self.target_inputs[target]), HISTORY * n_out))
-            for g in self.groups[target]:
-                if g.source != source:
-                    continue
-                if point or n == 1:
-                    w = np.array([1.0])
-                else:
-                    w = self._weights_for(tuple(first - j for j in range(n)), g.mode)
-                for j, wj in enumerate(w):
-                    m[g.in_idx, j * n_out + g.out_idx] += g.scales * wj
-            self._matrices[key] = m
+        n_out = len(self.source_outputs[source])
+        m = np.zeros((len(self.target_inputs[target]), HISTORY * n_out))
+        for g in self.groups[target]:
+            if g.source != source:
+                continue
+            if point or n == 1:
+                w = np.array([1.0])
+            else:
+                w = self._weights_for(tuple(first - j for j in range(n)), g.mode)
+            for j, wj in enumerate(w):
+                m[g.in_idx, j * n_out + g.out_idx] += g.scales * wj
         return m
 
     def _compute_inputs(self, target: str, k: int, point: bool = False) -> np.ndarray:
         """Inputs of ``target`` over the step starting at step index ``k`` (or, with
         ``point``, the sources' newest values)."""
         values = self.input_values[target]
-        values[:] = 0.0
-        order = self.settings.order
-        for source in self.target_sources[target]:
-            n = min(order + 1, self.n_samples[source])
+        order1 = self.settings.order + 1
+        first_term = True
+        for source, cache in self._plans[target]:
+            n = self.n_samples[source]
+            if n > order1:
+                n = order1
             first = self.latest[source] - k
-            m = self._exchange_matrix(target, source, first, n, point)
-            values += m @ self.history[source].ravel()
+            slot = 8 if point else first * 4 + n
+            m = cache[slot]
+            if m is None:
+                m = self._exchange_matrix(target, source, first, n, point)
+                cache[slot] = m
+            if first_term:
+                np.matmul(m, self.history[source].ravel(), out=values)
+                first_term = False
+            else:
+                values += m @ self.history[source].ravel()
         return values
 
     def _push(self, unit: str, k: int) -> None:

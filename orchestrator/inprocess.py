@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
 from kite_unit.unit import OUTPUT_COLUMNS, KiteUnit
 from orchestrator.slaves import PythonSlave, SlaveError, VariableInfo
@@ -103,7 +105,13 @@ class KiteSlave(PythonSlave):
         self.inputs_changed()
 
     def inputs_changed(self) -> None:
-        self.values[self._n_in :] = self.unit.outputs(self.values[0:3])
+        self._stale = True  # direct feedthrough: outputs follow the new exit point lazily
+
+    def get_outputs(self, handle: Any, out: np.ndarray) -> None:
+        if self._stale:
+            self.values[self._n_in :] = self.unit.outputs(self.values[0:3])
+            self._stale = False
+        out[: len(handle)] = self.values[handle]
 
     def do_step(self, t: float, h: float) -> None:
         v = self.values
@@ -111,6 +119,7 @@ class KiteSlave(PythonSlave):
             v[self._n_in :] = self.unit.step(h, v[0:3], v[3:6])
         except (RuntimeError, FloatingPointError) as exc:
             raise SlaveError(self.name, "do_step", str(exc), time_s=t) from None
+        self._stale = False
 
     def get_state(self) -> Any:
         return self.unit.get_state(), self.values.copy()
@@ -118,6 +127,7 @@ class KiteSlave(PythonSlave):
     def set_state(self, state: Any) -> None:
         self.unit.set_state(state[0])
         self.values[:] = state[1]
+        self._stale = True
 
     @property
     def can_rollback(self) -> bool:
@@ -132,6 +142,8 @@ class PlatformSlave(PythonSlave):
     def __init__(self, name: str, model: Any):
         super().__init__(name)
         self.model = model
+        self._follows = bool(model.params.exit_point_follows_rotation)
+        self._p_ok = np.asarray(model.p_ok, dtype=float)
 
     def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
         if parameters:
@@ -145,11 +157,15 @@ class PlatformSlave(PythonSlave):
 
     def _write(self, out: Any) -> None:
         v = self.values
-        v[3:6] = out.exit_point
-        v[6:9] = out.exit_velocity
         x = out._x  # state snapshot: nu = x[0:6], nu_dot = x[6:12]
-        v[9:15] = x[0:6]
-        v[15:21] = x[6:12]
+        v[9:21] = x[0:12]
+        if self._follows:
+            v[3:6] = out.exit_point
+            v[6:9] = out.exit_velocity
+        else:  # fixed lever: P_WK = x_P + P_OK, velocity = translational velocity
+            v[3:6] = x[0:3]
+            v[3:6] += self._p_ok
+            v[6:9] = x[6:9]
         v[21] = out.wave_elevation
 
     def do_step(self, t: float, h: float) -> None:
