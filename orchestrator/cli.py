@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "orchestrator.commands",
     "orchestrator.kite_commands",
     "orchestrator.platform_commands",
+    "orchestrator.convergence_commands",
 )
 
 

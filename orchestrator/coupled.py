@@ -39,6 +39,7 @@ from orchestrator.inprocess import (
     kite_port,
 )
 from orchestrator.onshore import kite_metrics, write_kite_plots
+from orchestrator.powerbond import PowerBond
 from orchestrator.results import write_timeseries
 from orchestrator.runners import register_runner
 from orchestrator.scenario import Scenario
@@ -264,6 +265,7 @@ def simulate_coupled(
         {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
         every=every,
     )
+    bond = PowerBond("kite", "platform")
     ex = Execution(
         system["slaves"],
         system["connections"],
@@ -271,7 +273,7 @@ def simulate_coupled(
         h,
         parameters=system["parameters"],
         feedthrough=system["feedthrough"],
-        observers=[rec],
+        observers=[rec, bond],
     )
     bar = tqdm(
         total=round(duration),
@@ -301,6 +303,7 @@ def simulate_coupled(
         "duration_s": duration,
         "step_s": h,
         "n_steps": n_steps,
+        "power_bond": bond.summary(),
     }
     if error is not None:
         raise RunError(
@@ -393,6 +396,7 @@ def run_coupled(
                 "iterations": stats.iterations,
                 "steps_without_convergence": stats.max_iterations_hit,
             },
+            "power_bond": res["power_bond"],
         }
     )
     if scenario.output.plots:

@@ -141,6 +141,10 @@ class Execution:
         self.sequence = order + missing
         self._build_tables()
         self._k = 0
+        for obs in self.observers:
+            attach = getattr(obs, "attach", None)
+            if attach is not None:
+                attach(self)
 
     # ------------------------------------------------------------------ set-up
     def _build_tables(self) -> None:
@@ -168,6 +172,8 @@ class Execution:
         self.latest = {u: 0 for u in self.source_outputs}  # step index of history[u][0]
         self.n_samples = {u: 0 for u in self.source_outputs}
         self.input_values = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
+        # inputs each unit held over its last do_step (observers read them after the step)
+        self.step_inputs = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
         self.target_sources = {u: sorted({g.source for g in gs}) for u, gs in self.groups.items()}
         self._weights: dict[tuple[tuple[int, ...], str], np.ndarray] = {}
         self._matrices: dict[tuple[str, str, int, int, bool], np.ndarray] = {}
@@ -246,7 +252,9 @@ class Execution:
 
     def _set_inputs(self, unit: str, k: int) -> None:
         if unit in self.target_inputs:
-            self.slaves[unit].set_inputs(self._in_handles[unit], self._compute_inputs(unit, k))
+            values = self._compute_inputs(unit, k)
+            self.step_inputs[unit][:] = values
+            self.slaves[unit].set_inputs(self._in_handles[unit], values)
 
     def _communication_point(self) -> None:
         """Make the newest samples consistent at a communication point.
@@ -365,8 +373,7 @@ class Execution:
                 self.latest[u] = k + 1
                 self.n_samples[u] = min(base_n[u] + 1, HISTORY)
             for u in self.sequence:
-                if u in self.target_inputs:
-                    self.slaves[u].set_inputs(self._in_handles[u], self._compute_inputs(u, k))
+                self._set_inputs(u, k)
             for u in self.sequence:
                 self.slaves[u].do_step(t, h)
             for u, hist in self.history.items():
