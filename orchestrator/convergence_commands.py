@@ -31,6 +31,8 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     schemes = cv.parse_schemes(args.schemes) if args.schemes else tuple(cv.VARIANTS)
     if args.duration is not None and args.duration <= 0:
         raise UserError(f"--duration: {args.duration:g} s must be positive")
+    if args.stability_max <= 0:
+        raise UserError(f"--stability-max: {args.stability_max:g} s must be positive")
     if args.jobs < 1:
         raise UserError(f"--jobs: {args.jobs} must be at least 1")
     if args.backend == "fmu":
@@ -49,6 +51,7 @@ def cmd_convergence(args: argparse.Namespace) -> int:
         skip_s=min(20.0, 0.1 * duration),
         backend=args.backend,
         stability=args.stability,
+        stability_max_s=args.stability_max,
         jobs=args.jobs,
     )
     out = prepare_out_dir(args.out, force=args.force)
@@ -70,7 +73,7 @@ def _command_line(args: argparse.Namespace) -> str:
     parts += ["--backend", args.backend, "--jobs", str(args.jobs)]
     parts += [f"--set {o}" for o in args.overrides]
     if args.stability:
-        parts.append("--stability")
+        parts += ["--stability", "--stability-max", f"{args.stability_max:g}"]
     return " ".join(parts)
 
 
@@ -126,6 +129,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--stability", action="store_true", help="also find the stability limit of each scheme"
+    )
+    p.add_argument(
+        "--stability-max",
+        type=float,
+        default=40.96,
+        metavar="S",
+        help="largest communication step tried by --stability [s] (default 40.96)",
     )
     p.add_argument(
         "--jobs",
