@@ -27,12 +27,18 @@ from tqdm import tqdm
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator import analysis, plots
-from orchestrator.coupling import Connection, CouplingSettings, check_connections
+from orchestrator.coupling import (
+    Connection,
+    CouplingSettings,
+    check_connections,
+    expected_scale,
+)
 from orchestrator.errors import Problem, RunError, ScenarioError
 from orchestrator.execution import Execution, Recorder
 from orchestrator.inprocess import (
     DOF,
     KITE_OUTPUTS,
+    PLATFORM_OUTPUTS,
     KiteSlave,
     PlatformSlave,
     default_connections,
@@ -77,6 +83,14 @@ PLATFORM_PORTS = (
     "exit_point.vy",
     "exit_point.vz",
 )
+
+#: Optional ports of a third-party platform's port map that are only recorded (not
+#: connected): builtin variable -> builtin unit.
+RECORDED_PORTS: dict[str, str] = {
+    v: u
+    for v, u in PLATFORM_OUTPUTS
+    if v not in PLATFORM_PORTS and v in {pv for pv, _ in PLATFORM_COLUMNS.values()}
+}
 
 
 def estimate_duration(scenario: Scenario) -> float:
@@ -135,9 +149,19 @@ def build_system(
     slaves: dict[str, Any] = {}
     parameters: dict[str, dict[str, Any]] = {}
     if inprocess:
-        if spec_k.fmu != "builtin" or spec_p.fmu != "builtin":
+        # in process: the builtin kite always; the builtin platform, or (backend
+        # inprocess, not monolithic) a third-party platform FMU through its port map
+        if spec_k.fmu != "builtin" or (
+            spec_p.fmu != "builtin" and scenario.coupling.scheme == "monolithic"
+        ):
             raise ScenarioError(
-                source, [Problem("coupling.backend", "inprocess and monolithic need builtin units")]
+                source,
+                [
+                    Problem(
+                        "coupling.backend",
+                        "monolithic needs builtin units; inprocess needs the builtin kite",
+                    )
+                ],
             )
         slaves["kite"] = KiteSlave(
             "kite",
@@ -146,11 +170,14 @@ def build_system(
             scenario.planner,
             scenario.platform.exit_point_m,
         )
-        model = CumminsModel(scenario.platform, scenario.waves, duration_s=duration_s)
-        slaves["platform"] = PlatformSlave("platform", model)
+        if spec_p.fmu == "builtin":
+            model = CumminsModel(scenario.platform, scenario.waves, duration_s=duration_s)
+            slaves["platform"] = PlatformSlave("platform", model)
+        else:
+            slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
+            parameters["platform"] = dict(spec_p.parameters)
     else:
         from orchestrator.fmu_build import builtin_parameters, ensure_fmus
-        from orchestrator.slaves import FMUSlave
 
         paths = ensure_fmus() if "builtin" in (spec_k.fmu, spec_p.fmu) else {}
         for name, spec, builtin in (
@@ -158,10 +185,7 @@ def build_system(
             ("platform", spec_p, "SparPlatform"),
         ):
             path = paths[builtin] if spec.fmu == "builtin" else _resolve(spec.fmu, base_dir)
-            try:
-                slaves[name] = FMUSlave(path, name)
-            except SlaveError as exc:
-                raise ScenarioError(source, [Problem(f"units.{name}.fmu", str(exc))]) from None
+            slaves[name] = _fmu_slave(name, path, source)
             if spec.fmu == "builtin":
                 parameters[name] = builtin_parameters(name, scenario, duration_s)
             else:
@@ -176,22 +200,94 @@ def build_system(
                         f"units.{name}.parameters.{key}", f"unit {name!r} has no variable {key!r}"
                     )
                 )
+    if spec_p.fmu != "builtin":
+        problems += check_recorded_ports(slaves["platform"], spec_p.ports)
     if problems:
         raise ScenarioError(source, problems)
     kite_vars = [n for n, _ in KITE_OUTPUTS if n != "kite.time"]
     if spec_p.fmu == "builtin":
         plat_cols = {c: v for c, (v, _) in PLATFORM_COLUMNS.items()}
+        plat_scales = {c: 1.0 for c in plat_cols}
     else:
-        port = {p: spec_p.ports[p].variable for p in spec_p.ports}
-        plat_cols = {c: port[v] for c, (v, _) in PLATFORM_COLUMNS.items() if v in port}
+        ports = spec_p.ports
+        plat_cols = {c: ports[v].variable for c, (v, _) in PLATFORM_COLUMNS.items() if v in ports}
+        plat_scales = {
+            c: ports[v].scale if ports[v].scale is not None else 1.0
+            for c, (v, _) in PLATFORM_COLUMNS.items()
+            if v in ports
+        }
     return {
         "slaves": slaves,
         "connections": connections,
         "parameters": parameters,
         "kite_variables": kite_vars,
         "platform_columns": plat_cols,
+        "platform_scales": plat_scales,
         "feedthrough": {"kite": True, "platform": False},
     }
+
+
+def _fmu_slave(name: str, path: Path, source: str) -> Any:
+    from orchestrator.slaves import FMUSlave
+
+    try:
+        return FMUSlave(path, name)
+    except SlaveError as exc:
+        raise ScenarioError(source, [Problem(f"units.{name}.fmu", str(exc))]) from None
+
+
+def check_recorded_ports(slave: Any, ports: dict[str, Any]) -> list[Problem]:
+    """Check the record-only ports of a third-party platform's port map.
+
+    Ports of :data:`RECORDED_PORTS` (platform motions, wave elevation) are not connected,
+    only recorded into the time series in the builtin unit after ``scale``; their
+    variable must exist, be a Real output, and the scale must match the units.
+    """
+    problems: list[Problem] = []
+    for port, pm in ports.items():
+        if port not in RECORDED_PORTS:
+            continue
+        where = f"units.platform.ports.{port}"
+        info = slave.variables.get(pm.variable)
+        if info is None:
+            problems.append(Problem(where, f"unit 'platform' has no variable {pm.variable!r}"))
+            continue
+        if info.causality != "output" or info.type != "Real":
+            problems.append(
+                Problem(
+                    where,
+                    f"platform.{pm.variable} must be a Real output "
+                    f"(causality {info.causality!r}, type {info.type})",
+                )
+            )
+            continue
+        want = RECORDED_PORTS[port]
+        try:
+            factor = expected_scale(info.unit, want)
+        except ValueError as exc:
+            problems.append(Problem(where, f"{pm.variable}: {exc}"))
+            continue
+        if info.unit and info.unit != want and pm.scale is None:
+            problems.append(
+                Problem(
+                    where,
+                    f"unit mismatch: platform.{pm.variable} is in {info.unit!r}, the port "
+                    f"{port} in {want!r}; declare a scale",
+                )
+            )
+        elif (
+            pm.scale is not None
+            and factor is not None
+            and not math.isclose(pm.scale, factor, rel_tol=1e-9)
+        ):
+            problems.append(
+                Problem(
+                    where,
+                    f"wrong unit scale {pm.scale:g} for platform.{pm.variable} "
+                    f"{info.unit or 'no unit'!r} -> {want!r} (expected {factor:g})",
+                )
+            )
+    return problems
 
 
 def _resolve(path: str, base_dir: Path | None) -> Path:
@@ -205,7 +301,7 @@ def _connections(scenario: Scenario, source: str) -> list[Connection]:
     if spec.fmu == "builtin":
         return conns
     missing = [p for p in PLATFORM_PORTS if p not in spec.ports]
-    unknown = [p for p in spec.ports if p not in PLATFORM_PORTS]
+    unknown = [p for p in spec.ports if p not in PLATFORM_PORTS and p not in RECORDED_PORTS]
     problems = [
         Problem(
             f"units.platform.ports.{p}",
@@ -214,7 +310,11 @@ def _connections(scenario: Scenario, source: str) -> list[Connection]:
         for p in missing
     ]
     problems += [
-        Problem(f"units.platform.ports.{p}", f"unknown port (known: {', '.join(PLATFORM_PORTS)})")
+        Problem(
+            f"units.platform.ports.{p}",
+            f"unknown port (connected: {', '.join(PLATFORM_PORTS)}; "
+            f"recorded only: {', '.join(RECORDED_PORTS)})",
+        )
         for p in unknown
     ]
     if problems:
@@ -293,8 +393,16 @@ def simulate_coupled(
         ex.terminate()
     wall = time.perf_counter() - t_wall
     columns = ["t_s"] + [c for c in OUTPUT_COLUMNS if c != "t_s"] + list(system["platform_columns"])
+    data = rec.data()
+    # a third-party platform's outputs are recorded in its own units: convert to the
+    # builtin units of the columns with the port map's scales
+    n_kite = len(columns) - len(system["platform_columns"])
+    for j, col in enumerate(system["platform_columns"]):
+        scale = system["platform_scales"][col]
+        if scale != 1.0 and data.shape[1] == len(columns):
+            data[:, n_kite + j] *= scale
     result = {
-        "data": rec.data(),
+        "data": data,
         "columns": columns,
         "stats": ex.stats,
         "wall_time_s": wall,

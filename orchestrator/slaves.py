@@ -195,7 +195,8 @@ class FMUSlave(Slave):
         )
         self._time = start_time
         self._check("fmi2Instantiate", self._fmu.instantiate)
-        self._check("fmi2SetupExperiment", self._fmu.setupExperiment, None, None, start_time)
+        # keyword arguments: fmpy's signature is setupExperiment(tolerance, startTime, stopTime)
+        self._check("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
         self._set_parameters(parameters)
         self._check("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
 
@@ -242,7 +243,10 @@ class FMUSlave(Slave):
         vr, buf, n = handle
         for i in range(n):
             buf[i] = values[i]
-        status = self._fmu.fmi2SetReal(self._fmu.component, vr, n, buf)
+        try:
+            status = self._fmu.fmi2SetReal(self._fmu.component, vr, n, buf)
+        except Exception as exc:  # fmpy raises FMICallException on status > warning
+            status = getattr(exc, "status", 3)
         if status > 1:
             raise SlaveError(
                 self.name,
@@ -254,7 +258,10 @@ class FMUSlave(Slave):
 
     def get_outputs(self, handle: Any, out: np.ndarray) -> None:
         vr, buf, n = handle
-        status = self._fmu.fmi2GetReal(self._fmu.component, vr, n, buf)
+        try:
+            status = self._fmu.fmi2GetReal(self._fmu.component, vr, n, buf)
+        except Exception as exc:  # fmpy raises FMICallException on status > warning
+            status = getattr(exc, "status", 3)
         if status > 1:
             raise SlaveError(
                 self.name,
@@ -267,7 +274,10 @@ class FMUSlave(Slave):
 
     def do_step(self, t: float, h: float) -> None:
         self._time = t
-        status = self._fmu.fmi2DoStep(self._fmu.component, t, h, 1)
+        try:
+            status = self._fmu.fmi2DoStep(self._fmu.component, t, h, 1)
+        except Exception as exc:  # fmpy raises FMICallException on status > warning
+            status = getattr(exc, "status", 3)
         if status > 1:
             raise SlaveError(
                 self.name,
