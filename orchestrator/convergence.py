@@ -293,12 +293,16 @@ def stability_limit(
     duration_s: float,
     backend: str,
     max_s: float,
+    rel_tol: float = 0.02,
 ) -> dict[str, Any]:
     """Largest bounded H of scheme ``key``: doubling from ``start_s``, then bisection.
 
     H is always an integer multiple of ``dt``; the bound on the tether force is the
-    tether's breaking load. The search assumes a single limit: an H above the limit
-    that happens to be bounded again is not looked for.
+    tether's breaking load. The bisection stops when the bracket is narrower than
+    ``rel_tol`` times the limit (or one ``dt``): near the limit, boundedness over a
+    finite run is decided by a few steps, and a finer answer would be noise. The search
+    assumes a single limit: an H above the limit that happens to be bounded again is
+    not looked for.
 
     Returns
     -------
@@ -340,7 +344,7 @@ def stability_limit(
     elif hi is None and lo < n_max:
         hi = n_max
     if hi is not None:
-        while hi - lo > 1:
+        while hi - lo > max(1, math.floor(rel_tol * lo)):
             mid = (lo + hi) // 2
             if ok(mid):
                 lo = mid
@@ -350,6 +354,7 @@ def stability_limit(
         "limit_s": lo * dt if lo else None,
         "first_unbounded_s": hi * dt if hi is not None else None,
         "searched_up_to_s": n_max * dt,
+        "relative_resolution": rel_tol,
         "tried": {f"{k * dt:.6g}": v for k, v in sorted(tried.items())},
         "criterion": (
             f"run of {duration_s:g} s finishes, all outputs finite, tether force below "
@@ -429,6 +434,7 @@ def run_study(
         "error_window_start_s": settings.skip_s,
         "record_interval_s": interval_s,
         "internal_step_s": dt,
+        "gauss_seidel_sequence": list(scenario.coupling.sequence),
         "steps_s": list(settings.steps),
         "norm": (
             "rms and max over the common records with t >= error_window_start_s of the "
@@ -538,13 +544,18 @@ def plot_convergence(path: Path, result: dict[str, Any]) -> None:
             e = np.array(entry["errors"][q]["rms"], dtype=float)
             good = np.isfinite(e) & (e > 0)
             o = entry["observed_order"][q]["order"]
-            style = "--" if key.startswith("jacobi") else ("-" if "gauss" in key else ":")
+            scheme, order = entry["scheme"], entry["extrapolation_order"]
+            color = "C3" if scheme == "iterative" else f"C{order}"
+            if scheme == "jacobi":
+                style = {"ls": "--", "marker": "o", "mfc": "none", "ms": 8}
+            else:
+                style = {"ls": ":" if scheme == "iterative" else "-", "marker": "x", "ms": 6}
             label = f"{key} (p = {o:.2f})" if o is not None else key
-            ax.loglog(h[good], e[good], style, marker="o", ms=4, label=label)
+            ax.loglog(h[good], e[good], color=color, label=label, **style)
         ax.set_xlabel("communication step H [s]")
         ax.set_ylabel(f"RMS error, {labels[q]}")
         ax.grid(True, which="both", alpha=0.3)
-    np.atleast_1d(axes)[0].legend(fontsize=7)
+    np.atleast_1d(axes)[0].legend(fontsize=7, title="order p of this panel", title_fontsize=7)
     fig.suptitle(
         f"Coupling error vs monolithic reference, {result['scenario']} "
         f"({result['duration_s']:g} s, {result['backend']})"
@@ -552,6 +563,89 @@ def plot_convergence(path: Path, result: dict[str, Any]) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _fmt(x: Any, spec: str = ".3g") -> str:
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+
+def report_markdown(result: dict[str, Any]) -> str:
+    """Markdown tables of a study: orders, errors, energy residuals, stability limits."""
+    steps = result["steps_s"]
+    lines = [
+        f"Scenario `{result['scenario']}`, backend `{result['backend']}`, "
+        f"{result['duration_s']:g} s per run, errors over t >= "
+        f"{result['error_window_start_s']:g} s on records every "
+        f"{result['record_interval_s']:g} s, Gauss-Seidel order "
+        f"{' -> '.join(result['gauss_seidel_sequence'])}; wall time "
+        f"{result['wall_time_s']:.0f} s.",
+        "",
+        "Observed order (RMS error; fitted steps in brackets):",
+        "",
+        "| scheme | tether force | sway | exit point | energy residual |",
+        "|---|---|---|---|---|",
+    ]
+    for key, e in result["schemes"].items():
+        cells = []
+        for o in [e["observed_order"][q] for q in QUANTITIES] + [e["energy_residual_order"]]:
+            rng = o["range_s"]
+            span = f" [{min(rng):g}-{max(rng):g} s]" if rng else ""
+            cells.append(_fmt(o["order"], ".2f") + span)
+        lines.append(f"| `{key}` | " + " | ".join(cells) + " |")
+    head = " | ".join(f"H = {h:g} s" for h in steps)
+    sep = "|---" * (len(steps) + 1) + "|"
+    for title, field, unit in (
+        ("RMS tether-force error [N]", ("tether_force_N", "rms"), ""),
+        ("Max tether-force error [N]", ("tether_force_N", "max"), ""),
+        ("RMS sway error [m]", ("sway_m", "rms"), ""),
+        ("RMS exit-point position error [m]", ("exit_point_m", "rms"), ""),
+    ):
+        lines += ["", title + ":", "", f"| scheme | {head} |", sep]
+        for key, e in result["schemes"].items():
+            vals = e["errors"][field[0]][field[1]]
+            lines.append(f"| `{key}` | " + " | ".join(_fmt(v) for v in vals) + f"{unit} |")
+    ref = result["reference"]["power_bond"]
+    lines += [
+        "",
+        "Energy residual E_kite - E_platform [J] (accumulated |per-step residual| in brackets); "
+        f"interface work over the run {ref['interface_work_abs_J']:.4g} J, monolithic "
+        f"reference residual {ref['energy_residual_J']:.3g} J "
+        f"({ref['energy_residual_abs_J']:.3g} J):",
+        "",
+        f"| scheme | {head} |",
+        sep,
+    ]
+    for key, e in result["schemes"].items():
+        cells = [
+            f"{_fmt(r)} ({_fmt(a)})"
+            for r, a in zip(e["energy_residual_J"], e["energy_residual_abs_J"], strict=True)
+        ]
+        lines.append(f"| `{key}` | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Wall time per run [s]:",
+        "",
+        f"| scheme | {head} |",
+        sep,
+    ]
+    for key, e in result["schemes"].items():
+        lines.append(f"| `{key}` | " + " | ".join(f"{w:.1f}" for w in e["wall_time_s"]) + " |")
+    lines.append(f"| monolithic reference | {result['reference']['wall_time_s']:.1f} |")
+    if "stability" in result:
+        first = next(iter(result["stability"].values()))
+        lines += [
+            "",
+            f"Stability limit (bounded: {first['criterion']}; searched up to "
+            f"{first['searched_up_to_s']:g} s):",
+            "",
+            "| scheme | largest bounded H [s] | first unbounded H [s] |",
+            "|---|---|---|",
+        ]
+        for key, st in result["stability"].items():
+            lines.append(
+                f"| `{key}` | {_fmt(st['limit_s'], 'g')} | {_fmt(st['first_unbounded_s'], 'g')} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 __all__ = [
@@ -563,6 +657,7 @@ __all__ = [
     "parse_schemes",
     "parse_steps",
     "plot_convergence",
+    "report_markdown",
     "run_case",
     "run_study",
     "stability_limit",

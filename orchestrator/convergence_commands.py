@@ -59,8 +59,12 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     result["command"] = _command_line(args)
     write_json(out / "convergence.json", _finite(result))
     cv.plot_convergence(out / "convergence.png", result)
+    (out / "convergence.md").write_text(
+        f"Produced by `{result['command']}`.\n\n" + cv.report_markdown(_finite(result)),
+        encoding="utf-8",
+    )
     _print_table(result)
-    print(f"wrote {out / 'convergence.json'} and {out / 'convergence.png'}")
+    print(f"wrote convergence.json, convergence.png and convergence.md to {out}")
     print(f"wall time {result['wall_time_s']:.1f} s")
     return 0
 
