@@ -395,6 +395,11 @@ def run_study(
             f"--duration {settings.duration_s:g} s must exceed the skipped start "
             f"{settings.skip_s:g} s"
         )
+    if settings.backend == "fmu":
+        # build (or find) the FMUs once, before worker processes would race to build them
+        from orchestrator.fmu_build import ensure_fmus
+
+        ensure_fmus()
     # common record interval: the least common multiple of the steps
     interval_s = math.lcm(*(round(h / dt) for h in settings.steps)) * dt
     duration = math.ceil(settings.duration_s / interval_s) * interval_s
@@ -582,7 +587,7 @@ def report_markdown(result: dict[str, Any]) -> str:
         "",
         "Observed order (RMS error; fitted steps in brackets):",
         "",
-        "| scheme | tether force | sway | exit point | energy residual |",
+        "| scheme | tether force | sway | exit point | energy residual (accumulated magnitude) |",
         "|---|---|---|---|---|",
     ]
     for key, e in result["schemes"].items():

@@ -99,6 +99,31 @@ def test_power_bond_is_in_every_coupled_run():
     )
 
 
+def test_power_bond_is_in_the_summary_of_a_coupled_run(run_cli, tmp_path):
+    out = tmp_path / "run"
+    code, _, err = run_cli(
+        "run",
+        SCENARIO,
+        "--out",
+        out,
+        "--no-progress",
+        "--set",
+        "coupling.backend=inprocess",
+        "--set",
+        "simulation.duration_s=300",
+        "--set",
+        "simulation.transient_s=100",
+        "--set",
+        "simulation.figure_eights=3",
+        "--set",
+        "output.plots=false",
+    )
+    assert code == 0, err
+    bond = json.loads((out / "summary.json").read_text())["power_bond"]
+    assert bond["duration_s"] == pytest.approx(300.0)
+    assert abs(bond["energy_residual_J"]) < 1e-2 * bond["interface_work_abs_J"]
+
+
 def test_observed_order_fit_uses_the_asymptotic_range():
     h = np.array([0.32, 0.16, 0.08, 0.04, 0.02, 0.01])
     e = 3.0 * h**2
@@ -143,6 +168,8 @@ def test_convergence_command_writes_json_and_plot(run_cli, tmp_path):
     assert "gauss_seidel_linear" in data["stability"]
     assert data["command"].startswith("awe-cosim convergence")
     assert (out / "convergence.png").stat().st_size > 10_000
+    report = (out / "convergence.md").read_text()
+    assert "Produced by `awe-cosim convergence" in report and "| `jacobi_zoh` |" in report
     assert "wall time" in stdout
 
 
