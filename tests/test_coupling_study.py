@@ -194,3 +194,13 @@ def test_unknown_scheme_exits_2(run_cli, tmp_path):
         "convergence", SCENARIO, "--out", tmp_path / "x", "--schemes", "jacobi_cubic"
     )
     assert code == 2 and "unknown" in stderr
+
+
+def test_fmu_backend_without_the_fmu_layer_exits_2(run_cli, tmp_path):
+    import importlib.util
+
+    if importlib.util.find_spec("orchestrator.fmu_build") is not None:
+        pytest.skip("the FMU layer is installed")
+    code, _, stderr = run_cli("convergence", SCENARIO, "--out", tmp_path / "x", "--backend", "fmu")
+    assert code == 2 and "--backend inprocess" in stderr
+    assert len(stderr.strip().splitlines()) == 1
