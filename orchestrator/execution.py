@@ -206,14 +206,20 @@ class Execution:
 
         ``first`` is the position of the source's newest sample relative to the step
         start (0: not stepped yet, 1: already at t + H), ``n`` the samples used;
-        ``point`` gives the newest sample itself (communication-point values).
+        ``point`` gives the newest sample itself (communication-point values). A
+        ``start``-mode input whose source has already stepped takes the sample at the
+        step start itself (known exactly), whatever the order.
         """
         n_out = len(self.source_outputs[source])
         m = np.zeros((len(self.target_inputs[target]), HISTORY * n_out))
         for g in self.groups[target]:
             if g.source != source:
                 continue
-            if point or n == 1:
+            if point:
+                w = np.array([1.0])
+            elif g.mode == "start" and first == 1 and self.n_samples[source] >= 2:
+                w = np.array([0.0, 1.0])
+            elif n == 1:
                 w = np.array([1.0])
             else:
                 w = self._weights_for(tuple(first - j for j in range(n)), g.mode)
@@ -232,7 +238,12 @@ class Execution:
             if n > order1:
                 n = order1
             first = self.latest[source] - k
-            slot = 8 if point else first * 4 + n
+            if point:
+                slot = 8
+            elif first == 1 and n == 1 and self.n_samples[source] >= 2:
+                slot = 0  # (unused otherwise: n >= 1) order 0, source ahead, t sample known
+            else:
+                slot = first * 4 + n
             m = cache[slot]
             if m is None:
                 m = self._exchange_matrix(target, source, first, n, point)
