@@ -18,7 +18,11 @@ from orchestrator.errors import UserError
 log = logging.getLogger(__name__)
 
 # Modules that contribute sub-commands (each has register(subparsers)).
-COMMAND_MODULES = ("orchestrator.commands", "orchestrator.kite_commands")
+COMMAND_MODULES = (
+    "orchestrator.commands",
+    "orchestrator.kite_commands",
+    "orchestrator.fmu_commands",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,461 @@
+"""Helpers shared by the FMU slave scripts: parameter flattening, unit-carrying variables,
+a flat value table and the choice between the installed and the bundled physics package.
+
+This file is *not* imported under its own name inside an FMU. The build
+(:mod:`orchestrator.fmu_build`) copies it into every FMU as ``<prefix>_fmi_support.py``
+(``awe_kite_fmi_support``, ``spar_platform_fmi_support``), because pythonfmu FMUs loaded in
+one process share ``sys.modules``: two helper modules with one name would silently collide
+(MODEL.md section 7). It must not import the orchestrator (FMUs carry no orchestrator).
+
+Parameters
+----------
+Every field of the physics units' parameter dataclasses becomes one FMI parameter named by
+its scenario key (``kite.tether_length_m``); a tuple field becomes one variable per element
+(``planner.target_plus[0]``); ``X | None`` fields use a sentinel for null (a negative
+number for non-negative reals, the empty string for strings), stated in the description.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.util
+import json
+import math
+import sys
+import types
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
+
+#: Name of the manifest of a bundled package inside an FMU's resources.
+MANIFEST_NAME = "manifest.json"
+
+#: Kinds of value-table slots.
+K_OTHER, K_INPUT, K_OUTPUT, K_PARAM = 0, 1, 2, 3
+
+#: Sentinel of a null optional non-negative real parameter.
+NULL_REAL = -1.0
+
+
+# ---------------------------------------------------------------------- package choice
+def file_digest(path: Path) -> str:
+    """SHA-256 hex digest of a file's bytes."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def installed_package_matches(package: str, files: Mapping[str, str]) -> bool:
+    """Whether the importable ``package`` has exactly the files (and digests) of a manifest.
+
+    Every manifest file must exist with the same digest, and the installed package must
+    have no Python file the manifest lacks.
+    """
+    try:
+        spec = importlib.util.find_spec(package)
+    except (ImportError, ValueError):
+        return False
+    if spec is None or not spec.submodule_search_locations:
+        return False
+    root = Path(next(iter(spec.submodule_search_locations)))
+    for rel, digest in files.items():
+        path = root / rel
+        if not path.is_file() or file_digest(path) != digest:
+            return False
+    installed_py = {
+        p.relative_to(root).as_posix() for p in root.rglob("*.py") if "__pycache__" not in p.parts
+    }
+    return installed_py <= set(files)
+
+
+def choose_package(
+    bundle_dir: Path, package: str, *, force_bundled: bool = False
+) -> tuple[str, str]:
+    """Name under which to import ``package``: the installed one or the FMU's bundled copy.
+
+    The installed package is preferred when it is importable and identical to the
+    bundled copy (same files, same digests): its numba cache then lives next to its
+    sources and survives between runs. Otherwise the bundled copy is imported under its
+    unique alias (the build renamed it), so it can never collide with a different
+    ``package`` already imported in the process.
+
+    Parameters
+    ----------
+    bundle_dir : Path
+        Directory holding the manifest and the aliased copy of the package.
+    package : str
+        The package's real name (``kite_unit``).
+    force_bundled : bool
+        Use the bundled copy even when the installed package matches (tests).
+
+    Returns
+    -------
+    (module name, origin) : tuple of str
+        ``origin`` is ``"installed"`` or ``"bundled"``.
+    """
+    manifest_path = bundle_dir / MANIFEST_NAME
+    if not manifest_path.is_file():  # a slave script run outside an FMU (development)
+        return package, "installed"
+    manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    if not force_bundled and installed_package_matches(package, manifest["files"]):
+        return package, "installed"
+    path = str(bundle_dir)
+    if path not in sys.path:
+        sys.path.append(path)
+    return manifest["alias"], "bundled"
+
+
+def guard_numba_cache(module: types.ModuleType) -> bool:
+    """Keep numba's on-disk cache out of FMU calls; return whether the kernels were warm.
+
+    Loading or writing numba's cache (``cache=True``) while pythonfmu's binary is calling
+    into Python corrupts the heap of the host process (measured here: a crash at exit or
+    at a later garbage collection, also with a one-function test FMU; compiling without
+    the cache does not crash). So when the module's kernels have not been compiled yet
+    by the host, caching is switched off for them and they compile in memory (a few
+    seconds per instantiation). A Python host avoids that cost by compiling them itself
+    before it loads the FMU (``orchestrator.fmu_build.prepare_host``); the FMU then
+    shares the host's compiled kernels, because it imports the same installed package.
+    """
+    try:
+        from numba.core.caching import NullCache
+        from numba.core.dispatcher import Dispatcher
+    except ImportError:  # no numba: nothing to guard
+        return True
+    dispatchers = [v for v in vars(module).values() if isinstance(v, Dispatcher)]
+    entry_points = [d for d in dispatchers if d.targetoptions.get("inline") != "always"]
+    warm = bool(entry_points) and all(d.signatures for d in entry_points)
+    if not warm:
+        for d in dispatchers:
+            if not d.signatures:
+                d._cache = NullCache()
+    return warm
+
+
+# ---------------------------------------------------------------------- parameters
+@dataclasses.dataclass(frozen=True)
+class ParamSlot:
+    """One scalar FMI parameter standing for one field (or tuple element) of a record."""
+
+    name: str
+    group: str
+    field: str
+    index: int | None
+    kind: Literal["real", "integer", "boolean", "string"]
+    optional: bool
+    start: Any
+    unit: str
+    doc: str
+    meta: Mapping[str, Any]
+    choices: tuple[str, ...] = ()
+
+
+def _scalar_kind(tp: Any) -> tuple[str, tuple[str, ...]]:
+    if get_origin(tp) is Literal:
+        choices = get_args(tp)
+        if all(isinstance(c, str) for c in choices):
+            return "string", tuple(choices)
+        raise TypeError(f"unsupported Literal {tp!r}")
+    if tp is bool:
+        return "boolean", ()
+    if tp is int:
+        return "integer", ()
+    if tp is float:
+        return "real", ()
+    if tp is str:
+        return "string", ()
+    raise TypeError(f"unsupported parameter type {tp!r}")
+
+
+def _null_start(kind: str, name: str, meta: Mapping[str, Any]) -> Any:
+    if kind == "string":
+        return ""
+    if kind == "real":
+        lo = meta.get("min")
+        if lo is None or lo < 0:
+            raise TypeError(f"{name}: a null real needs a non-negative range for its sentinel")
+        return NULL_REAL
+    raise TypeError(f"{name}: null is not supported for {kind} parameters")
+
+
+def parameter_slots(
+    groups: Sequence[tuple[str, type]], tuple_lengths: Mapping[str, int] | None = None
+) -> list[ParamSlot]:
+    """Flatten the fields of parameter records into scalar FMI parameters.
+
+    Parameters
+    ----------
+    groups : sequence of (prefix, dataclass type)
+        E.g. ``[("kite", KiteParameters), ...]``; the prefix is the scenario key.
+    tuple_lengths : mapping, optional
+        Length of variable-length tuple fields whose default is null, by dotted name.
+    """
+    tuple_lengths = dict(tuple_lengths or {})
+    slots: list[ParamSlot] = []
+    for prefix, cls in groups:
+        hints = get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            if not f.init:
+                continue
+            name = f"{prefix}.{f.name}"
+            tp = hints[f.name]
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            optional = False
+            if get_origin(tp) in (Union, types.UnionType):
+                args = [a for a in get_args(tp) if a is not type(None)]
+                if len(args) != 1 or len(args) == len(get_args(tp)):
+                    raise TypeError(f"{name}: unsupported union {tp!r}")
+                tp, optional = args[0], True
+            meta = dict(f.metadata)
+            unit = str(meta.get("unit", "-"))
+            doc = str(meta.get("doc", ""))
+            if get_origin(tp) is tuple:
+                args = get_args(tp)
+                if len(args) == 2 and args[1] is Ellipsis:
+                    n = len(default) if default is not None else tuple_lengths.get(name)
+                    if n is None:
+                        raise TypeError(f"{name}: variable-length tuple needs tuple_lengths")
+                    item_types = [args[0]] * n
+                else:
+                    item_types = list(args)
+                for i, item_tp in enumerate(item_types):
+                    kind, choices = _scalar_kind(item_tp)
+                    start = _null_start(kind, name, meta) if default is None else default[i]
+                    slots.append(
+                        ParamSlot(
+                            f"{name}[{i}]",
+                            prefix,
+                            f.name,
+                            i,
+                            kind,
+                            optional,
+                            start,
+                            unit,
+                            doc,
+                            meta,
+                            choices,
+                        )
+                    )
+                continue
+            kind, choices = _scalar_kind(tp)
+            start = _null_start(kind, name, meta) if default is None else default
+            slots.append(
+                ParamSlot(
+                    name, prefix, f.name, None, kind, optional, start, unit, doc, meta, choices
+                )
+            )
+    return slots
+
+
+def slot_description(slot: ParamSlot) -> str:
+    """The FMI description of a parameter: its doc, the null rule, its unit if not SI-named."""
+    text = slot.doc
+    if slot.optional:
+        text += " (null: empty string)" if slot.kind == "string" else " (null: negative value)"
+    if slot.choices:
+        text += " [" + " | ".join(slot.choices) + "]"
+    return text
+
+
+def _check_value(slot: ParamSlot, value: Any) -> None:
+    meta = slot.meta
+    if slot.kind == "string":
+        if slot.choices and value not in slot.choices:
+            raise ValueError(f"{slot.name} = {value!r}: expected one of " + ", ".join(slot.choices))
+        return
+    if slot.kind == "boolean":
+        return
+    unit = "" if slot.unit == "-" else f" {slot.unit}"
+    if not math.isfinite(value):
+        raise ValueError(f"{slot.name} = {value!r}: expected a finite number")
+    lo, hi = meta.get("min"), meta.get("max")
+    if lo is not None:
+        if meta.get("exclusive_min", False) and not value > lo:
+            raise ValueError(f"{slot.name} = {value!r}: expected a value > {lo}{unit}")
+        if value < lo:
+            raise ValueError(f"{slot.name} = {value!r}: expected a value >= {lo}{unit}")
+    if hi is not None and value > hi:
+        raise ValueError(f"{slot.name} = {value!r}: expected a value <= {hi}{unit}")
+
+
+def _is_null(slot: ParamSlot, value: Any) -> bool:
+    if not slot.optional:
+        return False
+    return value == "" if slot.kind == "string" else value < 0
+
+
+def build_records(
+    groups: Sequence[tuple[str, type]], slots: Sequence[ParamSlot], values: Sequence[Any]
+) -> dict[str, Any]:
+    """Build the parameter records from the current FMI parameter values.
+
+    Raises
+    ------
+    ValueError
+        Naming the FMI variable, when a value is out of range, not one of the choices, or
+        a record's own checks fail.
+    """
+    kwargs: dict[str, dict[str, Any]] = {prefix: {} for prefix, _ in groups}
+    tuples: dict[tuple[str, str], list[Any]] = {}
+    for slot, value in zip(slots, values, strict=True):
+        if slot.kind == "real":
+            value = float(value)
+        elif slot.kind == "integer":
+            value = int(value)
+        elif slot.kind == "boolean":
+            value = bool(value)
+        null = _is_null(slot, value)
+        if not null:
+            _check_value(slot, value)
+        if slot.index is None:
+            kwargs[slot.group][slot.field] = None if null else value
+        else:
+            tuples.setdefault((slot.group, slot.field), []).append(None if null else value)
+    for (group, field), items in tuples.items():
+        n_null = sum(v is None for v in items)
+        if n_null == len(items):
+            kwargs[group][field] = None
+        elif n_null:
+            raise ValueError(f"{group}.{field}: either all elements are null or none")
+        else:
+            kwargs[group][field] = tuple(items)
+    records = {}
+    for prefix, cls in groups:
+        try:
+            records[prefix] = cls(**kwargs[prefix])
+        except ValueError as exc:
+            raise ValueError(f"{prefix}: {exc}") from None
+    return records
+
+
+# ---------------------------------------------------------------------- variables
+class UnitReal(Real):
+    """A pythonfmu ``Real`` that writes its ``unit`` attribute (pythonfmu has none)."""
+
+    def __init__(self, name: str, unit: str | None = None, **kwargs: Any):
+        super().__init__(name, **kwargs)
+        self.unit = unit if unit and unit != "-" else None
+
+    def to_xml(self):
+        node = super().to_xml()
+        if self.unit:
+            node.find("Real").set("unit", self.unit)
+        return node
+
+
+class ValueTable:
+    """All variables of a slave in one flat list indexed by value reference.
+
+    Real values live in :attr:`real` (one Python float per value reference; ``None`` for
+    non-real slots) so that the slave's ``get_real``/``set_real`` are a list lookup per
+    value; :attr:`kind` tells inputs, outputs and parameters apart. Non-real parameters
+    live in :attr:`other`.
+    """
+
+    def __init__(self, slave: Any):
+        self.slave = slave
+        self.real: list[float | None] = []
+        self.kind: list[int] = []
+        self.other: dict[int, Any] = {}
+        self.by_name: dict[str, int] = {}
+        self.param_slots: list[ParamSlot] = []
+        self.param_vrs: list[int] = []
+
+    def _next_vr(self, name: str) -> int:
+        if name in self.by_name:
+            raise ValueError(f"duplicate FMI variable name {name!r}")
+        vr = len(self.slave.vars)
+        if vr != len(self.real):
+            raise RuntimeError("variables registered outside the value table")
+        self.by_name[name] = vr
+        return vr
+
+    def add_real(
+        self, name: str, kind: int, start: float, unit: str | None, description: str
+    ) -> int:
+        """Register a Real input (continuous), output (continuous) or parameter (fixed)."""
+        vr = self._next_vr(name)
+        self.real.append(float(start))
+        self.kind.append(kind)
+        real = self.real
+        if kind == K_INPUT:
+            causality, variability, initial = Fmi2Causality.input, Fmi2Variability.continuous, None
+        elif kind == K_OUTPUT:
+            causality, variability = Fmi2Causality.output, Fmi2Variability.continuous
+            initial = Fmi2Initial.calculated
+        else:
+            causality, variability, initial = (
+                Fmi2Causality.parameter,
+                Fmi2Variability.fixed,
+                Fmi2Initial.exact,
+            )
+        var = UnitReal(
+            name,
+            unit=unit,
+            causality=causality,
+            variability=variability,
+            initial=initial,
+            description=description or None,
+            getter=lambda: real[vr],
+            setter=lambda v: self.slave.set_real([vr], [v]),
+        )
+        self.slave.register_variable(var, nested=False)
+        return vr
+
+    def add_parameter(self, slot: ParamSlot, can_set: Callable[[], bool]) -> int:
+        """Register one flattened parameter (any type) with its start value."""
+        if slot.kind == "real":
+            vr = self.add_real(slot.name, K_PARAM, slot.start, slot.unit, slot_description(slot))
+            self.param_slots.append(slot)
+            self.param_vrs.append(vr)
+            return vr
+        vr = self._next_vr(slot.name)
+        self.real.append(None)
+        self.kind.append(K_PARAM)
+        self.other[vr] = slot.start
+        cls = {"integer": Integer, "boolean": Boolean, "string": String}[slot.kind]
+
+        def setter(value: Any, vr: int = vr) -> None:
+            if not can_set():  # it logs the error; raising would hit pythonfmu's bug
+                return
+            self.other[vr] = value
+            self.slave._params_changed = True
+
+        var = cls(
+            slot.name,
+            causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.fixed,
+            initial=Fmi2Initial.exact,
+            description=slot_description(slot) or None,
+            getter=lambda vr=vr: self.other[vr],
+            setter=setter,
+        )
+        self.slave.register_variable(var, nested=False)
+        self.param_slots.append(slot)
+        self.param_vrs.append(vr)
+        return vr
+
+    def parameter_values(self) -> list[Any]:
+        """Current values of the parameters, in the order of :attr:`param_slots`."""
+        return [
+            self.real[vr] if self.real[vr] is not None else self.other[vr] for vr in self.param_vrs
+        ]
+
+
+__all__ = [
+    "K_INPUT",
+    "K_OTHER",
+    "K_OUTPUT",
+    "K_PARAM",
+    "MANIFEST_NAME",
+    "ParamSlot",
+    "UnitReal",
+    "ValueTable",
+    "build_records",
+    "choose_package",
+    "file_digest",
+    "guard_numba_cache",
+    "installed_package_matches",
+    "parameter_slots",
+]

@@ -1,0 +1,381 @@
+"""The FMUs as built artifacts: model descriptions, stand-alone runs through fmpy, parameters,
+direct feedthrough, state save/restore, the content-hash rebuild logic and two FMUs in one
+process. The FMUs are built once per session."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.fmu
+
+EXIT_POINT = (0.0, 0.0, 7.8475)
+HAS_PLATFORM = importlib.util.find_spec("platform_unit.cummins") is not None
+needs_platform = pytest.mark.skipif(
+    not HAS_PLATFORM, reason="platform_unit.cummins not on this branch yet"
+)
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    from orchestrator.fmu_build import ensure_fmus
+
+    return ensure_fmus(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def kite_fmu(fmus) -> Path:
+    return fmus["AWEKite"]
+
+
+@pytest.fixture(scope="session")
+def platform_fmu(fmus) -> Path:
+    if "SparPlatform" not in fmus:
+        pytest.skip("platform_unit.cummins not on this branch yet")
+    return fmus["SparPlatform"]
+
+
+@contextlib.contextmanager
+def open_slave(path: Path, instance: str = "unit", start_values: dict | None = None):
+    """An initialised FMU2Slave and a name -> value-reference map."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    unzipdir = extract(str(path))
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=instance,
+    )
+    variables = {v.name: v for v in md.modelVariables}
+    vr = {name: v.valueReference for name, v in variables.items()}
+    fmu.instantiate(loggingOn=True)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        for name, value in (start_values or {}).items():
+            if variables[name].type == "String":
+                fmu.setString([vr[name]], [value])
+            else:
+                fmu.setReal([vr[name]], [value])
+        fmu.exitInitializationMode()
+        yield fmu, vr
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(unzipdir, ignore_errors=True)
+
+
+def _kite_reference(n_steps: int, h: float, exit_point=EXIT_POINT, **kite_kw) -> np.ndarray:
+    from kite_unit.parameters import KiteParameters
+    from kite_unit.unit import KiteUnit
+
+    unit = KiteUnit(KiteParameters(**kite_kw))
+    unit.reset(exit_point)
+    rows = [unit.outputs()]
+    for _ in range(n_steps):
+        rows.append(unit.step(h, exit_point))
+    return np.array(rows)
+
+
+# ---------------------------------------------------------------------- model descriptions
+def test_kite_fmu_validates(kite_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(kite_fmu)) == []
+
+
+def test_kite_model_description_ports_parameters_units(kite_fmu):
+    from fmpy import read_model_description
+
+    md = read_model_description(str(kite_fmu))
+    v = {x.name: x for x in md.modelVariables}
+    for name, unit in [
+        ("exit_point.x", "m"),
+        ("exit_point.z", "m"),
+        ("exit_point.vx", "m/s"),
+        ("exit_point.vz", "m/s"),
+    ]:
+        assert v[name].causality == "input" and v[name].unit == unit
+    for name, unit in [
+        ("tether_force.x", "N"),
+        ("tether_force.y", "N"),
+        ("tether_force.z", "N"),
+        ("tether_force.magnitude", "N"),
+        ("kite.theta", "rad"),
+        ("kite.phi_dot", "rad/s"),
+        ("kite.speed", "m/s"),
+        ("kite.x", "m"),
+        ("kite.time", "s"),
+        ("kite.delta", "m"),
+    ]:
+        assert v[name].causality == "output" and v[name].unit == unit, name
+    assert v["kite.active_target"].unit is None
+    # parameters: generated from the dataclass fields, named by scenario key
+    from dataclasses import fields
+
+    from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
+
+    params = {x.name for x in md.modelVariables if x.causality == "parameter"}
+    for prefix, cls in [
+        ("kite", KiteParameters),
+        ("controller", ControllerParameters),
+        ("planner", PlannerParameters),
+    ]:
+        for f in fields(cls):
+            assert f"{prefix}.{f.name}" in params or f"{prefix}.{f.name}[0]" in params
+    assert v["kite.tether_length_m"].unit == "m" and float(v["kite.tether_length_m"].start) == 900.0
+    assert v["kite.tether_length_m"].variability == "fixed"
+    assert v["planner.name"].type == "String" and v["planner.name"].start == "baseline"
+    assert float(v["planner.target_plus[1]"].start) == 0.4
+    assert float(v["kite.initial_speed_m_s"].start) < 0  # null sentinel
+    # direct feedthrough: tether force depends on the exit-point position only
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert deps["tether_force.x"] == {"exit_point.x", "exit_point.y", "exit_point.z"}
+    assert deps["kite.theta"] == set()
+
+
+# ---------------------------------------------------------------------- runs through fmpy
+def test_kite_constant_exit_point_matches_in_process(kite_fmu):
+    from fmpy import simulate_fmu
+
+    h, t_end = 0.05, 300.0
+    res = simulate_fmu(
+        str(kite_fmu),
+        start_time=0.0,
+        stop_time=t_end,
+        output_interval=h,
+        output=["tether_force.x", "tether_force.y", "tether_force.z", "kite.time"],
+    )
+    ref = _kite_reference(round(t_end / h), h)
+    from kite_unit.unit import COLUMN_INDEX
+
+    assert len(res) == len(ref)
+    np.testing.assert_allclose(res["kite.time"], ref[:, COLUMN_INDEX["t_s"]], atol=1e-12)
+    for axis in "xyz":
+        np.testing.assert_allclose(
+            res[f"tether_force.{axis}"],
+            ref[:, COLUMN_INDEX[f"tether_force_{axis}_N"]],
+            rtol=0,
+            atol=1e-9 * 5e5,
+        )
+    assert res["tether_force.x"][-1] > 1e5  # flying, pulling
+
+
+def test_kite_parameter_set_through_fmi_takes_effect(kite_fmu):
+    from fmpy import simulate_fmu
+
+    from kite_unit.unit import COLUMN_INDEX
+
+    h, n = 0.05, 200
+    res = simulate_fmu(
+        str(kite_fmu),
+        stop_time=n * h,
+        output_interval=h,
+        start_values={"kite.tether_length_m": 1100.0, "controller.steering_limit_m": 2.0},
+        output=["tether_force.magnitude", "kite.r"],
+    )
+    from kite_unit.parameters import ControllerParameters, KiteParameters
+    from kite_unit.unit import KiteUnit
+
+    unit = KiteUnit(
+        KiteParameters(tether_length_m=1100.0), ControllerParameters(steering_limit_m=2.0)
+    )
+    unit.reset(EXIT_POINT)
+    ref = np.array([unit.outputs()] + [unit.step(h, EXIT_POINT) for _ in range(n)])
+    np.testing.assert_allclose(
+        res["tether_force.magnitude"], ref[:, COLUMN_INDEX["tether_force_N"]], atol=1e-4
+    )
+    assert res["kite.r"][0] > 1100.0
+    default = _kite_reference(n, h)
+    assert abs(default[-1, COLUMN_INDEX["r_m"]] - res["kite.r"][-1]) > 100.0
+
+
+def test_kite_string_parameter_and_invalid_values(kite_fmu, capfd):
+    from fmpy.fmi1 import FMICallException
+
+    with open_slave(kite_fmu, start_values={"planner.name": "frequency_targeting"}) as (fmu, vr):
+        assert fmu.getString([vr["planner.name"]]) == [b"frequency_targeting"]
+        fmu.doStep(0.0, 0.05)
+    # errors are logged (status error) and the step is refused; the slave never raises
+    # into pythonfmu (its exception path corrupts the heap, see docs/fmus.md)
+    for name, value in [("kite.tether_length_m", -5.0), ("planner.name", "no_such_planner")]:
+        with open_slave(kite_fmu, start_values={name: value}) as (fmu, vr):
+            assert np.isnan(fmu.getReal([vr["tether_force.x"]])[0])
+            with pytest.raises(FMICallException, match="discard"):
+                fmu.doStep(0.0, 0.05)
+        assert name in capfd.readouterr().out
+
+
+def test_kite_direct_feedthrough(kite_fmu):
+    from kite_unit.unit import COLUMN_INDEX, KiteUnit
+
+    out = ["tether_force.x", "tether_force.y", "tether_force.z"]
+    with open_slave(kite_fmu) as (fmu, vr):
+        fmu.doStep(0.0, 0.05)
+        before = fmu.getReal([vr[n] for n in out])
+        fmu.setReal([vr["exit_point.z"]], [9.0])
+        after = fmu.getReal([vr[n] for n in out])
+    unit = KiteUnit()
+    unit.reset(EXIT_POINT)
+    unit.step(0.05, EXIT_POINT)
+    ref = unit.outputs((0.0, 0.0, 9.0))
+    assert after != before
+    cols = [COLUMN_INDEX[f"tether_force_{a}_N"] for a in "xyz"]
+    np.testing.assert_allclose(after, ref[cols], rtol=1e-12)
+
+
+def test_kite_state_save_restore(kite_fmu):
+    out = ["tether_force.x", "tether_force.y", "kite.theta", "kite.phi", "kite.delta", "kite.time"]
+    h = 0.05
+
+    def run(fmu, vr, t0, n, vz=0.0):
+        rows = []
+        fmu.setReal([vr["exit_point.vz"]], [vz])
+        for k in range(n):
+            fmu.doStep(t0 + k * h, h)
+            rows.append(fmu.getReal([vr[x] for x in out]))
+        return np.array(rows)
+
+    with open_slave(kite_fmu) as (fmu, vr):
+        run(fmu, vr, 0.0, 400)
+        state = fmu.getFMUstate()
+        first = run(fmu, vr, 20.0, 400, vz=0.01)
+        fmu.setFMUstate(state)
+        second = run(fmu, vr, 20.0, 400, vz=0.01)
+        blob = fmu.serializeFMUstate(state)
+        fmu.freeFMUstate(state)
+        restored = fmu.deSerializeFMUstate(blob)
+        fmu.setFMUstate(restored)
+        third = run(fmu, vr, 20.0, 400, vz=0.01)
+        fmu.freeFMUstate(restored)
+    assert np.array_equal(first, second)
+    assert np.array_equal(first, third)
+    assert first[0, -1] == pytest.approx(20.05)
+
+
+# ---------------------------------------------------------------------- build logic
+def test_ensure_fmus_reuses_fresh_and_rebuilds_stale(kite_fmu, tmp_path, caplog):
+    from orchestrator.fmu_build import (
+        FMU_SPECS,
+        ensure_fmus,
+        fmu_status,
+        read_build_info,
+        source_hash,
+    )
+
+    spec = FMU_SPECS["AWEKite"]
+    target = tmp_path / "AWEKite.fmu"
+    assert fmu_status(spec, target) == "missing"
+    shutil.copy2(kite_fmu, target)
+    assert fmu_status(spec, target) == "fresh"
+    mtime = target.stat().st_mtime_ns
+    assert ensure_fmus(tmp_path, names=["AWEKite"]) == {"AWEKite": target}
+    assert target.stat().st_mtime_ns == mtime  # not rebuilt
+
+    # an FMU built from other sources (its recorded hash differs) is rebuilt
+    stale = tmp_path / "stale.fmu"
+    with zipfile.ZipFile(target) as src, zipfile.ZipFile(stale, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "resources/build_info.json":
+                info = json.loads(data)
+                info["source_hash"] = "0" * 64
+                data = json.dumps(info).encode()
+            dst.writestr(item, data)
+    os.replace(stale, target)
+    assert fmu_status(spec, target) == "stale"
+    ensure_fmus(tmp_path, names=["AWEKite"])
+    assert fmu_status(spec, target) == "fresh"
+    assert read_build_info(target)["source_hash"] == source_hash(spec)
+
+    # a corrupt file is stale, too
+    target.write_bytes(b"not a zip")
+    assert fmu_status(spec, target) == "stale"
+
+
+def test_source_hash_covers_package_files(monkeypatch, tmp_path):
+    from orchestrator import fmu_build
+
+    spec = fmu_build.FMU_SPECS["AWEKite"]
+    h0 = fmu_build.source_hash(spec)
+    pkg = tmp_path / "kite_unit"
+    shutil.copytree(
+        fmu_build.package_dir("kite_unit"), pkg, ignore=shutil.ignore_patterns("__pycache__")
+    )
+    monkeypatch.setattr(fmu_build, "package_dir", lambda name: pkg)
+    assert fmu_build.source_hash(spec) == h0
+    (pkg / "unit.py").write_text((pkg / "unit.py").read_text() + "\n# changed\n")
+    assert fmu_build.source_hash(spec) != h0
+
+
+def test_parse_unit():
+    from orchestrator.fmu_build import parse_unit
+
+    assert parse_unit("m/s^2") == {"m": 1, "s": -2}
+    assert parse_unit("N") == {"kg": 1, "m": 1, "s": -2}
+    assert parse_unit("kg m^2") == {"kg": 1, "m": 2}
+    assert parse_unit("N m/rad") == {"kg": 1, "m": 2, "s": -2, "rad": -1}
+    assert parse_unit("Hz") == {"s": -1}
+    assert parse_unit("-") is None
+    assert parse_unit("N s/m, N m s/rad") is None
+
+
+def test_build_fmus_cli(run_cli, kite_fmu):
+    out = kite_fmu.parent
+    code, stdout, _ = run_cli("build-fmus", "--out", out, "AWEKite")
+    assert code == 0
+    assert "AWEKite" in stdout and "up to date" in stdout
+    code, _, err = run_cli("build-fmus", "--out", out, "NoSuchFmu")
+    assert code == 2 and "NoSuchFmu" in err
+
+
+def test_kite_fmu_bundled_copy_gives_same_result(kite_fmu, tmp_path):
+    """Force the FMU's bundled (renamed) kite_unit copy, in a fresh process."""
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json, sys\n"
+        "from fmpy import simulate_fmu\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=5.0, output_interval=0.05,"
+        " output=['tether_force.x'])\n"
+        "import awe_kite_slave\n"
+        "print(json.dumps({'fx': r['tether_force.x'][-1].item(),"
+        " 'origin': awe_kite_slave.PACKAGE_ORIGIN,"
+        " 'kite_unit_loaded': 'kite_unit' in sys.modules}))\n"
+    )
+    env = dict(os.environ, AWE_COSIM_FMU_FORCE_BUNDLED="1", NUMBA_CACHE_DIR=str(tmp_path / "nb"))
+    proc = subprocess.run(
+        [sys.executable, str(script), str(kite_fmu)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        cwd=tmp_path,
+    )
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["origin"] == "bundled"
+    assert not result["kite_unit_loaded"]
+    ref = _kite_reference(100, 0.05)
+    from kite_unit.unit import COLUMN_INDEX
+
+    assert result["fx"] == pytest.approx(ref[-1, COLUMN_INDEX["tether_force_x_N"]], abs=1e-6)
+
+
+# ---------------------------------------------------------------------- platform FMU
+@needs_platform
+def test_platform_fmu_validates(platform_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(platform_fmu)) == []
