@@ -158,12 +158,14 @@ class KiteUnit:
                 f"of the internal step {self.kite.internal_step_s} s"
             )
         self.constants = self._pack_constants()
+        self._packed = np.array(self.constants, dtype=float)
         self.x = np.zeros(6)
         self.ctrl = np.zeros(dyn.N_CTRL)
         self.clock = np.zeros(2, dtype=np.int64)
         self._row = np.zeros(dyn.N_OUT)
         self._overload_reported = False
         self._warned_steps: set[int] = set()
+        self._step_cache: dict[float, int] = {}
         self.reset((0.0, 0.0, 0.0))
 
     # ------------------------------------------------------------------ set-up
@@ -266,6 +268,9 @@ class KiteUnit:
         return int(self.clock[dyn.K_TIME]) / NS_PER_S
 
     def _step_ns(self, h: float) -> int:
+        h_ns = self._step_cache.get(h)
+        if h_ns is not None:
+            return h_ns
         h_ns = seconds_to_ns(h)
         if h_ns <= 0:
             raise ValueError(f"step size must be positive, got {h} s")
@@ -278,6 +283,7 @@ class KiteUnit:
                 self.kite.internal_step_s,
                 -(-h_ns // self.dt_ns),
             )
+        self._step_cache[h] = h_ns
         return h_ns
 
     def step(
@@ -300,7 +306,8 @@ class KiteUnit:
         Returns
         -------
         (N_OUT,) ndarray
-            Outputs (``OUTPUT_COLUMNS``) with the exit point at the end of the step.
+            Outputs (``OUTPUT_COLUMNS``) with the exit point at the end of the step (the
+            unit's own buffer: copy it to keep it past the next call).
         """
         e0 = (
             float(exit_point_position[0]),
@@ -313,20 +320,25 @@ class KiteUnit:
             float(exit_point_velocity[2]),
         )
         h_ns = self._step_ns(h)
-        dyn.advance(
-            self.x, self.ctrl, self.clock, self.constants, h_ns, self.dt_ns, self.ts_ns, e0, ev
+        status = dyn.advance_packed(
+            self.x, self.ctrl, self.clock, self._packed, h_ns, self.dt_ns, self.ts_ns, e0, ev
         )
         tau = h_ns * 1e-9
         self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
-        self._check_health()
-        return self.outputs()
+        if status != dyn.STATUS_OK or (self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported):
+            self._check_health()
+        dyn.write_outputs_packed(
+            self.x, self.ctrl, self.clock, self._packed, self._exit_point, self._row
+        )
+        return self._row
 
     def outputs(self, exit_point_position: Sequence[float] | None = None) -> np.ndarray:
         """The output row (a copy) for the given or the last exit-point position."""
         if exit_point_position is not None:
-            self._exit_point = tuple(float(v) for v in exit_point_position)
-        dyn.write_outputs(
-            self.x, self.ctrl, self.clock, self.constants, self._exit_point, self._row
+            e = exit_point_position
+            self._exit_point = (float(e[0]), float(e[1]), float(e[2]))
+        dyn.write_outputs_packed(
+            self.x, self.ctrl, self.clock, self._packed, self._exit_point, self._row
         )
         return self._row.copy()
 
@@ -348,11 +360,11 @@ class KiteUnit:
         ev = tuple(float(v) for v in exit_point_velocity)
         out = np.empty((n_records, dyn.N_OUT))
         rec_ns = self._step_ns(record_interval_s)
-        n = dyn.advance_recorded(
+        n = dyn.advance_recorded_packed(
             self.x,
             self.ctrl,
             self.clock,
-            self.constants,
+            self._packed,
             n_records,
             rec_ns,
             self.dt_ns,

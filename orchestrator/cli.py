@@ -21,6 +21,9 @@ log = logging.getLogger(__name__)
 COMMAND_MODULES = (
     "orchestrator.commands",
     "orchestrator.kite_commands",
+    "orchestrator.platform_commands",
+    "orchestrator.study_commands",
+    "orchestrator.convergence_commands",
     "orchestrator.fmu_commands",
 )
 

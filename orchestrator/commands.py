@@ -60,7 +60,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     out = prepare_out_dir(args.out, force=args.force)
     try:
-        summary = run_scenario(scenario, out, progress=not args.no_progress)
+        summary = run_scenario(
+            scenario,
+            out,
+            progress=not args.no_progress,
+            source=str(args.scenario),
+            base_dir=Path(args.scenario).parent,
+        )
     except RunError as exc:
         partial = exc.partial if isinstance(exc.partial, dict) else {}
         write_json(
@@ -84,7 +90,17 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     scenario: Scenario = load_scenario(args.scenario, args.overrides)
-    print(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r})")
+    extra = ""
+    if scenario.kind == "coupled":
+        from orchestrator.coupled import build_system
+
+        system = build_system(
+            scenario, 100.0, source=str(args.scenario), base_dir=Path(args.scenario).parent
+        )
+        for slave in system["slaves"].values():
+            slave.terminate()
+        extra = f", {len(system['connections'])} connections checked"
+    print(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r}{extra})")
     return 0
 
 
