@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "orchestrator.platform_commands",
     "orchestrator.study_commands",
     "orchestrator.convergence_commands",
+    "orchestrator.fmu_commands",
 )
 
 
