@@ -260,8 +260,7 @@ class Execution:
         if unit not in self.history:
             return
         hist = self.history[unit]
-        hist[2] = hist[1]
-        hist[1] = hist[0]
+        hist[1:] = hist[:-1]
         self.slaves[unit].get_outputs(self._out_handles[unit], hist[0])
         self.latest[unit] = k
         self.n_samples[unit] = min(self.n_samples[unit] + 1, HISTORY)

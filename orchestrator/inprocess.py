@@ -111,7 +111,8 @@ class KiteSlave(PythonSlave):
         if self._stale:
             self.values[self._n_in :] = self.unit.outputs(self.values[0:3])
             self._stale = False
-        out[: len(handle)] = self.values[handle]
+        v = self.values[handle]
+        out[: len(v)] = v
 
     def do_step(self, t: float, h: float) -> None:
         v = self.values

@@ -151,6 +151,8 @@ class FMUSlave(Slave):
             self._vr[v.name] = v.valueReference
         self._unzipdir = extract(self.path)
         self._fmu: Any = None
+        #: stop time passed to fmi2SetupExperiment (None: not defined)
+        self.stop_time: float | None = None
         self._time = 0.0
 
     @property
@@ -196,7 +198,10 @@ class FMUSlave(Slave):
         self._time = start_time
         self._check("fmi2Instantiate", self._fmu.instantiate)
         # keyword arguments: fmpy's signature is setupExperiment(tolerance, startTime, stopTime)
-        self._check("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
+        self._check(
+            "fmi2SetupExperiment",
+            lambda: self._fmu.setupExperiment(startTime=start_time, stopTime=self.stop_time),
+        )
         self._set_parameters(parameters)
         self._check("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
 
@@ -217,7 +222,7 @@ class FMUSlave(Slave):
         }
         for typ, (vrs, vals) in by_type.items():
             if typ == "String":
-                vals = [str(v).encode() if isinstance(v, str) else v for v in vals]
+                vals = [str(v) for v in vals]  # fmpy encodes
             self._check(f"fmi2Set{typ}", setters[typ], vrs, vals)
 
     def initialize(self) -> None:
@@ -334,18 +339,25 @@ class PythonSlave(Slave):
     def variables(self) -> Mapping[str, VariableInfo]:
         return self._variables
 
+    def _handle(self, names: Sequence[str]) -> Any:
+        idx = [self._index[n] for n in names]
+        if idx == list(range(idx[0], idx[0] + len(idx))):
+            return slice(idx[0], idx[0] + len(idx))  # contiguous: a view, no fancy indexing
+        return np.array(idx, dtype=int)
+
     def prepare_inputs(self, names: Sequence[str]) -> Any:
-        return np.array([self._index[n] for n in names], dtype=int)
+        return self._handle(names)
 
     def prepare_outputs(self, names: Sequence[str]) -> Any:
-        return np.array([self._index[n] for n in names], dtype=int)
+        return self._handle(names)
 
     def set_inputs(self, handle: Any, values: np.ndarray) -> None:
         self.values[handle] = values
         self.inputs_changed()
 
     def get_outputs(self, handle: Any, out: np.ndarray) -> None:
-        out[: len(handle)] = self.values[handle]
+        v = self.values[handle]
+        out[: len(v)] = v
 
     def inputs_changed(self) -> None:
         """Called after inputs are set (direct-feedthrough outputs are updated here)."""

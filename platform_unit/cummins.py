@@ -162,6 +162,7 @@ class CumminsModel:
         )
         self._n_rec = self.waves.n_samples
         self._warned_step = False
+        self._n_cache: dict[float, int] = {}
         self.reset()
 
     # ------------------------------------------------------------------ set-up
@@ -312,11 +313,12 @@ class CumminsModel:
         tether_force : array-like (3,)
             Force on the platform at the exit point, inertial [N].
         """
-        ratio = h / self.dt
-        n = round(ratio)
-        if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
-            n = max(1, n)
-            if not self._warned_step:
+        n = self._n_cache.get(h)
+        if n is None:
+            ratio = h / self.dt
+            n = round(ratio)
+            if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+                n = max(1, n)
                 log.warning(
                     "caller step %.6g s is not a multiple of the internal step %.6g s;"
                     " using %d internal steps",
@@ -324,11 +326,11 @@ class CumminsModel:
                     self.dt,
                     n,
                 )
-                self._warned_step = True
+            self._n_cache[h] = n
         if isinstance(tether_force, np.ndarray):
-            tether_force = tether_force.tolist()
-        fx, fy, fz = tether_force
-        fx, fy, fz = float(fx), float(fy), float(fz)
+            fx, fy, fz = tether_force.tolist()
+        else:
+            fx, fy, fz = (float(v) for v in tether_force)
         x = self._x
         if self._follows:
             rx, ry, rz = x[3:6].tolist()
@@ -336,7 +338,7 @@ class CumminsModel:
             lx, ly, lz = px + ry * pz - rz * py, py + rz * px - rx * pz, pz + rx * py - ry * px
         else:
             lx, ly, lz = self._p
-        u = np.array([fx, fy, fz, ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx])
+        u = np.array((fx, fy, fz, ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx))
         k = self._k
         if n == 1:
             i = k - self._block_start
