@@ -180,7 +180,9 @@ def _null_start(kind: str, name: str, meta: Mapping[str, Any]) -> Any:
 
 
 def parameter_slots(
-    groups: Sequence[tuple[str, type]], tuple_lengths: Mapping[str, int] | None = None
+    groups: Sequence[tuple[str, type]],
+    tuple_lengths: Mapping[str, int] | None = None,
+    extra_meta: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[ParamSlot]:
     """Flatten the fields of parameter records into scalar FMI parameters.
 
@@ -190,6 +192,9 @@ def parameter_slots(
         E.g. ``[("kite", KiteParameters), ...]``; the prefix is the scenario key.
     tuple_lengths : mapping, optional
         Length of variable-length tuple fields whose default is null, by dotted name.
+    extra_meta : mapping, optional
+        Metadata added to a field's, by dotted name (e.g. ``{"min": 0}`` for a field
+        whose record checks the sign itself, so that a negative null sentinel is safe).
     """
     tuple_lengths = dict(tuple_lengths or {})
     slots: list[ParamSlot] = []
@@ -207,7 +212,7 @@ def parameter_slots(
                 if len(args) != 1 or len(args) == len(get_args(tp)):
                     raise TypeError(f"{name}: unsupported union {tp!r}")
                 tp, optional = args[0], True
-            meta = dict(f.metadata)
+            meta = {**f.metadata, **(extra_meta or {}).get(name, {})}
             unit = str(meta.get("unit", "-"))
             doc = str(meta.get("doc", ""))
             if get_origin(tp) is tuple:

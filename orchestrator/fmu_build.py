@@ -457,6 +457,56 @@ def prepare_host() -> None:
     unit.step(unit.controller.sample_time_s, (0.0, 0.0, 7.8475), (0.0, 0.0, 0.0))
 
 
+#: Scenario records behind each builtin FMU's parameters: unit name -> scenario attributes.
+BUILTIN_PARAMETER_GROUPS: dict[str, tuple[str, ...]] = {
+    "kite": ("kite", "controller", "planner"),
+    "platform": ("platform", "waves"),
+}
+
+
+def flatten_parameters(prefix: str, record: Any) -> dict[str, Any]:
+    """FMI parameter values of a parameter record, named like the builtin FMUs' parameters.
+
+    ``{"kite.tether_length_m": 900.0, "planner.target_plus[0]": 0.6, ...}``; null values
+    are left out (the FMU's start value is its null sentinel).
+    """
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        name = f"{prefix}.{f.name}"
+        if value is None:
+            continue
+        if isinstance(value, tuple):
+            for i, item in enumerate(value):
+                out[f"{name}[{i}]"] = item
+        else:
+            out[name] = value
+    return out
+
+
+def builtin_parameters(unit: str, scenario: Any, duration_s: float) -> dict[str, Any]:
+    """Parameter values for a builtin FMU from a scenario.
+
+    Parameters
+    ----------
+    unit : {"kite", "platform"}
+        Which FMU (``AWEKite`` or ``SparPlatform``).
+    scenario : Scenario
+        Its ``kite``/``controller``/``planner`` or ``platform``/``waves`` records are used.
+    duration_s : float
+        Run length [s]; the platform's wave record length when ``waves.record_length_s``
+        is null (FMU parameter ``simulation.duration_s``).
+    """
+    if unit not in BUILTIN_PARAMETER_GROUPS:
+        raise ValueError(f"unknown builtin unit {unit!r}")
+    values: dict[str, Any] = {}
+    for attr in BUILTIN_PARAMETER_GROUPS[unit]:
+        values.update(flatten_parameters(attr, getattr(scenario, attr)))
+    if unit == "platform":
+        values["simulation.duration_s"] = float(duration_s)
+    return values
+
+
 def default_out_dir() -> Path:
     """Where FMUs go by default: ``$AWE_COSIM_FMU_DIR``, else ``fmus/`` if writable, else
     ``~/.cache/offshore-awe-cosim/fmus``."""
@@ -534,8 +584,10 @@ __all__ = [
     "FmuBuildError",
     "FmuSpec",
     "build_fmu",
+    "builtin_parameters",
     "default_out_dir",
     "ensure_fmus",
+    "flatten_parameters",
     "fmu_status",
     "parse_unit",
     "postprocess_model_description",

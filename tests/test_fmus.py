@@ -86,7 +86,7 @@ def _kite_reference(n_steps: int, h: float, exit_point=EXIT_POINT, **kite_kw) ->
     unit.reset(exit_point)
     rows = [unit.outputs()]
     for _ in range(n_steps):
-        rows.append(unit.step(h, exit_point))
+        rows.append(unit.step(h, exit_point).copy())
     return np.array(rows)
 
 
@@ -194,7 +194,7 @@ def test_kite_parameter_set_through_fmi_takes_effect(kite_fmu):
         KiteParameters(tether_length_m=1100.0), ControllerParameters(steering_limit_m=2.0)
     )
     unit.reset(EXIT_POINT)
-    ref = np.array([unit.outputs()] + [unit.step(h, EXIT_POINT) for _ in range(n)])
+    ref = np.array([unit.outputs()] + [unit.step(h, EXIT_POINT).copy() for _ in range(n)])
     np.testing.assert_allclose(
         res["tether_force.magnitude"], ref[:, COLUMN_INDEX["tether_force_N"]], atol=1e-4
     )
@@ -379,3 +379,120 @@ def test_platform_fmu_validates(platform_fmu):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(platform_fmu)) == []
+
+
+FORCE = (2.0e5, 1.5e4, 6.0e4)
+
+
+def _platform_reference(n_steps: int, h: float, duration: float) -> np.ndarray:
+    from platform_unit.cummins import CumminsModel
+    from platform_unit.parameters import PlatformParameters, WaveParameters
+
+    model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=duration)
+    rows = []
+    out = model.outputs()
+    rows.append([*out.exit_point, *out.nu, out.wave_elevation])
+    for _ in range(n_steps):
+        out = model.step(h, FORCE)
+        rows.append([*out.exit_point, *out.nu, out.wave_elevation])
+    return np.array(rows)
+
+
+@needs_platform
+def test_platform_constant_force_matches_in_process(platform_fmu):
+    from fmpy import read_model_description, simulate_fmu
+
+    md = read_model_description(str(platform_fmu))
+    v = {x.name: x for x in md.modelVariables}
+    assert v["tether_force.x"].causality == "input" and v["tether_force.x"].unit == "N"
+    assert v["exit_point.vz"].unit == "m/s" and v["platform.pitch"].unit == "rad"
+    assert v["waves.seed"].type == "Integer" and v["platform.radiation_method"].type == "String"
+    assert all(not u.dependencies for u in md.outputs)  # admittance: no feedthrough
+
+    h, t_end, duration = 0.05, 100.0, 300.0
+    dtype = [("time", float)] + [(f"tether_force.{a}", float) for a in "xyz"]
+    inputs = np.array([(0.0, *FORCE), (t_end, *FORCE)], dtype=dtype)
+    names = ["exit_point.x", "exit_point.y", "exit_point.z"]
+    names += [f"platform.{d}" for d in ("surge", "sway", "heave", "roll", "pitch", "yaw")]
+    names += ["wave.elevation"]
+    res = simulate_fmu(
+        str(platform_fmu),
+        stop_time=t_end,
+        output_interval=h,
+        input=inputs,
+        start_values={"simulation.duration_s": duration},
+        output=names,
+    )
+    ref = _platform_reference(round(t_end / h), h, duration)
+    got = np.column_stack([res[n] for n in names])
+    assert got.shape == ref.shape
+    np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+    assert np.ptp(res["wave.elevation"]) > 0.1  # waves are on
+
+
+@needs_platform
+def test_platform_state_save_restore(platform_fmu):
+    out = ["exit_point.x", "exit_point.y", "platform.heave", "wave.elevation"]
+    h = 0.05
+    with open_slave(platform_fmu, start_values={"simulation.duration_s": 600.0}) as (fmu, vr):
+        fmu.setReal([vr[f"tether_force.{a}"] for a in "xyz"], list(FORCE))
+
+        def run(t0, n):
+            rows = []
+            for k in range(n):
+                fmu.doStep(t0 + k * h, h)
+                rows.append(fmu.getReal([vr[x] for x in out]))
+            return np.array(rows)
+
+        run(0.0, 200)
+        state = fmu.getFMUstate()
+        first = run(10.0, 300)
+        fmu.setFMUstate(state)
+        second = run(10.0, 300)
+        fmu.freeFMUstate(state)
+    assert np.array_equal(first, second)
+
+
+@needs_platform
+def test_two_fmus_in_one_process_do_not_collide(kite_fmu, platform_fmu):
+    """Kite and platform loaded together, coupled Gauss-Seidel (platform first)."""
+    import sys as _sys
+
+    h = 0.05
+    with (
+        open_slave(kite_fmu, "kite") as (kite, kvr),
+        open_slave(platform_fmu, "platform", {"simulation.duration_s": 600.0}) as (plat, pvr),
+    ):
+        exit_names = [f"exit_point.{c}" for c in ("x", "y", "z", "vx", "vy", "vz")]
+        force_names = [f"tether_force.{a}" for a in "xyz"]
+        force = kite.getReal([kvr[n] for n in force_names])
+        for k in range(200):
+            plat.setReal([pvr[n] for n in force_names], force)
+            plat.doStep(k * h, h)
+            e = plat.getReal([pvr[n] for n in exit_names])
+            kite.setReal([kvr[n] for n in exit_names], e)
+            kite.doStep(k * h, h)
+            force = kite.getReal([kvr[n] for n in force_names])
+        assert force[0] > 1e5
+        assert plat.getReal([pvr["platform.surge"]])[0] > 0.0  # pulled downwind
+    assert "awe_kite_fmi_support" in _sys.modules and "spar_platform_fmi_support" in _sys.modules
+    assert _sys.modules["awe_kite_slave"].AWEKite is not None
+    assert _sys.modules["spar_platform_slave"].SparPlatform is not None
+
+
+@needs_platform
+def test_builtin_parameters_exist_in_the_fmus(kite_fmu, platform_fmu):
+    from fmpy import read_model_description
+
+    from orchestrator.fmu_build import builtin_parameters
+    from orchestrator.scenario import scenario_from_data
+
+    scenario = scenario_from_data({})
+    for unit, path in (("kite", kite_fmu), ("platform", platform_fmu)):
+        params = {
+            v.name: v
+            for v in read_model_description(str(path)).modelVariables
+            if v.causality == "parameter"
+        }
+        values = builtin_parameters(unit, scenario, 900.0)
+        assert values and set(values) <= set(params), set(values) - set(params)
