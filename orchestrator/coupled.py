@@ -178,7 +178,7 @@ def build_system(
             slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
             parameters["platform"] = dict(spec_p.parameters)
     else:
-        from orchestrator.fmu_build import ensure_fmus
+        from orchestrator.fmu_build import builtin_parameters, ensure_fmus
 
         paths = ensure_fmus() if "builtin" in (spec_k.fmu, spec_p.fmu) else {}
         for name, spec, builtin in (
@@ -189,7 +189,7 @@ def build_system(
             slaves[name] = _fmu_slave(name, path, source)
             slaves[name].stop_time = duration_s
             if spec.fmu == "builtin":
-                parameters[name] = builtin_parameters(slaves[name], scenario)
+                parameters[name] = builtin_parameters(name, scenario, duration_s)
             else:
                 parameters[name] = dict(spec.parameters)
     connections = _connections(scenario, source)
@@ -290,37 +290,6 @@ def check_recorded_ports(slave: Any, ports: dict[str, Any]) -> list[Problem]:
                 )
             )
     return problems
-
-
-#: Scenario sections that parametrise each builtin FMU (FMI names ``section.field[i]``).
-BUILTIN_GROUPS = {"kite": ("kite", "controller", "planner"), "platform": ("platform", "waves")}
-NULL_REAL = -1.0  # the builtin FMUs' sentinel of a null optional real (docs/fmus.md)
-
-
-def builtin_parameters(slave: Any, scenario: Scenario) -> dict[str, Any]:
-    """FMI parameter values of a builtin FMU from the scenario's records.
-
-    Every FMU parameter named ``section.field`` or ``section.field[i]`` of the unit's
-    sections gets the scenario's value (null: the FMU's sentinel).
-    """
-    out: dict[str, Any] = {}
-    for name, info in slave.variables.items():
-        if info.causality != "parameter" or "." not in name:
-            continue
-        section, _, rest = name.partition(".")
-        if section not in BUILTIN_GROUPS[slave.name]:
-            continue
-        field_name, _, index = rest.partition("[")
-        record = getattr(scenario, section, None)
-        if record is None or not hasattr(record, field_name):
-            continue
-        value = getattr(record, field_name)
-        if index:
-            value = None if value is None else value[int(index.rstrip("]"))]
-        if value is None:
-            value = "" if info.type == "String" else NULL_REAL
-        out[name] = value
-    return out
 
 
 def _resolve(path: str, base_dir: Path | None) -> Path:
