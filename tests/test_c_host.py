@@ -1,0 +1,150 @@
+"""A non-Python host: ``tests/host/host.c`` loads an FMU's shared library with dlopen,
+instantiates it, sets inputs, steps it and reads its outputs.
+
+First on the C platform FMU (no Python anywhere), then on the pythonfmu
+``SparPlatform.fmu``, which needs libpython preloaded, PYTHONHOME / PYTHONPATH and
+``OPENBLAS_NUM_THREADS=1`` (MODEL.md section 7, ``docs/interoperability.md``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "thirdparty"))
+
+pytestmark = [
+    pytest.mark.fmu,
+    pytest.mark.skipif(
+        shutil.which("gcc") is None or not sys.platform.startswith("linux"),
+        reason="needs gcc on Linux",
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory) -> Path:
+    from build import fmi_headers
+
+    exe = tmp_path_factory.mktemp("host") / "host"
+    cmd = ["gcc", "-std=c99", "-D_GNU_SOURCE", "-Wall", "-Wextra", "-O2"]
+    cmd += [f"-I{fmi_headers()}", str(ROOT / "tests" / "host" / "host.c"), "-o", str(exe), "-ldl"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return exe
+
+
+def run_host(
+    exe: Path,
+    fmu: Path,
+    step: float,
+    n_steps: int,
+    sets: dict[str, float],
+    gets: list[str],
+    *,
+    env: dict[str, str] | None = None,
+    fast_exit: bool = False,
+) -> np.ndarray:
+    """Extract ``fmu``, run the host on its library, return the CSV rows."""
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = Path(extract(str(fmu)))
+    ident = md.coSimulation.modelIdentifier
+    lib = unzip / "binaries" / "linux64" / f"{ident}.so"
+    args = [str(exe), str(lib), md.guid, (unzip / "resources").as_uri(), repr(step), str(n_steps)]
+    for name, value in sets.items():
+        args += ["set", f"{vr[name]}={value!r}"]
+    for name in gets:
+        args += ["get", str(vr[name])]
+    if fast_exit:
+        args.append("fast-exit")
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, check=False, timeout=300)
+    shutil.rmtree(unzip, ignore_errors=True)
+    assert proc.returncode == 0, f"host exited with {proc.returncode}:\n{proc.stderr[-3000:]}"
+    return np.loadtxt(proc.stdout.splitlines(), delimiter=",", ndmin=2)
+
+
+def test_c_host_runs_the_c_platform_fmu(tmp_path, host):
+    from build import build_fmu
+
+    fmu = build_fmu(tmp_path)
+    m, c, k = 1.71e6, 1.2034e5, 2.7e4
+    rows = run_host(
+        host, fmu, 0.5, 400, {"F_x_kN": 100.0, "F_z_kN": 50.0}, ["surge_mm", "pos_z_mm"]
+    )
+    t = rows[:, 0]
+    assert t[-1] == 200.0
+    wn, zeta = math.sqrt(k / m), c / (2 * math.sqrt(k * m))
+    s, wd = zeta * wn, wn * math.sqrt(1 - zeta**2)
+    exact = 1e5 / k * (1 - np.exp(-s * t) * (np.cos(wd * t) + s / wd * np.sin(wd * t)))
+    assert np.allclose(rows[:, 1], 1000 * exact, rtol=0, atol=1e-6)
+    assert rows[-1, 2] == pytest.approx(7847.5 + 1000 * 5e4 / 7.897e5, rel=1e-3)
+
+
+def python_fmu_environment() -> dict[str, str]:
+    """What a C host needs to run a pythonfmu FMU (docs/interoperability.md)."""
+    libdir = sysconfig.get_config_var("LIBDIR")
+    ldlib = sysconfig.get_config_var("LDLIBRARY")
+    libpython = Path(libdir) / ldlib
+    if not libpython.is_file():
+        pytest.skip(f"no shared libpython at {libpython}")
+    env = dict(os.environ)
+    env["LD_PRELOAD"] = str(libpython)
+    env["PYTHONHOME"] = sys.base_prefix
+    env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p and Path(p).is_dir())
+    env["OPENBLAS_NUM_THREADS"] = "1"
+    return env
+
+
+def test_c_host_runs_a_pythonfmu_fmu(tmp_path, host):
+    from pythonfmu.builder import FmuBuilder
+
+    fmu = FmuBuilder.build_FMU(ROOT / "tests" / "host" / "interop_probe_slave.py", dest=tmp_path)
+    env = python_fmu_environment()
+    rows = run_host(host, Path(fmu), 0.1, 50, {"u": 2.0}, ["y"], env=env, fast_exit=True)
+    assert rows[-1, 0] == pytest.approx(5.0)
+    assert np.allclose(rows[:, 1], 2.0 * rows[:, 0], atol=1e-12)
+    # without libpython preloaded the library cannot even be loaded
+    env.pop("LD_PRELOAD")
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(str(fmu))
+    unzip = Path(extract(str(fmu)))
+    lib = unzip / "binaries" / "linux64" / "InteropProbe.so"
+    args = [str(host), str(lib), md.guid, (unzip / "resources").as_uri(), "0.1", "1"]
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, check=False)
+    shutil.rmtree(unzip, ignore_errors=True)
+    assert proc.returncode == 2
+    assert "undefined symbol" in proc.stderr
+
+
+def test_c_host_runs_the_pythonfmu_platform(host):
+    fmu_build = pytest.importorskip(
+        "orchestrator.fmu_build", reason="the builtin FMUs are not on this branch yet"
+    )
+    fmu = fmu_build.ensure_fmus()["SparPlatform"]
+    rows = run_host(
+        host,
+        Path(fmu),
+        0.05,
+        200,
+        {"tether_force.x": 1.0e5},
+        ["exit_point.x", "exit_point.z", "platform.surge"],
+        env=python_fmu_environment(),
+        fast_exit=True,
+    )
+    assert rows[-1, 0] == pytest.approx(10.0)
+    assert np.all(np.isfinite(rows[:, 1:]))
+    assert rows[0, 2] == pytest.approx(7.8475, abs=0.05)
+    assert rows[-1, 3] > rows[0, 3]  # pushed downwind by the force
