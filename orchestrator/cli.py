@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "orchestrator.kite_commands",
     "orchestrator.platform_commands",
     "orchestrator.study_commands",
+    "orchestrator.export_commands",
 )
 
 

@@ -177,9 +177,11 @@ def build_system(
             slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
             parameters["platform"] = dict(spec_p.parameters)
     else:
-        from orchestrator.fmu_build import builtin_parameters, ensure_fmus
+        paths: dict[str, Any] = {}
+        if "builtin" in (spec_k.fmu, spec_p.fmu):
+            from orchestrator.fmu_build import builtin_parameters, ensure_fmus
 
-        paths = ensure_fmus() if "builtin" in (spec_k.fmu, spec_p.fmu) else {}
+            paths = ensure_fmus()
         for name, spec, builtin in (
             ("kite", spec_k, "AWEKite"),
             ("platform", spec_p, "SparPlatform"),

@@ -108,6 +108,9 @@ class Execution:
         Parameter values set before initialisation.
     feedthrough : mapping of unit name -> bool
         Units whose outputs depend directly on their inputs (re-read after inputs change).
+    initial_inputs : {"outputs", "zero"}
+        What the inputs hold over the first step: the sources' outputs after
+        initialisation (default) or 0.0 (fmpy's ``simulate_ssp`` convention, to compare).
     """
 
     def __init__(
@@ -121,6 +124,7 @@ class Execution:
         feedthrough: Mapping[str, bool] | None = None,
         start_s: float = 0.0,
         observers: Sequence[Recorder] = (),
+        initial_inputs: str = "outputs",
     ):
         self.slaves = dict(slaves)
         self.connections = list(connections)
@@ -132,6 +136,9 @@ class Execution:
         self.parameters = {k: dict(v) for k, v in (parameters or {}).items()}
         self.feedthrough = dict(feedthrough or {})
         self.observers = list(observers)
+        if initial_inputs not in ("outputs", "zero"):
+            raise ValueError(f"initial_inputs must be 'outputs' or 'zero', got {initial_inputs!r}")
+        self.initial_inputs = initial_inputs
         self.stats = RunStats()
         order = list(settings.sequence) or list(self.slaves)
         missing = [u for u in self.slaves if u not in order]
@@ -289,6 +296,12 @@ class Execution:
         ]
         for u in self.slaves:
             self._push(u, 0)
+        if self.initial_inputs == "zero":
+            # the convention of fmpy.ssp.simulation.simulate_ssp: every connected input
+            # is 0.0 over the first step (docs/interoperability.md)
+            for hist in self.history.values():
+                hist[:] = 0.0
+            return
         self._communication_point()
 
     def run(

@@ -1,0 +1,47 @@
+"""``awe-cosim export``: a coupled scenario as an SSP 1.0 package for other tools."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+from orchestrator.errors import UserError
+from orchestrator.scenario import load_scenario
+
+log = logging.getLogger(__name__)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from orchestrator.ssp import export_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = Path(args.out)
+    if out.suffix != ".ssp":
+        raise UserError(f"--out {out}: expected a file name ending in .ssp")
+    if out.exists() and not args.force:
+        raise UserError(f"{out}: exists (use --force to overwrite)")
+    path = export_scenario(
+        scenario, out, source=str(args.scenario), base_dir=Path(args.scenario).parent
+    )
+    print(f"wrote {path}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "export",
+        help="export a coupled scenario as an SSP 1.0 package (SystemStructure.ssd + FMUs)",
+    )
+    p.add_argument("scenario", help="coupled scenario YAML file")
+    p.add_argument("--out", required=True, help="the .ssp file to write")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field (repeatable; the value is parsed as YAML)",
+    )
+    p.set_defaults(func=cmd_export)

@@ -1,0 +1,198 @@
+"""SSP 1.0 export, and the exported system run in libcosim and in fmpy's SSP simulator.
+
+The test systems are C FMUs built in the tests (``tests/thirdparty``): a tether spring
+with the builtin kite ports (direct feedthrough) against the 3-DOF platform with the
+builtin ports in SI, or with the kN / mm ports through the scenario's port map. Both
+tools must agree with our ``jacobi`` zero-order-hold run at the same H to 1e-9 (relative)
+after aligning the conventions (``orchestrator.interop``, ``docs/interoperability.md``).
+The same checks on the builtin FMUs run once ``orchestrator.fmu_build`` is available.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "thirdparty"))
+
+pytestmark = [
+    pytest.mark.fmu,
+    pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not available"),
+]
+
+H = 0.05
+N_STEPS = 2000  # 100 s
+PORTS = (
+    "tether_force.x",
+    "tether_force.y",
+    "tether_force.z",
+    "exit_point.x",
+    "exit_point.y",
+    "exit_point.z",
+    "exit_point.vx",
+    "exit_point.vy",
+    "exit_point.vz",
+)
+KITE_VARS = ["tether_force.x", "tether_force.y", "tether_force.z"]
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    from build import MODELS, build_fmu
+
+    d = tmp_path_factory.mktemp("c_fmus")
+    return {m: build_fmu(d, m) for m in MODELS}
+
+
+def scenario_data(fmus: dict[str, Path], platform: str = "Spar3DOF_SI") -> dict:
+    data = yaml.safe_load((ROOT / "scenarios/examples/thirdparty_platform.yaml").read_text())
+    data["name"] = f"tether_{platform}"
+    data["coupling"].update(scheme="jacobi", backend="fmu")
+    data["simulation"]["duration_s"] = N_STEPS * H
+    if platform == "Spar3DOF_SI":
+        ports = {p: {"variable": p} for p in PORTS}
+    else:
+        ports = data["units"]["platform"]["ports"]
+    data["units"] = {
+        "kite": {"fmu": str(fmus["TetherSpring"]), "parameters": {"stiffness": 2500.0}},
+        "platform": {
+            "fmu": str(fmus[platform]),
+            "ports": ports,
+            "parameters": {"damping_x": 1.3e5},
+        },
+    }
+    return data
+
+
+def write_scenario(tmp_path: Path, data: dict) -> Path:
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+def platform_vars(platform: str) -> list[str]:
+    if platform == "Spar3DOF_SI":
+        return ["exit_point.x", "exit_point.y", "exit_point.z", "exit_point.vy"]
+    return ["pos_x_mm", "pos_y_mm", "pos_z_mm", "vel_y_mm_s"]
+
+
+def exported(tmp_path: Path, fmus: dict[str, Path], platform: str):
+    from orchestrator.coupled import build_system
+    from orchestrator.scenario import scenario_from_data
+    from orchestrator.ssp import export_scenario
+
+    scenario = scenario_from_data(scenario_data(fmus, platform))
+    ssp = export_scenario(scenario, tmp_path / "system.ssp")
+    return scenario, ssp, lambda: build_system(scenario, N_STEPS * H)
+
+
+def test_export_cli_writes_a_valid_ssp(tmp_path, fmus, run_cli):
+    from fmpy.ssp.ssd import find_components, get_connections, read_ssd
+
+    path = write_scenario(tmp_path, scenario_data(fmus, "Spar3DOF"))
+    out = tmp_path / "system.ssp"
+    code, stdout, err = run_cli("export", path, "--out", out)
+    assert code == 0, err
+    assert "wrote" in stdout
+    ssd = read_ssd(str(out))  # validates against the SSP 1.0 schema
+    comps = {c.name: c for c in find_components(ssd.system)}
+    assert set(comps) == {"kite", "platform"}
+    assert comps["platform"].source == "resources/Spar3DOF.fmu"
+    assert len(get_connections(ssd.system)) == 9
+    names = zipfile.ZipFile(out).namelist()
+    assert {"SystemStructure.ssd", "resources/Spar3DOF.fmu", "resources/TetherSpring.fmu"} <= set(
+        names
+    )
+    params = {
+        p.name: float(p.value)
+        for b in comps["platform"].parameterBindings
+        for s in b.parameterValues
+        for p in s.parameters
+    }
+    assert params == {"damping_x": 1.3e5}
+    xml = zipfile.ZipFile(out).read("SystemStructure.ssd").decode()
+    assert 'startConnector="tether_force.x" endElement="platform" endConnector="F_x_kN"' in xml
+    assert '<ssc:LinearTransformation factor="0.001" offset="0.0"' in xml
+    assert 'suppressUnitConversion="true"' in xml
+    # an existing file is kept unless --force
+    code, _, err = run_cli("export", path, "--out", out)
+    assert code == 2 and "--force" in err
+    assert run_cli("export", path, "--out", out, "--force")[0] == 0
+
+
+def test_export_rejects_a_non_coupled_scenario(tmp_path, run_cli):
+    code, _, err = run_cli(
+        "export", ROOT / "scenarios" / "onshore_L900.yaml", "--out", tmp_path / "x.ssp"
+    )
+    assert code == 2
+    assert "only coupled scenarios can be exported" in err
+
+
+@pytest.mark.parametrize("platform", ["Spar3DOF_SI", "Spar3DOF"])
+def test_libcosim_matches_our_jacobi_run(tmp_path, fmus, platform):
+    pytest.importorskip("libcosimpy")
+    from orchestrator.interop import relative_difference, run_libcosim, run_master
+
+    _, ssp, system = exported(tmp_path, fmus, platform)
+    var = {"kite": KITE_VARS, "platform": platform_vars(platform)}
+    theirs = run_libcosim(ssp, H, N_STEPS, var)
+    ours = run_master(system(), H, N_STEPS, var)
+    assert np.abs(ours[:, 5]).max() > 0.1  # the platform sways (m or mm)
+    assert relative_difference(theirs, ours).max() < 1e-9
+    # our default refreshes the feedthrough kite at communication points: an O(H)
+    # difference from the tools' convention, documented
+    refreshed = run_master(system(), H, N_STEPS, var, feedthrough={"kite": True})
+    assert relative_difference(refreshed, theirs).max() > 1e-6
+
+
+def test_fmpy_ssp_matches_our_jacobi_run_with_its_initial_convention(tmp_path, fmus):
+    from orchestrator.interop import relative_difference, run_fmpy_ssp, run_master
+
+    _, ssp, system = exported(tmp_path, fmus, "Spar3DOF_SI")
+    var = {"kite": KITE_VARS, "platform": platform_vars("Spar3DOF_SI")}
+    theirs = run_fmpy_ssp(ssp, H, N_STEPS, var)
+    ours = run_master(system(), H, N_STEPS, var, initial_inputs="zero")
+    assert relative_difference(theirs, ours).max() < 1e-9
+    # fmpy starts every input at 0.0 (the exit point at z = 0 instead of 7.85 m)
+    usual = run_master(system(), H, N_STEPS, var)
+    assert relative_difference(theirs, usual).max() > 1e-3
+
+
+def builtin_scenario(tmp_path: Path):
+    pytest.importorskip("orchestrator.fmu_build", reason="builtin FMUs not on this branch yet")
+    from orchestrator.scenario import load_scenario
+
+    return load_scenario(
+        ROOT / "scenarios" / "wave_a_L900.yaml",
+        ["coupling.scheme=jacobi", "coupling.backend=fmu", "simulation.duration_s=60"],
+    )
+
+
+@pytest.mark.parametrize("tool", ["libcosim", "fmpy"])
+def test_builtin_fmus_in_other_tools_match_our_jacobi_run(tmp_path, tool):
+    from orchestrator.coupled import build_system, communication_step
+    from orchestrator.interop import relative_difference, run_fmpy_ssp, run_libcosim, run_master
+    from orchestrator.ssp import export_scenario
+
+    scenario = builtin_scenario(tmp_path)
+    if tool == "libcosim":
+        pytest.importorskip("libcosimpy")
+    ssp = export_scenario(scenario, tmp_path / "wave_a.ssp")
+    h = communication_step(scenario)
+    n = round(60.0 / h)
+    var = {"kite": KITE_VARS, "platform": ["exit_point.x", "exit_point.y", "exit_point.z"]}
+    system = build_system(scenario, 60.0)
+    if tool == "libcosim":
+        theirs = run_libcosim(ssp, h, n, var)
+        ours = run_master(system, h, n, var)
+    else:
+        theirs = run_fmpy_ssp(ssp, h, n, var)
+        ours = run_master(system, h, n, var, initial_inputs="zero")
+    assert relative_difference(theirs, ours).max() < 1e-9
