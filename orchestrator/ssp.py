@@ -302,17 +302,39 @@ def fmpy_parameter_set(ssp: str | Path) -> Any:
     ``fmpy.ssp.simulation.simulate_ssp`` (fmpy 0.3) ignores the components'
     ``ParameterBindings`` and takes a parameter set whose names are prefixed with the
     component name; values are converted to Python numbers here (fmpy would pass the
-    XML strings on, and reads every Boolean string as true).
+    XML strings on, and reads every Boolean string as true). fmpy cannot set String
+    variables: a String parameter equal to the FMU's start value is left out, any other
+    raises.
+
+    Raises
+    ------
+    ValueError
+        A String parameter differs from the FMU's default.
     """
+    import os
+
+    from fmpy import extract, read_model_description
     from fmpy.ssp.ssd import ParameterSet, find_components, read_ssd
 
     ssd = read_ssd(str(ssp))
     out = ParameterSet(name="parameters")
+    unzip = None
     for comp in find_components(ssd.system):
         for binding in comp.parameterBindings:
             for pset in binding.parameterValues:
                 for p in pset.parameters:
                     value: Any = p.value
+                    if p.type == "String":
+                        if unzip is None:
+                            unzip = extract(str(ssp))
+                        md = read_model_description(os.path.join(unzip, comp.source))
+                        start = {v.name: v.start for v in md.modelVariables}.get(p.name)
+                        if str(start) == str(value):
+                            continue
+                        raise ValueError(
+                            f"{comp.name}.{p.name} = {value!r} differs from the FMU's default "
+                            f"{start!r}; fmpy's simulate_ssp cannot set String variables"
+                        )
                     if p.type == "Real":
                         value = float(value)
                     elif p.type == "Integer":
@@ -322,6 +344,10 @@ def fmpy_parameter_set(ssp: str | Path) -> Any:
                     p_new = type(p)(name=f"{comp.name}.{p.name}")
                     p_new.type, p_new.value = p.type, value
                     out.parameters.append(p_new)
+    if unzip is not None:
+        import shutil
+
+        shutil.rmtree(unzip, ignore_errors=True)
     return out
 
 

@@ -180,3 +180,31 @@ def test_failing_fmu_stops_the_run_and_keeps_partial_results(tmp_path, spar_fmu,
     assert ts["t_s"][-1] == pytest.approx(50.0)
     assert np.all(np.isfinite(ts["tether_force_N"]))
     assert ts["exit_point_z_m"][0] == pytest.approx(7.8475)
+
+
+def test_iterative_scheme_rolls_back_the_c_fmu(tmp_path, spar_fmu):
+    from orchestrator.coupled import simulate_coupled
+    from orchestrator.scenario import load_scenario
+
+    def run(scheme: str, h: float):
+        path = scenario_file(
+            tmp_path,
+            spar_fmu,
+            simulation={"duration_s": 120.0},
+            coupling={"scheme": scheme, "step_s": h, "extrapolation_order": 1},
+        )
+        res = simulate_coupled(load_scenario(path), base_dir=path.parent)
+        cols = {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+        return res["stats"], cols
+
+    stats, it = run("iterative", 0.1)
+    assert stats.max_iterations_hit == 0
+    assert stats.iterations > stats.steps  # some steps needed more than one pass
+    _, fine = run("gauss_seidel", 0.01)
+    _, coarse = run("gauss_seidel", 0.1)
+    assert np.allclose(fine["t_s"], it["t_s"]) and np.allclose(coarse["t_s"], it["t_s"])
+    # on the common output grid (0.1 s), iterative at H = 0.1 s is closer to the
+    # fine Gauss-Seidel run than Gauss-Seidel at the same H
+    d_it = np.abs(it["sway_m"] - fine["sway_m"]).max()
+    d_gs = np.abs(coarse["sway_m"] - fine["sway_m"]).max()
+    assert d_it < d_gs
