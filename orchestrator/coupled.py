@@ -194,6 +194,18 @@ def build_system(
                 parameters[name] = dict(spec.parameters)
     connections = _connections(scenario, source)
     problems = check_connections(slaves, connections)
+    if spec_p.fmu != "builtin":
+        # name the port map entry the user wrote, besides the connection
+        where = {
+            f"connections[{c}]": f"units.platform.ports.{port}"
+            for port, c in _port_connections(connections, spec_p.ports)
+        }
+        problems = [
+            Problem(f"{where[pr.path]} ({pr.path[len('connections[') : -1]})", pr.message)
+            if pr.path in where
+            else pr
+            for pr in problems
+        ]
     for name, values in parameters.items():
         for key in values:
             if key not in slaves[name].variables:
@@ -290,6 +302,17 @@ def check_recorded_ports(slave: Any, ports: dict[str, Any]) -> list[Problem]:
                 )
             )
     return problems
+
+
+def _port_connections(connections: list[Connection], ports: dict[str, Any]):
+    """(port, connection) pairs of a port-mapped platform (port = builtin port name)."""
+    for c in connections:
+        if c.source == "platform":
+            name = next((p for p, pm in ports.items() if pm.variable == c.output), None)
+        else:
+            name = next((p for p, pm in ports.items() if pm.variable == c.input), None)
+        if name is not None:
+            yield name, c
 
 
 def _resolve(path: str, base_dir: Path | None) -> Path:

@@ -122,7 +122,7 @@ def test_wrong_unit_scale_is_rejected(tmp_path, spar_fmu, run_cli, command):
     extra = ["--out", tmp_path / "out"] if command == "run" else []
     code, _, err = run_cli(command, path, *extra)
     assert code == 2
-    assert "kite.tether_force.x -> platform.F_x_kN" in err
+    assert "units.platform.ports.tether_force.x (kite.tether_force.x -> platform.F_x_kN)" in err
     assert "wrong unit scale 1000 for 'N' -> 'kN' (expected 0.001)" in err
 
 
@@ -141,6 +141,7 @@ def test_unknown_variable_is_rejected(tmp_path, spar_fmu, run_cli):
     path = scenario_file(tmp_path, spar_fmu, _set("exit_point.x", variable="pos_q_mm"))
     code, _, err = run_cli("validate", path)
     assert code == 2
+    assert "units.platform.ports.exit_point.x" in err
     assert "unit 'platform' has no variable 'pos_q_mm'" in err
 
 
