@@ -179,8 +179,23 @@ def build_system(
     else:
         paths: dict[str, Any] = {}
         if "builtin" in (spec_k.fmu, spec_p.fmu):
-            from orchestrator.fmu_build import builtin_parameters, ensure_fmus
-
+            try:
+                from orchestrator.fmu_build import builtin_parameters, ensure_fmus
+            except ModuleNotFoundError as exc:
+                if exc.name != "orchestrator.fmu_build":
+                    raise
+                unit = "kite" if spec_k.fmu == "builtin" else "platform"
+                raise ScenarioError(
+                    source,
+                    [
+                        Problem(
+                            f"units.{unit}.fmu",
+                            "the builtin FMUs are not available in this installation "
+                            "(no orchestrator.fmu_build); use coupling.backend: inprocess "
+                            "or third-party FMUs",
+                        )
+                    ],
+                ) from None
             paths = ensure_fmus()
         for name, spec, builtin in (
             ("kite", spec_k, "AWEKite"),

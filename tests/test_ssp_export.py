@@ -196,3 +196,20 @@ def test_builtin_fmus_in_other_tools_match_our_jacobi_run(tmp_path, tool):
         theirs = run_fmpy_ssp(ssp, h, n, var)
         ours = run_master(system, h, n, var, initial_inputs="zero")
     assert relative_difference(theirs, ours).max() < 1e-9
+
+
+def test_export_without_the_fmu_layer_exits_2(tmp_path, run_cli):
+    import importlib.util
+
+    if importlib.util.find_spec("orchestrator.fmu_build") is not None:
+        pytest.skip("the FMU layer is installed")
+    code, _, err = run_cli(
+        "export",
+        ROOT / "scenarios" / "wave_a_L900.yaml",
+        "--out",
+        tmp_path / "x.ssp",
+        "--set",
+        "simulation.duration_s=60",
+    )
+    assert code == 2
+    assert "units.kite.fmu: the builtin FMUs are not available" in err
