@@ -2,12 +2,12 @@
 
 The System Structure and Parameterization standard (SSP 1.0, Modelica Association, 2019)
 describes a system of FMUs as a zip package: ``SystemStructure.ssd`` lists the components
-(each an FMU under ``resources/``), their connectors (the connected variables, with
-units), the connections between them, and the parameter values of each component (inline
-``ssv:ParameterSet`` in the component's ``ParameterBindings``). A connection whose unit
-scale is not 1 (a third-party FMU in other units) carries an ``ssc:LinearTransformation``
-with that factor and ``suppressUnitConversion="true"``, so that a tool applies exactly the
-scale our master applies, once.
+(each an FMU under ``resources/``), their connectors (the connected variables and every
+output, with units), the connections between them, and the parameter values of each
+component (inline ``ssv:ParameterSet`` in the component's ``ParameterBindings``). A
+connection whose unit scale is not 1 (a third-party FMU in other units) carries an
+``ssc:LinearTransformation`` with that factor and ``suppressUnitConversion="true"``, so
+that a tool applies exactly the scale our master applies, once.
 
 :func:`export_scenario` exports a coupled scenario with the scenario's parameters: the
 components and connections of :func:`orchestrator.coupled.build_system` (FMU backend).
@@ -130,6 +130,11 @@ def system_structure(
                 raise ValueError(f"connection {conn}: no component named {unit!r}")
             if (var, kind) not in used[unit]:
                 used[unit].append((var, kind))
+    # every output is a connector too (connected or not), so that tools can record it
+    for c in components:
+        for v in mds[c.name].modelVariables:
+            if v.causality == "output" and (v.name, "output") not in used[c.name]:
+                used[c.name].append((v.name, "output"))
     sources: dict[str, str] = {}
     taken: set[str] = set()
     for c in components:

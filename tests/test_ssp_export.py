@@ -213,3 +213,37 @@ def test_export_without_the_fmu_layer_exits_2(tmp_path, run_cli):
     )
     assert code == 2
     assert "units.kite.fmu: the builtin FMUs are not available" in err
+
+
+def test_a_pythonfmu_fmu_in_libcosim_and_fmpy(tmp_path, fmus):
+    """A pythonfmu FMU (numpy inside) driven by the C tether through a scaled connection.
+
+    libcosim applies the connection's LinearTransformation; fmpy 0.3's simulate_ssp
+    ignores it (and holds 0.0 over the first step): both measured here, as documented.
+    """
+    from pythonfmu.builder import FmuBuilder
+
+    from orchestrator.coupling import Connection
+    from orchestrator.interop import run_fmpy_ssp
+    from orchestrator.ssp import SspComponent, write_ssp
+
+    probe = Path(
+        FmuBuilder.build_FMU(ROOT / "tests" / "host" / "interop_probe_slave.py", dest=tmp_path)
+    )
+    conns = [Connection("kite", "tether_force.x", "probe", "u", scale=1e-3, scale_declared=True)]
+    ssp = write_ssp(
+        tmp_path / "probe.ssp",
+        "probe",
+        [SspComponent("kite", fmus["TetherSpring"]), SspComponent("probe", probe)],
+        conns,
+        stop_s=10.0,
+    )
+    var = {"probe": ["y"], "kite": ["tether_force.x"]}
+    f0 = 1.8e5  # the tether's force with its exit point at its anchor [N]
+    fm = run_fmpy_ssp(ssp, 0.1, 100, var)
+    assert fm[-1, 1] == pytest.approx(f0 * 9.9, rel=1e-12)  # unscaled, first step at 0
+    pytest.importorskip("libcosimpy")
+    from orchestrator.interop import run_libcosim
+
+    lc = run_libcosim(ssp, 0.1, 100, var)
+    assert lc[-1, 1] == pytest.approx(1e-3 * f0 * 10.0, rel=1e-12)  # y = int 0.001 F dt
