@@ -321,11 +321,10 @@ def check_recorded_ports(slave: Any, ports: dict[str, Any]) -> list[Problem]:
 
 def _port_connections(connections: list[Connection], ports: dict[str, Any]):
     """(port, connection) pairs of a port-mapped platform (port = builtin port name)."""
+    connected = {p: pm for p, pm in ports.items() if p in PLATFORM_PORTS}
     for c in connections:
-        if c.source == "platform":
-            name = next((p for p, pm in ports.items() if pm.variable == c.output), None)
-        else:
-            name = next((p for p, pm in ports.items() if pm.variable == c.input), None)
+        var = c.output if c.source == "platform" else c.input
+        name = next((p for p, pm in connected.items() if pm.variable == var), None)
         if name is not None:
             yield name, c
 
