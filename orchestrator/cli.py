@@ -23,6 +23,8 @@ COMMAND_MODULES = (
     "orchestrator.kite_commands",
     "orchestrator.platform_commands",
     "orchestrator.study_commands",
+    "orchestrator.convergence_commands",
+    "orchestrator.fmu_commands",
     "orchestrator.export_commands",
 )
 

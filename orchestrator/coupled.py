@@ -45,6 +45,7 @@ from orchestrator.inprocess import (
     kite_port,
 )
 from orchestrator.onshore import kite_metrics, write_kite_plots
+from orchestrator.powerbond import PowerBond
 from orchestrator.results import write_timeseries
 from orchestrator.runners import register_runner
 from orchestrator.scenario import Scenario
@@ -181,8 +182,8 @@ def build_system(
         if "builtin" in (spec_k.fmu, spec_p.fmu):
             try:
                 from orchestrator.fmu_build import builtin_parameters, ensure_fmus
-            except ModuleNotFoundError as exc:
-                if exc.name != "orchestrator.fmu_build":
+            except ImportError as exc:
+                if isinstance(exc, ModuleNotFoundError) and exc.name != "orchestrator.fmu_build":
                     raise
                 unit = "kite" if spec_k.fmu == "builtin" else "platform"
                 raise ScenarioError(
@@ -191,8 +192,7 @@ def build_system(
                         Problem(
                             f"units.{unit}.fmu",
                             "the builtin FMUs are not available in this installation "
-                            "(no orchestrator.fmu_build); use coupling.backend: inprocess "
-                            "or third-party FMUs",
+                            f"({exc}); use coupling.backend: inprocess or third-party FMUs",
                         )
                     ],
                 ) from None
@@ -403,6 +403,7 @@ def simulate_coupled(
         {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
         every=every,
     )
+    bond = PowerBond("kite", "platform")
     ex = Execution(
         system["slaves"],
         system["connections"],
@@ -410,7 +411,7 @@ def simulate_coupled(
         h,
         parameters=system["parameters"],
         feedthrough=system["feedthrough"],
-        observers=[rec],
+        observers=[rec, bond],
     )
     bar = tqdm(
         total=round(duration),
@@ -448,6 +449,7 @@ def simulate_coupled(
         "duration_s": duration,
         "step_s": h,
         "n_steps": n_steps,
+        "power_bond": bond.summary(),
     }
     if error is not None:
         raise RunError(
@@ -541,6 +543,7 @@ def run_coupled(
                 "iterations": stats.iterations,
                 "steps_without_convergence": stats.max_iterations_hit,
             },
+            "power_bond": res["power_bond"],
         }
     )
     if scenario.output.plots:

@@ -148,6 +148,10 @@ class Execution:
         self.sequence = order + missing
         self._build_tables()
         self._k = 0
+        for obs in self.observers:
+            attach = getattr(obs, "attach", None)
+            if attach is not None:
+                attach(self)
 
     # ------------------------------------------------------------------ set-up
     def _build_tables(self) -> None:
@@ -175,6 +179,8 @@ class Execution:
         self.latest = {u: 0 for u in self.source_outputs}  # step index of history[u][0]
         self.n_samples = {u: 0 for u in self.source_outputs}
         self.input_values = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
+        # inputs each unit held over its last do_step (observers read them after the step)
+        self.step_inputs = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
         self.target_sources = {u: sorted({g.source for g in gs}) for u, gs in self.groups.items()}
         self._weights: dict[tuple[tuple[int, ...], str], np.ndarray] = {}
         # per target: (source, cache of exchange matrices by slot), slot = 4 first + n
@@ -207,14 +213,20 @@ class Execution:
 
         ``first`` is the position of the source's newest sample relative to the step
         start (0: not stepped yet, 1: already at t + H), ``n`` the samples used;
-        ``point`` gives the newest sample itself (communication-point values).
+        ``point`` gives the newest sample itself (communication-point values). A
+        ``start``-mode input whose source has already stepped takes the sample at the
+        step start itself (known exactly), whatever the order.
         """
         n_out = len(self.source_outputs[source])
         m = np.zeros((len(self.target_inputs[target]), HISTORY * n_out))
         for g in self.groups[target]:
             if g.source != source:
                 continue
-            if point or n == 1:
+            if point:
+                w = np.array([1.0])
+            elif g.mode == "start" and first == 1 and self.n_samples[source] >= 2:
+                w = np.array([0.0, 1.0])
+            elif n == 1:
                 w = np.array([1.0])
             else:
                 w = self._weights_for(tuple(first - j for j in range(n)), g.mode)
@@ -233,7 +245,12 @@ class Execution:
             if n > order1:
                 n = order1
             first = self.latest[source] - k
-            slot = 8 if point else first * 4 + n
+            if point:
+                slot = 8
+            elif first == 1 and n == 1 and self.n_samples[source] >= 2:
+                slot = 0  # (unused otherwise: n >= 1) order 0, source ahead, t sample known
+            else:
+                slot = first * 4 + n
             m = cache[slot]
             if m is None:
                 m = self._exchange_matrix(target, source, first, n, point)
@@ -263,7 +280,9 @@ class Execution:
 
     def _set_inputs(self, unit: str, k: int) -> None:
         if unit in self.target_inputs:
-            self.slaves[unit].set_inputs(self._in_handles[unit], self._compute_inputs(unit, k))
+            values = self._compute_inputs(unit, k)
+            self.step_inputs[unit][:] = values
+            self.slaves[unit].set_inputs(self._in_handles[unit], values)
 
     def _communication_point(self) -> None:
         """Make the newest samples consistent at a communication point.
@@ -388,8 +407,7 @@ class Execution:
                 self.latest[u] = k + 1
                 self.n_samples[u] = min(base_n[u] + 1, HISTORY)
             for u in self.sequence:
-                if u in self.target_inputs:
-                    self.slaves[u].set_inputs(self._in_handles[u], self._compute_inputs(u, k))
+                self._set_inputs(u, k)
             for u in self.sequence:
                 self.slaves[u].do_step(t, h)
             for u, hist in self.history.items():

@@ -129,11 +129,33 @@ def test_c_host_runs_a_pythonfmu_fmu(tmp_path, host):
     assert "undefined symbol" in proc.stderr
 
 
-def test_c_host_runs_the_pythonfmu_platform(host):
+def builtin_fmu(tmp_path_factory, name: str) -> Path:
+    """The builtin FMU ``name`` (built once per test session), or skip."""
     fmu_build = pytest.importorskip(
         "orchestrator.fmu_build", reason="the builtin FMUs are not on this branch yet"
     )
-    fmu = fmu_build.ensure_fmus()["SparPlatform"]
+    fmus = fmu_build.ensure_fmus(tmp_path_factory.getbasetemp() / "builtin_fmus")
+    if name not in fmus:
+        pytest.skip(f"{name}.fmu is not available yet")
+    return Path(fmus[name])
+
+
+def test_c_host_runs_the_kite_fmu(tmp_path_factory, host):
+    from fmpy import simulate_fmu
+
+    fmu = builtin_fmu(tmp_path_factory, "AWEKite")
+    names = ["tether_force.x", "tether_force.z", "kite.theta"]
+    rows = run_host(host, fmu, 0.05, 200, {}, names, env=python_fmu_environment(), fast_exit=True)
+    ref = simulate_fmu(str(fmu), stop_time=10.0, step_size=0.05, output_interval=0.05, output=names)
+    assert rows[-1, 0] == pytest.approx(10.0)
+    assert len(ref) == len(rows)
+    for j, name in enumerate(names, start=1):
+        assert np.allclose(rows[:, j], ref[name], rtol=1e-12, atol=0), name
+    assert 5e4 < rows[-1, 1] < 5e5  # a tether force of a few hundred kN
+
+
+def test_c_host_runs_the_pythonfmu_platform(tmp_path_factory, host):
+    fmu = builtin_fmu(tmp_path_factory, "SparPlatform")
     rows = run_host(
         host,
         Path(fmu),

@@ -165,8 +165,52 @@ def test_fmpy_ssp_matches_our_jacobi_run_with_its_initial_convention(tmp_path, f
     assert relative_difference(theirs, usual).max() > 1e-3
 
 
-def builtin_scenario(tmp_path: Path):
-    pytest.importorskip("orchestrator.fmu_build", reason="builtin FMUs not on this branch yet")
+def builtin_fmus(tmp_path_factory) -> dict[str, Path]:
+    fmu_build = pytest.importorskip(
+        "orchestrator.fmu_build", reason="builtin FMUs not on this branch yet"
+    )
+    return fmu_build.ensure_fmus(tmp_path_factory.getbasetemp() / "builtin_fmus")
+
+
+@pytest.mark.parametrize("tool", ["libcosim", "fmpy"])
+def test_the_kite_fmu_in_other_tools_matches_our_jacobi_run(tmp_path, tmp_path_factory, fmus, tool):
+    """The builtin AWEKite FMU (pythonfmu) against the C platform (builtin ports, SI)."""
+    from orchestrator.coupled import build_system
+    from orchestrator.interop import relative_difference, run_fmpy_ssp, run_libcosim, run_master
+    from orchestrator.scenario import scenario_from_data
+    from orchestrator.ssp import export_scenario
+
+    kite = builtin_fmus(tmp_path_factory).get("AWEKite")
+    if kite is None:
+        pytest.skip("AWEKite.fmu not available")
+    if tool == "libcosim":
+        pytest.importorskip("libcosimpy")
+    data = scenario_data(fmus, "Spar3DOF_SI")
+    data["simulation"]["duration_s"] = 60.0
+    data["units"]["kite"] = {"fmu": str(kite), "parameters": {"kite.tether_length_m": 900.0}}
+    scenario = scenario_from_data(data)
+    ssp = export_scenario(scenario, tmp_path / "kite.ssp")
+    n = round(60.0 / H)
+    var = {"kite": [*KITE_VARS, "kite.theta"], "platform": platform_vars("Spar3DOF_SI")}
+    if tool == "libcosim":
+        theirs = run_libcosim(ssp, H, n, var)
+        ours = run_master(build_system(scenario, 60.0), H, n, var)
+    else:
+        theirs = run_fmpy_ssp(ssp, H, n, var)
+        ours = run_master(build_system(scenario, 60.0), H, n, var, initial_inputs="zero")
+    assert 5e4 < np.abs(ours[:, 1]).max() < 5e5
+    assert np.abs(ours[:, 6]).max() > 0.1  # the platform sways
+    assert relative_difference(theirs, ours).max() < 1e-9
+
+
+def builtin_scenario(tmp_path_factory):
+    fmu_build = pytest.importorskip(
+        "orchestrator.fmu_build", reason="builtin FMUs not on this branch yet"
+    )
+    if "SparPlatform" not in builtin_fmus(tmp_path_factory) or not hasattr(
+        fmu_build, "builtin_parameters"
+    ):
+        pytest.skip("SparPlatform.fmu / builtin_parameters not available yet")
     from orchestrator.scenario import load_scenario
 
     return load_scenario(
@@ -176,12 +220,12 @@ def builtin_scenario(tmp_path: Path):
 
 
 @pytest.mark.parametrize("tool", ["libcosim", "fmpy"])
-def test_builtin_fmus_in_other_tools_match_our_jacobi_run(tmp_path, tool):
+def test_builtin_fmus_in_other_tools_match_our_jacobi_run(tmp_path, tmp_path_factory, tool):
     from orchestrator.coupled import build_system, communication_step
     from orchestrator.interop import relative_difference, run_fmpy_ssp, run_libcosim, run_master
     from orchestrator.ssp import export_scenario
 
-    scenario = builtin_scenario(tmp_path)
+    scenario = builtin_scenario(tmp_path_factory)
     if tool == "libcosim":
         pytest.importorskip("libcosimpy")
     ssp = export_scenario(scenario, tmp_path / "wave_a.ssp")
