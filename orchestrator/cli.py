@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "orchestrator.study_commands",
     "orchestrator.convergence_commands",
     "orchestrator.fmu_commands",
+    "orchestrator.export_commands",
 )
 
 

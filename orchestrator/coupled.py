@@ -178,9 +178,25 @@ def build_system(
             slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
             parameters["platform"] = dict(spec_p.parameters)
     else:
-        from orchestrator.fmu_build import builtin_parameters, ensure_fmus
-
-        paths = ensure_fmus() if "builtin" in (spec_k.fmu, spec_p.fmu) else {}
+        paths: dict[str, Any] = {}
+        if "builtin" in (spec_k.fmu, spec_p.fmu):
+            try:
+                from orchestrator.fmu_build import builtin_parameters, ensure_fmus
+            except ImportError as exc:
+                if isinstance(exc, ModuleNotFoundError) and exc.name != "orchestrator.fmu_build":
+                    raise
+                unit = "kite" if spec_k.fmu == "builtin" else "platform"
+                raise ScenarioError(
+                    source,
+                    [
+                        Problem(
+                            f"units.{unit}.fmu",
+                            "the builtin FMUs are not available in this installation "
+                            f"({exc}); use coupling.backend: inprocess or third-party FMUs",
+                        )
+                    ],
+                ) from None
+            paths = ensure_fmus()
         for name, spec, builtin in (
             ("kite", spec_k, "AWEKite"),
             ("platform", spec_p, "SparPlatform"),
@@ -194,6 +210,18 @@ def build_system(
                 parameters[name] = dict(spec.parameters)
     connections = _connections(scenario, source)
     problems = check_connections(slaves, connections)
+    if spec_p.fmu != "builtin":
+        # name the port map entry the user wrote, besides the connection
+        where = {
+            f"connections[{c}]": f"units.platform.ports.{port}"
+            for port, c in _port_connections(connections, spec_p.ports)
+        }
+        problems = [
+            Problem(f"{where[pr.path]} ({pr.path[len('connections[') : -1]})", pr.message)
+            if pr.path in where
+            else pr
+            for pr in problems
+        ]
     for name, values in parameters.items():
         for key in values:
             if key not in slaves[name].variables:
@@ -290,6 +318,16 @@ def check_recorded_ports(slave: Any, ports: dict[str, Any]) -> list[Problem]:
                 )
             )
     return problems
+
+
+def _port_connections(connections: list[Connection], ports: dict[str, Any]):
+    """(port, connection) pairs of a port-mapped platform (port = builtin port name)."""
+    connected = {p: pm for p, pm in ports.items() if p in PLATFORM_PORTS}
+    for c in connections:
+        var = c.output if c.source == "platform" else c.input
+        name = next((p for p, pm in connected.items() if pm.variable == var), None)
+        if name is not None:
+            yield name, c
 
 
 def _resolve(path: str, base_dir: Path | None) -> Path:

@@ -122,7 +122,7 @@ def test_wrong_unit_scale_is_rejected(tmp_path, spar_fmu, run_cli, command):
     extra = ["--out", tmp_path / "out"] if command == "run" else []
     code, _, err = run_cli(command, path, *extra)
     assert code == 2
-    assert "kite.tether_force.x -> platform.F_x_kN" in err
+    assert "units.platform.ports.tether_force.x (kite.tether_force.x -> platform.F_x_kN)" in err
     assert "wrong unit scale 1000 for 'N' -> 'kN' (expected 0.001)" in err
 
 
@@ -141,6 +141,7 @@ def test_unknown_variable_is_rejected(tmp_path, spar_fmu, run_cli):
     path = scenario_file(tmp_path, spar_fmu, _set("exit_point.x", variable="pos_q_mm"))
     code, _, err = run_cli("validate", path)
     assert code == 2
+    assert "units.platform.ports.exit_point.x" in err
     assert "unit 'platform' has no variable 'pos_q_mm'" in err
 
 
@@ -180,3 +181,31 @@ def test_failing_fmu_stops_the_run_and_keeps_partial_results(tmp_path, spar_fmu,
     assert ts["t_s"][-1] == pytest.approx(50.0)
     assert np.all(np.isfinite(ts["tether_force_N"]))
     assert ts["exit_point_z_m"][0] == pytest.approx(7.8475)
+
+
+def test_iterative_scheme_rolls_back_the_c_fmu(tmp_path, spar_fmu):
+    from orchestrator.coupled import simulate_coupled
+    from orchestrator.scenario import load_scenario
+
+    def run(scheme: str, h: float):
+        path = scenario_file(
+            tmp_path,
+            spar_fmu,
+            simulation={"duration_s": 120.0},
+            coupling={"scheme": scheme, "step_s": h, "extrapolation_order": 1},
+        )
+        res = simulate_coupled(load_scenario(path), base_dir=path.parent)
+        cols = {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+        return res["stats"], cols
+
+    stats, it = run("iterative", 0.1)
+    assert stats.max_iterations_hit == 0
+    assert stats.iterations > stats.steps  # some steps needed more than one pass
+    _, fine = run("gauss_seidel", 0.01)
+    _, coarse = run("gauss_seidel", 0.1)
+    assert np.allclose(fine["t_s"], it["t_s"]) and np.allclose(coarse["t_s"], it["t_s"])
+    # on the common output grid (0.1 s), iterative at H = 0.1 s is closer to the
+    # fine Gauss-Seidel run than Gauss-Seidel at the same H
+    d_it = np.abs(it["sway_m"] - fine["sway_m"]).max()
+    d_gs = np.abs(coarse["sway_m"] - fine["sway_m"]).max()
+    assert d_it < d_gs
