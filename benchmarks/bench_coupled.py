@@ -3,7 +3,8 @@
 Usage: ``python benchmarks/bench_coupled.py [--duration 600] [--backend fmu|inprocess|both]``
 
 Prints the real-time factor (simulated seconds per wall second of the stepping loop; the
-set-up, FMU loading and the radiation fit are excluded and reported separately) of the
+set-up, FMU loading, instantiation and initialisation, including the radiation fit, are
+excluded and reported separately) of the
 monolithic scheme and of gauss_seidel at H = 0.01, 0.05 and 0.1 s. Targets (issue 4):
 at least 1000x at H = 0.05 s and 300x at H = 0.01 s through the FMUs.
 """
@@ -27,7 +28,8 @@ def measure(overrides: list[str], duration: float) -> tuple[float, float]:
     t0 = time.perf_counter()
     r = simulate_coupled(s)
     total = time.perf_counter() - t0
-    return duration / r["wall_time_s"], total - r["wall_time_s"]
+    stepping = r["wall_time_s"] - r["stats"].init_time_s
+    return duration / stepping, total - stepping
 
 
 def main() -> None:

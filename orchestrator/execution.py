@@ -79,6 +79,7 @@ class RunStats:
     iterations: int = 0
     max_iterations_hit: int = 0
     wall_time_s: float = 0.0
+    init_time_s: float = 0.0  # part of wall_time_s spent instantiating and initialising
 
 
 class _Group:
@@ -339,6 +340,7 @@ class Execution:
         """
         wall0 = time.perf_counter()
         self.initialize()
+        self.stats.init_time_s = time.perf_counter() - wall0
         for obs in self.observers:
             obs.start(self.slaves, n_steps)
             obs.observe(0, self.time_at(0), self.slaves)
