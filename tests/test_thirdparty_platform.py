@@ -209,3 +209,23 @@ def test_iterative_scheme_rolls_back_the_c_fmu(tmp_path, spar_fmu):
     d_it = np.abs(it["sway_m"] - fine["sway_m"]).max()
     d_gs = np.abs(coarse["sway_m"] - fine["sway_m"]).max()
     assert d_it < d_gs
+
+
+def test_kite_fmu_against_the_third_party_platform(tmp_path, spar_fmu):
+    """backend fmu: the builtin AWEKite FMU and the C platform FMU, both through fmpy,
+    agree with the in-process kite against the same FMU."""
+    pytest.importorskip("orchestrator.fmu_build")
+    from orchestrator.coupled import simulate_coupled
+    from orchestrator.scenario import load_scenario
+
+    runs = {}
+    for backend in ("fmu", "inprocess"):
+        path = scenario_file(
+            tmp_path, spar_fmu, simulation={"duration_s": 100.0}, coupling={"backend": backend}
+        )
+        res = simulate_coupled(load_scenario(path), base_dir=path.parent)
+        runs[backend] = {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+    fmu, inproc = runs["fmu"], runs["inprocess"]
+    assert np.abs(fmu["sway_m"]).max() > 0.1
+    scale = np.abs(inproc["tether_force_N"]).max()
+    assert np.abs(fmu["tether_force_N"] - inproc["tether_force_N"]).max() < 1e-6 * scale
