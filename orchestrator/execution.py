@@ -269,7 +269,8 @@ class Execution:
             return
         hist = self.history[unit]
         hist[1:] = hist[:-1]
-        self.slaves[unit].get_outputs(self._out_handles[unit], hist[0])
+        if unit not in self._refreshed_units:  # (those are read at the communication point)
+            self.slaves[unit].get_outputs(self._out_handles[unit], hist[0])
         self.latest[unit] = k
         self.n_samples[unit] = min(self.n_samples[unit] + 1, HISTORY)
 
@@ -313,6 +314,10 @@ class Execution:
         self._feedthrough_units = [
             u for u in self.sequence if self.feedthrough.get(u, False) and u in self.target_inputs
         ]
+        # their newest sample is read at the communication point, with point inputs
+        self._refreshed_units = set(self._feedthrough_units)
+        if self.initial_inputs == "zero":
+            self._refreshed_units = set()
         for u in self.slaves:
             self._push(u, 0)
         if self.initial_inputs == "zero":

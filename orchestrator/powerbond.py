@@ -81,8 +81,10 @@ class PowerBond:
     def start(self, slaves: Mapping[str, Any], n_steps: int) -> None:
         if self._ex is None:
             raise RuntimeError("PowerBond.start before attach (pass it to an Execution)")
-        self._h_force = slaves[self.kite].prepare_outputs(self._force_out)
-        self._h_pos = slaves[self.platform].prepare_outputs(self._pos_out)
+        # the values are the master's newest exchanged samples (no extra FMU calls)
+        ex = self._ex
+        self._f_idx = np.array([ex.source_outputs[self.kite].index(n) for n in self._force_out])
+        self._x_idx = np.array([ex.source_outputs[self.platform].index(n) for n in self._pos_out])
         self._f = np.zeros(3)
         self._x = np.zeros(3)
         self._f_prev = np.zeros(3)
@@ -94,8 +96,9 @@ class PowerBond:
         self.steps = 0
 
     def _read(self, slaves: Mapping[str, Any]) -> None:
-        slaves[self.kite].get_outputs(self._h_force, self._f)
-        slaves[self.platform].get_outputs(self._h_pos, self._x)
+        hist = self._ex.history
+        self._f[:] = hist[self.kite][0, self._f_idx]
+        self._x[:] = hist[self.platform][0, self._x_idx]
         self._x *= self._pos_scale
 
     def observe(self, k: int, t: float, slaves: Mapping[str, Any]) -> None:

@@ -227,6 +227,15 @@ class FMUSlave(Slave):
 
     def initialize(self) -> None:
         self._check("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        # The hot loop calls the C functions directly: fmpy's checked wrappers cost about
+        # 3 us per call (logging hook, status check), which the loop does itself.
+        fmu = self._fmu
+        functions = getattr(fmu, "_functions", {})
+        self._raw = {
+            name: functions.get(name) or getattr(fmu, name)
+            for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+        }
+        self._component = fmu.component
 
     def _handle(self, names: Sequence[str]) -> tuple[Any, Any, int]:
         import ctypes
@@ -235,8 +244,9 @@ class FMUSlave(Slave):
 
         n = len(names)
         vr = (fmi2ValueReference * n)(*[self._vr[k] for k in names])
-        buf = (ctypes.c_double * n)()
-        return vr, buf, n
+        arr = np.zeros(n)  # the FMI value buffer, written and read as a numpy array
+        buf = arr.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        return vr, buf, n, arr
 
     def prepare_inputs(self, names: Sequence[str]) -> Any:
         return self._handle(names)
@@ -245,11 +255,10 @@ class FMUSlave(Slave):
         return self._handle(names)
 
     def set_inputs(self, handle: Any, values: np.ndarray) -> None:
-        vr, buf, n = handle
-        for i in range(n):
-            buf[i] = values[i]
+        vr, buf, n, arr = handle
+        arr[:] = values[:n]
         try:
-            status = self._fmu.fmi2SetReal(self._fmu.component, vr, n, buf)
+            status = self._raw["fmi2SetReal"](self._component, vr, n, buf)
         except Exception as exc:  # fmpy raises FMICallException on status > warning
             status = getattr(exc, "status", 3)
         if status > 1:
@@ -262,9 +271,9 @@ class FMUSlave(Slave):
             )
 
     def get_outputs(self, handle: Any, out: np.ndarray) -> None:
-        vr, buf, n = handle
+        vr, buf, n, arr = handle
         try:
-            status = self._fmu.fmi2GetReal(self._fmu.component, vr, n, buf)
+            status = self._raw["fmi2GetReal"](self._component, vr, n, buf)
         except Exception as exc:  # fmpy raises FMICallException on status > warning
             status = getattr(exc, "status", 3)
         if status > 1:
@@ -275,12 +284,12 @@ class FMUSlave(Slave):
                 time_s=self._time,
                 status=_status_name(status),
             )
-        out[:n] = buf
+        out[:n] = arr
 
     def do_step(self, t: float, h: float) -> None:
         self._time = t
         try:
-            status = self._fmu.fmi2DoStep(self._fmu.component, t, h, 1)
+            status = self._raw["fmi2DoStep"](self._component, t, h, 1)
         except Exception as exc:  # fmpy raises FMICallException on status > warning
             status = getattr(exc, "status", 3)
         if status > 1:
