@@ -113,6 +113,7 @@ class SparPlatform(Fmi2Slave):
 
     def __init__(self, **kwargs: Any):
         super().__init__(**kwargs)
+        self._pending: Any = None  # outputs of the last step not yet copied (lazy)
         self._table = table = support.ValueTable(self)
         for name, unit, doc in INPUTS:
             table.add_real(name, support.K_INPUT, 0.0, unit, doc)
@@ -178,6 +179,12 @@ class SparPlatform(Fmi2Slave):
         r = self._real
         r[_O0 : _O0 + 3] = out.exit_point.tolist()
         r[_O0 + 3 : _O0 + 6] = out.exit_velocity.tolist()
+        # the other outputs (motions, waves) are filled in when they are read
+        self._pending = out
+
+    def _write_rest(self) -> None:
+        out, r = self._pending, self._real
+        self._pending = None
         r[_O0 + 6 : _O0 + 18] = out._x[0:12].tolist()
         r[_O0 + 18] = float(out.wave_elevation)
         r[_O0 + 19 : _O1] = out.excitation.tolist()
@@ -212,6 +219,8 @@ class SparPlatform(Fmi2Slave):
     def get_real(self, vrs: list[int]) -> list[float]:
         if self._model is None and not self._initialized:
             self._refresh()
+        if self._pending is not None and max(vrs) >= _O0 + 6:
+            self._write_rest()
         r = self._real
         out = [r[vr] for vr in vrs]
         if None in out:
@@ -237,6 +246,8 @@ class SparPlatform(Fmi2Slave):
 
     # ------------------------------------------------------------------ state
     def _get_fmu_state(self) -> dict[str, Any]:
+        if self._pending is not None:
+            self._write_rest()
         return {
             "model": None if self._model is None else self._model.get_state(),
             "real": list(self._real),
@@ -247,6 +258,7 @@ class SparPlatform(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        self._pending = None
         try:
             self._real[:] = state["real"]
             self._table.other.clear()
