@@ -314,12 +314,19 @@ class Execution:
         self._feedthrough_units = [
             u for u in self.sequence if self.feedthrough.get(u, False) and u in self.target_inputs
         ]
-        # their newest sample is read at the communication point, with point inputs
-        self._refreshed_units = set(self._feedthrough_units)
+        # A feedthrough unit's newest sample is read at the communication point (with point
+        # inputs); reading it right after its step as well is wasted unless another unit
+        # uses it in between (Gauss-Seidel with the unit before others in the sequence).
+        fts = set(self._feedthrough_units)
         if self.initial_inputs == "zero":
-            self._refreshed_units = set()
+            fts = set()
+        self._refreshed_units = fts
         for u in self.slaves:
             self._push(u, 0)
+        if self.settings.scheme == "gauss_seidel":
+            self._refreshed_units = {u for u in fts if u == self.sequence[-1]}
+        elif self.settings.scheme != "jacobi":
+            self._refreshed_units = set()
         if self.initial_inputs == "zero":
             # the convention of fmpy.ssp.simulation.simulate_ssp: every connected input
             # is 0.0 over the first step (docs/interoperability.md)
