@@ -58,37 +58,8 @@ INPUTS = (
     ("exit_point.vz", "m/s", "tether exit point velocity z, held over a step", 0.0),
 )
 
-# Longest suffix first: a column "speed_m_s" must not match "_s".
-_SUFFIX_UNITS = (
-    ("_rad_s", "rad/s"),
-    ("_m_s", "m/s"),
-    ("_rad", "rad"),
-    ("_N", "N"),
-    ("_m", "m"),
-    ("_s", "s"),
-)
-_SPECIAL_NAMES = {
-    "t_s": "kite.time",
-    "tether_force_N": "tether_force.magnitude",
-    "tether_force_x_N": "tether_force.x",
-    "tether_force_y_N": "tether_force.y",
-    "tether_force_z_N": "tether_force.z",
-}
-
-
-def output_port(column: str) -> tuple[str, str | None]:
-    """FMI name and unit of a unit output column (``theta_rad`` -> ``kite.theta``, rad)."""
-    unit = None
-    stem = column
-    for suffix, u in _SUFFIX_UNITS:
-        if column.endswith(suffix):
-            stem, unit = column[: -len(suffix)], u
-            break
-    return _SPECIAL_NAMES.get(column, f"kite.{stem}"), unit
-
-
 #: Output ports, one per column of the unit's output row, in row order: (column, name, unit).
-OUTPUTS = tuple((c, *output_port(c)) for c in _unit_mod.OUTPUT_COLUMNS)
+OUTPUTS = tuple((c, *_unit_mod.output_port(c)) for c in _unit_mod.OUTPUT_COLUMNS)
 
 #: Outputs with direct feedthrough from the exit-point position inputs.
 FEEDTHROUGH_OUTPUTS = tuple(name for _, name, _ in OUTPUTS if name.startswith("tether_force."))

@@ -94,6 +94,37 @@ OUTPUT_DOCS: dict[str, str] = {
 
 COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(OUTPUT_COLUMNS)}
 
+# Unit suffixes of the column names, longest first ("speed_m_s" must not match "_s").
+_SUFFIX_UNITS = (
+    ("_rad_s", "rad/s"),
+    ("_m_s", "m/s"),
+    ("_rad", "rad"),
+    ("_N", "N"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+_SPECIAL_PORTS = {
+    "t_s": "kite.time",
+    "tether_force_N": "tether_force.magnitude",
+    "tether_force_x_N": "tether_force.x",
+    "tether_force_y_N": "tether_force.y",
+    "tether_force_z_N": "tether_force.z",
+}
+
+
+def output_port(column: str) -> tuple[str, str | None]:
+    """Port name and unit of an output column (``theta_rad`` -> ``kite.theta``, rad).
+
+    The names the FMU and the in-process slave give the unit's outputs (MODEL.md 3).
+    """
+    unit, stem = None, column
+    for suffix, u in _SUFFIX_UNITS:
+        if column.endswith(suffix):
+            unit, stem = u, column[: -len(suffix)]
+            break
+    return _SPECIAL_PORTS.get(column, f"kite.{stem}"), unit
+
+
 NS_PER_S = 1_000_000_000
 
 

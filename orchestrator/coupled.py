@@ -42,7 +42,6 @@ from orchestrator.inprocess import (
     KiteSlave,
     PlatformSlave,
     default_connections,
-    kite_port,
 )
 from orchestrator.onshore import kite_metrics, write_kite_plots
 from orchestrator.powerbond import PowerBond
@@ -592,4 +591,4 @@ def write_platform_plots(
     )
 
 
-__all__ = ["build_system", "estimate_duration", "kite_port", "run_coupled", "simulate_coupled"]
+__all__ = ["build_system", "estimate_duration", "run_coupled", "simulate_coupled"]

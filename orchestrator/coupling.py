@@ -11,7 +11,7 @@ itself propagates over the step (the kite integrates its exit-point position wit
 exit-point velocity it is given) takes the polynomial's value at the **step start**
 (``mode: start``).
 
-Schemes (registry :data:`SCHEMES`): ``jacobi`` (all units step in parallel on
+Schemes (``CouplingSettings.scheme``): ``jacobi`` (all units step in parallel on
 extrapolated inputs), ``gauss_seidel`` (units step in a configurable order, later units
 see earlier units' new outputs) and ``iterative`` (fixed-point iteration of the step with
 rollback, relaxation, tolerance and an iteration limit).
@@ -192,6 +192,3 @@ class CouplingSettings:
     max_iterations: int = 10
     tolerance: float = 1e-8
     relaxation: float = 1.0
-
-
-SCHEMES = ("jacobi", "gauss_seidel", "iterative")

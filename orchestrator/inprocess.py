@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
-from kite_unit.unit import OUTPUT_COLUMNS, KiteUnit
+from kite_unit.unit import OUTPUT_COLUMNS, KiteUnit, output_port
 from orchestrator.slaves import PythonSlave, SlaveError, VariableInfo
 
 EXIT_POINT_PORTS = (
@@ -27,34 +27,7 @@ EXIT_POINT_PORTS = (
 )
 TETHER_FORCE_PORTS = ("tether_force.x", "tether_force.y", "tether_force.z")
 
-_SUFFIX_UNITS = (
-    ("_rad_s", "rad/s"),
-    ("_m_s", "m/s"),
-    ("_rad", "rad"),
-    ("_N", "N"),
-    ("_m", "m"),
-    ("_s", "s"),
-)
-_SPECIAL = {
-    "t_s": "kite.time",
-    "tether_force_N": "tether_force.magnitude",
-    "tether_force_x_N": "tether_force.x",
-    "tether_force_y_N": "tether_force.y",
-    "tether_force_z_N": "tether_force.z",
-}
-
-
-def kite_port(column: str) -> tuple[str, str | None]:
-    """FMU name and unit of a kite output column (``theta_rad`` -> ``kite.theta``, rad)."""
-    unit, stem = None, column
-    for suffix, u in _SUFFIX_UNITS:
-        if column.endswith(suffix):
-            unit, stem = u, column[: -len(suffix)]
-            break
-    return _SPECIAL.get(column, f"kite.{stem}"), unit
-
-
-KITE_OUTPUTS: tuple[tuple[str, str | None], ...] = tuple(kite_port(c) for c in OUTPUT_COLUMNS)
+KITE_OUTPUTS: tuple[tuple[str, str | None], ...] = tuple(output_port(c) for c in OUTPUT_COLUMNS)
 
 DOF = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 _DOF_UNIT = ("m", "m", "m", "rad", "rad", "rad")
@@ -205,5 +178,4 @@ __all__ = [
     "KiteSlave",
     "PlatformSlave",
     "default_connections",
-    "kite_port",
 ]

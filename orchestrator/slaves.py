@@ -168,15 +168,12 @@ class FMUSlave(Slave):
             return func(*args)
         except Exception as exc:
             status = getattr(exc, "status", None)
-            status_name = {
-                1: "fmi2Warning",
-                2: "fmi2Discard",
-                3: "fmi2Error",
-                4: "fmi2Fatal",
-                5: "fmi2Pending",
-            }.get(status, None)
             raise SlaveError(
-                self.name, call, str(exc), time_s=self._time, status=status_name
+                self.name,
+                call,
+                str(exc),
+                time_s=self._time,
+                status=None if status is None else _status_name(status),
             ) from None
 
     def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
@@ -254,52 +251,33 @@ class FMUSlave(Slave):
     def prepare_outputs(self, names: Sequence[str]) -> Any:
         return self._handle(names)
 
+    def _hot_call(self, call: str, message: str, time_s: float, *args: Any) -> None:
+        """Call a hot-loop FMI function; raise SlaveError on a status above warning.
+
+        ``message`` is formatted with ``args`` (``{0}``, ``{1}``...) only on failure.
+        """
+        try:
+            status = self._raw[call](self._component, *args)
+        except Exception as exc:  # the fmpy wrapper (fallback) raises on status > warning
+            status = getattr(exc, "status", 3)
+        if status > 1:
+            raise SlaveError(
+                self.name, call, message.format(*args), time_s=time_s, status=_status_name(status)
+            )
+
     def set_inputs(self, handle: Any, values: np.ndarray) -> None:
         vr, buf, n, arr = handle
         arr[:] = values[:n]
-        try:
-            status = self._raw["fmi2SetReal"](self._component, vr, n, buf)
-        except Exception as exc:  # fmpy raises FMICallException on status > warning
-            status = getattr(exc, "status", 3)
-        if status > 1:
-            raise SlaveError(
-                self.name,
-                "fmi2SetReal",
-                "could not set inputs",
-                time_s=self._time,
-                status=_status_name(status),
-            )
+        self._hot_call("fmi2SetReal", "could not set inputs", self._time, vr, n, buf)
 
     def get_outputs(self, handle: Any, out: np.ndarray) -> None:
         vr, buf, n, arr = handle
-        try:
-            status = self._raw["fmi2GetReal"](self._component, vr, n, buf)
-        except Exception as exc:  # fmpy raises FMICallException on status > warning
-            status = getattr(exc, "status", 3)
-        if status > 1:
-            raise SlaveError(
-                self.name,
-                "fmi2GetReal",
-                "could not read outputs",
-                time_s=self._time,
-                status=_status_name(status),
-            )
+        self._hot_call("fmi2GetReal", "could not read outputs", self._time, vr, n, buf)
         out[:n] = arr
 
     def do_step(self, t: float, h: float) -> None:
         self._time = t
-        try:
-            status = self._raw["fmi2DoStep"](self._component, t, h, 1)
-        except Exception as exc:  # fmpy raises FMICallException on status > warning
-            status = getattr(exc, "status", 3)
-        if status > 1:
-            raise SlaveError(
-                self.name,
-                "fmi2DoStep",
-                f"step of {h:g} s refused",
-                time_s=t,
-                status=_status_name(status),
-            )
+        self._hot_call("fmi2DoStep", "step of {1:g} s refused", t, t, h, 1)
 
     def get_state(self) -> Any:
         return self._check("fmi2GetFMUstate", self._fmu.getFMUState)

@@ -34,8 +34,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from orchestrator import __version__
 from orchestrator.errors import Problem, ScenarioError, UserError
 from orchestrator.scenario import Scenario, parse_override, read_yaml, scenario_from_data
@@ -325,8 +323,3 @@ def write_tables(
     lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for r in rows]
     (out_dir / "table.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     return rows
-
-
-def sweep_file_text(base: str, grid: Mapping[str, Sequence[Any]]) -> str:
-    """A sweep file for ``base`` and ``grid`` (used by docs and tests)."""
-    return yaml.safe_dump({"base": base, "grid": dict(grid)}, sort_keys=False)
