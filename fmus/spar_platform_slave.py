@@ -39,6 +39,8 @@ _PACKAGE, PACKAGE_ORIGIN = support.choose_package(
     _BUNDLE_DIR, "platform_unit", force_bundled=_FORCE_BUNDLED
 )
 _cummins = importlib.import_module(f"{_PACKAGE}.cummins")
+#: Whether the numba kernel was already compiled by the host (else: in-memory compile).
+NUMBA_WARM = support.guard_numba_cache(importlib.import_module(f"{_PACKAGE}.kernel"))
 _params_mod = importlib.import_module(f"{_PACKAGE}.parameters")
 _database = importlib.import_module(f"{_PACKAGE}.database")
 
@@ -177,8 +179,7 @@ class SparPlatform(Fmi2Slave):
 
     def _write(self, out: Any) -> None:
         r = self._real
-        r[_O0 : _O0 + 3] = out.exit_point.tolist()
-        r[_O0 + 3 : _O0 + 6] = out.exit_velocity.tolist()
+        r[_O0 : _O0 + 6] = self._model.exit_state.tolist()  # exit point, velocity (= out's)
         # the other outputs (motions, waves) are filled in when they are read
         self._pending = out
 

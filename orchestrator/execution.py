@@ -42,14 +42,17 @@ class Recorder:
     _data: np.ndarray | None = field(default=None, init=False)
     _n: int = field(default=0, init=False)
     _buffers: dict[str, np.ndarray] = field(default_factory=dict, init=False)
+    _fetch: list[Any] = field(default_factory=list, init=False)
 
     def start(self, slaves: Mapping[str, Slave], n_steps: int) -> None:
         n_cols = 1 + sum(len(v) for v in self.variables.values())
         self._data = np.full((n_steps // self.every + 1, n_cols), np.nan)
         self._n = 0
+        self._fetch = []
         for unit, names in self.variables.items():
-            self._handles[unit] = slaves[unit].prepare_outputs(list(names))
-            self._buffers[unit] = np.zeros(len(names))
+            self._handles[unit] = handle = slaves[unit].prepare_outputs(list(names))
+            self._buffers[unit] = buf = np.zeros(len(names))
+            self._fetch.append((slaves[unit].bind_outputs(handle, buf), buf))
 
     def observe(self, k: int, t: float, slaves: Mapping[str, Slave]) -> None:
         if k % self.every or self._data is None or self._n >= len(self._data):
@@ -57,9 +60,8 @@ class Recorder:
         row = self._data[self._n]
         row[0] = t
         j = 1
-        for unit, handle in self._handles.items():
-            buf = self._buffers[unit]
-            slaves[unit].get_outputs(handle, buf)
+        for fetch, buf in self._fetch:
+            fetch()
             row[j : j + len(buf)] = buf
             j += len(buf)
         self._n += 1
@@ -112,6 +114,10 @@ class Execution:
     initial_inputs : {"outputs", "zero"}
         What the inputs hold over the first step: the sources' outputs after
         initialisation (default) or 0.0 (fmpy's ``simulate_ssp`` convention, to compare).
+    fast : bool
+        Jacobi and Gauss-Seidel switch to the fast path (one fixed matrix product per
+        target) once every source holds its full history; False keeps the general
+        exchange throughout (the same values; for checking the fast path).
     """
 
     def __init__(
@@ -126,6 +132,7 @@ class Execution:
         start_s: float = 0.0,
         observers: Sequence[Recorder] = (),
         initial_inputs: str = "outputs",
+        fast: bool = True,
     ):
         self.slaves = dict(slaves)
         self.connections = list(connections)
@@ -140,6 +147,7 @@ class Execution:
         if initial_inputs not in ("outputs", "zero"):
             raise ValueError(f"initial_inputs must be 'outputs' or 'zero', got {initial_inputs!r}")
         self.initial_inputs = initial_inputs
+        self.fast = fast
         self.stats = RunStats()
         order = list(settings.sequence) or list(self.slaves)
         missing = [u for u in self.slaves if u not in order]
@@ -176,12 +184,29 @@ class Execution:
                 i.append(inputs.index(c.input))
                 s.append(c.scale)
             self.groups[target] = [_Group(src, mode, *v) for (src, mode), v in by_key.items()]
-        self.history = {u: np.zeros((HISTORY, len(o))) for u, o in self.source_outputs.items()}
+        # All sources' samples in one array, newest first: row j holds every source's
+        # sample j (history[u] is the column block of source u, a view). The FMUs write
+        # their outputs straight into row 0; one product gives a target's inputs.
+        self.columns: dict[str, tuple[int, int]] = {}
+        c0 = 0
+        for u, o in self.source_outputs.items():
+            self.columns[u] = (c0, c0 + len(o))
+            c0 += len(o)
+        self.hist_all = np.zeros((HISTORY, c0))
+        self._hflat = self.hist_all.reshape(-1)
+        self.history = {u: self.hist_all[:, a:b] for u, (a, b) in self.columns.items()}
         self.latest = {u: 0 for u in self.source_outputs}  # step index of history[u][0]
         self.n_samples = {u: 0 for u in self.source_outputs}
-        self.input_values = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
-        # inputs each unit held over its last do_step (observers read them after the step)
-        self.step_inputs = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
+        # inputs each unit held over its last do_step, all targets in one array
+        # (observers read them after the step); communication-point inputs apart
+        self.input_columns: dict[str, tuple[int, int]] = {}
+        i0 = 0
+        for u, v in self.target_inputs.items():
+            self.input_columns[u] = (i0, i0 + len(v))
+            i0 += len(v)
+        self.inputs_all = np.zeros(i0)
+        self.step_inputs = {u: self.inputs_all[a:b] for u, (a, b) in self.input_columns.items()}
+        self.point_inputs = {u: np.zeros(len(v)) for u, v in self.target_inputs.items()}
         self.target_sources = {u: sorted({g.source for g in gs}) for u, gs in self.groups.items()}
         self._weights: dict[tuple[tuple[int, ...], str], np.ndarray] = {}
         # per target: (source, cache of exchange matrices by slot), slot = 4 first + n
@@ -235,10 +260,9 @@ class Execution:
                 m[g.in_idx, j * n_out + g.out_idx] += g.scales * wj
         return m
 
-    def _compute_inputs(self, target: str, k: int, point: bool = False) -> np.ndarray:
-        """Inputs of ``target`` over the step starting at step index ``k`` (or, with
-        ``point``, the sources' newest values)."""
-        values = self.input_values[target]
+    def _compute_inputs(self, target: str, k: int, out: np.ndarray, point: bool = False) -> None:
+        """Write into ``out`` the inputs of ``target`` over the step starting at step index
+        ``k`` (or, with ``point``, the sources' newest values)."""
         order1 = self.settings.order + 1
         first_term = True
         for source, cache in self._plans[target]:
@@ -256,12 +280,27 @@ class Execution:
             if m is None:
                 m = self._exchange_matrix(target, source, first, n, point)
                 cache[slot] = m
+            hist = self.history[source].ravel()  # (a copy: a column block)
             if first_term:
-                np.matmul(m, self.history[source].ravel(), out=values)
+                np.matmul(m, hist, out=out)
                 first_term = False
             else:
-                values += m @ self.history[source].ravel()
-        return values
+                out += m @ hist
+
+    def _global_matrix(self, target: str, k: int, point: bool = False) -> np.ndarray:
+        """The matrix M with inputs(target) = M @ hist_all.ravel() for the current sample
+        positions (what :meth:`_compute_inputs` does, as one product)."""
+        n_total = self.hist_all.shape[1]
+        g = np.zeros((len(self.target_inputs[target]), HISTORY * n_total))
+        order1 = self.settings.order + 1
+        for source in self.target_sources[target]:
+            n = min(self.n_samples[source], order1)
+            m = self._exchange_matrix(target, source, self.latest[source] - k, n, point)
+            a, b = self.columns[source]
+            n_out = b - a
+            for j in range(HISTORY):
+                g[:, j * n_total + a : j * n_total + b] += m[:, j * n_out : (j + 1) * n_out]
+        return g
 
     def _push(self, unit: str, k: int) -> None:
         """Read ``unit``'s connected outputs as the newest sample at step index ``k``."""
@@ -270,20 +309,14 @@ class Execution:
         hist = self.history[unit]
         hist[1:] = hist[:-1]
         if unit not in self._refreshed_units:  # (those are read at the communication point)
-            self.slaves[unit].get_outputs(self._out_handles[unit], hist[0])
+            self._fetch[unit]()
         self.latest[unit] = k
         self.n_samples[unit] = min(self.n_samples[unit] + 1, HISTORY)
 
-    def _refresh(self, unit: str) -> None:
-        """Re-read the newest sample (a feedthrough unit's inputs changed)."""
-        if unit in self.history:
-            self.slaves[unit].get_outputs(self._out_handles[unit], self.history[unit][0])
-
     def _set_inputs(self, unit: str, k: int) -> None:
         if unit in self.target_inputs:
-            values = self._compute_inputs(unit, k)
-            self.step_inputs[unit][:] = values
-            self.slaves[unit].set_inputs(self._in_handles[unit], values)
+            self._compute_inputs(unit, k, self.step_inputs[unit])
+            self._send[unit]()
 
     def _communication_point(self) -> None:
         """Make the newest samples consistent at a communication point.
@@ -293,9 +326,9 @@ class Execution:
         sources' newest point values and its outputs re-read, before anyone uses them.
         """
         for u in self._feedthrough_units:
-            values = self._compute_inputs(u, 0, point=True)
-            self.slaves[u].set_inputs(self._in_handles[u], values)
-            self._refresh(u)
+            self._compute_inputs(u, 0, self.point_inputs[u], point=True)
+            self._send_point[u]()
+            self._fetch[u]()
 
     # ------------------------------------------------------------------ run
     def initialize(self) -> None:
@@ -303,17 +336,28 @@ class Execution:
         t0 = self.time_at(0)
         for name, slave in self.slaves.items():
             slave.setup(t0, self.parameters.get(name, {}))
-        self._in_handles = {
-            u: self.slaves[u].prepare_inputs(v) for u, v in self.target_inputs.items()
-        }
-        self._out_handles = {
-            u: self.slaves[u].prepare_outputs(v) for u, v in self.source_outputs.items()
-        }
+        in_handles = {u: self.slaves[u].prepare_inputs(v) for u, v in self.target_inputs.items()}
+        out_handles = {u: self.slaves[u].prepare_outputs(v) for u, v in self.source_outputs.items()}
         for slave in self.slaves.values():
             slave.initialize()
         self._feedthrough_units = [
             u for u in self.sequence if self.feedthrough.get(u, False) and u in self.target_inputs
         ]
+        # Bound calls of the hot loop: values go straight between the FMUs and the
+        # master's arrays (inputs_all / point_inputs, row 0 of hist_all).
+        self._send = {
+            u: self.slaves[u].bind_inputs(h, self.step_inputs[u]) for u, h in in_handles.items()
+        }
+        self._send_point = {
+            u: self.slaves[u].bind_inputs(
+                self.slaves[u].prepare_inputs(self.target_inputs[u]), self.point_inputs[u]
+            )
+            for u in self._feedthrough_units
+        }
+        self._fetch = {
+            u: self.slaves[u].bind_outputs(h, self.history[u][0]) for u, h in out_handles.items()
+        }
+        self._do_step = {u: s.bind_step() for u, s in self.slaves.items()}
         # A feedthrough unit's newest sample is read at the communication point (with point
         # inputs); reading it right after its step as well is wasted unless another unit
         # uses it in between (Gauss-Seidel with the unit before others in the sequence).
@@ -327,11 +371,11 @@ class Execution:
             self._refreshed_units = {u for u in fts if u == self.sequence[-1]}
         elif self.settings.scheme != "jacobi":
             self._refreshed_units = set()
+        self._fast: tuple[list[Any], list[Any]] | None = None
         if self.initial_inputs == "zero":
             # the convention of fmpy.ssp.simulation.simulate_ssp: every connected input
             # is 0.0 over the first step (docs/interoperability.md)
-            for hist in self.history.values():
-                hist[:] = 0.0
+            self.hist_all[:] = 0.0
             return
         self._communication_point()
 
@@ -361,12 +405,15 @@ class Execution:
             "gauss_seidel": self._step_gauss_seidel,
             "iterative": self._step_iterative,
         }[self.settings.scheme]
+        observers = self.observers
         try:
             for k in range(n_steps):
                 step(k)
                 self.stats.steps = k + 1
-                for obs in self.observers:
-                    obs.observe(k + 1, self.time_at(k + 1), self.slaves)
+                if observers:
+                    t = (self.start_ns + (k + 1) * self.step_ns) / 1e9
+                    for obs in observers:
+                        obs.observe(k + 1, t, self.slaves)
                 if progress is not None and (k + 1) % progress_every == 0:
                     progress(progress_every)
         finally:
@@ -380,21 +427,98 @@ class Execution:
             except SlaveError as exc:
                 log.warning("%s", exc)
 
+    # Jacobi and Gauss-Seidel run the general exchange until every source holds HISTORY
+    # samples; from then on each target's inputs are one fixed matrix product over
+    # hist_all (the same matrices, built once), the fast path of the hot loop.
+    def _saturated(self) -> bool:
+        return self.fast and all(n == HISTORY for n in self.n_samples.values())
+
+    def _build_fast(self, k: int, jacobi: bool) -> tuple[list[Any], list[Any]]:
+        units = []
+        for u in self.sequence:
+            m = buf = send = None
+            if u in self.target_inputs:
+                m, buf, send = self._global_matrix(u, k), self.step_inputs[u], self._send[u]
+            hist = self.history.get(u)
+            fetch = None if u in self._refreshed_units else self._fetch.get(u)
+            units.append((u, m, buf, send, self._do_step[u], hist, fetch))
+            if not jacobi and hist is not None:
+                self.latest[u] = k + 1  # the next unit sees this one already stepped
+        if not jacobi:
+            for u in self.sequence:
+                if u in self.history:
+                    self.latest[u] = k
+        points = [
+            (
+                self._global_matrix(u, k + 1, point=True),
+                self.point_inputs[u],
+                self._send_point[u],
+                self._fetch[u],
+            )
+            for u in self._feedthrough_units
+        ]
+        return units, points
+
+    def _step_fast(self, k: int) -> None:
+        """One Gauss-Seidel (or, with ``_fast_jacobi``, Jacobi) step on the fast path."""
+        t = (self.start_ns + k * self.step_ns) / 1e9
+        h = self.step_ns / 1e9
+        hflat, dot, latest = self._hflat, np.dot, self.latest
+        units, points = self._fast
+        if self._fast_jacobi:
+            for _, m, buf, send, _, _, _ in units:
+                if m is not None:
+                    dot(m, hflat, out=buf)
+                    send()
+            for u in units:
+                u[4](t, h)
+            for u, _, _, _, _, hist, fetch in units:
+                if hist is not None:
+                    hist[1:] = hist[:-1]
+                    if fetch is not None:
+                        fetch()
+                    latest[u] = k + 1
+        else:
+            for u, m, buf, send, do_step, hist, fetch in units:
+                if m is not None:
+                    dot(m, hflat, out=buf)
+                    send()
+                do_step(t, h)
+                if hist is not None:
+                    hist[1:] = hist[:-1]
+                    if fetch is not None:
+                        fetch()
+                    latest[u] = k + 1
+        for m, buf, send, fetch in points:
+            dot(m, hflat, out=buf)
+            send()
+            fetch()
+
     def _step_jacobi(self, k: int) -> None:
+        if self._fast is None and self._saturated():
+            self._fast, self._fast_jacobi = self._build_fast(k, jacobi=True), True
+        if self._fast is not None:
+            self._step_fast(k)
+            return
         t, h = self.time_at(k), self.step_s
         for u in self.sequence:
             self._set_inputs(u, k)
         for u in self.sequence:
-            self.slaves[u].do_step(t, h)
+            self._do_step[u](t, h)
         for u in self.sequence:
             self._push(u, k + 1)
         self._communication_point()
 
     def _step_gauss_seidel(self, k: int) -> None:
+        if self._fast is None and self._saturated():
+            self._fast, self._fast_jacobi = self._build_fast(k, jacobi=False), False
+        if self._fast is not None:
+            self._step_fast(k)
+            return
         t, h = self.time_at(k), self.step_s
         for u in self.sequence:
             self._set_inputs(u, k)
-            self.slaves[u].do_step(t, h)
+            self._do_step[u](t, h)
             self._push(u, k + 1)
         self._communication_point()
 
@@ -422,9 +546,9 @@ class Execution:
             for u in self.sequence:
                 self._set_inputs(u, k)
             for u in self.sequence:
-                self.slaves[u].do_step(t, h)
-            for u, hist in self.history.items():
-                self.slaves[u].get_outputs(self._out_handles[u], hist[0])
+                self._do_step[u](t, h)
+            for u in self.history:
+                self._fetch[u]()
             self._communication_point()  # feedthrough outputs at the step end's inputs
             residual = 0.0
             for u, hist in self.history.items():

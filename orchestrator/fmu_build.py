@@ -442,15 +442,19 @@ def build_fmu(spec: FmuSpec | str, out_dir: str | Path) -> Path:
 
 
 def prepare_host() -> None:
-    """Compile the kite unit's numba kernels in this process before an FMU is loaded.
+    """Compile the units' numba kernels in this process before an FMU is loaded.
 
-    The ``AWEKite`` FMU imports the installed ``kite_unit`` when it is identical to its
-    bundled copy and then shares the kernels compiled here (loaded from numba's on-disk
-    cache, well under a second). Without this, the FMU compiles them in memory on every
-    instantiation (seconds), because numba's cache must not be touched from inside
-    pythonfmu's calls (see ``fmus/fmi_support.py``, :func:`guard_numba_cache`).
+    The ``AWEKite`` and ``SparPlatform`` FMUs import the installed ``kite_unit`` and
+    ``platform_unit`` when they are identical to their bundled copies and then share the
+    kernels compiled here (loaded from numba's on-disk cache, well under a second).
+    Without this, an FMU compiles them in memory on every instantiation (seconds),
+    because numba's cache must not be touched from inside pythonfmu's calls (see
+    ``fmus/fmi_support.py``, :func:`guard_numba_cache`).
     """
     from kite_unit.unit import KiteUnit
+    from platform_unit.kernel import compile_kernels
+
+    compile_kernels()
 
     unit = KiteUnit()
     unit.reset((0.0, 0.0, 7.8475))

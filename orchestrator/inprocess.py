@@ -116,8 +116,6 @@ class PlatformSlave(PythonSlave):
     def __init__(self, name: str, model: Any):
         super().__init__(name)
         self.model = model
-        self._follows = bool(model.params.exit_point_follows_rotation)
-        self._p_ok = np.asarray(model.p_ok, dtype=float)
 
     def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
         if parameters:
@@ -131,15 +129,8 @@ class PlatformSlave(PythonSlave):
 
     def _write(self, out: Any) -> None:
         v = self.values
-        x = out._x  # state snapshot: nu = x[0:6], nu_dot = x[6:12]
-        v[9:21] = x[0:12]
-        if self._follows:
-            v[3:6] = out.exit_point
-            v[6:9] = out.exit_velocity
-        else:  # fixed lever: P_WK = x_P + P_OK, velocity = translational velocity
-            v[3:6] = x[0:3]
-            v[3:6] += self._p_ok
-            v[6:9] = x[6:9]
+        v[3:9] = self.model.exit_state  # exit point and velocity now
+        v[9:21] = out._x[0:12]  # state snapshot: nu = x[0:6], nu_dot = x[6:12]
         v[21] = out.wave_elevation
 
     def do_step(self, t: float, h: float) -> None:

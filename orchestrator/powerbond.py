@@ -35,6 +35,7 @@ log = logging.getLogger(__name__)
 
 _VELOCITY_INPUTS = ("exit_point.vx", "exit_point.vy", "exit_point.vz")
 _POSITION_INPUTS = ("exit_point.x", "exit_point.y", "exit_point.z")
+_CHUNK = 1024  # steps summed at once
 
 
 class PowerBond:
@@ -52,6 +53,8 @@ class PowerBond:
         self.kite = kite
         self.platform = platform
         self._ex: Any = None
+        self._i = 0
+        self.steps = 0
 
     def attach(self, execution: Any) -> None:
         """Called by :class:`~orchestrator.execution.Execution` when it is built."""
@@ -81,46 +84,68 @@ class PowerBond:
     def start(self, slaves: Mapping[str, Any], n_steps: int) -> None:
         if self._ex is None:
             raise RuntimeError("PowerBond.start before attach (pass it to an Execution)")
-        # the values are the master's newest exchanged samples (no extra FMU calls)
+        # The values are the master's newest exchanged samples (no extra FMU calls):
+        # each step copies the sample row and the held inputs into a chunk, and the
+        # energies of a full chunk are summed at once (cheap per step).
         ex = self._ex
-        self._f_idx = np.array([ex.source_outputs[self.kite].index(n) for n in self._force_out])
-        self._x_idx = np.array([ex.source_outputs[self.platform].index(n) for n in self._pos_out])
-        self._f = np.zeros(3)
-        self._x = np.zeros(3)
-        self._f_prev = np.zeros(3)
-        self._x_prev = np.zeros(3)
+        ck0, _ = ex.columns[self.kite]
+        cp0, _ = ex.columns[self.platform]
+        ik0, _ = ex.input_columns[self.kite]
+        ip0, _ = ex.input_columns[self.platform]
+        self._f_col = ck0 + np.array(
+            [ex.source_outputs[self.kite].index(n) for n in self._force_out]
+        )
+        self._x_col = cp0 + np.array(
+            [ex.source_outputs[self.platform].index(n) for n in self._pos_out]
+        )
+        self._v_col = ik0 + self._vel_in_idx
+        self._fg_col = ip0 + self._force_in_idx
+        self._samples = np.zeros((_CHUNK, ex.hist_all.shape[1]))
+        self._inputs = np.zeros((_CHUNK, ex.inputs_all.size))
+        self._i = 0
         self.e_kite = 0.0
         self.e_platform = 0.0
         self.residual_abs = 0.0
         self.work_abs = 0.0
         self.steps = 0
 
-    def _read(self, slaves: Mapping[str, Any]) -> None:
-        hist = self._ex.history
-        self._f[:] = hist[self.kite][0, self._f_idx]
-        self._x[:] = hist[self.platform][0, self._x_idx]
-        self._x *= self._pos_scale
-
     def observe(self, k: int, t: float, slaves: Mapping[str, Any]) -> None:
-        self._f_prev[:] = self._f
-        self._x_prev[:] = self._x
-        self._read(slaves)
-        if k == 0:
+        i = self._i
+        self._samples[i] = self._ex.hist_all[0]
+        self._inputs[i] = self._ex.inputs_all
+        self._i = i + 1
+        if self._i == _CHUNK:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Add the energies of the steps in the chunk (row j: after step j, row 0: the
+        sample before the chunk's first step); keep the last row as the next row 0."""
+        n = self._i
+        if n < 2:
             return
         h = self._ex.step_s
-        v_given = self._ex.step_inputs[self.kite][self._vel_in_idx]
-        f_given = self._ex.step_inputs[self.platform][self._force_in_idx] / self._force_in_scale
-        de_kite = 0.5 * float((self._f_prev + self._f) @ v_given) * h
-        de_plat = float(f_given @ (self._x - self._x_prev))
-        self.e_kite += de_kite
-        self.e_platform += de_plat
-        self.residual_abs += abs(de_kite - de_plat)
-        self.work_abs += abs(de_plat)
-        self.steps += 1
+        s, u = self._samples[:n], self._inputs[1:n]
+        f = s[:, self._f_col]
+        x = s[:, self._x_col] * self._pos_scale
+        v_given = u[:, self._v_col]
+        f_given = u[:, self._fg_col] / self._force_in_scale
+        de_kite = 0.5 * np.einsum("ij,ij->i", f[:-1] + f[1:], v_given) * h
+        de_plat = np.einsum("ij,ij->i", f_given, np.diff(x, axis=0))
+        self.e_kite += float(de_kite.sum())
+        self.e_platform += float(de_plat.sum())
+        self.residual_abs += float(np.abs(de_kite - de_plat).sum())
+        self.work_abs += float(np.abs(de_plat).sum())
+        self.steps += n - 1
+        self._samples[0] = self._samples[n - 1]
+        self._inputs[0] = self._inputs[n - 1]
+        self._i = 1
 
     def summary(self) -> dict[str, float]:
         """Energies [J], mean powers [W] and the residuals; empty before a step."""
-        if self._ex is None or not self.steps:
+        if self._ex is None:
+            return {}
+        self._flush()
+        if not self.steps:
             return {}
         duration = self.steps * self._ex.step_s
         return {

@@ -14,8 +14,9 @@ FMI status, so the master can say where and why a run stopped.
 from __future__ import annotations
 
 import abc
+import ctypes
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -102,6 +103,23 @@ class Slave(abc.ABC):
     @abc.abstractmethod
     def do_step(self, t: float, h: float) -> None:
         """Advance from ``t`` by ``h`` [s]."""
+
+    # Bound calls for the master's hot loop: the master owns the value arrays and calls
+    # these without arguments (a slave may move values straight between its variables
+    # and those arrays). The defaults go through set_inputs / get_outputs / do_step.
+    def bind_inputs(self, handle: Any, values: np.ndarray) -> Callable[[], None]:
+        """A call that sets the inputs of ``handle`` to the current contents of ``values``
+        (a contiguous float array the caller keeps and updates in place)."""
+        return lambda: self.set_inputs(handle, values)
+
+    def bind_outputs(self, handle: Any, out: np.ndarray) -> Callable[[], None]:
+        """A call that reads the variables of ``handle`` into ``out`` (a contiguous float
+        array or view the caller keeps)."""
+        return lambda: self.get_outputs(handle, out)
+
+    def bind_step(self) -> Callable[[float, float], None]:
+        """The call ``step(t, h)`` advancing the unit (:meth:`do_step`)."""
+        return self.do_step
 
     def get_state(self) -> Any:
         """Save the full state (for rollback)."""
@@ -233,10 +251,16 @@ class FMUSlave(Slave):
             for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
         }
         self._component = fmu.component
+        # The bound calls (bind_inputs...) call the C functions through prototypes
+        # taking plain addresses: no ctypes argument objects are converted per call.
+        self._direct = {}
+        for name, argtypes in _DIRECT_PROTOTYPES.items():
+            f = functions.get(name)
+            if isinstance(f, ctypes._CFuncPtr):
+                address = ctypes.cast(f, ctypes.c_void_p).value
+                self._direct[name] = ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)(address)
 
-    def _handle(self, names: Sequence[str]) -> tuple[Any, Any, int]:
-        import ctypes
-
+    def _handle(self, names: Sequence[str]) -> tuple[Any, Any, int, np.ndarray]:
         from fmpy.fmi2 import fmi2ValueReference
 
         n = len(names)
@@ -279,6 +303,55 @@ class FMUSlave(Slave):
         self._time = t
         self._hot_call("fmi2DoStep", "step of {1:g} s refused", t, t, h, 1)
 
+    def _failed(self, call: str, message: str, status: int) -> SlaveError:
+        return SlaveError(self.name, call, message, time_s=self._time, status=_status_name(status))
+
+    @staticmethod
+    def _check_buffer(values: np.ndarray, n: int) -> bool:
+        return values.dtype == np.float64 and values.flags.c_contiguous and values.shape == (n,)
+
+    def bind_inputs(self, handle: Any, values: np.ndarray) -> Callable[[], None]:
+        vr, _, n, _ = handle
+        f = self._direct.get("fmi2SetReal")
+        if f is None or not self._check_buffer(values, n):
+            return super().bind_inputs(handle, values)
+        c, vra, pa = self._component, ctypes.addressof(vr), values.ctypes.data
+
+        def send(_keep=(vr, values)) -> None:  # (keeps the arrays alive)
+            status = f(c, vra, n, pa)
+            if status > 1:
+                raise self._failed("fmi2SetReal", "could not set inputs", status)
+
+        return send
+
+    def bind_outputs(self, handle: Any, out: np.ndarray) -> Callable[[], None]:
+        vr, _, n, _ = handle
+        f = self._direct.get("fmi2GetReal")
+        if f is None or not self._check_buffer(out, n):
+            return super().bind_outputs(handle, out)
+        c, vra, pa = self._component, ctypes.addressof(vr), out.ctypes.data
+
+        def fetch(_keep=(vr, out)) -> None:
+            status = f(c, vra, n, pa)
+            if status > 1:
+                raise self._failed("fmi2GetReal", "could not read outputs", status)
+
+        return fetch
+
+    def bind_step(self) -> Callable[[float, float], None]:
+        f = self._direct.get("fmi2DoStep")
+        if f is None:
+            return self.do_step
+        c = self._component
+
+        def step(t: float, h: float) -> None:
+            self._time = t
+            status = f(c, t, h, 1)
+            if status > 1:
+                raise self._failed("fmi2DoStep", f"step of {h:g} s refused", status)
+
+        return step
+
     def get_state(self) -> Any:
         return self._check("fmi2GetFMUstate", self._fmu.getFMUState)
 
@@ -295,6 +368,14 @@ class FMUSlave(Slave):
             finally:
                 self._fmu.freeInstance()
                 self._fmu = None
+
+
+#: Argument types of the directly called FMI functions (component and arrays as addresses).
+_DIRECT_PROTOTYPES = {
+    "fmi2SetReal": (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p),
+    "fmi2GetReal": (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p),
+    "fmi2DoStep": (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int),
+}
 
 
 def _status_name(status: int) -> str:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm
 
+from platform_unit import kernel as _kernel
 from platform_unit.database import HydroDatabase, load_database
 from platform_unit.frf import exit_point_map
 from platform_unit.parameters import PlatformParameters, WaveParameters
@@ -153,9 +154,12 @@ class CumminsModel:
         self.radiation = RadiationModel(
             self.db, order=self.params.radiation_order, method=self.params.radiation_method
         )
-        self.p_ok = np.asarray(self.params.exit_point_m, dtype=float)
-        self._p = tuple(float(v) for v in self.p_ok)
+        self.p_ok = np.ascontiguousarray(self.params.exit_point_m, dtype=float)
         self._follows = bool(self.params.exit_point_follows_rotation)
+        #: Exit point [m] and its velocity [m/s] now (updated in place by every step).
+        self.exit_state = np.zeros(6)
+        self._force_in = np.zeros(3)
+        self._lever = np.zeros(3)
         self._build_system()
         self.waves: WaveRecord = realise(
             self.wave_params, self.db, duration_s=duration_s, dt=self.dt
@@ -234,16 +238,14 @@ class CumminsModel:
         idx = (k + n * np.arange(_BLOCK)[:, None] + np.arange(n + 1)[None, :]) % self._n_rec
         return np.einsum("bjk,jnk->bn", self.waves.excitation[idx], c, optimize=True)
 
-    def _multi_step(self, n: int, x: np.ndarray, k: int, u: np.ndarray) -> tuple[np.ndarray, int]:
+    def _multi_step(self, n: int, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Phi^n, the excitation block and row, and Gamma_n of the caller step from k."""
         phi_n, _, gamma = self._multi_matrices(n)
         blk = self._mblock
         if blk is None or blk[0] != n or (k - blk[1]) % n or not 0 <= (k - blk[1]) // n < _BLOCK:
             blk = (n, k, self._multi_block(n, k))
             self._mblock = blk
-        x = phi_n @ x
-        x += blk[2][(k - blk[1]) // n]
-        x += gamma @ u
-        return x, k + n
+        return phi_n, blk[2], gamma, (k - blk[1]) // n
 
     # ------------------------------------------------------------------ interface
     def reset(self, nu0: np.ndarray | None = None, nu_dot0: np.ndarray | None = None) -> None:
@@ -262,6 +264,7 @@ class CumminsModel:
             self, "_multi", {}
         )
         self._mblock: tuple[int, int, np.ndarray] | None = None
+        _kernel.write_exit_state(self._x, self.p_ok, self._follows, self.exit_state)
 
     @property
     def time_s(self) -> float:
@@ -327,32 +330,34 @@ class CumminsModel:
                     n,
                 )
             self._n_cache[h] = n
-        if isinstance(tether_force, np.ndarray):
-            fx, fy, fz = tether_force.tolist()
-        else:
-            fx, fy, fz = (float(v) for v in tether_force)
-        x = self._x
-        if self._follows:
-            rx, ry, rz = x[3:6].tolist()
-            px, py, pz = self._p
-            lx, ly, lz = px + ry * pz - rz * py, py + rz * px - rx * pz, pz + rx * py - ry * px
-        else:
-            lx, ly, lz = self._p
-        u = np.array((fx, fy, fz, ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx))
+        force = self._force_in
+        force[:] = tether_force
         k = self._k
+        u = np.empty(6)
         if n == 1:
             i = k - self._block_start
             if not 0 <= i < _BLOCK:
                 self._block_start, i = k, 0
                 self._block = self._excitation_block(k)
-            x = self._phi @ x
-            x += self._block[i]
-            x += self._g_a @ u
-            k += 1
+            phi, gamma, excitation = self._phi, self._g_a, self._block
         else:
-            x, k = self._multi_step(n, x, k, u)
+            phi, excitation, gamma, i = self._multi_step(n, k)
+        x = _kernel.advance(
+            phi,
+            gamma,
+            excitation,
+            i,
+            self._x,
+            force,
+            self._lever,
+            self.p_ok,
+            self._follows,
+            u,
+            self.exit_state,
+        )
+        k += n
         self._x, self._k = x, k
-        self._force = (fx, fy, fz)
+        self._force = (force[0], force[1], force[2])
         self._u = u
         return PlatformOutputs(self, k, x, u, self._force)
 
@@ -387,6 +392,7 @@ class CumminsModel:
         self._block = np.asarray(state["block"]).copy()
         self._mblock = state.get("mblock")  # read-only cache of the excitation terms
         self._warned_step = bool(state["warned_step"])
+        _kernel.write_exit_state(self._x, self.p_ok, self._follows, self.exit_state)
 
     # ------------------------------------------------------------------ helpers
     def exit_point_force_map(self) -> np.ndarray:
