@@ -70,6 +70,10 @@ OUTPUT_DEPENDENCIES = {name: FEEDTHROUGH_INPUTS for name in FEEDTHROUGH_OUTPUTS}
 _N_IN = len(INPUTS)
 _O0 = _N_IN
 _O1 = _O0 + len(OUTPUTS)
+_INPUT_VRS = list(range(_N_IN))
+#: Value references of the outputs that depend on the exit point (tether force).
+_F0 = _O0 + _unit_mod.OUTPUT_COLUMNS.index(_unit_mod.FORCE_COLUMNS[0])
+_F1 = _F0 + len(_unit_mod.FORCE_COLUMNS)
 
 
 class AWEKite(Fmi2Slave):
@@ -131,13 +135,18 @@ class AWEKite(Fmi2Slave):
         self._params_changed = False
 
     def _refresh(self) -> None:
-        """Recompute the outputs for the current exit-point inputs (direct feedthrough)."""
+        """Recompute the outputs for the current exit-point inputs (direct feedthrough:
+        after initialization only the tether force depends on them)."""
         if self._failed is not None:
             return
         try:
-            if self._unit is None or (self._params_changed and not self._initialized):
-                self._build_unit()
             r = self._real
+            if self._initialized:
+                r[_F0:_F1] = self._unit.tether_force((r[0], r[1], r[2]))
+                self._stale = False
+                return
+            if self._unit is None or self._params_changed:
+                self._build_unit()
             r[_O0:_O1] = self._unit.outputs((r[0], r[1], r[2])).tolist()
             self._stale = False
         except Exception as exc:  # invalid parameters: reported, never raised (see above)
@@ -173,6 +182,10 @@ class AWEKite(Fmi2Slave):
         return out
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
+        if vrs == _INPUT_VRS:  # the master's exchange: all inputs at once
+            self._real[0:_N_IN] = values
+            self._stale = True
+            return
         kind, r = self._kind, self._real
         for vr, value in zip(vrs, values, strict=False):
             k = kind[vr]

@@ -90,6 +90,8 @@ OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...]] = {}
 _N_IN = len(INPUTS)
 _O0 = _N_IN
 _O1 = _O0 + len(OUTPUTS)
+_INPUT_VRS = list(range(_N_IN))
+_EXIT_VRS = list(range(_O0, _O0 + 6))  # exit point and velocity
 
 
 def _resource_database() -> str | None:
@@ -218,6 +220,8 @@ class SparPlatform(Fmi2Slave):
 
     # ------------------------------------------------------------------ values
     def get_real(self, vrs: list[int]) -> list[float]:
+        if vrs == _EXIT_VRS and self._initialized:  # the master's exchange
+            return self._real[_O0 : _O0 + 6]
         if self._model is None and not self._initialized:
             self._refresh()
         if self._pending is not None and max(vrs) >= _O0 + 6:
@@ -230,6 +234,9 @@ class SparPlatform(Fmi2Slave):
         return out
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
+        if vrs == _INPUT_VRS:  # the master's exchange: all inputs at once
+            self._real[0:_N_IN] = values
+            return
         kind, r = self._kind, self._real
         for vr, value in zip(vrs, values, strict=False):
             k = kind[vr]

@@ -529,6 +529,27 @@ def write_outputs_packed(x, ctrl, clock, a, e, row):
 
 
 @njit(cache=True)
+def step_packed(x, ctrl, clock, a, h_ns, dt_ns, ts_ns, e0, ev, row):
+    """:func:`advance` then :func:`write_outputs` at the exit point at the step end
+    (e0 + ev h), with packed constants: one call per caller step. Returns the status."""
+    c = constants_from_array(a)
+    status = advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev)
+    tau = h_ns * 1e-9
+    write_outputs(
+        x, ctrl, clock, c, (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau), row
+    )
+    return status
+
+
+@njit(cache=True)
+def tether_force_packed(x, a, e):
+    """Tether force for the exit point ``e``: (magnitude, force on the platform x, y, z)
+    [N], the output-row entries 21-24 (the only outputs that depend on the exit point)."""
+    ft, u = tether_force((x[0], x[1], x[2]), e, constants_from_array(a))
+    return ft, ft * u[0], ft * u[1], ft * u[2]
+
+
+@njit(cache=True)
 def advance_recorded_packed(x, ctrl, clock, a, n_records, record_ns, dt_ns, ts_ns, e0, ev, out):
     """:func:`advance_recorded` with packed constants."""
     return advance_recorded(

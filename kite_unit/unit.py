@@ -59,6 +59,9 @@ OUTPUT_COLUMNS: tuple[str, ...] = (
     "mean_speed_m_s",
 )
 assert len(OUTPUT_COLUMNS) == dyn.N_OUT
+#: The columns that depend on the exit point (dynamics.tether_force_packed's values).
+FORCE_COLUMNS = ("tether_force_N", "tether_force_x_N", "tether_force_y_N", "tether_force_z_N")
+assert OUTPUT_COLUMNS[21:25] == FORCE_COLUMNS
 
 #: Human-readable meaning of each output column (for the docs and file headers).
 OUTPUT_DOCS: dict[str, str] = {
@@ -351,17 +354,34 @@ class KiteUnit:
             float(exit_point_velocity[2]),
         )
         h_ns = self._step_ns(h)
-        status = dyn.advance_packed(
-            self.x, self.ctrl, self.clock, self._packed, h_ns, self.dt_ns, self.ts_ns, e0, ev
+        status = dyn.step_packed(
+            self.x,
+            self.ctrl,
+            self.clock,
+            self._packed,
+            h_ns,
+            self.dt_ns,
+            self.ts_ns,
+            e0,
+            ev,
+            self._row,
         )
         tau = h_ns * 1e-9
         self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
         if status != dyn.STATUS_OK or (self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported):
             self._check_health()
-        dyn.write_outputs_packed(
-            self.x, self.ctrl, self.clock, self._packed, self._exit_point, self._row
-        )
         return self._row
+
+    def tether_force(
+        self, exit_point_position: Sequence[float]
+    ) -> tuple[float, float, float, float]:
+        """Tether force for the given exit point, which becomes the unit's exit point:
+        (magnitude, force on the platform x, y, z) [N] -- the output columns
+        ``tether_force_N``, ``tether_force_x_N`` .. ``tether_force_z_N``, the only ones that
+        depend on the exit point (cheaper than :meth:`outputs` for a direct-feedthrough update)."""
+        e = exit_point_position
+        self._exit_point = (float(e[0]), float(e[1]), float(e[2]))
+        return dyn.tether_force_packed(self.x, self._packed, self._exit_point)
 
     def outputs(self, exit_point_position: Sequence[float] | None = None) -> np.ndarray:
         """The output row (a copy) for the given or the last exit-point position."""

@@ -20,11 +20,12 @@ from typing import Any
 import numpy as np
 
 from orchestrator.coupling import Connection, CouplingSettings, approximation_weights
-from orchestrator.slaves import Slave, SlaveError
+from orchestrator.slaves import Slave, SlaveError, _status_name
 
 log = logging.getLogger(__name__)
 
 HISTORY = 3  # samples kept per source output (order 2 needs three)
+TRACE_ROWS = 1024  # steps per block handed to trace observers
 
 
 @dataclass
@@ -118,6 +119,9 @@ class Execution:
         Jacobi and Gauss-Seidel switch to the fast path (one fixed matrix product per
         target) once every source holds its full history; False keeps the general
         exchange throughout (the same values; for checking the fast path).
+    compiled : bool
+        On the fast path, run the steps of FMUs whose C functions can be called directly
+        in compiled code (:mod:`orchestrator.fastloop`); False keeps the Python fast path.
     """
 
     def __init__(
@@ -133,6 +137,7 @@ class Execution:
         observers: Sequence[Recorder] = (),
         initial_inputs: str = "outputs",
         fast: bool = True,
+        compiled: bool = True,
     ):
         self.slaves = dict(slaves)
         self.connections = list(connections)
@@ -148,6 +153,8 @@ class Execution:
             raise ValueError(f"initial_inputs must be 'outputs' or 'zero', got {initial_inputs!r}")
         self.initial_inputs = initial_inputs
         self.fast = fast
+        self.compiled = compiled
+        self._loop: Any = None
         self.stats = RunStats()
         order = list(settings.sequence) or list(self.slaves)
         missing = [u for u in self.slaves if u not in order]
@@ -372,6 +379,10 @@ class Execution:
         elif self.settings.scheme != "jacobi":
             self._refreshed_units = set()
         self._fast: tuple[list[Any], list[Any]] | None = None
+        if self._compiled_possible():
+            from orchestrator.fastloop import warm_up
+
+            warm_up()  # load the compiled loop now (set-up), not in the first step
         if self.initial_inputs == "zero":
             # the convention of fmpy.ssp.simulation.simulate_ssp: every connected input
             # is 0.0 over the first step (docs/interoperability.md)
@@ -405,20 +416,75 @@ class Execution:
             "gauss_seidel": self._step_gauss_seidel,
             "iterative": self._step_iterative,
         }[self.settings.scheme]
-        observers = self.observers
+        # Observers with a ``trace`` method receive every step's samples in blocks; the
+        # others are called at the multiples of their ``every`` (default 1). The steps
+        # between two such points run as one batch.
+        traced = [obs for obs in self.observers if hasattr(obs, "trace")]
+        sampled = [
+            (obs, max(1, int(getattr(obs, "every", 1))))
+            for obs in self.observers
+            if not hasattr(obs, "trace")
+        ]
+        rows = TRACE_ROWS if traced else 0
+        self._trace_s = np.zeros((rows, self.hist_all.shape[1]))
+        self._trace_i = np.zeros((rows, self.inputs_all.size))
+        self._trace_n = 0
+        k = 0
         try:
-            for k in range(n_steps):
-                step(k)
-                self.stats.steps = k + 1
-                if observers:
-                    t = (self.start_ns + (k + 1) * self.step_ns) / 1e9
-                    for obs in observers:
-                        obs.observe(k + 1, t, self.slaves)
-                if progress is not None and (k + 1) % progress_every == 0:
+            while k < n_steps:
+                m = n_steps - k
+                for _, every in sampled:
+                    m = min(m, every - k % every)
+                if progress is not None:
+                    m = min(m, progress_every - k % progress_every)
+                if traced:
+                    m = min(m, rows - self._trace_n)
+                if self._loop is not None:
+                    self._run_compiled(k, m)
+                else:
+                    for i in range(k, k + m):
+                        step(i)
+                        self.stats.steps = i + 1
+                        if traced:
+                            self._trace_s[self._trace_n] = self.hist_all[0]
+                            self._trace_i[self._trace_n] = self.inputs_all
+                            self._trace_n += 1
+                k += m
+                self.stats.steps = k
+                if traced and self._trace_n == rows:
+                    self._flush_trace(traced)
+                t = self.time_at(k)
+                for obs, every in sampled:
+                    if k % every == 0:
+                        obs.observe(k, t, self.slaves)
+                if progress is not None and k % progress_every == 0:
                     progress(progress_every)
         finally:
+            if traced:
+                self._flush_trace(traced)
             self.stats.wall_time_s = time.perf_counter() - wall0
         return self.stats
+
+    def _flush_trace(self, traced: Sequence[Any]) -> None:
+        n = self._trace_n
+        if n:
+            for obs in traced:
+                obs.trace(self._trace_s[:n], self._trace_i[:n])
+        self._trace_n = 0
+
+    def _run_compiled(self, k: int, m: int) -> None:
+        from orchestrator.fastloop import CALLS, MESSAGES
+
+        done, unit, call, status = self._loop.run(k, m, self._trace_s, self._trace_i, self._trace_n)
+        self._trace_n += done
+        for u in self.latest:
+            self.latest[u] = k + done
+        if unit >= 0:
+            self.stats.steps = k + done
+            name = self._loop.names[unit]
+            t = self.time_at(k + done)
+            message = f"step of {self.step_s:g} s refused" if call == 1 else MESSAGES[call]
+            raise SlaveError(name, CALLS[call], message, time_s=t, status=_status_name(status))
 
     def terminate(self) -> None:
         for slave in self.slaves.values():
@@ -464,6 +530,8 @@ class Execution:
         t = (self.start_ns + k * self.step_ns) / 1e9
         h = self.step_ns / 1e9
         hflat, dot, latest = self._hflat, np.dot, self.latest
+        # samples the matrices use: the newest order + 1, and the step start (start mode)
+        deep = self.settings.order >= 2
         units, points = self._fast
         if self._fast_jacobi:
             for _, m, buf, send, _, _, _ in units:
@@ -474,7 +542,9 @@ class Execution:
                 u[4](t, h)
             for u, _, _, _, _, hist, fetch in units:
                 if hist is not None:
-                    hist[1:] = hist[:-1]
+                    if deep:
+                        hist[2] = hist[1]
+                    hist[1] = hist[0]
                     if fetch is not None:
                         fetch()
                     latest[u] = k + 1
@@ -485,7 +555,9 @@ class Execution:
                     send()
                 do_step(t, h)
                 if hist is not None:
-                    hist[1:] = hist[:-1]
+                    if deep:
+                        hist[2] = hist[1]
+                    hist[1] = hist[0]
                     if fetch is not None:
                         fetch()
                     latest[u] = k + 1
@@ -494,9 +566,28 @@ class Execution:
             send()
             fetch()
 
+    def _compiled_possible(self) -> bool:
+        """Whether the fast path can run compiled: every unit's C functions callable."""
+        from numba import config
+
+        if not self.compiled or not self.fast or config.DISABLE_JIT:
+            return False
+        if self.settings.scheme not in ("jacobi", "gauss_seidel"):
+            return False
+        return all(getattr(s, "direct_functions", lambda: None)() for s in self.slaves.values())
+
+    def _use_compiled(self, jacobi: bool) -> None:
+        """Hand the fast path to the compiled loop if every unit allows it."""
+        if not self._compiled_possible():
+            return
+        from orchestrator.fastloop import CompiledLoop
+
+        self._loop = CompiledLoop(self, self._fast[0], jacobi)
+
     def _step_jacobi(self, k: int) -> None:
         if self._fast is None and self._saturated():
             self._fast, self._fast_jacobi = self._build_fast(k, jacobi=True), True
+            self._use_compiled(True)
         if self._fast is not None:
             self._step_fast(k)
             return
@@ -512,6 +603,7 @@ class Execution:
     def _step_gauss_seidel(self, k: int) -> None:
         if self._fast is None and self._saturated():
             self._fast, self._fast_jacobi = self._build_fast(k, jacobi=False), False
+            self._use_compiled(False)
         if self._fast is not None:
             self._step_fast(k)
             return

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
-from kite_unit.unit import OUTPUT_COLUMNS, KiteUnit, output_port
+from kite_unit.unit import FORCE_COLUMNS, OUTPUT_COLUMNS, KiteUnit, output_port
 from orchestrator.slaves import PythonSlave, SlaveError, VariableInfo
 
 EXIT_POINT_PORTS = (
@@ -66,6 +66,7 @@ class KiteSlave(PythonSlave):
         self.unit = KiteUnit(kite, controller, planner)
         self.values[0:3] = exit_point_m
         self._n_in = len(EXIT_POINT_PORTS)
+        self._f0 = self._n_in + OUTPUT_COLUMNS.index(FORCE_COLUMNS[0])
 
     def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
         if parameters:
@@ -75,14 +76,15 @@ class KiteSlave(PythonSlave):
     def initialize(self) -> None:
         v = self.values
         self.unit.reset(v[0:3], v[3:6], self._t0)
-        self.inputs_changed()
+        v[self._n_in :] = self.unit.outputs(v[0:3])
+        self._stale = False
 
     def inputs_changed(self) -> None:
-        self._stale = True  # direct feedthrough: outputs follow the new exit point lazily
+        self._stale = True  # direct feedthrough: the tether force follows the exit point
 
     def get_outputs(self, handle: Any, out: np.ndarray) -> None:
         if self._stale:
-            self.values[self._n_in :] = self.unit.outputs(self.values[0:3])
+            self.values[self._f0 : self._f0 + 4] = self.unit.tether_force(self.values[0:3])
             self._stale = False
         v = self.values[handle]
         out[: len(v)] = v

@@ -35,7 +35,6 @@ log = logging.getLogger(__name__)
 
 _VELOCITY_INPUTS = ("exit_point.vx", "exit_point.vy", "exit_point.vz")
 _POSITION_INPUTS = ("exit_point.x", "exit_point.y", "exit_point.z")
-_CHUNK = 1024  # steps summed at once
 
 
 class PowerBond:
@@ -53,7 +52,6 @@ class PowerBond:
         self.kite = kite
         self.platform = platform
         self._ex: Any = None
-        self._i = 0
         self.steps = 0
 
     def attach(self, execution: Any) -> None:
@@ -84,9 +82,8 @@ class PowerBond:
     def start(self, slaves: Mapping[str, Any], n_steps: int) -> None:
         if self._ex is None:
             raise RuntimeError("PowerBond.start before attach (pass it to an Execution)")
-        # The values are the master's newest exchanged samples (no extra FMU calls):
-        # each step copies the sample row and the held inputs into a chunk, and the
-        # energies of a full chunk are summed at once (cheap per step).
+        # The values are the master's exchanged samples (no extra FMU calls), handed
+        # over in blocks of steps by the execution (trace), summed a block at once.
         ex = self._ex
         ck0, _ = ex.columns[self.kite]
         cp0, _ = ex.columns[self.platform]
@@ -100,9 +97,7 @@ class PowerBond:
         )
         self._v_col = ik0 + self._vel_in_idx
         self._fg_col = ip0 + self._force_in_idx
-        self._samples = np.zeros((_CHUNK, ex.hist_all.shape[1]))
-        self._inputs = np.zeros((_CHUNK, ex.inputs_all.size))
-        self._i = 0
+        self._prev = ex.hist_all[0].copy()  # the samples before the first step
         self.e_kite = 0.0
         self.e_platform = 0.0
         self.residual_abs = 0.0
@@ -110,42 +105,31 @@ class PowerBond:
         self.steps = 0
 
     def observe(self, k: int, t: float, slaves: Mapping[str, Any]) -> None:
-        i = self._i
-        self._samples[i] = self._ex.hist_all[0]
-        self._inputs[i] = self._ex.inputs_all
-        self._i = i + 1
-        if self._i == _CHUNK:
-            self._flush()
+        """(Nothing: the energies come from :meth:`trace`.)"""
 
-    def _flush(self) -> None:
-        """Add the energies of the steps in the chunk (row j: after step j, row 0: the
-        sample before the chunk's first step); keep the last row as the next row 0."""
-        n = self._i
-        if n < 2:
+    def trace(self, samples: np.ndarray, inputs: np.ndarray) -> None:
+        """Add the energies of consecutive steps: row j of ``samples`` holds the exchanged
+        outputs after a step, row j of ``inputs`` the inputs held over it."""
+        if not len(samples):
             return
         h = self._ex.step_s
-        s, u = self._samples[:n], self._inputs[1:n]
+        s = np.vstack([self._prev, samples])
         f = s[:, self._f_col]
         x = s[:, self._x_col] * self._pos_scale
-        v_given = u[:, self._v_col]
-        f_given = u[:, self._fg_col] / self._force_in_scale
+        v_given = inputs[:, self._v_col]
+        f_given = inputs[:, self._fg_col] / self._force_in_scale
         de_kite = 0.5 * np.einsum("ij,ij->i", f[:-1] + f[1:], v_given) * h
         de_plat = np.einsum("ij,ij->i", f_given, np.diff(x, axis=0))
         self.e_kite += float(de_kite.sum())
         self.e_platform += float(de_plat.sum())
         self.residual_abs += float(np.abs(de_kite - de_plat).sum())
         self.work_abs += float(np.abs(de_plat).sum())
-        self.steps += n - 1
-        self._samples[0] = self._samples[n - 1]
-        self._inputs[0] = self._inputs[n - 1]
-        self._i = 1
+        self.steps += len(samples)
+        self._prev[:] = samples[-1]
 
     def summary(self) -> dict[str, float]:
         """Energies [J], mean powers [W] and the residuals; empty before a step."""
-        if self._ex is None:
-            return {}
-        self._flush()
-        if not self.steps:
+        if self._ex is None or not self.steps:
             return {}
         duration = self.steps * self._ex.step_s
         return {

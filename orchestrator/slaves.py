@@ -169,6 +169,7 @@ class FMUSlave(Slave):
             self._vr[v.name] = v.valueReference
         self._unzipdir = extract(self.path)
         self._fmu: Any = None
+        self._direct: dict[str, Any] = {}
         #: stop time passed to fmi2SetupExperiment (None: not defined)
         self.stop_time: float | None = None
         self._time = 0.0
@@ -337,6 +338,17 @@ class FMUSlave(Slave):
                 raise self._failed("fmi2GetReal", "could not read outputs", status)
 
         return fetch
+
+    def direct_functions(self) -> dict[str, Any] | None:
+        """The instance and its C functions ``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``
+        for a compiled caller (:mod:`orchestrator.fastloop`), or None if not available."""
+        if self._fmu is None or len(self._direct) != len(_DIRECT_PROTOTYPES):
+            return None
+        return {"component": self._component, **self._direct}
+
+    def value_references(self, names: Sequence[str]) -> np.ndarray:
+        """The value references of ``names`` as an ``fmi2ValueReference`` (uint32) array."""
+        return np.array([self._vr[k] for k in names], dtype=np.uint32)
 
     def bind_step(self) -> Callable[[float, float], None]:
         f = self._direct.get("fmi2DoStep")

@@ -156,10 +156,11 @@ class CumminsModel:
         )
         self.p_ok = np.ascontiguousarray(self.params.exit_point_m, dtype=float)
         self._follows = bool(self.params.exit_point_follows_rotation)
-        #: Exit point [m] and its velocity [m/s] now (updated in place by every step).
-        self.exit_state = np.zeros(6)
-        self._force_in = np.zeros(3)
-        self._lever = np.zeros(3)
+        # work vector of the step kernel: force in, P_OK, exit state out
+        self._ws = np.zeros(_kernel.WS_SIZE)
+        self._ws[_kernel.WS_P_OK : _kernel.WS_P_OK + 3] = self.p_ok
+        #: Exit point [m] and its velocity [m/s] now (a view, updated in place by every step).
+        self.exit_state = self._ws[_kernel.WS_EXIT : _kernel.WS_EXIT + 6]
         self._build_system()
         self.waves: WaveRecord = realise(
             self.wave_params, self.db, duration_s=duration_s, dt=self.dt
@@ -167,6 +168,7 @@ class CumminsModel:
         self._n_rec = self.waves.n_samples
         self._warned_step = False
         self._n_cache: dict[float, int] = {}
+        self._pg_multi: dict[int, np.ndarray] = {}
         self.reset()
 
     # ------------------------------------------------------------------ set-up
@@ -197,6 +199,7 @@ class CumminsModel:
         e = expm(aug)
         self._phi = np.ascontiguousarray(e[:n, :n])
         self._g_a = np.ascontiguousarray(e[:n, n : n + 6])  # ZOH: int_0^dt e^{A tau} d tau B
+        self._pg = np.ascontiguousarray(np.hstack([self._phi, self._g_a]))  # [Phi | G_a]
         self._g_b = np.ascontiguousarray(e[:n, n + 6 :])  # FOH ramp part
         self._g0 = self._g_a - self._g_b
         self._acc_rows = np.ascontiguousarray(a[6:12])
@@ -238,14 +241,17 @@ class CumminsModel:
         idx = (k + n * np.arange(_BLOCK)[:, None] + np.arange(n + 1)[None, :]) % self._n_rec
         return np.einsum("bjk,jnk->bn", self.waves.excitation[idx], c, optimize=True)
 
-    def _multi_step(self, n: int, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-        """Phi^n, the excitation block and row, and Gamma_n of the caller step from k."""
-        phi_n, _, gamma = self._multi_matrices(n)
+    def _multi_step(self, n: int, k: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """[Phi^n | Gamma_n], the excitation block and its row for the caller step from k."""
+        pg = self._pg_multi.get(n)
+        if pg is None:
+            phi_n, _, gamma = self._multi_matrices(n)
+            pg = self._pg_multi[n] = np.ascontiguousarray(np.hstack([phi_n, gamma]))
         blk = self._mblock
         if blk is None or blk[0] != n or (k - blk[1]) % n or not 0 <= (k - blk[1]) // n < _BLOCK:
             blk = (n, k, self._multi_block(n, k))
             self._mblock = blk
-        return phi_n, blk[2], gamma, (k - blk[1]) // n
+        return pg, blk[2], (k - blk[1]) // n
 
     # ------------------------------------------------------------------ interface
     def reset(self, nu0: np.ndarray | None = None, nu_dot0: np.ndarray | None = None) -> None:
@@ -264,7 +270,7 @@ class CumminsModel:
             self, "_multi", {}
         )
         self._mblock: tuple[int, int, np.ndarray] | None = None
-        _kernel.write_exit_state(self._x, self.p_ok, self._follows, self.exit_state)
+        _kernel.write_exit_state(self._x, self._ws, self._follows)
 
     @property
     def time_s(self) -> float:
@@ -330,8 +336,8 @@ class CumminsModel:
                     n,
                 )
             self._n_cache[h] = n
-        force = self._force_in
-        force[:] = tether_force
+        ws = self._ws
+        ws[0], ws[1], ws[2] = tether_force
         k = self._k
         u = np.empty(6)
         if n == 1:
@@ -339,25 +345,13 @@ class CumminsModel:
             if not 0 <= i < _BLOCK:
                 self._block_start, i = k, 0
                 self._block = self._excitation_block(k)
-            phi, gamma, excitation = self._phi, self._g_a, self._block
+            pg, excitation = self._pg, self._block
         else:
-            phi, excitation, gamma, i = self._multi_step(n, k)
-        x = _kernel.advance(
-            phi,
-            gamma,
-            excitation,
-            i,
-            self._x,
-            force,
-            self._lever,
-            self.p_ok,
-            self._follows,
-            u,
-            self.exit_state,
-        )
+            pg, excitation, i = self._multi_step(n, k)
+        x = _kernel.advance(pg, excitation, i, self._x, ws, self._follows, u)
         k += n
         self._x, self._k = x, k
-        self._force = (force[0], force[1], force[2])
+        self._force = (ws[0], ws[1], ws[2])
         self._u = u
         return PlatformOutputs(self, k, x, u, self._force)
 
@@ -392,7 +386,7 @@ class CumminsModel:
         self._block = np.asarray(state["block"]).copy()
         self._mblock = state.get("mblock")  # read-only cache of the excitation terms
         self._warned_step = bool(state["warned_step"])
-        _kernel.write_exit_state(self._x, self.p_ok, self._follows, self.exit_state)
+        _kernel.write_exit_state(self._x, self._ws, self._follows)
 
     # ------------------------------------------------------------------ helpers
     def exit_point_force_map(self) -> np.ndarray:

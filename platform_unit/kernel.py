@@ -13,48 +13,43 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: Layout of the work vector ``ws`` of :func:`advance` (all float64).
+WS_FORCE = 0  # tether force on the platform at the exit point, held over the step [N] (3)
+WS_P_OK = 3  # the exit point's lever at rest [m] (3)
+WS_EXIT = 6  # out: exit point [m] and its velocity [m/s] at the step end (6)
+WS_SIZE = 12
 
-@njit(cache=True)
-def advance(phi, gamma, excitation, row, x, force, lever, p_ok, follows, u, exit_state):
-    """The state after one caller step; ``u`` and ``exit_state`` are written in place.
+
+@njit(cache=True, fastmath=True)
+def advance(pg, excitation, row, x, ws, follows, u):
+    """The state after one caller step (a new array); ``u`` and the exit state in ``ws``
+    are written in place.
 
     Parameters
     ----------
-    phi : (n, n) array
-        State transition over the caller step.
-    gamma : (n, 6) array
-        Response to the generalised tether force held over the step.
+    pg : (n, n + 6) array
+        [Phi | Gamma]: state transition over the caller step and the response to the
+        generalised tether force held over it.
     excitation : (m, n) array
         Precomputed wave excitation terms; row ``row`` is this step's.
     x : (n,) array
-        State at the step start [nu, nu', x_r] (not modified).
-    force : (3,) array
-        Tether force on the platform at the exit point, held over the step [N].
-    lever : (3,) array
-        c.o.g. -> exit point over the step [m] (written: the lever at the step start
-        when ``follows``, else ``p_ok``).
-    p_ok : (3,) array
-        The exit point's lever at rest [m].
+        State at the step start [nu, nu', x_r] (not modified: earlier states stay valid
+        as snapshots).
+    ws : (WS_SIZE,) array
+        Work vector: the force and P_OK in, the exit state out (layout ``WS_*``).
     follows : bool
-        The exit point follows the platform's rotation (linearised).
+        The exit point follows the platform's rotation (linearised; lever from x).
     u : (6,) array
         Out: the generalised force [F; r x F] [N, N m].
-    exit_state : (6,) array
-        Out: the exit point [m] and its velocity [m/s] at the step end.
-
-    Returns
-    -------
-    (n,) array
-        The new state (a new array: earlier states stay valid as snapshots).
     """
+    px, py, pz = ws[WS_P_OK], ws[WS_P_OK + 1], ws[WS_P_OK + 2]
     if follows:
-        lever[0] = p_ok[0] + x[4] * p_ok[2] - x[5] * p_ok[1]
-        lever[1] = p_ok[1] + x[5] * p_ok[0] - x[3] * p_ok[2]
-        lever[2] = p_ok[2] + x[3] * p_ok[1] - x[4] * p_ok[0]
+        lx = px + x[4] * pz - x[5] * py
+        ly = py + x[5] * px - x[3] * pz
+        lz = pz + x[3] * py - x[4] * px
     else:
-        lever[0], lever[1], lever[2] = p_ok[0], p_ok[1], p_ok[2]
-    fx, fy, fz = force[0], force[1], force[2]
-    lx, ly, lz = lever[0], lever[1], lever[2]
+        lx, ly, lz = px, py, pz
+    fx, fy, fz = ws[WS_FORCE], ws[WS_FORCE + 1], ws[WS_FORCE + 2]
     u[0], u[1], u[2] = fx, fy, fz
     u[3] = ly * fz - lz * fy
     u[4] = lz * fx - lx * fz
@@ -64,52 +59,44 @@ def advance(phi, gamma, excitation, row, x, force, lever, p_ok, follows, u, exit
     for i in range(n):
         s = excitation[row, i]
         for j in range(n):
-            s += phi[i, j] * x[j]
+            s += pg[i, j] * x[j]
         for j in range(6):
-            s += gamma[i, j] * u[j]
+            s += pg[i, n + j] * u[j]
         new[i] = s
-    write_exit_state(new, p_ok, follows, exit_state)
+    write_exit_state(new, ws, follows)
     return new
 
 
 @njit(cache=True)
-def write_exit_state(x, p_ok, follows, exit_state):
-    """Exit point P_WK = x_P + r (linearised rotation of P_OK if it follows) and its velocity."""
+def write_exit_state(x, ws, follows):
+    """Exit point P_WK = x_P + r (linearised rotation of P_OK if it follows) and its
+    velocity, into ``ws[WS_EXIT:WS_EXIT + 6]``."""
+    px, py, pz = ws[WS_P_OK], ws[WS_P_OK + 1], ws[WS_P_OK + 2]
+    e = WS_EXIT
     if follows:
         rx, ry, rz = x[3], x[4], x[5]
         wx, wy, wz = x[9], x[10], x[11]
-        exit_state[0] = x[0] + p_ok[0] + ry * p_ok[2] - rz * p_ok[1]
-        exit_state[1] = x[1] + p_ok[1] + rz * p_ok[0] - rx * p_ok[2]
-        exit_state[2] = x[2] + p_ok[2] + rx * p_ok[1] - ry * p_ok[0]
-        exit_state[3] = x[6] + wy * p_ok[2] - wz * p_ok[1]
-        exit_state[4] = x[7] + wz * p_ok[0] - wx * p_ok[2]
-        exit_state[5] = x[8] + wx * p_ok[1] - wy * p_ok[0]
+        ws[e] = x[0] + px + ry * pz - rz * py
+        ws[e + 1] = x[1] + py + rz * px - rx * pz
+        ws[e + 2] = x[2] + pz + rx * py - ry * px
+        ws[e + 3] = x[6] + wy * pz - wz * py
+        ws[e + 4] = x[7] + wz * px - wx * pz
+        ws[e + 5] = x[8] + wx * py - wy * px
     else:
-        exit_state[0] = x[0] + p_ok[0]
-        exit_state[1] = x[1] + p_ok[1]
-        exit_state[2] = x[2] + p_ok[2]
-        exit_state[3] = x[6]
-        exit_state[4] = x[7]
-        exit_state[5] = x[8]
+        ws[e] = x[0] + px
+        ws[e + 1] = x[1] + py
+        ws[e + 2] = x[2] + pz
+        ws[e + 3] = x[6]
+        ws[e + 4] = x[7]
+        ws[e + 5] = x[8]
 
 
 def compile_kernels() -> None:
     """Compile (or load from numba's cache) the kernels for float64 arrays."""
     n = 13
-    x = np.zeros(n)
-    advance(
-        np.eye(n),
-        np.zeros((n, 6)),
-        np.zeros((1, n)),
-        0,
-        x,
-        np.zeros(3),
-        np.zeros(3),
-        np.ones(3),
-        False,
-        np.zeros(6),
-        np.zeros(6),
-    )
+    ws = np.zeros(WS_SIZE)
+    for follows in (False, True):
+        advance(np.zeros((n, n + 6)), np.zeros((1, n)), 0, np.zeros(n), ws, follows, np.zeros(6))
 
 
-__all__ = ["advance", "compile_kernels", "write_exit_state"]
+__all__ = ["WS_EXIT", "WS_FORCE", "WS_P_OK", "WS_SIZE", "advance", "compile_kernels"]

@@ -37,3 +37,62 @@ def test_validate_checks_the_fmu_interfaces(run_cli):
     code, out, err = run_cli("validate", SCENARIOS / "wave_a_L1100_ft.yaml")
     assert code == 0, err
     assert "9 connections checked" in out
+
+
+def _execution(overrides, **kw):
+    from orchestrator.coupled import _settings, build_system, communication_step
+    from orchestrator.execution import Execution, Recorder
+    from orchestrator.powerbond import PowerBond
+
+    s = load_scenario(SCENARIOS / "wave_a_L900.yaml", ["simulation.duration_s=30", *overrides])
+    system = build_system(s, 30.0)
+    rec = Recorder(
+        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
+        every=1,
+    )
+    bond = PowerBond("kite", "platform")
+    ex = Execution(
+        system["slaves"],
+        system["connections"],
+        _settings(s),
+        communication_step(s),
+        parameters=system["parameters"],
+        feedthrough=system["feedthrough"],
+        observers=[rec, bond],
+        **kw,
+    )
+    return ex, rec, bond
+
+
+@pytest.mark.parametrize(
+    "scheme, order, sequence",
+    [
+        ("gauss_seidel", 0, "[platform, kite]"),
+        ("gauss_seidel", 2, "[kite, platform]"),
+        ("jacobi", 1, "[platform, kite]"),
+    ],
+)
+def test_compiled_loop_gives_the_values_of_the_python_loop(scheme, order, sequence):
+    """The compiled hot loop (FMI calls from numba) against the Python loop: the same
+    exchange, step by step, up to the summation order of the input products."""
+    overrides = [
+        f"coupling.scheme={scheme}",
+        f"coupling.extrapolation_order={order}",
+        f"coupling.sequence={sequence}",
+        "coupling.step_s=0.05",
+    ]
+    runs = {}
+    for compiled in (True, False):
+        ex, rec, bond = _execution(overrides, compiled=compiled)
+        try:
+            ex.run(600)
+        finally:
+            ex.terminate()
+        assert (ex._loop is not None) == compiled
+        runs[compiled] = rec.data(), bond.summary()
+    (a, bond_a), (b, bond_b) = runs[True], runs[False]
+    assert a.shape == b.shape == (601, b.shape[1])
+    scale = np.maximum(np.max(np.abs(b), axis=0), 1e-3)
+    assert np.max(np.abs(a - b) / scale) < 1e-9
+    for key, value in bond_b.items():
+        assert bond_a[key] == pytest.approx(value, rel=1e-7, abs=1e-6), key

@@ -229,3 +229,50 @@ def test_kite_fmu_against_the_third_party_platform(tmp_path, spar_fmu):
     assert np.abs(fmu["sway_m"]).max() > 0.1
     scale = np.abs(inproc["tether_force_N"]).max()
     assert np.abs(fmu["tether_force_N"] - inproc["tether_force_N"]).max() < 1e-6 * scale
+
+
+@pytest.mark.parametrize("scheme", ["gauss_seidel", "jacobi"])
+def test_failure_in_the_compiled_loop_is_reported_as_in_the_python_loop(tmp_path, spar_fmu, scheme):
+    """A unit failing inside the compiled hot loop: same unit, call, time, status, steps
+    and records as with the Python loop."""
+    from orchestrator.coupled import _settings, build_system
+    from orchestrator.execution import Execution, Recorder
+    from orchestrator.scenario import load_scenario
+    from orchestrator.slaves import SlaveError
+
+    def edit(platform):
+        platform["parameters"]["fail_at_time"] = 5.0
+
+    path = scenario_file(
+        tmp_path,
+        spar_fmu,
+        edit,
+        simulation={"duration_s": 20.0},
+        coupling={"scheme": scheme, "step_s": 0.05, "backend": "fmu"},
+    )
+    s = load_scenario(path)
+    outcomes = {}
+    for compiled in (True, False):
+        system = build_system(s, 20.0, base_dir=path.parent)
+        rec = Recorder({"kite": ["tether_force.magnitude"]}, every=3)
+        ex = Execution(
+            system["slaves"],
+            system["connections"],
+            _settings(s),
+            0.05,
+            parameters=system["parameters"],
+            feedthrough=system["feedthrough"],
+            observers=[rec],
+            compiled=compiled,
+        )
+        with pytest.raises(SlaveError) as info:
+            ex.run(400)
+        ex.terminate()
+        assert (ex._loop is not None) == compiled
+        e = info.value
+        outcomes[compiled] = (e.unit, e.call, e.time_s, e.status, ex.stats.steps, rec.data())
+    a, b = outcomes[True], outcomes[False]
+    assert a[:4] == b[:4] == ("platform", "fmi2DoStep", pytest.approx(5.0), "fmi2Error")
+    assert a[4] == b[4] == 100
+    np.testing.assert_allclose(a[5], b[5], rtol=1e-9)
+    assert a[5][-1, 0] == pytest.approx(4.95)
