@@ -529,42 +529,36 @@ class Execution:
         """One Gauss-Seidel (or, with ``_fast_jacobi``, Jacobi) step on the fast path."""
         t = (self.start_ns + k * self.step_ns) / 1e9
         h = self.step_ns / 1e9
-        hflat, dot, latest = self._hflat, np.dot, self.latest
+        hflat, dot = self._hflat, np.dot
         # samples the matrices use: the newest order + 1, and the step start (start mode)
         deep = self.settings.order >= 2
         units, points = self._fast
-        if self._fast_jacobi:
-            for _, m, buf, send, _, _, _ in units:
-                if m is not None:
-                    dot(m, hflat, out=buf)
-                    send()
-            for u in units:
-                u[4](t, h)
-            for u, _, _, _, _, hist, fetch in units:
-                if hist is not None:
-                    if deep:
-                        hist[2] = hist[1]
-                    hist[1] = hist[0]
-                    if fetch is not None:
-                        fetch()
-                    latest[u] = k + 1
-        else:
-            for u, m, buf, send, do_step, hist, fetch in units:
-                if m is not None:
-                    dot(m, hflat, out=buf)
-                    send()
+        jacobi = self._fast_jacobi
+        for u, m, buf, send, do_step, hist, fetch in units:
+            if m is not None:
+                dot(m, hflat, out=buf)
+                send()
+            if not jacobi:  # Gauss-Seidel: step and read each unit in turn
                 do_step(t, h)
-                if hist is not None:
-                    if deep:
-                        hist[2] = hist[1]
-                    hist[1] = hist[0]
-                    if fetch is not None:
-                        fetch()
-                    latest[u] = k + 1
+                self._shift_and_read(u, hist, fetch, deep, k + 1)
+        if jacobi:
+            for _, _, _, _, do_step, _, _ in units:
+                do_step(t, h)
+            for u, _, _, _, _, hist, fetch in units:
+                self._shift_and_read(u, hist, fetch, deep, k + 1)
         for m, buf, send, fetch in points:
             dot(m, hflat, out=buf)
             send()
             fetch()
+
+    def _shift_and_read(self, u: str, hist: Any, fetch: Any, deep: bool, k: int) -> None:
+        if hist is not None:
+            if deep:
+                hist[2] = hist[1]
+            hist[1] = hist[0]
+            if fetch is not None:
+                fetch()
+            self.latest[u] = k
 
     def _compiled_possible(self) -> bool:
         """Whether the fast path can run compiled: every unit's C functions callable."""

@@ -134,15 +134,7 @@ def run_steps(
         for u in range(n_units):
             lo, hi = units[u, U_IN_LO], units[u, U_IN_HI]
             if hi > lo:
-                _product(m_step, hflat, inputs, lo, hi)
-                a = addresses[u]
-                st = _fmi_values(
-                    a[A_SET],
-                    a[A_COMPONENT],
-                    a[A_IN_VR],
-                    np.uint64(hi - lo),
-                    p_in + np.uint64(8 * lo),
-                )
+                st = _send(m_step, hflat, inputs, p_in, addresses[u], lo, hi)
                 if st > 1:
                     return i, u, 0, st
             if not jacobi:  # Gauss-Seidel: step and read each unit in turn
@@ -156,28 +148,39 @@ def run_steps(
                     return i, u, call, st
         for j in range(points.shape[0]):
             u = points[j]
-            a = addresses[u]
-            lo, hi = units[u, U_IN_LO], units[u, U_IN_HI]
-            _product(m_point, hflat, point_inputs, lo, hi)
-            st = _fmi_values(
-                a[A_SET], a[A_COMPONENT], a[A_IN_VR], np.uint64(hi - lo), p_pt + np.uint64(8 * lo)
+            st = _send(
+                m_point,
+                hflat,
+                point_inputs,
+                p_pt,
+                addresses[u],
+                units[u, U_IN_LO],
+                units[u, U_IN_HI],
             )
             if st > 1:
                 return i, u, 3, st
-            lo, hi = units[u, U_OUT_LO], units[u, U_OUT_HI]
-            st = _fmi_values(
-                a[A_GET],
-                a[A_COMPONENT],
-                a[A_OUT_VR],
-                np.uint64(hi - lo),
-                p_hist + np.uint64(8 * lo),
-            )
+            st = _fetch(addresses[u], units[u, U_OUT_LO], units[u, U_OUT_HI], p_hist)
             if st > 1:
                 return i, u, 4, st
         if trace_s.shape[0] > 0:
             trace_s[trace_pos + i, :] = hist[0, :]
             trace_i[trace_pos + i, :] = inputs
     return m, -1, -1, 0
+
+
+@njit(cache=True)
+def _send(m, hflat, values, p_values, a, lo, hi):
+    """values[lo:hi] = (m @ hflat)[lo:hi], then fmi2SetReal of them (``a``: address row)."""
+    _product(m, hflat, values, lo, hi)
+    n = np.uint64(hi - lo)
+    return _fmi_values(a[A_SET], a[A_COMPONENT], a[A_IN_VR], n, p_values + np.uint64(8 * lo))
+
+
+@njit(cache=True)
+def _fetch(a, lo, hi, p_hist):
+    """fmi2GetReal of the unit's exchanged outputs into row 0 of the history, columns lo:hi."""
+    n = np.uint64(hi - lo)
+    return _fmi_values(a[A_GET], a[A_COMPONENT], a[A_OUT_VR], n, p_hist + np.uint64(8 * lo))
 
 
 @njit(cache=True)
@@ -191,13 +194,7 @@ def _step_and_read(u, t, h, deep, units, addresses, hist, p_hist):
     if hi > lo:
         _shift(hist, lo, hi, deep)
         if units[u, U_FETCH]:
-            st = _fmi_values(
-                a[A_GET],
-                a[A_COMPONENT],
-                a[A_OUT_VR],
-                np.uint64(hi - lo),
-                p_hist + np.uint64(8 * lo),
-            )
+            st = _fetch(a, lo, hi, p_hist)
             if st > 1:
                 return st, 2
     return st, -1

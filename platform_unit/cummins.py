@@ -151,7 +151,7 @@ class CumminsModel:
             ),
         )
         self.dt = float(self.params.internal_step_s)
-        self.radiation = RadiationModel(
+        self.radiation = RadiationModel.cached(
             self.db, order=self.params.radiation_order, method=self.params.radiation_method
         )
         self.p_ok = np.ascontiguousarray(self.params.exit_point_m, dtype=float)

@@ -23,6 +23,8 @@ K(i omega) must be positive semi-definite on a wide grid).
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import logging
 from dataclasses import dataclass
 from typing import Any
@@ -222,6 +224,8 @@ def _fit_rational(
 
 
 PASSIVITY_GRID = np.geomspace(1e-3, 1e3, 400)
+_FIT_CACHE: dict[str, RadiationModel] = {}  # RadiationModel.cached, by data digest
+_FIT_CACHE_SIZE = 8
 """Frequencies [rad/s] on which the fits are kept passive."""
 
 
@@ -337,6 +341,31 @@ class RadiationModel:
             self.c_r[row, k : k + m] = e.c[0]
             k += m
         self.n_states = n
+
+    @classmethod
+    def cached(cls, db: HydroDatabase, *, order: int = 4, method: str = "fit") -> RadiationModel:
+        """The realisation for ``db``'s radiation data, fitted once per process.
+
+        The fit (about a second) depends only on omega, A(omega), A(0), A_inf and
+        B(omega), so models built again from the same data (sweeps, the FMU next to an
+        in-process model, repeated runs) share it: the result is keyed by a digest of
+        those arrays, the order and the method. The returned model refers to ``db``; its
+        matrices are shared between the models and must not be modified.
+        """
+        digest = hashlib.sha256(f"{order}|{method}".encode())
+        for name in ("omega", "added_mass", "added_mass_zero", "added_mass_inf"):
+            digest.update(np.ascontiguousarray(getattr(db, name), dtype=float).tobytes())
+        digest.update(np.ascontiguousarray(db.radiation_damping, dtype=float).tobytes())
+        key = digest.hexdigest()
+        model = _FIT_CACHE.get(key)
+        if model is None:
+            model = cls(db, order=order, method=method)
+            if len(_FIT_CACHE) >= _FIT_CACHE_SIZE:
+                _FIT_CACHE.pop(next(iter(_FIT_CACHE)))
+            _FIT_CACHE[key] = model
+        shared = copy.copy(model)
+        shared.db = db
+        return shared
 
     def _clip_couplings(self) -> None:
         """Passivity of coupled pairs: scale an off-diagonal fit so Re K_ii Re K_jj >= Re K_ij^2.

@@ -78,3 +78,21 @@ def test_order_is_a_parameter(db):
     assert r6.n_states == 6 * 9
     with pytest.raises(ValueError, match="method"):
         RadiationModel(db, method="magic")
+
+
+def test_cached_fit_is_shared_for_equal_data_and_redone_for_other_data(db, rad):
+    import dataclasses
+
+    a = RadiationModel.cached(db, order=4)
+    b = RadiationModel.cached(dataclasses.replace(db), order=4)  # equal data, other object
+    assert b.a_r is a.a_r and b.db is not a.db
+    for name in ("a_r", "b_r", "c_r"):  # the same as a direct fit
+        np.testing.assert_array_equal(getattr(a, name), getattr(rad, name))
+    other = dataclasses.replace(db, radiation_damping=db.radiation_damping * 1.5)
+    c = RadiationModel.cached(other, order=4)
+    assert c.a_r is not a.a_r
+    w = np.array([0.5, 1.0, 2.0])
+    e_a = next(e for e in a.entries if (e.i, e.j) == (2, 2))
+    e_c = next(e for e in c.entries if (e.i, e.j) == (2, 2))
+    assert not np.allclose(e_a.response(w), e_c.response(w))
+    assert RadiationModel.cached(db, order=3).n_states != a.n_states
