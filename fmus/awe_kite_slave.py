@@ -21,15 +21,11 @@ No physics here and no orchestrator import: the FMU carries this file, its suppo
 from __future__ import annotations
 
 import importlib
-import math
 import os
-import pickle
 from pathlib import Path
 from typing import Any
 
 import awe_kite_fmi_support as support
-from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
 _BUNDLE_DIR = Path(__file__).resolve().parent / "awe_kite_bundle"
 _FORCE_BUNDLED = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
@@ -70,22 +66,24 @@ OUTPUT_DEPENDENCIES = {name: FEEDTHROUGH_INPUTS for name in FEEDTHROUGH_OUTPUTS}
 _N_IN = len(INPUTS)
 _O0 = _N_IN
 _O1 = _O0 + len(OUTPUTS)
-_INPUT_VRS = list(range(_N_IN))
 #: Value references of the outputs that depend on the exit point (tether force).
 _F0 = _O0 + _unit_mod.OUTPUT_COLUMNS.index(_unit_mod.FORCE_COLUMNS[0])
 _F1 = _F0 + len(_unit_mod.FORCE_COLUMNS)
 
 
-class AWEKite(Fmi2Slave):
+class AWEKite(support.UnitSlave):
     """Kite, tether, flight controller and path planner as an FMI 2.0 co-simulation slave."""
 
     author = "offshore-awe-cosim developers"
     description = "Pumping AWE kite (traction phase): point mass, elastic tether, controller"
     version = "0.1.0"
+    LABEL = "AWEKite"
+    N_INPUTS = _N_IN
+    OUTPUTS_START, OUTPUTS_END = _O0, _O1
 
     def __init__(self, **kwargs: Any):
         super().__init__(**kwargs)
-        self._table = table = support.ValueTable(self)
+        table = self._table
         for name, unit, doc, start in INPUTS:
             table.add_real(name, support.K_INPUT, start, unit, doc)
         for column, name, unit in OUTPUTS:
@@ -93,33 +91,16 @@ class AWEKite(Fmi2Slave):
         self._slots = support.parameter_slots(PARAMETER_GROUPS)
         for slot in self._slots:
             table.add_parameter(slot, self._can_set_parameters)
-        self._real = table.real
-        self._kind = table.kind
-        self._initialized = False
-        self._params_changed = True
         self._stale = True
         self._unit = None
         self._t0 = 0.0
-        self._failed: str | None = None
         self.package_origin = PACKAGE_ORIGIN
 
     # ------------------------------------------------------------------ life cycle
-    # No method may raise: pythonfmu 0.7's exception path releases the slave's Python
-    # objects twice (once when handling the error, once in fmi2FreeInstance), which
-    # corrupts the host's heap. Errors are logged with status error instead; after one,
-    # every do_step returns False (fmi2Discard) and the outputs are NaN.
+    # (no method may raise into pythonfmu: see support.UnitSlave)
     def _fail(self, message: str) -> None:
-        if self._failed is None:
-            self._failed = message
-            self.log(f"AWEKite: {message}", Fmi2Status.error)
-        self._real[_O0:_O1] = [math.nan] * (_O1 - _O0)
+        super()._fail(message)
         self._stale = False
-
-    def _can_set_parameters(self) -> bool:
-        if self._initialized:
-            self.log("AWEKite: parameters are fixed after initialization", Fmi2Status.error)
-            return False
-        return True
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
         self._t0 = float(start_time)
@@ -152,91 +133,33 @@ class AWEKite(Fmi2Slave):
         except Exception as exc:  # invalid parameters: reported, never raised (see above)
             self._fail(f"invalid parameters: {exc}")
 
-    def exit_initialization_mode(self) -> None:
-        self._params_changed = True
-        self._refresh()
-        self._initialized = True
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._failed is not None:
-            return False
+    def _advance(self, step_size: float) -> None:
         r = self._real
-        try:
-            row = self._unit.step(step_size, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
-        except Exception as exc:  # crash, overload with 'stop', bad step: report the time
-            self._fail(f"step from t = {current_time:.9g} s failed: {exc}")
-            return False
+        row = self._unit.step(step_size, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
         r[_O0:_O1] = row.tolist()
         self._stale = False
-        return True
 
     # ------------------------------------------------------------------ values
     def get_real(self, vrs: list[int]) -> list[float]:
         if self._stale:
             self._refresh()
-        r = self._real
-        out = [r[vr] for vr in vrs]
-        if None in out:
-            self.log("AWEKite: get_real of a non-Real variable", Fmi2Status.error)
-            out = [math.nan if v is None else v for v in out]
-        return out
+        return self._values(vrs)
 
-    def set_real(self, vrs: list[int], values: list[float]) -> None:
-        if vrs == _INPUT_VRS:  # the master's exchange: all inputs at once
-            self._real[0:_N_IN] = values
-            self._stale = True
-            return
-        kind, r = self._kind, self._real
-        for vr, value in zip(vrs, values, strict=False):
-            k = kind[vr]
-            if k == support.K_INPUT:
-                r[vr] = value
-            elif k == support.K_PARAM and not self._initialized and r[vr] is not None:
-                r[vr] = value
-                self._params_changed = True
-            else:
-                self.log(
-                    f"AWEKite: {self.vars[vr].name} cannot be set now; ignored", Fmi2Status.error
-                )
-        self._stale = True
+    def _inputs_set(self) -> None:
+        self._stale = True  # direct feedthrough: the tether force follows the exit point
 
     # ------------------------------------------------------------------ state
-    def _get_fmu_state(self) -> dict[str, Any]:
+    def _unit_state(self) -> dict[str, Any]:
         return {
             "unit": None if self._unit is None else self._unit.get_state(),
-            "real": list(self._real),
-            "other": dict(self._table.other),
-            "initialized": self._initialized,
-            "params_changed": self._params_changed,
             "stale": self._stale,
             "t0": self._t0,
-            "failed": self._failed,
         }
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        try:
-            self._restore(state)
-        except Exception as exc:  # never raise into pythonfmu (see _fail)
-            self._fail(f"cannot restore the FMU state: {exc}")
-
-    def _restore(self, state: dict[str, Any]) -> None:
-        self._failed = state.get("failed")
-        self._real[:] = state["real"]
-        self._table.other.clear()
-        self._table.other.update(state["other"])
+    def _restore_unit(self, state: dict[str, Any]) -> None:
         self._t0 = state["t0"]
         if state["unit"] is not None:
             if self._unit is None:
                 self._build_unit()
             self._unit.set_state(state["unit"])
-        self._initialized = state["initialized"]
-        self._params_changed = state["params_changed"]
         self._stale = state["stale"]
-
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        return pickle.loads(state)  # produced by _fmu_state_to_bytes (trusted)

@@ -22,13 +22,24 @@ import hashlib
 import importlib.util
 import json
 import math
+import pickle
 import sys
 import types
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
+from pythonfmu import (
+    Boolean,
+    Fmi2Causality,
+    Fmi2Initial,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+    String,
+)
+from pythonfmu.enums import Fmi2Status
 
 #: Name of the manifest of a bundled package inside an FMU's resources.
 MANIFEST_NAME = "manifest.json"
@@ -425,7 +436,7 @@ class ValueTable:
             if not can_set():  # it logs the error; raising would hit pythonfmu's bug
                 return
             self.other[vr] = value
-            self.slave._params_changed = True
+            self.slave._parameter_changed()
 
         var = cls(
             slot.name,
@@ -448,6 +459,154 @@ class ValueTable:
         ]
 
 
+class UnitSlave(Fmi2Slave):
+    """What both builtin slaves share: the value table, reporting errors without raising,
+    Real get/set, fixed parameters and the common part of the FMU state.
+
+    No method may raise: pythonfmu 0.7's exception path releases the slave's Python
+    objects twice (once when handling the error, once in ``fmi2FreeInstance``), which
+    corrupts the host's heap. Errors are logged with status error instead; after one,
+    every ``do_step`` returns False (``fmi2Discard``) and the outputs are NaN.
+
+    A subclass sets :attr:`LABEL` (the prefix of its messages), registers its inputs
+    first (value references ``0 .. N_INPUTS - 1``) and then its outputs (``OUTPUTS_START``
+    to ``OUTPUTS_END``), and implements :meth:`_refresh`, :meth:`_advance`,
+    :meth:`_unit_state` and :meth:`_restore_unit`.
+    (pythonfmu takes the class with the longest hierarchy below ``Fmi2Slave`` in the
+    slave script: the subclass, not this base.)
+    """
+
+    LABEL = "slave"
+    N_INPUTS = 0
+    OUTPUTS_START = 0
+    OUTPUTS_END = 0
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        self._table = ValueTable(self)
+        self._real = self._table.real
+        self._kind = self._table.kind
+        self._input_vrs = list(range(self.N_INPUTS))
+        self._initialized = False
+        self._params_changed = True
+        self._failed: str | None = None
+
+    # ------------------------------------------------------------------ errors
+    def _fail(self, message: str) -> None:
+        if self._failed is None:
+            self._failed = message
+            self.log(f"{self.LABEL}: {message}", Fmi2Status.error)
+        o0, o1 = self.OUTPUTS_START, self.OUTPUTS_END
+        self._real[o0:o1] = [math.nan] * (o1 - o0)
+
+    def _can_set_parameters(self) -> bool:
+        if self._initialized:
+            self.log(f"{self.LABEL}: parameters are fixed after initialization", Fmi2Status.error)
+            return False
+        return True
+
+    # ------------------------------------------------------------------ life cycle
+    def _refresh(self) -> None:
+        """Build the unit if needed and compute the outputs for the current inputs."""
+        raise NotImplementedError
+
+    def _advance(self, step_size: float) -> None:
+        """Advance the unit by ``step_size`` [s] and update the outputs (may raise)."""
+        raise NotImplementedError
+
+    def exit_initialization_mode(self) -> None:
+        self._params_changed = True
+        self._refresh()
+        self._initialized = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._failed is not None:
+            return False
+        try:
+            self._advance(step_size)
+        except Exception as exc:  # crash, overload with 'stop', bad step: report the time
+            self._fail(f"step from t = {current_time:.9g} s failed: {exc}")
+            return False
+        return True
+
+    # ------------------------------------------------------------------ values
+    def _parameter_changed(self) -> None:
+        """A parameter was set (before initialization)."""
+        self._params_changed = True
+
+    def _inputs_set(self) -> None:
+        """Inputs were set (a direct-feedthrough unit marks its outputs stale)."""
+
+    def _values(self, vrs: list[int]) -> list[float]:
+        """The Real values of ``vrs`` (NaN and an error for other variables)."""
+        r = self._real
+        out = [r[vr] for vr in vrs]
+        if None in out:
+            self.log(f"{self.LABEL}: get_real of a non-Real variable", Fmi2Status.error)
+            out = [math.nan if v is None else v for v in out]
+        return out
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        if vrs == self._input_vrs:  # the master's exchange: all inputs at once
+            self._real[0 : self.N_INPUTS] = values
+            self._inputs_set()
+            return
+        kind, r = self._kind, self._real
+        for vr, value in zip(vrs, values, strict=False):
+            k = kind[vr]
+            if k == K_INPUT:
+                r[vr] = value
+            elif k == K_PARAM and not self._initialized and r[vr] is not None:
+                r[vr] = value
+                self._parameter_changed()
+            else:
+                self.log(
+                    f"{self.LABEL}: {self.vars[vr].name} cannot be set now; ignored",
+                    Fmi2Status.error,
+                )
+        self._inputs_set()
+
+    # ------------------------------------------------------------------ state
+    def _unit_state(self) -> dict[str, Any]:
+        """The subclass's part of the FMU state (a deep copy)."""
+        raise NotImplementedError
+
+    def _restore_unit(self, state: dict[str, Any]) -> None:
+        """Restore the subclass's part (the common values are restored already)."""
+        raise NotImplementedError
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        unit = self._unit_state()
+        return {
+            "real": list(self._real),
+            "other": dict(self._table.other),
+            "initialized": self._initialized,
+            "params_changed": self._params_changed,
+            "failed": self._failed,
+            **unit,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            self._failed = state.get("failed")
+            self._real[:] = state["real"]
+            self._table.other.clear()
+            self._table.other.update(state["other"])
+            self._restore_unit(state)
+            self._initialized = state["initialized"]
+            self._params_changed = state["params_changed"]
+        except Exception as exc:  # never raise into pythonfmu (see the class docstring)
+            self._fail(f"cannot restore the FMU state: {exc}")
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        return pickle.loads(state)  # produced by _fmu_state_to_bytes (trusted)
+
+
 __all__ = [
     "K_INPUT",
     "K_OTHER",
@@ -456,6 +615,7 @@ __all__ = [
     "MANIFEST_NAME",
     "ParamSlot",
     "UnitReal",
+    "UnitSlave",
     "ValueTable",
     "build_records",
     "choose_package",

@@ -22,16 +22,12 @@ No physics here, no orchestrator import; see ``docs/fmus.md``.
 from __future__ import annotations
 
 import importlib
-import math
 import os
-import pickle
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import spar_platform_fmi_support as support
-from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
 _BUNDLE_DIR = Path(__file__).resolve().parent / "spar_platform_bundle"
 _FORCE_BUNDLED = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
@@ -90,7 +86,6 @@ OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...]] = {}
 _N_IN = len(INPUTS)
 _O0 = _N_IN
 _O1 = _O0 + len(OUTPUTS)
-_INPUT_VRS = list(range(_N_IN))
 _EXIT_VRS = list(range(_O0, _O0 + 6))  # exit point and velocity
 
 
@@ -108,17 +103,20 @@ def _resource_database() -> str | None:
     return str(path) if path.is_file() else None
 
 
-class SparPlatform(Fmi2Slave):
+class SparPlatform(support.UnitSlave):
     """The moored spar (Cummins equation, waves, mooring) as an FMI 2.0 co-simulation slave."""
 
     author = "offshore-awe-cosim developers"
     description = "Moored spar buoy: Cummins equation, JONSWAP waves, linear mooring"
     version = "0.1.0"
+    LABEL = "SparPlatform"
+    N_INPUTS = _N_IN
+    OUTPUTS_START, OUTPUTS_END = _O0, _O1
 
     def __init__(self, **kwargs: Any):
         super().__init__(**kwargs)
         self._pending: Any = None  # outputs of the last step not yet copied (lazy)
-        self._table = table = support.ValueTable(self)
+        table = self._table
         for name, unit, doc in INPUTS:
             table.add_real(name, support.K_INPUT, 0.0, unit, doc)
         for name, unit, doc in OUTPUTS:
@@ -133,28 +131,10 @@ class SparPlatform(Fmi2Slave):
             "s",
             "length of the wave record when waves.record_length_s is null",
         )
-        self._real = table.real
-        self._kind = table.kind
-        self._initialized = False
-        self._params_changed = True
         self._model = None
-        self._failed: str | None = None
         self.package_origin = PACKAGE_ORIGIN
 
-    # ------------------------------------------------------------------ errors
-    # Never raise into pythonfmu (its exception path frees the slave twice and corrupts
-    # the heap): log with status error, refuse further steps, outputs NaN.
-    def _fail(self, message: str) -> None:
-        if self._failed is None:
-            self._failed = message
-            self.log(f"SparPlatform: {message}", Fmi2Status.error)
-        self._real[_O0:_O1] = [math.nan] * (_O1 - _O0)
-
-    def _can_set_parameters(self) -> bool:
-        if self._initialized:
-            self.log("SparPlatform: parameters are fixed after initialization", Fmi2Status.error)
-            return False
-        return True
+    # (no method may raise into pythonfmu: see support.UnitSlave)
 
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
@@ -202,21 +182,9 @@ class SparPlatform(Fmi2Slave):
         except Exception as exc:  # invalid parameters or database: reported, never raised
             self._fail(f"invalid parameters: {exc}")
 
-    def exit_initialization_mode(self) -> None:
-        self._params_changed = True
-        self._refresh()
-        self._initialized = True
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._failed is not None:
-            return False
+    def _advance(self, step_size: float) -> None:
         r = self._real
-        try:
-            self._write(self._model.step(step_size, (r[0], r[1], r[2])))
-        except Exception as exc:
-            self._fail(f"step from t = {current_time:.9g} s failed: {exc}")
-            return False
-        return True
+        self._write(self._model.step(step_size, (r[0], r[1], r[2])))
 
     # ------------------------------------------------------------------ values
     def get_real(self, vrs: list[int]) -> list[float]:
@@ -226,68 +194,24 @@ class SparPlatform(Fmi2Slave):
             self._refresh()
         if self._pending is not None and max(vrs) >= _O0 + 6:
             self._write_rest()
-        r = self._real
-        out = [r[vr] for vr in vrs]
-        if None in out:
-            self.log("SparPlatform: get_real of a non-Real variable", Fmi2Status.error)
-            out = [math.nan if v is None else v for v in out]
-        return out
+        return self._values(vrs)
 
-    def set_real(self, vrs: list[int], values: list[float]) -> None:
-        if vrs == _INPUT_VRS:  # the master's exchange: all inputs at once
-            self._real[0:_N_IN] = values
-            return
-        kind, r = self._kind, self._real
-        for vr, value in zip(vrs, values, strict=False):
-            k = kind[vr]
-            if k == support.K_INPUT:
-                r[vr] = value
-            elif k == support.K_PARAM and not self._initialized and r[vr] is not None:
-                r[vr] = value
-                self._params_changed = True
-                self._model = None
-            else:
-                self.log(
-                    f"SparPlatform: {self.vars[vr].name} cannot be set now; ignored",
-                    Fmi2Status.error,
-                )
+    def _parameter_changed(self) -> None:
+        self._params_changed = True
+        self._model = None  # rebuilt when next needed
 
     # ------------------------------------------------------------------ state
-    def _get_fmu_state(self) -> dict[str, Any]:
+    def _unit_state(self) -> dict[str, Any]:
         if self._pending is not None:
             self._write_rest()
-        return {
-            "model": None if self._model is None else self._model.get_state(),
-            "real": list(self._real),
-            "other": dict(self._table.other),
-            "initialized": self._initialized,
-            "params_changed": self._params_changed,
-            "failed": self._failed,
-        }
+        return {"model": None if self._model is None else self._model.get_state()}
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+    def _restore_unit(self, state: dict[str, Any]) -> None:
         self._pending = None
-        try:
-            self._real[:] = state["real"]
-            self._table.other.clear()
-            self._table.other.update(state["other"])
-            if state["model"] is not None:
-                if self._model is None:
-                    self._build_model()
-                self._model.set_state(state["model"])
-            self._initialized = state["initialized"]
-            self._params_changed = state["params_changed"]
-            self._failed = state["failed"]
-        except Exception as exc:
-            self._fail(f"cannot restore the FMU state: {exc}")
-
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        return pickle.loads(state)  # produced by _fmu_state_to_bytes (trusted)
+        if state["model"] is not None:
+            if self._model is None:
+                self._build_model()
+            self._model.set_state(state["model"])
 
 
 _ = np  # numpy is the platform unit's runtime dependency; imported here to fail early

@@ -578,12 +578,18 @@ class Execution:
 
         self._loop = CompiledLoop(self, self._fast[0], jacobi)
 
-    def _step_jacobi(self, k: int) -> None:
+    def _stepped_fast(self, k: int, jacobi: bool) -> bool:
+        """Take step ``k`` on the fast path if it is (or now becomes) available."""
         if self._fast is None and self._saturated():
-            self._fast, self._fast_jacobi = self._build_fast(k, jacobi=True), True
-            self._use_compiled(True)
-        if self._fast is not None:
-            self._step_fast(k)
+            self._fast, self._fast_jacobi = self._build_fast(k, jacobi=jacobi), jacobi
+            self._use_compiled(jacobi)
+        if self._fast is None:
+            return False
+        self._step_fast(k)
+        return True
+
+    def _step_jacobi(self, k: int) -> None:
+        if self._stepped_fast(k, jacobi=True):
             return
         t, h = self.time_at(k), self.step_s
         for u in self.sequence:
@@ -595,11 +601,7 @@ class Execution:
         self._communication_point()
 
     def _step_gauss_seidel(self, k: int) -> None:
-        if self._fast is None and self._saturated():
-            self._fast, self._fast_jacobi = self._build_fast(k, jacobi=False), False
-            self._use_compiled(False)
-        if self._fast is not None:
-            self._step_fast(k)
+        if self._stepped_fast(k, jacobi=False):
             return
         t, h = self.time_at(k), self.step_s
         for u in self.sequence:
