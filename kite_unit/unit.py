@@ -463,3 +463,15 @@ class KiteUnit:
         self.ctrl[:] = state.ctrl
         self.clock[:] = state.clock
         self._overload_reported = state.overload_reported
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel entry point the unit calls:
+    reset, outputs, tether force, step and recorded runs (the FMU host's preparation)."""
+    unit = KiteUnit()
+    e = (0.0, 0.0, 7.8475)
+    unit.reset(e)
+    unit.outputs(e)
+    unit.tether_force(e)
+    unit.step(unit.controller.sample_time_s, e, (0.0, 0.0, 0.0))
+    unit.run_recorded(1, unit.controller.sample_time_s, e, (0.0, 0.0, 0.0))

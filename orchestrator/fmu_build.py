@@ -451,14 +451,11 @@ def prepare_host() -> None:
     because numba's cache must not be touched from inside pythonfmu's calls (see
     ``fmus/fmi_support.py``, :func:`guard_numba_cache`).
     """
-    from kite_unit.unit import KiteUnit
-    from platform_unit.kernel import compile_kernels
+    from kite_unit.unit import compile_kernels as compile_kite
+    from platform_unit.kernel import compile_kernels as compile_platform
 
-    compile_kernels()
-
-    unit = KiteUnit()
-    unit.reset((0.0, 0.0, 7.8475))
-    unit.step(unit.controller.sample_time_s, (0.0, 0.0, 7.8475), (0.0, 0.0, 0.0))
+    compile_kite()
+    compile_platform()
 
 
 #: Scenario records behind each builtin FMU's parameters: unit name -> scenario attributes.

@@ -210,7 +210,7 @@ class CumminsModel:
     def _excitation_block(self, start: int) -> np.ndarray:
         idx = (np.arange(start, start + _BLOCK + 1)) % self._n_rec
         f = self.waves.excitation[idx]
-        return f[:-1] @ self._g0.T + f[1:] @ self._g_b.T
+        return np.ascontiguousarray(f[:-1] @ self._g0.T + f[1:] @ self._g_b.T)
 
     def _multi_matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Phi^n, the excitation weights C_j (j = 0..n) and the force matrix of n steps.
@@ -239,7 +239,8 @@ class CumminsModel:
         """Excitation terms of _BLOCK caller steps of n internal steps from step k."""
         _, c, _ = self._multi_matrices(n)
         idx = (k + n * np.arange(_BLOCK)[:, None] + np.arange(n + 1)[None, :]) % self._n_rec
-        return np.einsum("bjk,jnk->bn", self.waves.excitation[idx], c, optimize=True)
+        terms = np.einsum("bjk,jnk->bn", self.waves.excitation[idx], c, optimize=True)
+        return np.ascontiguousarray(terms)  # (the step kernel is compiled for C arrays)
 
     def _multi_step(self, n: int, k: int) -> tuple[np.ndarray, np.ndarray, int]:
         """[Phi^n | Gamma_n], the excitation block and its row for the caller step from k."""

@@ -97,6 +97,7 @@ def compile_kernels() -> None:
     ws = np.zeros(WS_SIZE)
     for follows in (False, True):
         advance(np.zeros((n, n + 6)), np.zeros((1, n)), 0, np.zeros(n), ws, follows, np.zeros(6))
+        write_exit_state(np.zeros(n), ws, follows)
 
 
 __all__ = ["WS_EXIT", "WS_FORCE", "WS_P_OK", "WS_SIZE", "advance", "compile_kernels"]

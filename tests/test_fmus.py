@@ -20,6 +20,7 @@ import pytest
 pytestmark = pytest.mark.fmu
 
 EXIT_POINT = (0.0, 0.0, 7.8475)
+ROOT = Path(__file__).resolve().parents[1]
 HAS_PLATFORM = importlib.util.find_spec("platform_unit.cummins") is not None
 needs_platform = pytest.mark.skipif(
     not HAS_PLATFORM, reason="platform_unit.cummins not on this branch yet"
@@ -496,3 +497,41 @@ def test_builtin_parameters_exist_in_the_fmus(kite_fmu, platform_fmu):
         }
         values = builtin_parameters(unit, scenario, 900.0)
         assert values and set(values) <= set(params), set(values) - set(params)
+
+
+@needs_platform
+def test_prepared_host_compiles_nothing_inside_the_fmus(fmus, tmp_path):
+    """After prepare_host() the FMUs use the host's compiled kernels: a coupled run through
+    both FMUs adds no compiled signature (no in-memory compile inside pythonfmu calls,
+    where numba's cache must not be used)."""
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json, sys\n"
+        "from numba.core.dispatcher import Dispatcher\n"
+        "from orchestrator.fmu_build import prepare_host\n"
+        "import kite_unit.dynamics as d, platform_unit.kernel as k\n"
+        "prepare_host()\n"
+        "def sigs():\n"
+        "    return {f'{m.__name__}.{n}': len(v.signatures) for m in (d, k)\n"
+        "            for n, v in vars(m).items() if isinstance(v, Dispatcher)}\n"
+        "before = sigs()\n"
+        "from orchestrator.coupled import simulate_coupled\n"
+        "from orchestrator.scenario import load_scenario\n"
+        "s = load_scenario(sys.argv[1], ['simulation.duration_s=2', 'coupling.step_s=0.05'])\n"
+        "r = simulate_coupled(s)\n"
+        "after = sigs()\n"
+        "print(json.dumps({'new': sorted(n for n in after if after[n] != before[n]),"
+        " 'steps': r['stats'].steps}))\n"
+    )
+    env = dict(os.environ, AWE_COSIM_FMU_DIR=str(fmus["AWEKite"].parent))
+    proc = subprocess.run(
+        [sys.executable, str(script), str(ROOT / "scenarios" / "wave_a_L900.yaml")],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        cwd=tmp_path,
+    )
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["steps"] == 40
+    assert result["new"] == []
