@@ -112,6 +112,15 @@ class Execution:
         Parameter values set before initialisation.
     feedthrough : mapping of unit name -> bool
         Units whose outputs depend directly on their inputs (re-read after inputs change).
+    start_s : float
+        Start time t0 [s].
+    observers : sequence
+        Objects with ``start(slaves, n_steps)`` and ``observe(k, t, slaves)``, called
+        after initialisation (k = 0) and after every step k that is a multiple of their
+        ``every`` attribute (default 1); optionally ``attach(execution)`` (called when
+        the execution is built) and ``trace(samples, inputs)``, which receives every
+        step's exchanged outputs (rows of ``hist_all[0]``) and held inputs (rows of
+        ``inputs_all``) in blocks of consecutive steps instead of ``observe`` calls.
     initial_inputs : {"outputs", "zero"}
         What the inputs hold over the first step: the sources' outputs after
         initialisation (default) or 0.0 (fmpy's ``simulate_ssp`` convention, to compare).
@@ -134,7 +143,7 @@ class Execution:
         parameters: Mapping[str, Mapping[str, Any]] | None = None,
         feedthrough: Mapping[str, bool] | None = None,
         start_s: float = 0.0,
-        observers: Sequence[Recorder] = (),
+        observers: Sequence[Any] = (),
         initial_inputs: str = "outputs",
         fast: bool = True,
         compiled: bool = True,
