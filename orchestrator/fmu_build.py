@@ -44,8 +44,14 @@ log = logging.getLogger(__name__)
 #: Version of the staging and post-processing format; part of the content hash.
 BUILD_FORMAT = 1
 
-#: Folder of the slave scripts (``fmus/`` next to the packages).
-FMU_SOURCE_DIR = Path(__file__).resolve().parents[1] / "fmus"
+_TREE_FMU_DIR = Path(__file__).resolve().parents[1] / "fmus"
+#: Folder of the slave scripts: ``fmus/`` next to the packages in the source tree (also
+#: with an editable install), else their installed copy ``orchestrator/fmu_sources``.
+FMU_SOURCE_DIR = (
+    _TREE_FMU_DIR
+    if (_TREE_FMU_DIR / "awe_kite_slave.py").is_file()
+    else Path(__file__).resolve().parent / "fmu_sources"
+)
 SUPPORT_MODULE = "fmi_support.py"
 BUILD_INFO = "build_info.json"
 TOOL_NAME = "offshore-awe-cosim"
@@ -509,12 +515,13 @@ def builtin_parameters(unit: str, scenario: Any, duration_s: float) -> dict[str,
 
 
 def default_out_dir() -> Path:
-    """Where FMUs go by default: ``$AWE_COSIM_FMU_DIR``, else ``fmus/`` if writable, else
-    ``~/.cache/offshore-awe-cosim/fmus``."""
+    """Where FMUs go by default: ``$AWE_COSIM_FMU_DIR``, else ``fmus/`` of the source tree
+    if writable, else ``~/.cache/offshore-awe-cosim/fmus`` (also for an installed wheel:
+    nothing is built into site-packages)."""
     env = os.environ.get("AWE_COSIM_FMU_DIR")
     if env:
         return Path(env)
-    if os.access(FMU_SOURCE_DIR, os.W_OK):
+    if FMU_SOURCE_DIR == _TREE_FMU_DIR and os.access(FMU_SOURCE_DIR, os.W_OK):
         return FMU_SOURCE_DIR
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
     return base / "offshore-awe-cosim" / "fmus"

@@ -535,3 +535,44 @@ def test_prepared_host_compiles_nothing_inside_the_fmus(fmus, tmp_path):
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["steps"] == 40
     assert result["new"] == []
+
+
+def test_installed_layout_builds_fmus_from_the_packaged_slave_scripts(tmp_path):
+    """A wheel installs the slave scripts (fmus/) as orchestrator/fmu_sources (pyproject);
+    in that layout the FMUs are built from there into the user cache, not site-packages."""
+    tomllib = pytest.importorskip("tomllib")
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]
+    assert "orchestrator.fmu_sources" in config["setuptools"]["packages"]
+    assert config["setuptools"]["package-dir"]["orchestrator.fmu_sources"] == "fmus"
+    site = tmp_path / "site"
+    for package in ("kite_unit", "platform_unit", "orchestrator"):
+        shutil.copytree(
+            ROOT / package, site / package, ignore=shutil.ignore_patterns("__pycache__")
+        )
+    scripts = site / "orchestrator" / "fmu_sources"
+    scripts.mkdir()
+    for script in (ROOT / "fmus").glob("*.py"):
+        shutil.copy2(script, scripts / script.name)
+    code = (
+        "import json\n"
+        "import orchestrator.fmu_build as fb\n"
+        "paths = fb.ensure_fmus(names=['AWEKite'], prepare=False)\n"
+        "print(json.dumps({'src': str(fb.FMU_SOURCE_DIR), 'fmu': str(paths['AWEKite'])}))\n"
+    )
+    env = dict(os.environ, PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    env.pop("AWE_COSIM_FMU_DIR", None)
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        cwd=tmp_path,
+    )
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert Path(result["src"]) == scripts
+    fmu = Path(result["fmu"])
+    assert fmu.is_file() and fmu.parent == tmp_path / "cache" / "offshore-awe-cosim" / "fmus"
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmu)) == []
