@@ -10,8 +10,10 @@ feedthrough units and the per-step trace, with no Python between the FMI calls. 
 values are exactly those of the Python fast path up to the summation order of the
 products (tested).
 
-The FMI functions are passed as ctypes function pointers, which numba calls directly.
-The kernel is compiled once per number of units and cached on disk.
+The FMI functions are passed as plain addresses (a table per unit) and called through a
+small numba intrinsic that casts an address to the FMI 2.0 C signature, so that the
+arguments are arrays and integers only (cheap to dispatch). The kernel is compiled once
+and cached on disk; :func:`warm_up` loads it during a run's set-up.
 """
 
 from __future__ import annotations
