@@ -441,6 +441,8 @@ class Execution:
         k = 0
         try:
             while k < n_steps:
+                if self._loop is not None and self._loop.recorder is not None:
+                    sampled = [(o, e) for o, e in sampled if o is not self._loop.recorder]
                 m = n_steps - k
                 for _, every in sampled:
                     m = min(m, every - k % every)
@@ -484,7 +486,9 @@ class Execution:
     def _run_compiled(self, k: int, m: int) -> None:
         from orchestrator.fastloop import CALLS, MESSAGES
 
-        done, unit, call, status = self._loop.run(k, m, self._trace_s, self._trace_i, self._trace_n)
+        done, unit, call, status, _ = self._loop.run(
+            k, m, self._trace_s, self._trace_i, self._trace_n
+        )
         self._trace_n += done
         for u in self.latest:
             self.latest[u] = k + done
@@ -585,7 +589,11 @@ class Execution:
             return
         from orchestrator.fastloop import CompiledLoop
 
-        self._loop = CompiledLoop(self, self._fast[0], jacobi)
+        # the first recorder is sampled inside the compiled loop (the others from Python)
+        recorder = next(
+            (o for o in self.observers if isinstance(o, Recorder) and o._data is not None), None
+        )
+        self._loop = CompiledLoop(self, self._fast[0], jacobi, recorder)
 
     def _stepped_fast(self, k: int, jacobi: bool) -> bool:
         """Take step ``k`` on the fast path if it is (or now becomes) available."""

@@ -27,13 +27,21 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 #: Calls named in a failure: index returned by :func:`run_steps`.
-CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetReal")
+CALLS = (
+    "fmi2SetReal",
+    "fmi2DoStep",
+    "fmi2GetReal",
+    "fmi2SetReal",
+    "fmi2GetReal",
+    "fmi2GetReal",
+)
 MESSAGES = (
     "could not set inputs",
     "step refused",
     "could not read outputs",
     "could not set the communication-point inputs",
     "could not read outputs",
+    "could not read the recorded outputs",
 )
 
 
@@ -115,6 +123,11 @@ def run_steps(
     trace_s,
     trace_i,
     trace_pos,
+    rec_every,
+    rec_table,
+    rec_vr,
+    rec_data,
+    rec_row,
 ):
     """Advance ``m`` steps from step index ``k0`` (t = (start_ns + k step_ns) / 1e9).
 
@@ -122,15 +135,22 @@ def run_steps(
     sequence order); ``points`` the feedthrough units updated at the communication
     point; ``m_step`` / ``m_point`` the input matrices over ``hflat`` (= ``hist``
     raveled); ``trace_s`` / ``trace_i`` receive the samples and inputs of each step
-    from row ``trace_pos`` on (no rows: no trace). Returns ``(done, unit, call,
-    status)``: the steps completed, and for a failure the unit index, the index into
-    :data:`CALLS` and the FMI status (``unit = -1``: none).
+    from row ``trace_pos`` on (no rows: no trace). A recorder (``rec_every`` > 0) samples
+    after every step k that is a multiple of ``rec_every``: row ``rec_row`` on of
+    ``rec_data`` gets the time and, per ``rec_table`` row (unit, first column, count)
+    with value references at ``rec_vr``, the unit's variables read straight into the
+    row. Returns ``(done, unit, call, status, rows)``: the steps completed, for a failure
+    the unit index, the index into :data:`CALLS` and the FMI status (``unit = -1``:
+    none), and the recorder rows written.
     """
     n_units = units.shape[0]
     h = step_ns / 1e9
     p_in = np.uint64(inputs.ctypes.data)
     p_pt = np.uint64(point_inputs.ctypes.data)
     p_hist = np.uint64(hist.ctypes.data)
+    p_rec = np.uint64(rec_data.ctypes.data)
+    row_bytes = np.uint64(8 * rec_data.shape[1])
+    rows = 0
     for i in range(m):
         t = (start_ns + (k0 + i) * step_ns) / 1e9
         for u in range(n_units):
@@ -138,16 +158,16 @@ def run_steps(
             if hi > lo:
                 st = _send(m_step, hflat, inputs, p_in, addresses[u], lo, hi)
                 if st > 1:
-                    return i, u, 0, st
+                    return i, u, 0, st, rows
             if not jacobi:  # Gauss-Seidel: step and read each unit in turn
                 st, call = _step_and_read(u, t, h, deep, units, addresses, hist, p_hist)
                 if st > 1:
-                    return i, u, call, st
+                    return i, u, call, st, rows
         if jacobi:
             for u in range(n_units):
                 st, call = _step_and_read(u, t, h, deep, units, addresses, hist, p_hist)
                 if st > 1:
-                    return i, u, call, st
+                    return i, u, call, st, rows
         for j in range(points.shape[0]):
             u = points[j]
             st = _send(
@@ -160,14 +180,28 @@ def run_steps(
                 units[u, U_IN_HI],
             )
             if st > 1:
-                return i, u, 3, st
+                return i, u, 3, st, rows
             st = _fetch(addresses[u], units[u, U_OUT_LO], units[u, U_OUT_HI], p_hist)
             if st > 1:
-                return i, u, 4, st
+                return i, u, 4, st, rows
         if trace_s.shape[0] > 0:
             trace_s[trace_pos + i, :] = hist[0, :]
             trace_i[trace_pos + i, :] = inputs
-    return m, -1, -1, 0
+        k = k0 + i + 1
+        if rec_every > 0 and k % rec_every == 0 and rec_row + rows < rec_data.shape[0]:
+            r = rec_row + rows
+            rec_data[r, 0] = (start_ns + k * step_ns) / 1e9
+            p_row = p_rec + np.uint64(r) * row_bytes
+            for j in range(rec_table.shape[0]):
+                u, col, n = rec_table[j, 0], rec_table[j, 1], rec_table[j, 2]
+                a = addresses[u]
+                st = _fmi_values(
+                    a[A_GET], a[A_COMPONENT], rec_vr[j], np.uint64(n), p_row + np.uint64(8 * col)
+                )
+                if st > 1:  # (the step itself is complete)
+                    return i + 1, u, 5, st, rows
+            rows += 1
+    return m, -1, -1, 0, rows
 
 
 @njit(cache=True)
@@ -205,7 +239,7 @@ def _step_and_read(u, t, h, deep, units, addresses, hist, p_hist):
 class CompiledLoop:
     """The arguments of :func:`run_steps` for one execution, built from its fast plan."""
 
-    def __init__(self, execution: Any, units: list[Any], jacobi: bool):
+    def __init__(self, execution: Any, units: list[Any], jacobi: bool, recorder: Any | None = None):
         ex = execution
         names = [u[0] for u in units]
         self.names = names
@@ -249,10 +283,29 @@ class CompiledLoop:
         self.hist, self.hflat, self.inputs = ex.hist_all, ex._hflat, ex.inputs_all
         self.point_inputs = np.zeros(ex.inputs_all.size)
         self.slaves = [ex.slaves[u] for u in names]  # (keeps the instances referenced)
+        # the recorder sampled inside the loop (None: recorders are called from Python)
+        self.recorder = recorder
+        self.rec_every = 0
+        self.rec_table = np.zeros((0, 3), dtype=np.int64)
+        self.rec_vr = np.zeros(0, dtype=np.uint64)
+        self.rec_data = np.zeros((0, 1))
+        if recorder is not None:
+            table, vrs, col = [], [], 1
+            for u, variables in recorder.variables.items():
+                vr = ex.slaves[u].value_references(list(variables))
+                self._keep.append(vr)
+                table.append((names.index(u), col, len(variables)))
+                vrs.append(vr.ctypes.data)
+                col += len(variables)
+            self.rec_every = int(recorder.every)
+            self.rec_table = np.array(table, dtype=np.int64).reshape(-1, 3)
+            self.rec_vr = np.array(vrs, dtype=np.uint64)
+            self.rec_data = recorder._data
 
     def run(self, k0: int, m: int, trace_s: np.ndarray, trace_i: np.ndarray, pos: int) -> tuple:
-        """:func:`run_steps` for this execution."""
-        return run_steps(
+        """:func:`run_steps` for this execution; the recorder's row count is updated."""
+        rec_row = self.recorder._n if self.recorder is not None else 0
+        result = run_steps(
             k0,
             m,
             self.start_ns,
@@ -271,7 +324,15 @@ class CompiledLoop:
             trace_s,
             trace_i,
             pos,
+            self.rec_every,
+            self.rec_table,
+            self.rec_vr,
+            self.rec_data,
+            rec_row,
         )
+        if self.recorder is not None:
+            self.recorder._n = rec_row + result[4]
+        return result
 
 
 def warm_up() -> None:
@@ -295,6 +356,11 @@ def warm_up() -> None:
         z1,
         z1,
         z2,
+        z2,
+        0,
+        0,
+        np.zeros((0, 3), dtype=np.int64),
+        np.zeros(0, dtype=np.uint64),
         z2,
         0,
     )
