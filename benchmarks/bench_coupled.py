@@ -46,12 +46,13 @@ def main() -> None:
     def repeated(overrides: list[str]) -> tuple[float, float, float]:
         runs = [measure(overrides, args.duration) for _ in range(max(1, args.repeat))]
         rtfs = [r for r, _ in runs]
-        return statistics.median(rtfs), max(rtfs), statistics.median(s for _, s in runs)
+        return statistics.median(rtfs), max(rtfs), runs[0][1]  # set-up of the first run
 
     print(f"real-time factor, median / best of {max(1, args.repeat)} runs of {args.duration:g} s")
     med, best, setup = repeated(["coupling.scheme=monolithic"])
     print(
-        f"monolithic (in process, H = 0.01 s): {med:6.0f}x / {best:6.0f}x  (set-up {setup:.1f} s)"
+        f"monolithic (in process, H = 0.01 s): {med:6.0f}x / {best:6.0f}x"
+        f"  (first set-up {setup:.1f} s)"
     )
     results = {}
     for backend in backends:
@@ -60,7 +61,7 @@ def main() -> None:
             results[(backend, h)] = med
             print(
                 f"gauss_seidel {backend:9s} H = {h:4.2f} s: {med:6.0f}x / {best:6.0f}x"
-                f"  (set-up {setup:.1f} s)"
+                f"  (first set-up {setup:.1f} s)"
             )
     if "fmu" in backends:
         ok = results[("fmu", 0.05)] >= 1000 and results[("fmu", 0.01)] >= 300
