@@ -388,10 +388,14 @@ class Execution:
         elif self.settings.scheme != "jacobi":
             self._refreshed_units = set()
         self._fast: tuple[list[Any], list[Any]] | None = None
-        if self._compiled_possible():
-            from orchestrator.fastloop import warm_up
+        kind = self._compiled_kind()
+        if kind is not None:  # load the compiled loop now (set-up), not in the first step
+            from orchestrator.fastloop import InProcessLoop, warm_up
 
-            warm_up()  # load the compiled loop now (set-up), not in the first step
+            if kind == "fmu":
+                warm_up()
+            else:
+                InProcessLoop.warm_up(self)
         if self.initial_inputs == "zero":
             # the convention of fmpy.ssp.simulation.simulate_ssp: every connected input
             # is 0.0 over the first step (docs/interoperability.md)
@@ -486,9 +490,14 @@ class Execution:
     def _run_compiled(self, k: int, m: int) -> None:
         from orchestrator.fastloop import CALLS, MESSAGES
 
-        done, unit, call, status, _ = self._loop.run(
-            k, m, self._trace_s, self._trace_i, self._trace_n
-        )
+        try:
+            done, unit, call, status, _ = self._loop.run(
+                k, m, self._trace_s, self._trace_i, self._trace_n
+            )
+        except SlaveError:  # (raised by the in-process loop; its steps done are kept)
+            self._trace_n += self._loop.done
+            self.stats.steps = k + self._loop.done
+            raise
         self._trace_n += done
         for u in self.latest:
             self.latest[u] = k + done
@@ -573,27 +582,34 @@ class Execution:
                 fetch()
             self.latest[u] = k
 
-    def _compiled_possible(self) -> bool:
-        """Whether the fast path can run compiled: every unit's C functions callable."""
+    def _compiled_kind(self) -> str | None:
+        """Which compiled loop the fast path can use: ``"fmu"`` (every unit's C functions
+        callable), ``"inprocess"`` (the builtin kite and platform in process) or None."""
         from numba import config
 
         if not self.compiled or not self.fast or config.DISABLE_JIT:
-            return False
+            return None
         if self.settings.scheme not in ("jacobi", "gauss_seidel"):
-            return False
-        return all(getattr(s, "direct_functions", lambda: None)() for s in self.slaves.values())
+            return None
+        if all(getattr(s, "direct_functions", lambda: None)() for s in self.slaves.values()):
+            return "fmu"
+        from orchestrator.fastloop import InProcessLoop
+
+        return "inprocess" if InProcessLoop.possible(self) else None
 
     def _use_compiled(self, jacobi: bool) -> None:
         """Hand the fast path to the compiled loop if every unit allows it."""
-        if not self._compiled_possible():
+        kind = self._compiled_kind()
+        if kind is None:
             return
-        from orchestrator.fastloop import CompiledLoop
+        from orchestrator.fastloop import CompiledLoop, InProcessLoop
 
         # the first recorder is sampled inside the compiled loop (the others from Python)
         recorder = next(
             (o for o in self.observers if isinstance(o, Recorder) and o._data is not None), None
         )
-        self._loop = CompiledLoop(self, self._fast[0], jacobi, recorder)
+        loop = CompiledLoop if kind == "fmu" else InProcessLoop
+        self._loop = loop(self, self._fast[0], jacobi, recorder)
 
     def _stepped_fast(self, k: int, jacobi: bool) -> bool:
         """Take step ``k`` on the fast path if it is (or now becomes) available."""

@@ -26,6 +26,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from kite_unit.dynamics import C_OVERLOAD, step_packed, tether_force_packed
+from platform_unit.kernel import WS_EXIT, advance
+
 #: Calls named in a failure: index returned by :func:`run_steps`.
 CALLS = (
     "fmi2SetReal",
@@ -366,4 +369,477 @@ def warm_up() -> None:
     )
 
 
-__all__ = ["CALLS", "MESSAGES", "CompiledLoop", "run_steps", "warm_up"]
+# ---------------------------------------------------------------------- in-process units
+# The builtin kite and platform in process (``monolithic`` and ``backend: inprocess``):
+# the same exchange as above, with the units' own compiled steps instead of FMI calls.
+KITE, PLATFORM = 0, 1
+N_KITE_IN = 6  # KiteSlave values: exit point x, y, z, vx, vy, vz, then the output row
+KITE_FORCE = N_KITE_IN + 21  # tether_force_N, then x, y, z (kite_unit.unit.FORCE_COLUMNS)
+# PlatformSlave values: force (3), exit point and velocity (6), nu and nu' (12), wave
+P_EXIT, P_STATE, P_WAVE = 3, 9, 21
+# return codes of run_inprocess_steps
+DONE, KITE_FAILED, KITE_OVERLOAD, BLOCK_END = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _kite_step(kv, kx, kctrl, kclock, ka, h_ns, dt_ns, ts_ns, krow):
+    e0, ev = (kv[0], kv[1], kv[2]), (kv[3], kv[4], kv[5])
+    status = step_packed(kx, kctrl, kclock, ka, h_ns, dt_ns, ts_ns, e0, ev, krow)
+    for j in range(krow.shape[0]):
+        kv[N_KITE_IN + j] = krow[j]
+    return status
+
+
+@njit(cache=True)
+def run_inprocess_steps(
+    k0,
+    m,
+    start_ns,
+    step_ns,
+    jacobi,
+    deep,
+    sequence,
+    ports,
+    index,
+    points,
+    m_step,
+    m_point,
+    hist,
+    hflat,
+    inputs,
+    point_inputs,
+    trace_s,
+    trace_i,
+    trace_pos,
+    kv,
+    kx,
+    kctrl,
+    kclock,
+    ka,
+    kint,
+    krow,
+    pv,
+    pg,
+    excitation,
+    prow,
+    px,
+    ws,
+    follows,
+    pu,
+    elevation,
+    pk,
+    p_n,
+    rec_every,
+    rec_cols,
+    rec_index,
+    rec_data,
+    rec_row,
+):
+    """Advance ``m`` steps of the builtin kite and platform in process.
+
+    ``sequence`` lists the units (``KITE``, ``PLATFORM``) in stepping order; ``ports``
+    (int64, a row per unit: input rows lo, hi, output columns lo, hi, read after the step)
+    and ``index`` (a row per unit: positions in the unit's value vector of its exchanged
+    inputs, then of its exchanged outputs) tie the exchange arrays to the units' value
+    vectors ``kv`` / ``pv``. The kite state is ``kx``, ``kctrl``, ``kclock`` with its
+    constants ``ka`` and ``kint`` = (caller step, internal step, controller sample) [ns];
+    the platform state ``px`` at internal step ``pk``, ``p_n`` internal steps per caller
+    step, its step plan ``pg``, ``excitation``, row ``prow``. Recorded: every
+    ``rec_every`` steps, ``rec_index`` row u (value positions, -1 = none) of unit u into
+    the columns from ``rec_cols[u]``.
+
+    Returns ``(done, code, px, pk, prow, rows)``: code ``DONE``, ``KITE_FAILED`` (the
+    kite's step ``done`` failed), ``KITE_OVERLOAD`` (the tether overloaded in the last
+    step: the caller reports it) or ``BLOCK_END`` (the excitation block is used up).
+    """
+    rows = 0
+    for i in range(m):
+        t_end = (start_ns + (k0 + i + 1) * step_ns) / 1e9
+        for s in range(2):  # inputs (all first for Jacobi), step, read
+            u = sequence[s]
+            lo, hi = ports[u, 0], ports[u, 1]
+            _product(m_step, hflat, inputs, lo, hi)
+            v = kv if u == KITE else pv
+            for j in range(hi - lo):
+                v[index[u, j]] = inputs[lo + j]
+            if jacobi:
+                continue
+            code, px, pk, prow = _step_unit(
+                u,
+                kv,
+                kx,
+                kctrl,
+                kclock,
+                ka,
+                kint,
+                krow,
+                pv,
+                pg,
+                excitation,
+                prow,
+                px,
+                ws,
+                follows,
+                pu,
+                elevation,
+                pk,
+                p_n,
+                ports,
+                index,
+                hist,
+                deep,
+            )
+            if code != DONE:
+                return i, code, px, pk, prow, rows
+        if jacobi:
+            for s in range(2):
+                code, px, pk, prow = _step_unit(
+                    sequence[s],
+                    kv,
+                    kx,
+                    kctrl,
+                    kclock,
+                    ka,
+                    kint,
+                    krow,
+                    pv,
+                    pg,
+                    excitation,
+                    prow,
+                    px,
+                    ws,
+                    follows,
+                    pu,
+                    elevation,
+                    pk,
+                    p_n,
+                    ports,
+                    index,
+                    hist,
+                    deep,
+                )
+                if code != DONE:
+                    return i, code, px, pk, prow, rows
+        for _ in range(points.shape[0]):  # the kite's force at the newest exit point
+            lo, hi = ports[KITE, 0], ports[KITE, 1]
+            _product(m_point, hflat, point_inputs, lo, hi)
+            for q in range(hi - lo):
+                kv[index[KITE, q]] = point_inputs[lo + q]
+            ft, fx, fy, fz = tether_force_packed(kx, ka, (kv[0], kv[1], kv[2]))
+            kv[KITE_FORCE], kv[KITE_FORCE + 1] = ft, fx
+            kv[KITE_FORCE + 2], kv[KITE_FORCE + 3] = fy, fz
+            _read(KITE, kv, ports, index, hist)
+        if trace_s.shape[0] > 0:
+            trace_s[trace_pos + i, :] = hist[0, :]
+            trace_i[trace_pos + i, :] = inputs
+        k = k0 + i + 1
+        if rec_every > 0 and k % rec_every == 0 and rec_row + rows < rec_data.shape[0]:
+            r = rec_row + rows
+            rec_data[r, 0] = t_end
+            for u in range(2):
+                v = kv if u == KITE else pv
+                for j in range(rec_index.shape[1]):
+                    if rec_index[u, j] >= 0:
+                        rec_data[r, rec_cols[u] + j] = v[rec_index[u, j]]
+            rows += 1
+        if kctrl[C_OVERLOAD] != 0.0 and kint[3] == 0:  # newly overloaded: the caller reports
+            kint[3] = 1
+            return i + 1, KITE_OVERLOAD, px, pk, prow, rows
+        if prow >= excitation.shape[0]:
+            return i + 1, BLOCK_END, px, pk, prow, rows
+    return m, DONE, px, pk, prow, rows
+
+
+@njit(cache=True)
+def _read(u, v, ports, index, hist):
+    lo, hi = ports[u, 2], ports[u, 3]
+    n_in = ports[u, 1] - ports[u, 0]
+    for j in range(hi - lo):
+        hist[0, lo + j] = v[index[u, n_in + j]]
+
+
+@njit(cache=True)
+def _step_unit(
+    u,
+    kv,
+    kx,
+    kctrl,
+    kclock,
+    ka,
+    kint,
+    krow,
+    pv,
+    pg,
+    excitation,
+    prow,
+    px,
+    ws,
+    follows,
+    pu,
+    elevation,
+    pk,
+    p_n,
+    ports,
+    index,
+    hist,
+    deep,
+):
+    """Step unit ``u`` and read its exchanged outputs; (code, px, pk, prow)."""
+    if u == KITE:
+        status = _kite_step(kv, kx, kctrl, kclock, ka, kint[0], kint[1], kint[2], krow)
+        if status != 0:
+            return KITE_FAILED, px, pk, prow
+    else:
+        ws[0], ws[1], ws[2] = pv[0], pv[1], pv[2]
+        px = advance(pg, excitation, prow, px, ws, follows, pu)
+        pk += p_n
+        prow += 1
+        for j in range(6):
+            pv[P_EXIT + j] = ws[WS_EXIT + j]
+        for j in range(12):
+            pv[P_STATE + j] = px[j]
+        pv[P_WAVE] = elevation[pk % elevation.shape[0]]
+    _shift(hist, ports[u, 2], ports[u, 3], deep)
+    if ports[u, 4]:
+        _read(u, kv if u == KITE else pv, ports, index, hist)
+    return DONE, px, pk, prow
+
+
+class InProcessLoop:
+    """The arguments of :func:`run_inprocess_steps` for an execution of the builtin kite
+    and platform in process (``KiteSlave`` and ``PlatformSlave``), from its fast plan."""
+
+    def __init__(self, execution: Any, units: list[Any], jacobi: bool, recorder: Any | None = None):
+        from orchestrator.inprocess import KiteSlave, PlatformSlave
+
+        ex = execution
+        self.ex = ex
+        self.names = [u[0] for u in units]
+        kinds = {u: KITE if isinstance(ex.slaves[u], KiteSlave) else PLATFORM for u in self.names}
+        self.kite_name = next(u for u in self.names if kinds[u] == KITE)
+        self.platform_name = next(u for u in self.names if kinds[u] == PLATFORM)
+        ks, ps = ex.slaves[self.kite_name], ex.slaves[self.platform_name]
+        if (ks._n_in, ks._f0) != (N_KITE_IN, KITE_FORCE) or not isinstance(ps, PlatformSlave):
+            raise RuntimeError("unexpected layout of the in-process slaves")
+        self.kite, self.platform = ks, ps
+        self.sequence = np.array([kinds[u] for u in self.names], dtype=np.int64)
+        n_cols = ex.hist_all.size
+        self.m_step = np.zeros((ex.inputs_all.size, n_cols))
+        self.m_point = np.zeros((ex.inputs_all.size, n_cols))
+        self.ports = np.zeros((2, 5), dtype=np.int64)
+        width = max(
+            len(ex.target_inputs.get(u, ())) + len(ex.source_outputs.get(u, ())) for u in self.names
+        )
+        self.index = np.full((2, width), -1, dtype=np.int64)
+        for u, m, _, _, _, _, fetch in units:
+            kind, slave = kinds[u], ex.slaves[u]
+            lo, hi = ex.input_columns[u]
+            c0, c1 = ex.columns[u]
+            self.ports[kind] = (lo, hi, c0, c1, fetch is not None)
+            self.m_step[lo:hi] = m
+            names = list(ex.target_inputs[u]) + list(ex.source_outputs[u])
+            self.index[kind, : len(names)] = [slave._index[n] for n in names]
+        for u, (m, _, _, _) in zip(ex._feedthrough_units, ex._fast[1], strict=True):
+            lo, hi = ex.input_columns[u]
+            self.m_point[lo:hi] = m
+        self.points = np.array([KITE] * len(ex._feedthrough_units), dtype=np.int64)
+        if ex._feedthrough_units not in ([], [self.kite_name]):
+            raise RuntimeError("only the kite is a feedthrough unit in process")
+        self.jacobi, self.deep = jacobi, ex.settings.order >= 2
+        self.point_inputs = np.zeros(ex.inputs_all.size)
+        unit = ks.unit
+        self.kint = np.array(
+            [unit._step_ns(ex.step_s), unit.dt_ns, unit.ts_ns, int(unit._overload_reported)],
+            dtype=np.int64,
+        )
+        model = ps.model
+        self.p_n = model.internal_steps(ex.step_s)
+        self.pu = np.empty(6)
+        # the recorder sampled inside the loop
+        self.recorder = recorder
+        self.rec_every = 0
+        self.rec_cols = np.full(2, -1, dtype=np.int64)
+        self.rec_index = np.full((2, 1), -1, dtype=np.int64)
+        self.rec_data = np.zeros((0, 1))
+        if recorder is not None:
+            widths = [len(v) for v in recorder.variables.values()]
+            self.rec_index = np.full((2, max(widths)), -1, dtype=np.int64)
+            col = 1
+            for u, variables in recorder.variables.items():
+                kind = kinds[u]
+                self.rec_cols[kind] = col
+                idx = [ex.slaves[u]._index[n] for n in variables]
+                self.rec_index[kind, : len(idx)] = idx
+                col += len(idx)
+            self.rec_every = int(recorder.every)
+            self.rec_data = recorder._data
+        self.done = 0
+
+    @staticmethod
+    def possible(execution: Any) -> bool:
+        """Whether the units are exactly the builtin kite and platform in process."""
+        from orchestrator.inprocess import KiteSlave, PlatformSlave
+
+        kinds = sorted(type(s).__name__ for s in execution.slaves.values())
+        ok = all(type(s) in (KiteSlave, PlatformSlave) for s in execution.slaves.values())
+        return (
+            ok
+            and kinds == ["KiteSlave", "PlatformSlave"]
+            and all(
+                u in execution.target_inputs and u in execution.source_outputs
+                for u in execution.slaves
+            )
+        )
+
+    def run(self, k0: int, m: int, trace_s: np.ndarray, trace_i: np.ndarray, pos: int) -> tuple:
+        """Advance ``m`` steps (the units' Python state is brought up to date after each
+        call); returns ``(done, -1, -1, 0, rows)`` or raises SlaveError."""
+        from orchestrator.slaves import SlaveError
+
+        ex, ks, ps = self.ex, self.kite, self.platform
+        unit, model = ks.unit, ps.model
+        total_rows, self.done = 0, 0
+        while self.done < m:
+            pg, excitation, prow = model.step_plan(self.p_n)
+            rec_row = self.recorder._n if self.recorder is not None else 0
+            done, code, px, pk, _, rows = run_inprocess_steps(
+                k0 + self.done,
+                m - self.done,
+                ex.start_ns,
+                ex.step_ns,
+                self.jacobi,
+                self.deep,
+                self.sequence,
+                self.ports,
+                self.index,
+                self.points,
+                self.m_step,
+                self.m_point,
+                ex.hist_all,
+                ex._hflat,
+                ex.inputs_all,
+                self.point_inputs,
+                trace_s,
+                trace_i,
+                pos + self.done,
+                ks.values,
+                unit.x,
+                unit.ctrl,
+                unit.clock,
+                unit._packed,
+                self.kint,
+                unit._row,
+                ps.values,
+                pg,
+                excitation,
+                prow,
+                model._x,
+                model._ws,
+                model._follows,
+                self.pu,
+                model.waves.elevation,
+                model._k,
+                self.p_n,
+                self.rec_every,
+                self.rec_cols,
+                self.rec_index,
+                self.rec_data,
+                rec_row,
+            )
+            # the units' Python-side state
+            model._x, model._k = px, pk
+            model._u = self.pu.copy()
+            ws = model._ws
+            model._force = (ws[0], ws[1], ws[2])
+            v = ks.values
+            unit._exit_point = (float(v[0]), float(v[1]), float(v[2]))
+            ks._stale = False
+            if self.recorder is not None:
+                self.recorder._n = rec_row + rows
+            total_rows += rows
+            self.done += done
+            if code == KITE_FAILED or code == KITE_OVERLOAD:
+                t = ex.time_at(k0 + self.done)
+                if code == KITE_FAILED:  # the exit point at the end of the failed step
+                    h = ex.step_s
+                    unit._exit_point = tuple(float(v[j] + v[j + 3] * h) for j in range(3))
+                try:
+                    unit._check_health()  # raises for a failure, reports an overload
+                except (RuntimeError, FloatingPointError) as exc:
+                    raise SlaveError(self.kite_name, "do_step", str(exc), time_s=t) from None
+                if code == KITE_FAILED:
+                    raise SlaveError(self.kite_name, "do_step", "kite step failed", time_s=t)
+                self.kint[3] = int(unit._overload_reported)
+        return self.done, -1, -1, 0, total_rows
+
+    @staticmethod
+    def warm_up(execution: Any) -> None:
+        """Compile (or load from numba's cache) :func:`run_inprocess_steps` for this
+        execution's unit arrays (part of the set-up)."""
+        from orchestrator.inprocess import KiteSlave
+
+        ks = next(s for s in execution.slaves.values() if isinstance(s, KiteSlave))
+        ps = next(s for s in execution.slaves.values() if not isinstance(s, KiteSlave))
+        unit, model = ks.unit, ps.model
+        i1, i2, f1, f2 = (
+            np.zeros(1, dtype=np.int64),
+            np.zeros((1, 1), dtype=np.int64),
+            np.zeros(1),
+            np.zeros((1, 1)),
+        )
+        pg, excitation, prow = model.step_plan(model.internal_steps(execution.step_s))
+        run_inprocess_steps(
+            0,
+            0,
+            0,
+            1,
+            False,
+            False,
+            i1,
+            np.zeros((2, 5), dtype=np.int64),
+            i2,
+            i1,
+            f2,
+            f2,
+            f2,
+            f1,
+            f1,
+            f1,
+            f2,
+            f2,
+            0,
+            ks.values,
+            unit.x,
+            unit.ctrl,
+            unit.clock,
+            unit._packed,
+            np.zeros(4, dtype=np.int64),
+            unit._row,
+            ps.values,
+            pg,
+            excitation,
+            prow,
+            model._x,
+            model._ws,
+            model._follows,
+            np.empty(6),
+            model.waves.elevation,
+            model._k,
+            1,
+            0,
+            np.zeros(2, dtype=np.int64),
+            i2,
+            f2,
+            0,
+        )
+
+
+__all__ = [
+    "CALLS",
+    "MESSAGES",
+    "CompiledLoop",
+    "InProcessLoop",
+    "run_inprocess_steps",
+    "run_steps",
+    "warm_up",
+]

@@ -323,6 +323,21 @@ class CumminsModel:
         tether_force : array-like (3,)
             Force on the platform at the exit point, inertial [N].
         """
+        n = self.internal_steps(h)
+        ws = self._ws
+        ws[0], ws[1], ws[2] = tether_force
+        k = self._k
+        u = np.empty(6)
+        pg, excitation, i = self.step_plan(n)
+        x = _kernel.advance(pg, excitation, i, self._x, ws, self._follows, u)
+        k += n
+        self._x, self._k = x, k
+        self._force = (ws[0], ws[1], ws[2])
+        self._u = u
+        return PlatformOutputs(self, k, x, u, self._force)
+
+    def internal_steps(self, h: float) -> int:
+        """Internal steps per caller step h [s] (a warning if h is not a multiple)."""
         n = self._n_cache.get(h)
         if n is None:
             ratio = h / self.dt
@@ -337,24 +352,20 @@ class CumminsModel:
                     n,
                 )
             self._n_cache[h] = n
-        ws = self._ws
-        ws[0], ws[1], ws[2] = tether_force
-        k = self._k
-        u = np.empty(6)
+        return n
+
+    def step_plan(self, n: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """What the step kernel needs for the caller step of ``n`` internal steps from
+        now: [Phi^n | Gamma_n], the block of excitation terms and this step's row in it.
+        The next caller steps of the same n use the following rows of the same block
+        (a compiled caller can run on until the block ends)."""
         if n == 1:
-            i = k - self._block_start
+            i = self._k - self._block_start
             if not 0 <= i < _BLOCK:
-                self._block_start, i = k, 0
-                self._block = self._excitation_block(k)
-            pg, excitation = self._pg, self._block
-        else:
-            pg, excitation, i = self._multi_step(n, k)
-        x = _kernel.advance(pg, excitation, i, self._x, ws, self._follows, u)
-        k += n
-        self._x, self._k = x, k
-        self._force = (ws[0], ws[1], ws[2])
-        self._u = u
-        return PlatformOutputs(self, k, x, u, self._force)
+                self._block_start, i = self._k, 0
+                self._block = self._excitation_block(self._k)
+            return self._pg, self._block, i
+        return self._multi_step(n, self._k)
 
     def outputs(self) -> PlatformOutputs:
         """Outputs at the current time, with the last tether force."""

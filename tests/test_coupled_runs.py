@@ -100,3 +100,103 @@ def test_iterative_is_closer_to_monolithic_than_gauss_seidel_at_a_large_step():
     for key in ("tether_force_N", "sway_m"):
         assert _difference(it, mono, key) < _difference(gs, mono, key)
     assert it[1]["stats"].max_iterations_hit == 0
+
+
+def _inprocess_execution(overrides, duration=30.0, **kw):
+    from orchestrator.coupled import _settings, build_system, communication_step
+    from orchestrator.execution import Execution, Recorder
+    from orchestrator.powerbond import PowerBond
+
+    s = load_scenario(
+        SCENARIOS / "wave_a_L900.yaml", [f"simulation.duration_s={duration}", *overrides]
+    )
+    system = build_system(s, duration)
+    rec = Recorder(
+        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
+        every=2,
+    )
+    bond = PowerBond("kite", "platform")
+    h = communication_step(s)
+    ex = Execution(
+        system["slaves"],
+        system["connections"],
+        _settings(s),
+        h,
+        parameters=system["parameters"],
+        feedthrough=system["feedthrough"],
+        observers=[rec, bond],
+        **kw,
+    )
+    return ex, rec, bond, round(duration / h)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["coupling.scheme=monolithic"],
+        ["coupling.backend=inprocess", "coupling.step_s=0.05"],
+        ["coupling.backend=inprocess", "coupling.step_s=0.1", "coupling.sequence=[kite, platform]"],
+        [
+            "coupling.backend=inprocess",
+            "coupling.scheme=jacobi",
+            "coupling.extrapolation_order=2",
+            "coupling.step_s=0.05",
+        ],
+    ],
+)
+def test_compiled_in_process_loop_gives_the_values_of_the_python_loop(overrides):
+    """The builtin units in process, stepped by the compiled loop (their own kernels, the
+    recorder and the power bond inside it) against the Python fast path, step by step;
+    the units' Python-side state after the run is the same too."""
+    runs = {}
+    for compiled in (True, False):
+        ex, rec, bond, n = _inprocess_execution(overrides, compiled=compiled)
+        ex.run(n)
+        assert (type(ex._loop).__name__ == "InProcessLoop") == compiled
+        kite, platform = ex.slaves["kite"], ex.slaves["platform"]
+        runs[compiled] = (
+            rec.data(),
+            bond.summary(),
+            kite.unit.get_state(),
+            platform.model.get_state(),
+            kite.values.copy(),
+            platform.values.copy(),
+        )
+    a, b = runs[True], runs[False]
+    assert a[0].shape == b[0].shape and len(a[0]) > 100
+    scale = np.maximum(np.max(np.abs(b[0]), axis=0), 1e-3)
+    assert np.max(np.abs(a[0] - b[0]) / scale) < 1e-12
+    for key, value in b[1].items():
+        assert a[1][key] == pytest.approx(value, rel=1e-10, abs=1e-8), key
+    np.testing.assert_allclose(a[2].x, b[2].x, rtol=1e-12)
+    np.testing.assert_array_equal(a[2].clock, b[2].clock)
+    assert a[3]["k"] == b[3]["k"]
+    np.testing.assert_allclose(a[3]["x"], b[3]["x"], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(a[3]["u"], b[3]["u"], rtol=1e-12)
+    np.testing.assert_allclose(a[4], b[4], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a[5], b[5], rtol=1e-12, atol=1e-15)
+
+
+def test_kite_crash_in_the_compiled_in_process_loop_is_reported_as_in_python():
+    """Too little steering authority for a long tether: the kite comes down. Same unit,
+    time, message, steps and records with the compiled loop as with the Python loop."""
+    from orchestrator.slaves import SlaveError
+
+    overrides = [
+        "coupling.backend=inprocess",
+        "coupling.step_s=0.05",
+        "kite.tether_length_m=1300",
+        "controller.steering_limit_m=0.2",
+    ]
+    outcomes = {}
+    for compiled in (True, False):
+        ex, rec, _, n = _inprocess_execution(overrides, duration=600.0, compiled=compiled)
+        with pytest.raises(SlaveError) as info:
+            ex.run(n)
+        assert (ex._loop is not None) == compiled
+        e = info.value
+        outcomes[compiled] = (e.unit, e.call, e.time_s, str(e), ex.stats.steps, rec.data())
+    a, b = outcomes[True], outcomes[False]
+    assert a[:5] == b[:5]
+    assert a[0] == "kite" and "crash" in a[3] and a[4] < n
+    np.testing.assert_allclose(a[5], b[5], rtol=1e-12, atol=1e-12)
