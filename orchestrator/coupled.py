@@ -10,7 +10,7 @@ eta, the coupling settings) and the plots.
 Scheme ``monolithic``: both units in process, exchanged at every internal step of the
 kite (Gauss-Seidel kite first, the platform fed the step mean of the force between the
 two ends of the step, the kite its exit point at the step start and velocity): the
-reference for coupling errors.
+reference for coupling errors (run in a compiled loop: several thousand times real time).
 """
 
 from __future__ import annotations
