@@ -452,74 +452,28 @@ def run_inprocess_steps(
     kite's step ``done`` failed), ``KITE_OVERLOAD`` (the tether overloaded in the last
     step: the caller reports it) or ``BLOCK_END`` (the excitation block is used up).
     """
+    kite = (kv, kx, kctrl, kclock, ka, kint, krow)
+    platform = (pv, pg, excitation, ws, follows, pu, elevation, p_n)
     rows = 0
     for i in range(m):
         t_end = (start_ns + (k0 + i + 1) * step_ns) / 1e9
-        for s in range(2):  # inputs (all first for Jacobi), step, read
+        # set the inputs of each unit, step it and read it: Gauss-Seidel in turn
+        # (set 0, step 0, set 1, step 1), Jacobi all inputs first (set 0, set 1, step 0, 1)
+        for a in range(4):
+            s = a % 2 if jacobi else a // 2
             u = sequence[s]
+            if (a >= 2) if jacobi else (a % 2 == 1):
+                code, px, pk, prow = _step_unit(
+                    u, kite, platform, px, pk, prow, ports, index, hist, deep
+                )
+                if code != DONE:
+                    return i, code, px, pk, prow, rows
+                continue
             lo, hi = ports[u, 0], ports[u, 1]
             _product(m_step, hflat, inputs, lo, hi)
             v = kv if u == KITE else pv
             for j in range(hi - lo):
                 v[index[u, j]] = inputs[lo + j]
-            if jacobi:
-                continue
-            code, px, pk, prow = _step_unit(
-                u,
-                kv,
-                kx,
-                kctrl,
-                kclock,
-                ka,
-                kint,
-                krow,
-                pv,
-                pg,
-                excitation,
-                prow,
-                px,
-                ws,
-                follows,
-                pu,
-                elevation,
-                pk,
-                p_n,
-                ports,
-                index,
-                hist,
-                deep,
-            )
-            if code != DONE:
-                return i, code, px, pk, prow, rows
-        if jacobi:
-            for s in range(2):
-                code, px, pk, prow = _step_unit(
-                    sequence[s],
-                    kv,
-                    kx,
-                    kctrl,
-                    kclock,
-                    ka,
-                    kint,
-                    krow,
-                    pv,
-                    pg,
-                    excitation,
-                    prow,
-                    px,
-                    ws,
-                    follows,
-                    pu,
-                    elevation,
-                    pk,
-                    p_n,
-                    ports,
-                    index,
-                    hist,
-                    deep,
-                )
-                if code != DONE:
-                    return i, code, px, pk, prow, rows
         for _ in range(points.shape[0]):  # the kite's force at the newest exit point
             lo, hi = ports[KITE, 0], ports[KITE, 1]
             _product(m_point, hflat, point_inputs, lo, hi)
@@ -559,32 +513,10 @@ def _read(u, v, ports, index, hist):
 
 
 @njit(cache=True)
-def _step_unit(
-    u,
-    kv,
-    kx,
-    kctrl,
-    kclock,
-    ka,
-    kint,
-    krow,
-    pv,
-    pg,
-    excitation,
-    prow,
-    px,
-    ws,
-    follows,
-    pu,
-    elevation,
-    pk,
-    p_n,
-    ports,
-    index,
-    hist,
-    deep,
-):
+def _step_unit(u, kite, platform, px, pk, prow, ports, index, hist, deep):
     """Step unit ``u`` and read its exchanged outputs; (code, px, pk, prow)."""
+    kv, kx, kctrl, kclock, ka, kint, krow = kite
+    pv, pg, excitation, ws, follows, pu, elevation, p_n = platform
     if u == KITE:
         status = _kite_step(kv, kx, kctrl, kclock, ka, kint[0], kint[1], kint[2], krow)
         if status != 0:
