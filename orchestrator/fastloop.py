@@ -691,14 +691,23 @@ class InProcessLoop:
             total_rows += rows
             self.done += done
             if code == KITE_FAILED or code == KITE_OVERLOAD:
-                t = ex.time_at(k0 + self.done)
                 if code == KITE_FAILED:  # the exit point at the end of the failed step
                     h = ex.step_s
                     unit._exit_point = tuple(float(v[j] + v[j + 3] * h) for j in range(3))
                 try:
                     unit._check_health()  # raises for a failure, reports an overload
                 except (RuntimeError, FloatingPointError) as exc:
+                    if code == KITE_OVERLOAD:  # stop: the overloading step does not count
+                        self.done -= 1
+                        if (
+                            self.recorder is not None
+                            and rows
+                            and (k0 + self.done + 1) % (self.rec_every) == 0
+                        ):
+                            self.recorder._n -= 1
+                    t = ex.time_at(k0 + self.done)
                     raise SlaveError(self.kite_name, "do_step", str(exc), time_s=t) from None
+                t = ex.time_at(k0 + self.done)
                 if code == KITE_FAILED:
                     raise SlaveError(self.kite_name, "do_step", "kite step failed", time_s=t)
                 self.kint[3] = int(unit._overload_reported)
