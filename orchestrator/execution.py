@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from orchestrator.coupling import Connection, CouplingSettings, approximation_weights
-from orchestrator.slaves import Slave, SlaveError, _status_name
+from orchestrator.slaves import Slave, SlaveError, _status_name, step_refused
 
 log = logging.getLogger(__name__)
 
@@ -505,7 +505,7 @@ class Execution:
             self.stats.steps = k + done
             name = self._loop.names[unit]
             t = self.time_at(k + done)
-            message = f"step of {self.step_s:g} s refused" if call == 1 else MESSAGES[call]
+            message = step_refused(self.step_s) if call == 1 else MESSAGES[call]
             raise SlaveError(name, CALLS[call], message, time_s=t, status=_status_name(status))
 
     def terminate(self) -> None:

@@ -38,9 +38,9 @@ CALLS = (
     "fmi2GetReal",
     "fmi2GetReal",
 )
-MESSAGES = (
+MESSAGES = (  # (a refused step: orchestrator.slaves.step_refused)
     "could not set inputs",
-    "step refused",
+    None,
     "could not read outputs",
     "could not set the communication-point inputs",
     "could not read outputs",

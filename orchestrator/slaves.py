@@ -243,32 +243,21 @@ class FMUSlave(Slave):
 
     def initialize(self) -> None:
         self._check("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
-        # The hot loop calls the C functions directly: fmpy's checked wrappers cost about
-        # 3 us per call (logging hook, status check), which the loop does itself.
+        # The exchange calls the C functions directly, through prototypes taking plain
+        # addresses: fmpy's checked wrappers cost about 3 us per call (logging hook,
+        # status check, ctypes argument objects), and the status is checked here.
         fmu = self._fmu
-        functions = getattr(fmu, "_functions", {})
-        self._raw = {
-            name: functions.get(name) or getattr(fmu, name)
-            for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
-        }
         self._component = fmu.component
-        # The bound calls (bind_inputs...) call the C functions through prototypes
-        # taking plain addresses: no ctypes argument objects are converted per call.
-        self._direct = {}
-        for name, argtypes in _DIRECT_PROTOTYPES.items():
-            f = functions.get(name)
-            if isinstance(f, ctypes._CFuncPtr):
-                address = ctypes.cast(f, ctypes.c_void_p).value
-                self._direct[name] = ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)(address)
+        self._direct = {
+            name: ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)(
+                ctypes.cast(getattr(fmu.dll, name), ctypes.c_void_p).value
+            )
+            for name, argtypes in _DIRECT_PROTOTYPES.items()
+        }
 
-    def _handle(self, names: Sequence[str]) -> tuple[Any, Any, int, np.ndarray]:
-        from fmpy.fmi2 import fmi2ValueReference
-
-        n = len(names)
-        vr = (fmi2ValueReference * n)(*[self._vr[k] for k in names])
-        arr = np.zeros(n)  # the FMI value buffer, written and read as a numpy array
-        buf = arr.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        return vr, buf, n, arr
+    def _handle(self, names: Sequence[str]) -> tuple[np.ndarray, int, np.ndarray]:
+        """(value references, count, value buffer) of ``names``."""
+        return self.value_references(names), len(names), np.zeros(len(names))
 
     def prepare_inputs(self, names: Sequence[str]) -> Any:
         return self._handle(names)
@@ -276,73 +265,55 @@ class FMUSlave(Slave):
     def prepare_outputs(self, names: Sequence[str]) -> Any:
         return self._handle(names)
 
-    def _hot_call(self, call: str, message: str, time_s: float, *args: Any) -> None:
-        """Call a hot-loop FMI function; raise SlaveError on a status above warning.
-
-        ``message`` is formatted with ``args`` (``{0}``, ``{1}``...) only on failure.
-        """
-        try:
-            status = self._raw[call](self._component, *args)
-        except Exception as exc:  # the fmpy wrapper (fallback) raises on status > warning
-            status = getattr(exc, "status", 3)
-        if status > 1:
-            raise SlaveError(
-                self.name, call, message.format(*args), time_s=time_s, status=_status_name(status)
-            )
-
-    def set_inputs(self, handle: Any, values: np.ndarray) -> None:
-        vr, buf, n, arr = handle
-        arr[:] = values[:n]
-        self._hot_call("fmi2SetReal", "could not set inputs", self._time, vr, n, buf)
-
-    def get_outputs(self, handle: Any, out: np.ndarray) -> None:
-        vr, buf, n, arr = handle
-        self._hot_call("fmi2GetReal", "could not read outputs", self._time, vr, n, buf)
-        out[:n] = arr
-
-    def do_step(self, t: float, h: float) -> None:
-        self._time = t
-        self._hot_call("fmi2DoStep", "step of {1:g} s refused", t, t, h, 1)
-
     def _failed(self, call: str, message: str, status: int) -> SlaveError:
         return SlaveError(self.name, call, message, time_s=self._time, status=_status_name(status))
+
+    def _values_call(self, call: str, message: str, vr: np.ndarray, values: np.ndarray):
+        """A call of fmi2SetReal / fmi2GetReal on ``values`` (contiguous float64, kept
+        alive by the caller), raising SlaveError on a status above warning."""
+        f, c, n = self._direct[call], self._component, len(vr)
+        vra, pa = vr.ctypes.data, values.ctypes.data
+
+        def call_(_keep=(vr, values)) -> None:  # (keeps the arrays alive)
+            status = f(c, vra, n, pa)
+            if status > 1:
+                raise self._failed(call, message, status)
+
+        return call_
+
+    def set_inputs(self, handle: Any, values: np.ndarray) -> None:
+        vr, n, buf = handle
+        buf[:] = values[:n]
+        self._values_call("fmi2SetReal", "could not set inputs", vr, buf)()
+
+    def get_outputs(self, handle: Any, out: np.ndarray) -> None:
+        vr, n, buf = handle
+        self._values_call("fmi2GetReal", "could not read outputs", vr, buf)()
+        out[:n] = buf
+
+    def do_step(self, t: float, h: float) -> None:
+        self.bind_step()(t, h)
 
     @staticmethod
     def _check_buffer(values: np.ndarray, n: int) -> bool:
         return values.dtype == np.float64 and values.flags.c_contiguous and values.shape == (n,)
 
     def bind_inputs(self, handle: Any, values: np.ndarray) -> Callable[[], None]:
-        vr, _, n, _ = handle
-        f = self._direct.get("fmi2SetReal")
-        if f is None or not self._check_buffer(values, n):
+        vr, n, _ = handle
+        if not self._check_buffer(values, n):
             return super().bind_inputs(handle, values)
-        c, vra, pa = self._component, ctypes.addressof(vr), values.ctypes.data
-
-        def send(_keep=(vr, values)) -> None:  # (keeps the arrays alive)
-            status = f(c, vra, n, pa)
-            if status > 1:
-                raise self._failed("fmi2SetReal", "could not set inputs", status)
-
-        return send
+        return self._values_call("fmi2SetReal", "could not set inputs", vr, values)
 
     def bind_outputs(self, handle: Any, out: np.ndarray) -> Callable[[], None]:
-        vr, _, n, _ = handle
-        f = self._direct.get("fmi2GetReal")
-        if f is None or not self._check_buffer(out, n):
+        vr, n, _ = handle
+        if not self._check_buffer(out, n):
             return super().bind_outputs(handle, out)
-        c, vra, pa = self._component, ctypes.addressof(vr), out.ctypes.data
-
-        def fetch(_keep=(vr, out)) -> None:
-            status = f(c, vra, n, pa)
-            if status > 1:
-                raise self._failed("fmi2GetReal", "could not read outputs", status)
-
-        return fetch
+        return self._values_call("fmi2GetReal", "could not read outputs", vr, out)
 
     def direct_functions(self) -> dict[str, Any] | None:
         """The instance and its C functions ``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``
-        for a compiled caller (:mod:`orchestrator.fastloop`), or None if not available."""
-        if self._fmu is None or len(self._direct) != len(_DIRECT_PROTOTYPES):
+        for a compiled caller (:mod:`orchestrator.fastloop`), or None before initialisation."""
+        if self._fmu is None or not self._direct:
             return None
         return {"component": self._component, **self._direct}
 
@@ -351,16 +322,13 @@ class FMUSlave(Slave):
         return np.array([self._vr[k] for k in names], dtype=np.uint32)
 
     def bind_step(self) -> Callable[[float, float], None]:
-        f = self._direct.get("fmi2DoStep")
-        if f is None:
-            return self.do_step
-        c = self._component
+        f, c = self._direct["fmi2DoStep"], self._component
 
         def step(t: float, h: float) -> None:
             self._time = t
             status = f(c, t, h, 1)
             if status > 1:
-                raise self._failed("fmi2DoStep", f"step of {h:g} s refused", status)
+                raise self._failed("fmi2DoStep", step_refused(h), status)
 
         return step
 
@@ -382,12 +350,17 @@ class FMUSlave(Slave):
                 self._fmu = None
 
 
-#: Argument types of the directly called FMI functions (component and arrays as addresses).
+#: Argument types of the directly called FMI functions (instance and arrays as addresses).
 _DIRECT_PROTOTYPES = {
     "fmi2SetReal": (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p),
     "fmi2GetReal": (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p),
     "fmi2DoStep": (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int),
 }
+
+
+def step_refused(h: float) -> str:
+    """The message of a refused step of ``h`` [s] (one wording for every caller)."""
+    return f"step of {h:g} s refused"
 
 
 def _status_name(status: int) -> str:
