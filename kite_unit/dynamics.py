@@ -517,12 +517,6 @@ def constants_from_array(a):
 
 
 @njit(cache=True)
-def advance_packed(x, ctrl, clock, a, h_ns, dt_ns, ts_ns, e0, ev):
-    """:func:`advance` with packed constants."""
-    return advance(x, ctrl, clock, constants_from_array(a), h_ns, dt_ns, ts_ns, e0, ev)
-
-
-@njit(cache=True)
 def write_outputs_packed(x, ctrl, clock, a, e, row):
     """:func:`write_outputs` with packed constants."""
     write_outputs(x, ctrl, clock, constants_from_array(a), e, row)
