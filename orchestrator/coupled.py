@@ -380,6 +380,44 @@ def _connections(scenario: Scenario, source: str) -> list[Connection]:
     return out
 
 
+def build_execution(
+    scenario: Scenario,
+    duration_s: float,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    record_every: int | None = None,
+    **options: Any,
+) -> tuple[Execution, Recorder, PowerBond, dict[str, Any]]:
+    """The execution of a coupled scenario with its recorder and power bond.
+
+    ``record_every`` is the recorder's interval in communication steps (default: the
+    scenario's ``output.interval_s``); ``options`` go to :class:`Execution` (``fast``,
+    ``compiled``...). Returns ``(execution, recorder, power bond, system)`` with the
+    system of :func:`build_system`.
+    """
+    system = build_system(scenario, duration_s, source=source, base_dir=base_dir)
+    h = communication_step(scenario)
+    if record_every is None:
+        record_every = round(scenario.output.interval_s / h)
+    rec = Recorder(
+        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
+        every=record_every,
+    )
+    bond = PowerBond("kite", "platform")
+    ex = Execution(
+        system["slaves"],
+        system["connections"],
+        _settings(scenario),
+        h,
+        parameters=system["parameters"],
+        feedthrough=system["feedthrough"],
+        observers=[rec, bond],
+        **options,
+    )
+    return ex, rec, bond, system
+
+
 def simulate_coupled(
     scenario: Scenario,
     *,
@@ -395,24 +433,9 @@ def simulate_coupled(
         A unit failed; ``partial`` holds the records up to the failure.
     """
     duration = scenario.simulation.duration_s or estimate_duration(scenario)
-    system = build_system(scenario, duration, source=source, base_dir=base_dir)
-    h = communication_step(scenario)
+    ex, rec, bond, system = build_execution(scenario, duration, source=source, base_dir=base_dir)
+    h = ex.step_s
     n_steps = round(duration / h)
-    every = round(scenario.output.interval_s / h)
-    rec = Recorder(
-        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
-        every=every,
-    )
-    bond = PowerBond("kite", "platform")
-    ex = Execution(
-        system["slaves"],
-        system["connections"],
-        _settings(scenario),
-        h,
-        parameters=system["parameters"],
-        feedthrough=system["feedthrough"],
-        observers=[rec, bond],
-    )
     bar = tqdm(
         total=round(duration),
         unit="s",

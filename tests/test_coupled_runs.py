@@ -103,31 +103,13 @@ def test_iterative_is_closer_to_monolithic_than_gauss_seidel_at_a_large_step():
 
 
 def _inprocess_execution(overrides, duration=30.0, **kw):
-    from orchestrator.coupled import _settings, build_system, communication_step
-    from orchestrator.execution import Execution, Recorder
-    from orchestrator.powerbond import PowerBond
+    from orchestrator.coupled import build_execution
 
     s = load_scenario(
         SCENARIOS / "wave_a_L900.yaml", [f"simulation.duration_s={duration}", *overrides]
     )
-    system = build_system(s, duration)
-    rec = Recorder(
-        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
-        every=2,
-    )
-    bond = PowerBond("kite", "platform")
-    h = communication_step(s)
-    ex = Execution(
-        system["slaves"],
-        system["connections"],
-        _settings(s),
-        h,
-        parameters=system["parameters"],
-        feedthrough=system["feedthrough"],
-        observers=[rec, bond],
-        **kw,
-    )
-    return ex, rec, bond, round(duration / h)
+    ex, rec, bond, _ = build_execution(s, duration, record_every=2, **kw)
+    return ex, rec, bond, round(duration / ex.step_s)
 
 
 @pytest.mark.parametrize(

@@ -40,27 +40,10 @@ def test_validate_checks_the_fmu_interfaces(run_cli):
 
 
 def _execution(overrides, **kw):
-    from orchestrator.coupled import _settings, build_system, communication_step
-    from orchestrator.execution import Execution, Recorder
-    from orchestrator.powerbond import PowerBond
+    from orchestrator.coupled import build_execution
 
     s = load_scenario(SCENARIOS / "wave_a_L900.yaml", ["simulation.duration_s=30", *overrides])
-    system = build_system(s, 30.0)
-    rec = Recorder(
-        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
-        every=1,
-    )
-    bond = PowerBond("kite", "platform")
-    ex = Execution(
-        system["slaves"],
-        system["connections"],
-        _settings(s),
-        communication_step(s),
-        parameters=system["parameters"],
-        feedthrough=system["feedthrough"],
-        observers=[rec, bond],
-        **kw,
-    )
+    ex, rec, bond, _ = build_execution(s, 30.0, record_every=1, **kw)
     return ex, rec, bond
 
 

@@ -235,8 +235,7 @@ def test_kite_fmu_against_the_third_party_platform(tmp_path, spar_fmu):
 def test_failure_in_the_compiled_loop_is_reported_as_in_the_python_loop(tmp_path, spar_fmu, scheme):
     """A unit failing inside the compiled hot loop: same unit, call, time, status, steps
     and records as with the Python loop."""
-    from orchestrator.coupled import _settings, build_system
-    from orchestrator.execution import Execution, Recorder
+    from orchestrator.coupled import build_execution
     from orchestrator.scenario import load_scenario
     from orchestrator.slaves import SlaveError
 
@@ -253,17 +252,8 @@ def test_failure_in_the_compiled_loop_is_reported_as_in_the_python_loop(tmp_path
     s = load_scenario(path)
     outcomes = {}
     for compiled in (True, False):
-        system = build_system(s, 20.0, base_dir=path.parent)
-        rec = Recorder({"kite": ["tether_force.magnitude"]}, every=3)
-        ex = Execution(
-            system["slaves"],
-            system["connections"],
-            _settings(s),
-            0.05,
-            parameters=system["parameters"],
-            feedthrough=system["feedthrough"],
-            observers=[rec],
-            compiled=compiled,
+        ex, rec, _, _ = build_execution(
+            s, 20.0, base_dir=path.parent, record_every=3, compiled=compiled
         )
         with pytest.raises(SlaveError) as info:
             ex.run(400)
