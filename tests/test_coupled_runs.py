@@ -159,20 +159,31 @@ def test_compiled_in_process_loop_gives_the_values_of_the_python_loop(overrides)
     np.testing.assert_allclose(a[5], b[5], rtol=1e-12, atol=1e-15)
 
 
-def test_kite_crash_in_the_compiled_in_process_loop_is_reported_as_in_python():
-    """Too little steering authority for a long tether: the kite comes down. Same unit,
-    time, message, steps and records with the compiled loop as with the Python loop."""
+@pytest.mark.parametrize(
+    "case, overrides, duration, message",
+    [
+        # too little steering authority for a long tether: the kite comes down
+        ("crash", ["kite.tether_length_m=1300", "controller.steering_limit_m=0.2"], 600.0, "crash"),
+        # overload_action 'stop' with a breaking load the tether reaches
+        (
+            "overload",
+            ["kite.tether_breaking_load_n=240000", "kite.overload_action=stop"],
+            300.0,
+            "breaking load",
+        ),
+    ],
+)
+def test_kite_failure_in_the_compiled_in_process_loop_is_reported_as_in_python(
+    case, overrides, duration, message
+):
+    """A kite that fails inside the compiled in-process loop: the run stops at the same
+    step with the same unit, time, message and records as with the Python loop."""
     from orchestrator.slaves import SlaveError
 
-    overrides = [
-        "coupling.backend=inprocess",
-        "coupling.step_s=0.05",
-        "kite.tether_length_m=1300",
-        "controller.steering_limit_m=0.2",
-    ]
+    overrides = ["coupling.backend=inprocess", "coupling.step_s=0.05", *overrides]
     outcomes = {}
     for compiled in (True, False):
-        ex, rec, _, n = _inprocess_execution(overrides, duration=600.0, compiled=compiled)
+        ex, rec, _, n = _inprocess_execution(overrides, duration=duration, compiled=compiled)
         with pytest.raises(SlaveError) as info:
             ex.run(n)
         assert (ex._loop is not None) == compiled
@@ -180,30 +191,5 @@ def test_kite_crash_in_the_compiled_in_process_loop_is_reported_as_in_python():
         outcomes[compiled] = (e.unit, e.call, e.time_s, str(e), ex.stats.steps, rec.data())
     a, b = outcomes[True], outcomes[False]
     assert a[:5] == b[:5]
-    assert a[0] == "kite" and "crash" in a[3] and a[4] < n
-    np.testing.assert_allclose(a[5], b[5], rtol=1e-12, atol=1e-12)
-
-
-def test_tether_overload_stop_in_the_compiled_in_process_loop_is_reported_as_in_python():
-    """overload_action 'stop' with a breaking load the tether reaches: the run stops at the
-    same step with the same message and records, compiled or not."""
-    from orchestrator.slaves import SlaveError
-
-    overrides = [
-        "coupling.backend=inprocess",
-        "coupling.step_s=0.05",
-        "kite.tether_breaking_load_n=240000",
-        "kite.overload_action=stop",
-    ]
-    outcomes = {}
-    for compiled in (True, False):
-        ex, rec, _, n = _inprocess_execution(overrides, duration=300.0, compiled=compiled)
-        with pytest.raises(SlaveError) as info:
-            ex.run(n)
-        assert (ex._loop is not None) == compiled
-        e = info.value
-        outcomes[compiled] = (e.unit, e.call, e.time_s, str(e), ex.stats.steps, rec.data())
-    a, b = outcomes[True], outcomes[False]
-    assert a[:5] == b[:5]
-    assert a[0] == "kite" and "breaking load" in a[3] and 10 < a[4] < n
+    assert a[0] == "kite" and message in a[3] and 10 < a[4] < n, case
     np.testing.assert_allclose(a[5], b[5], rtol=1e-12, atol=1e-12)

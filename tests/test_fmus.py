@@ -46,6 +46,19 @@ def platform_fmu(fmus) -> Path:
     return fmus["SparPlatform"]
 
 
+def _run_python(args: list, env: dict, cwd: Path) -> dict:
+    """Run ``python ARGS`` in a fresh process; the JSON object its last line prints."""
+    proc = subprocess.run(
+        [sys.executable, *map(str, args)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        cwd=cwd,
+    )
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 @contextlib.contextmanager
 def open_slave(path: Path, instance: str = "unit", start_values: dict | None = None):
     """An initialised FMU2Slave and a name -> value-reference map."""
@@ -357,15 +370,7 @@ def test_kite_fmu_bundled_copy_gives_same_result(kite_fmu, tmp_path):
         " 'kite_unit_loaded': 'kite_unit' in sys.modules}))\n"
     )
     env = dict(os.environ, AWE_COSIM_FMU_FORCE_BUNDLED="1", NUMBA_CACHE_DIR=str(tmp_path / "nb"))
-    proc = subprocess.run(
-        [sys.executable, str(script), str(kite_fmu)],
-        capture_output=True,
-        text=True,
-        env=env,
-        check=True,
-        cwd=tmp_path,
-    )
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    result = _run_python([script, kite_fmu], env, tmp_path)
     assert result["origin"] == "bundled"
     assert not result["kite_unit_loaded"]
     ref = _kite_reference(100, 0.05)
@@ -524,15 +529,7 @@ def test_prepared_host_compiles_nothing_inside_the_fmus(fmus, tmp_path):
         " 'steps': r['stats'].steps}))\n"
     )
     env = dict(os.environ, AWE_COSIM_FMU_DIR=str(fmus["AWEKite"].parent))
-    proc = subprocess.run(
-        [sys.executable, str(script), str(ROOT / "scenarios" / "wave_a_L900.yaml")],
-        capture_output=True,
-        text=True,
-        env=env,
-        check=True,
-        cwd=tmp_path,
-    )
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    result = _run_python([script, ROOT / "scenarios" / "wave_a_L900.yaml"], env, tmp_path)
     assert result["steps"] == 40
     assert result["new"] == []
 
@@ -561,15 +558,7 @@ def test_installed_layout_builds_fmus_from_the_packaged_slave_scripts(tmp_path):
     )
     env = dict(os.environ, PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"))
     env.pop("AWE_COSIM_FMU_DIR", None)
-    proc = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env=env,
-        check=True,
-        cwd=tmp_path,
-    )
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    result = _run_python(["-c", code], env, tmp_path)
     assert Path(result["src"]) == scripts
     fmu = Path(result["fmu"])
     assert fmu.is_file() and fmu.parent == tmp_path / "cache" / "offshore-awe-cosim" / "fmus"
