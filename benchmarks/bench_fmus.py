@@ -31,15 +31,10 @@ def bench_kite(path, n_steps: int, h: float) -> dict[str, float]:
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    names_in = [
-        "exit_point.x",
-        "exit_point.y",
-        "exit_point.z",
-        "exit_point.vx",
-        "exit_point.vy",
-        "exit_point.vz",
-    ]
-    names_out = ["tether_force.x", "tether_force.y", "tether_force.z"]
+    from orchestrator.inprocess import EXIT_POINT_PORTS, TETHER_FORCE_PORTS
+
+    names_in = list(EXIT_POINT_PORTS)
+    names_out = list(TETHER_FORCE_PORTS)
     vin = (fmi2ValueReference * 6)(*[vr[n] for n in names_in])
     xin = (fmi2Real * 6)(0.0, 0.0, 7.8475, 0.0, 0.0, 0.0)
     vout = (fmi2ValueReference * 3)(*[vr[n] for n in names_out])

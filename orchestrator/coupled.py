@@ -37,8 +37,10 @@ from orchestrator.errors import Problem, RunError, ScenarioError
 from orchestrator.execution import Execution, Recorder
 from orchestrator.inprocess import (
     DOF,
+    EXIT_POINT_PORTS,
     KITE_OUTPUTS,
     PLATFORM_OUTPUTS,
+    TETHER_FORCE_PORTS,
     KiteSlave,
     PlatformSlave,
     default_connections,
@@ -72,17 +74,7 @@ PLATFORM_COLUMNS: dict[str, tuple[str, str]] = {
 }
 
 #: Ports a third-party platform FMU must provide (the builtin interface).
-PLATFORM_PORTS = (
-    "tether_force.x",
-    "tether_force.y",
-    "tether_force.z",
-    "exit_point.x",
-    "exit_point.y",
-    "exit_point.z",
-    "exit_point.vx",
-    "exit_point.vy",
-    "exit_point.vz",
-)
+PLATFORM_PORTS = (*TETHER_FORCE_PORTS, *EXIT_POINT_PORTS)
 
 #: Optional ports of a third-party platform's port map that are only recorded (not
 #: connected): builtin variable -> builtin unit.

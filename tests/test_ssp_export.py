@@ -19,6 +19,9 @@ import numpy as np
 import pytest
 import yaml
 
+from orchestrator.coupled import PLATFORM_PORTS
+from orchestrator.inprocess import TETHER_FORCE_PORTS
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "thirdparty"))
 
@@ -29,18 +32,8 @@ pytestmark = [
 
 H = 0.05
 N_STEPS = 2000  # 100 s
-PORTS = (
-    "tether_force.x",
-    "tether_force.y",
-    "tether_force.z",
-    "exit_point.x",
-    "exit_point.y",
-    "exit_point.z",
-    "exit_point.vx",
-    "exit_point.vy",
-    "exit_point.vz",
-)
-KITE_VARS = ["tether_force.x", "tether_force.y", "tether_force.z"]
+PORTS = PLATFORM_PORTS
+KITE_VARS = list(TETHER_FORCE_PORTS)
 
 
 @pytest.fixture(scope="module")
