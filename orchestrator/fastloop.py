@@ -612,16 +612,15 @@ class InProcessLoop:
         """Whether the units are exactly the builtin kite and platform in process."""
         from orchestrator.inprocess import KiteSlave, PlatformSlave
 
-        kinds = sorted(type(s).__name__ for s in execution.slaves.values())
-        ok = all(type(s) in (KiteSlave, PlatformSlave) for s in execution.slaves.values())
-        return (
-            ok
-            and kinds == ["KiteSlave", "PlatformSlave"]
-            and all(
-                u in execution.target_inputs and u in execution.source_outputs
-                for u in execution.slaves
-            )
+        slaves = execution.slaves
+        one_of_each = len(slaves) == 2 and {type(s) for s in slaves.values()} == {
+            KiteSlave,
+            PlatformSlave,
+        }
+        exchanged = all(
+            u in execution.target_inputs and u in execution.source_outputs for u in slaves
         )
+        return one_of_each and exchanged
 
     def run(self, k0: int, m: int, trace_s: np.ndarray, trace_i: np.ndarray, pos: int) -> tuple:
         """Advance ``m`` steps (the units' Python state is brought up to date after each
