@@ -41,15 +41,21 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     path.write_text(json.dumps(data, indent=2, default=default) + "\n", encoding="utf-8")
 
 
+def add_overrides(
+    p: argparse.ArgumentParser,
+    help: str = "override a scenario field (repeatable; the value is parsed as YAML)",
+) -> None:
+    """The ``--set KEY=VALUE`` option (repeatable), collected in ``args.overrides``."""
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
+    )
+
+
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario field, e.g. --set kite.tether_length_m=1100 "
+    add_overrides(
+        p,
+        "override a scenario field, e.g. --set kite.tether_length_m=1100 "
         "(repeatable; the value is parsed as YAML)",
     )
 

@@ -12,6 +12,7 @@ import logging
 import math
 import os
 
+from orchestrator.commands import add_overrides
 from orchestrator.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -147,13 +148,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=min(2, os.cpu_count() or 1),
         help="worker processes for the independent runs (default: min(2, CPUs))",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario field (repeatable)",
-    )
+    add_overrides(p, "override a scenario field (repeatable)")
     p.add_argument("--force", action="store_true", help="overwrite a non-empty output directory")
     p.set_defaults(func=cmd_convergence)

@@ -6,6 +6,7 @@ import argparse
 import logging
 from pathlib import Path
 
+from orchestrator.commands import add_overrides
 from orchestrator.errors import UserError
 from orchestrator.scenario import load_scenario
 
@@ -36,12 +37,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", help="coupled scenario YAML file")
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario field (repeatable; the value is parsed as YAML)",
-    )
+    add_overrides(p, "override a scenario field (repeatable; the value is parsed as YAML)")
     p.set_defaults(func=cmd_export)

@@ -6,7 +6,7 @@ import argparse
 import csv
 import time
 
-from orchestrator.commands import prepare_out_dir, write_json
+from orchestrator.commands import add_overrides, prepare_out_dir, write_json
 from orchestrator.errors import UserError
 from orchestrator.scenario import Scenario, load_scenario, scenario_from_data
 
@@ -93,14 +93,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ):
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--scenario", help="base onshore scenario (default: built-in defaults)")
-        p.add_argument(
-            "--set",
-            dest="overrides",
-            action="append",
-            default=[],
-            metavar="KEY=VALUE",
-            help="override a scenario field (repeatable)",
-        )
+        add_overrides(p, "override a scenario field (repeatable)")
         p.add_argument("--out", required=True, help="output directory")
         p.add_argument("--force", action="store_true", help="overwrite a non-empty --out")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")

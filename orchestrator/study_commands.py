@@ -7,6 +7,7 @@ import json
 import shutil
 from pathlib import Path
 
+from orchestrator.commands import add_overrides
 from orchestrator.errors import UserError
 
 MARKER = "sweep.json"
@@ -115,14 +116,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="Dask distributed scheduler address (needs the 'cluster' extra)",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override applied to every case (repeatable)",
-    )
+    add_overrides(p, "override applied to every case (repeatable)")
     p.add_argument("--force", action="store_true", help="replace the directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
