@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator import analysis, plots
@@ -48,7 +47,7 @@ from orchestrator.inprocess import (
 from orchestrator.onshore import kite_metrics, write_kite_plots
 from orchestrator.powerbond import PowerBond
 from orchestrator.results import write_timeseries
-from orchestrator.runners import register_runner
+from orchestrator.runners import progress_bar, register_runner
 from orchestrator.scenario import Scenario
 from orchestrator.slaves import SlaveError
 
@@ -428,14 +427,7 @@ def simulate_coupled(
     ex, rec, bond, system = build_execution(scenario, duration, source=source, base_dir=base_dir)
     h = ex.step_s
     n_steps = round(duration / h)
-    bar = tqdm(
-        total=round(duration),
-        unit="s",
-        desc=scenario.name,
-        disable=not progress,
-        leave=False,
-        dynamic_ncols=True,
-    )
+    bar = progress_bar(scenario, duration, progress)
     per = max(1, round(10.0 / h))
     t_wall = time.perf_counter()
     error = None

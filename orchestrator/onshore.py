@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from kite_unit.unit import (
     COLUMN_INDEX,
@@ -27,7 +26,7 @@ from kite_unit.unit import (
 from orchestrator import analysis, plots
 from orchestrator.errors import RunError
 from orchestrator.results import write_timeseries
-from orchestrator.runners import register_runner
+from orchestrator.runners import progress_bar, register_runner
 from orchestrator.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -57,14 +56,7 @@ def simulate_onshore(scenario: Scenario, *, progress: bool = False) -> tuple[np.
     i_eights = COLUMN_INDEX["figure_eights"]
     eights_at_transient: float | None = None
     t_wall = time.perf_counter()
-    bar = tqdm(
-        total=round(duration),
-        unit="s",
-        desc=scenario.name,
-        disable=not progress,
-        leave=False,
-        dynamic_ncols=True,
-    )
+    bar = progress_bar(scenario, duration, progress)
     done = 0
     try:
         while done < n_total:

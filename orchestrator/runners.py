@@ -17,6 +17,20 @@ Runner = Callable[..., dict[str, Any]]
 RUNNERS: dict[str, Runner] = {}
 
 
+def progress_bar(scenario: Scenario, duration_s: float, enabled: bool) -> Any:
+    """The progress bar of a run, in simulated seconds (a no-op bar when not enabled)."""
+    from tqdm import tqdm
+
+    return tqdm(
+        total=round(duration_s),
+        unit="s",
+        desc=scenario.name,
+        disable=not enabled,
+        leave=False,
+        dynamic_ncols=True,
+    )
+
+
 def register_runner(kind: str) -> Callable[[Runner], Runner]:
     """Decorator: register ``func`` as the runner of scenarios of this ``kind``."""
 
