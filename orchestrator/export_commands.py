@@ -37,5 +37,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", help="coupled scenario YAML file")
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
-    add_overrides(p, "override a scenario field (repeatable; the value is parsed as YAML)")
+    add_overrides(p)
     p.set_defaults(func=cmd_export)
