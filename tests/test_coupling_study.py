@@ -154,7 +154,7 @@ def test_convergence_command_writes_json_and_plot(run_cli, tmp_path):
         "jacobi_zoh,gauss_seidel_linear",
         "--duration",
         "40",
-        "--jobs",
+        "--workers",
         "1",
         "--stability",
         "--stability-max",

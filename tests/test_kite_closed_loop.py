@@ -127,10 +127,10 @@ def _target_rows(scale_delta: float = 1.0) -> list[dict]:
     for L, (f, _p, d) in ONSHORE_FORCE_TABLE.items():
         rows.append(
             {
-                "L_m": L,
-                "F_mean_kN": f,
-                "peaks_mean_kN": f + scale_delta * d,
-                "delta_F_kN": scale_delta * d,
+                "tether_length_m": L,
+                "tether_force_mean_kN": f,
+                "tether_force_peaks_mean_kN": f + scale_delta * d,
+                "tether_force_delta_kN": scale_delta * d,
                 "f_traj_hz": {600.0: 0.0324, 900.0: 0.023}.get(L, 0.02),
                 "up_loop": True,
             }
@@ -142,7 +142,13 @@ def test_calibration_cost_is_zero_at_the_targets_and_flags_misses():
     from orchestrator.studies.calibration import objective
 
     planner = [
-        {"L_m": L, "f_traj_hz": 0.0305, "up_loop": True, "std_peaks_kN": 0.0, "delta_F_kN": 30.0}
+        {
+            "tether_length_m": L,
+            "f_traj_hz": 0.0305,
+            "up_loop": True,
+            "tether_force_peaks_std_kN": 0.0,
+            "tether_force_delta_kN": 30.0,
+        }
         for L in (700.0, 1300.0)
     ]
     devs = deviations(_target_rows(), planner)
@@ -151,7 +157,7 @@ def test_calibration_cost_is_zero_at_the_targets_and_flags_misses():
     # Delta_F 25 % high everywhere: the Delta_F entries miss (tolerance 20 %); Peaks_mean,
     # then 3.6-4.6 % high, stays inside its 5 %
     devs = deviations(_target_rows(1.25), planner)
-    assert {k.split("@")[0] for k in misses(devs)} == {"delta_F_kN"}
+    assert {k.split("@")[0] for k in misses(devs)} == {"tether_force_delta_kN"}
     planner[1]["up_loop"] = False
     assert "planner_up_loop@L1300" in misses(deviations(_target_rows(), planner))
 

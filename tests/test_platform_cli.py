@@ -123,16 +123,16 @@ def test_platform_run_outputs(tmp_path, capsys, scenario):
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["kind"] == "platform"
-    assert set(summary["motion_statistics"]) == {
-        "surge_m",
-        "sway_m",
-        "heave_m",
-        "roll_rad",
-        "pitch_rad",
-        "yaw_rad",
-    }
+    # flat statistics <dof>_<stat>_<unit>, as in coupled runs (docs/results.md)
+    for dof in ("surge_m", "sway_m", "heave_m", "roll_rad", "pitch_rad", "yaw_rad"):
+        name, unit = dof.rsplit("_", 1)
+        for stat in ("mean", "std", "min", "max", "max_abs"):
+            assert f"{name}_{stat}_{unit}" in summary
+        assert summary[f"{name}_min_{unit}"] <= summary[f"{name}_mean_{unit}"]
+        assert summary[f"{name}_mean_{unit}"] <= summary[f"{name}_max_{unit}"]
+    assert "motion_statistics" not in summary and "duration_s" not in summary
     assert summary["realtime_factor"] > 0 and summary["wall_time_s"] > 0
-    assert 0.5 < summary["measured_hs_m"] / summary["target_hs_m"] < 1.5
+    assert 0.5 < summary["wave_hs_measured_m"] / summary["wave_hs_target_m"] < 1.5
     assert summary["scenario"]["kind"] == "platform"
     from orchestrator.analysis.results import read_timeseries, timeseries_file
 
@@ -147,4 +147,4 @@ def test_platform_run_outputs(tmp_path, capsys, scenario):
     for name in ("motions.png", "motion_spectra.png", "wave_spectrum.png"):
         assert (out / name).stat().st_size > 1000
     # constant tether force along +x: mean surge offset downwind, positive
-    assert summary["motion_statistics"]["surge_m"]["mean"] > 0
+    assert summary["surge_mean_m"] > 0

@@ -111,28 +111,38 @@ def test_quick_study_writes_its_files(quick_study):
         assert (out / f).stat().st_size > 100, f
     assert len(r["figures"]) == 7
     header = open(out / "tether_force_stats.csv").readline().strip()
-    assert header == "scenario,L_m,F_mean_kN,peaks_mean_kN,delta_F_kN,std_peaks_kN"
+    assert header.split(",") == [
+        "scenario",
+        "tether_length_m",
+        "tether_force_mean_kN",
+        "tether_force_peaks_mean_kN",
+        "tether_force_delta_kN",
+        "tether_force_peaks_std_kN",
+    ]
     header = open(out / "eta_baseline.csv").readline().strip()
-    assert header == "L_m,f_traj_hz,Fy_peak_kN,yP_peak_m,eta_m_per_kN"
+    assert header == "tether_length_m,f_traj_hz,tether_force_y_peak_kN,sway_peak_m,eta_m_per_kN"
     res = json.loads((out / "resonances.json").read_text())
     assert res["sway_hz"] == pytest.approx(0.0185, rel=0.05)
 
 
 def test_quick_study_findings(quick_study):
     _, r = quick_study
-    stats = {(s["scenario"], s["L_m"]): s for s in r["stats"]}
+    stats = {(s["scenario"], s["tether_length_m"]): s for s in r["stats"]}
     for L in r["lengths"]:
-        on = stats[("onshore", L)]["F_mean_kN"]
+        on = stats[("onshore", L)]["tether_force_mean_kN"]
         for wave in ("wave_a", "wave_b"):  # mean force practically unaffected by waves
-            assert stats[(wave, L)]["F_mean_kN"] == pytest.approx(on, rel=0.05)
+            assert stats[(wave, L)]["tether_force_mean_kN"] == pytest.approx(on, rel=0.05)
         # peaks vary much more in wave B than in wave A
-        assert stats[("wave_b", L)]["std_peaks_kN"] > 3 * stats[("wave_a", L)]["std_peaks_kN"]
+        assert (
+            stats[("wave_b", L)]["tether_force_peaks_std_kN"]
+            > 3 * stats[("wave_a", L)]["tether_force_peaks_std_kN"]
+        )
     base = r["eta"]["wave_a_baseline"]
     eta = [row["eta_m_per_kN"] for row in base]
     assert eta[0] < eta[1] < eta[2]  # rising from 600 m towards the resonant length
-    ft = {row["L_m"]: row for row in r["eta"]["wave_a_frequency_targeting"]}
+    ft = {row["tether_length_m"]: row for row in r["eta"]["wave_a_frequency_targeting"]}
     for L, row in ft.items():
         if L >= 700:
             assert row["f_traj_hz"] == pytest.approx(0.0305, rel=0.05)
-    b1100 = next(row for row in base if row["L_m"] == 1100)
+    b1100 = next(row for row in base if row["tether_length_m"] == 1100)
     assert ft[1100]["eta_m_per_kN"] < 0.6 * b1100["eta_m_per_kN"]

@@ -144,20 +144,21 @@ def plot_onshore_table(
 ) -> None:
     """The onshore length table against target values, with the tolerance bands.
 
-    ``rows``: table rows with ``L_m``, ``F_mean_kN``, ``peaks_mean_kN``, ``delta_F_kN``,
-    ``f_traj_hz``; ``force_targets``: L [m] -> (F_mean, Peaks_mean, Delta_F) [kN];
+    ``rows``: table rows with ``tether_length_m``, ``tether_force_mean_kN``,
+    ``tether_force_peaks_mean_kN``, ``tether_force_delta_kN``, ``f_traj_hz``;
+    ``force_targets``: L [m] -> (F_mean, Peaks_mean, Delta_F) [kN];
     ``frequency_targets``: (L [m], f_traj [Hz]); ``tolerances``: relative, by column.
     """
     fig = new_figure(figsize=(10, 4.2))
     ax_f, ax_d, ax_hz = fig.subplots(1, 3)
-    L = np.array([r["L_m"] for r in rows])
+    L = np.array([r["tether_length_m"] for r in rows])
     tl = np.array(sorted(force_targets))
     tv = np.array([force_targets[x] for x in tl])
     for j, (col, label, ax, color) in enumerate(
         (
-            ("F_mean_kN", "F_mean", ax_f, "C0"),
-            ("peaks_mean_kN", "Peaks_mean", ax_f, "C1"),
-            ("delta_F_kN", "Delta_F", ax_d, "C2"),
+            ("tether_force_mean_kN", "F_mean", ax_f, "C0"),
+            ("tether_force_peaks_mean_kN", "Peaks_mean", ax_f, "C1"),
+            ("tether_force_delta_kN", "Delta_F", ax_d, "C2"),
         )
     ):
         tol = tolerances[col]

@@ -80,6 +80,7 @@ _SUFFIX_UNITS = (
     ("_rad_s", "rad/s"),
     ("_m_s", "m/s"),
     ("_kN", "kN"),
+    ("_hz", "Hz"),
     ("_Hz", "Hz"),
     ("_rad", "rad"),
     ("_N", "N"),
@@ -400,6 +401,8 @@ def load_run(out_dir: str | Path, columns: Sequence[str] | None = None) -> RunRe
 
     ``columns``: read only these (and the time; a Parquet file is read column by
     column). Works on any kind of run and on the partial files of a failed or killed run.
+    Columns and summary keys saved under earlier names are read under today's
+    (:mod:`orchestrator.analysis.vocabulary`).
 
     Raises
     ------
@@ -418,6 +421,10 @@ def load_run(out_dir: str | Path, columns: Sequence[str] | None = None) -> RunRe
     meta = json.loads(meta_file.read_text(encoding="utf-8")) if meta_file.is_file() else {}
     wanted = None
     if columns is not None:
+        from orchestrator.analysis.vocabulary import modern_column
+
+        saved = {modern_column(c): c for c in meta}  # today's name -> the file's
+        columns = [saved.get(c, c) for c in columns]
         first = next(iter(meta), "t_s")
         wanted = [first] + [c for c in columns if c != first]
     if path.suffix == ".parquet":
@@ -430,6 +437,11 @@ def load_run(out_dir: str | Path, columns: Sequence[str] | None = None) -> RunRe
     if not meta:
         meta = {c: {"unit": column_unit(c), "description": ""} for c in frame.columns}
     meta = {c: m for c, m in meta.items() if c in frame.columns}
+    # a run saved under earlier column names reads under today's (analysis.vocabulary)
+    from orchestrator.analysis.vocabulary import modern_column
+
+    frame = frame.rename(columns=modern_column)
+    meta = {modern_column(c): m for c, m in meta.items()}
     frame.attrs["units"] = {c: m["unit"] for c, m in meta.items()}
     summary_file = out_dir / SUMMARY_FILE
     summary = read_summary(out_dir) if summary_file.is_file() else None
@@ -501,8 +513,11 @@ def write_summary(out_dir: Path, summary: Mapping[str, Any]) -> Path:
 
 
 def read_summary(out_dir: Path) -> dict[str, Any]:
-    """Read ``summary.json`` of a run directory."""
-    return json.loads((Path(out_dir) / SUMMARY_FILE).read_text(encoding="utf-8"))
+    """Read ``summary.json`` of a run directory, in today's names (a summary written
+    under earlier names is mapped by :func:`orchestrator.analysis.vocabulary.modern_summary`)."""
+    from orchestrator.analysis.vocabulary import modern_summary
+
+    return modern_summary(json.loads((Path(out_dir) / SUMMARY_FILE).read_text(encoding="utf-8")))
 
 
 # ---------------------------------------------------------------------- atomic writes

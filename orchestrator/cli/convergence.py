@@ -35,8 +35,8 @@ def cmd_convergence(args: argparse.Namespace) -> int:
         raise UserError(f"--duration: {args.duration:g} s must be positive")
     if args.stability_max <= 0:
         raise UserError(f"--stability-max: {args.stability_max:g} s must be positive")
-    if args.jobs < 1:
-        raise UserError(f"--jobs: {args.jobs} must be at least 1")
+    if args.workers < 1:
+        raise UserError(f"--workers: {args.workers} must be at least 1")
     if args.backend == "fmu":
         try:
             import orchestrator.interop.fmu_build  # noqa: F401
@@ -54,7 +54,7 @@ def cmd_convergence(args: argparse.Namespace) -> int:
         backend=args.backend,
         stability=args.stability,
         stability_max_s=args.stability_max,
-        jobs=args.jobs,
+        workers=args.workers,
     )
     out = prepare_out_dir(args.out, force=args.force, kind="convergence")
     result = cv.run_study(scenario, settings, progress=lambda msg: print(msg, flush=True))
@@ -76,7 +76,7 @@ def _command_line(args: argparse.Namespace) -> str:
     for opt in ("steps", "schemes", "duration"):
         if getattr(args, opt) is not None:
             parts += [f"--{opt}", str(getattr(args, opt))]
-    parts += ["--backend", args.backend, "--jobs", str(args.jobs)]
+    parts += ["--backend", args.backend, "--workers", str(args.workers)]
     parts += [f"--set {o}" for o in args.overrides]
     if args.stability:
         parts += ["--stability", "--stability-max", f"{args.stability_max:g}"]
@@ -144,11 +144,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="largest communication step tried by --stability [s] (default 40.96)",
     )
     p.add_argument(
-        "--jobs",
+        "--workers",
         type=int,
         default=min(2, os.cpu_count() or 1),
         help="worker processes for the independent runs (default: min(2, CPUs))",
     )
+    # the option's earlier name, still accepted (not listed)
+    p.add_argument("--jobs", dest="workers", type=int, help=argparse.SUPPRESS)
     add_overrides(p, "override a scenario field (repeatable)")
     p.add_argument("--force", action="store_true", help="overwrite a non-empty output directory")
     p.set_defaults(func=cmd_convergence)

@@ -162,7 +162,7 @@ def cmd_frf(args: argparse.Namespace) -> int:
             f"{title}, tether force at the exit point",
             "m/N",
         )
-    cols, names = [f], ["frequency_Hz"]
+    cols, names = [f], ["frequency_hz"]
     for kind, unit, fn in (("mag", "m_per_N", np.abs), ("phase", "rad", np.angle)):
         for src in ("bem", "state_space"):
             for c, pair in enumerate(("xP_Fx", "yP_Fy", "zP_Fz")):

@@ -729,6 +729,9 @@ def run_coupled(
     )
     metrics.update(platform_metrics(t, cols, window, metrics["tether_force_y_peak_kN"]))
     metrics.update(coupled_validity(scenario, t, cols, window, res["duration_s"]))
+    if "wave_hs_measured_m" in metrics:
+        waves = scenario.waves
+        metrics["wave_hs_target_m"] = waves.significant_height_m if waves.enabled else 0.0
     stats = res["stats"]
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)

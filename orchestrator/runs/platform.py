@@ -6,7 +6,8 @@ over each internal step). Streams the time series through
 ``columns.json``, with the column names of a coupled run for the same quantities),
 writes plots of the motions, their spectra and the wave elevation spectrum against
 the JONSWAP target, and returns the summary (motion statistics per DOF after the
-transient, measured Hs, wall time, real-time factor, the resolved scenario).
+transient as flat keys ``surge_mean_m`` ... ``yaw_max_abs_rad``, measured Hs, wall
+time, real-time factor, the resolved scenario; names: docs/results.md).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 
 from kite_unit import ports as kite_ports
 from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.vocabulary import stat_key
 from orchestrator.errors import Problem, RunError, UserError
 from orchestrator.runs import interrupt
 from orchestrator.runs.checks import nonfinite_message, size_problems, wave_band_problems
@@ -284,16 +286,18 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     steady = t >= sim.transient_s
     if steady.sum() < 10:
         steady = np.ones_like(t, dtype=bool)
-    stats = {}
+    stats: dict[str, float] = {}
     for j, name in enumerate(DOF_COLUMNS):
         x = data[steady, 1 + j]
-        stats[name] = {
-            "mean": float(x.mean()),
-            "std": float(x.std()),
-            "min": float(x.min()),
-            "max": float(x.max()),
-            "significant_amplitude": float(2 * x.std()),
+        values = {
+            "mean": x.mean(),
+            "std": x.std(),
+            "min": x.min(),
+            "max": x.max(),
+            "max_abs": np.abs(x).max(),
+            "significant_amplitude": 2 * x.std(),
         }
+        stats.update({stat_key(name, k): float(v) for k, v in values.items()})
     eta = data[:, _K_WAVE]
     hs_measured = float(4 * eta.std())
     rec_dt = scenario.output.interval_s
@@ -302,15 +306,15 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         "name": scenario.name,
         "kind": "platform",
         "sim_time_s": float(t[-1]),
-        "duration_s": float(sim.duration_s),
         "wall_time_s": wall,
-        "realtime_factor": float(sim.duration_s / wall) if wall > 0 else math.inf,
-        "measured_hs_m": hs_measured,
-        "target_hs_m": scenario.waves.significant_height_m if scenario.waves.enabled else 0.0,
+        "realtime_factor": float(t[-1] / wall) if wall > 0 else math.inf,
+        "wave_hs_measured_m": hs_measured,
+        "wave_hs_target_m": scenario.waves.significant_height_m if scenario.waves.enabled else 0.0,
         "internal_step_s": dt,
         "radiation_states": model.radiation.n_states,
-        "statistics_after_s": float(sim.transient_s),
-        "motion_statistics": stats,
+        "window_start_s": float(t[steady][0]),
+        "window_end_s": float(t[steady][-1]),
+        **stats,
         "database": str(model.db.source),
     }
     cols = {name: data[steady, 1 + j] for j, name in enumerate(DOF_COLUMNS)}

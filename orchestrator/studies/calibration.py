@@ -39,17 +39,17 @@ CALIBRATION_TARGETS: tuple[tuple[str, float, float], ...] = (
 )
 
 TABLE_COLUMNS = (
-    "L_m",
+    "tether_length_m",
     "f_traj_hz",
-    "F_mean_kN",
-    "peaks_mean_kN",
-    "delta_F_kN",
-    "std_peaks_kN",
-    "Fy_peak_kN",
+    "tether_force_mean_kN",
+    "tether_force_peaks_mean_kN",
+    "tether_force_delta_kN",
+    "tether_force_peaks_std_kN",
+    "tether_force_y_peak_kN",
     "n_figure_eights",
     "up_loop",
     "theta_min_rad",
-    "span_rad",
+    "span_final_rad",
 )
 
 
@@ -65,17 +65,17 @@ def with_length(scenario: Scenario, length_m: float, **controller: Any) -> Scena
 def table_row(length_m: float, m: dict[str, Any]) -> dict[str, Any]:
     """One row of the onshore length table from run metrics."""
     return {
-        "L_m": length_m,
+        "tether_length_m": length_m,
         "f_traj_hz": m["f_traj_hz"],
-        "F_mean_kN": m["tether_force_mean_kN"],
-        "peaks_mean_kN": m["tether_force_peaks_mean_kN"],
-        "delta_F_kN": m["tether_force_delta_kN"],
-        "std_peaks_kN": m["tether_force_peaks_std_kN"],
-        "Fy_peak_kN": m["tether_force_y_peak_kN"],
+        "tether_force_mean_kN": m["tether_force_mean_kN"],
+        "tether_force_peaks_mean_kN": m["tether_force_peaks_mean_kN"],
+        "tether_force_delta_kN": m["tether_force_delta_kN"],
+        "tether_force_peaks_std_kN": m["tether_force_peaks_std_kN"],
+        "tether_force_y_peak_kN": m["tether_force_y_peak_kN"],
         "n_figure_eights": m["n_figure_eights"],
         "up_loop": m["up_loop"],
         "theta_min_rad": m["theta_min_rad"],
-        "span_rad": m["span_final_rad"],
+        "span_final_rad": m["span_final_rad"],
     }
 
 
@@ -109,9 +109,9 @@ ONSHORE_FORCE_TABLE: dict[float, tuple[float, float, float]] = {
 FREQUENCY_TARGETS: tuple[tuple[float, float], ...] = ((600.0, 0.0324), (900.0, 0.023))
 #: Relative tolerances of the calibration (table columns; planner: f* at PLANNER_LENGTHS).
 TOLERANCES: dict[str, float] = {
-    "F_mean_kN": 0.05,
-    "peaks_mean_kN": 0.05,
-    "delta_F_kN": 0.20,
+    "tether_force_mean_kN": 0.05,
+    "tether_force_peaks_mean_kN": 0.05,
+    "tether_force_delta_kN": 0.20,
     "f_traj_hz": 0.08,
     "planner_f_traj_hz": 0.02,
 }
@@ -230,22 +230,24 @@ def deviations(
     """
     out: dict[str, float] = {}
     for row in table:
-        L = float(row["L_m"])
+        L = float(row["tether_length_m"])
         for col, target in zip(
-            ("F_mean_kN", "peaks_mean_kN", "delta_F_kN"), ONSHORE_FORCE_TABLE[L], strict=True
+            ("tether_force_mean_kN", "tether_force_peaks_mean_kN", "tether_force_delta_kN"),
+            ONSHORE_FORCE_TABLE[L],
+            strict=True,
         ):
             out[f"{col}@L{L:.0f}"] = row[col] / target - 1.0
         out[f"up_loop@L{L:.0f}"] = 0.0 if row["up_loop"] else 1.0
-    by_length = {float(r["L_m"]): r for r in table}
+    by_length = {float(r["tether_length_m"]): r for r in table}
     for L, target in FREQUENCY_TARGETS:
         if L in by_length:
             out[f"f_traj_hz@L{L:.0f}"] = by_length[L]["f_traj_hz"] / target - 1.0
     for row in planner:
-        L = float(row["L_m"])
+        L = float(row["tether_length_m"])
         out[f"planner_f_traj_hz@L{L:.0f}"] = row["f_traj_hz"] / 0.0305 - 1.0
         out[f"planner_up_loop@L{L:.0f}"] = 0.0 if row["up_loop"] else 1.0
         # periodic: cycle-to-cycle spread of the peaks below 5 % of the force amplitude
-        spread = row["std_peaks_kN"] / max(row["delta_F_kN"], 1e-9)
+        spread = row["tether_force_peaks_std_kN"] / max(row["tether_force_delta_kN"], 1e-9)
         out[f"planner_periodic@L{L:.0f}"] = max(0.0, spread - 0.05)
     return out
 

@@ -78,7 +78,7 @@ class StudySettings:
         Also search the stability limit of the non-iterative schemes.
     stability_max_s : float
         Largest H tried by the stability search [s].
-    jobs : int
+    workers : int
         Worker processes for independent runs (1: in this process).
     """
 
@@ -89,7 +89,7 @@ class StudySettings:
     backend: str = "inprocess"
     stability: bool = False
     stability_max_s: float = 40.96
-    jobs: int = 1
+    workers: int = 1
 
 
 def internal_step(scenario: Scenario) -> float:
@@ -363,10 +363,10 @@ def stability_limit(
     }
 
 
-def _map(func: Callable, items: list, jobs: int) -> list:
-    if jobs <= 1 or len(items) <= 1:
+def _map(func: Callable, items: list, workers: int) -> list:
+    if workers <= 1 or len(items) <= 1:
         return [func(i) for i in items]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with ProcessPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(func, items))
 
 
@@ -420,8 +420,8 @@ def run_study(
     ref_s = case("monolithic", 1, settings.steps[-1])
     jobs = [ref_s] + [case(*VARIANTS[k], h) for k in settings.schemes for h in settings.steps]
     if progress:
-        progress(f"{len(jobs)} runs of {duration:g} s ({settings.jobs} process(es))")
-    runs = _map(run_case, jobs, settings.jobs)
+        progress(f"{len(jobs)} runs of {duration:g} s ({settings.workers} process(es))")
+    runs = _map(run_case, jobs, settings.workers)
     ref = runs[0]
     if not ref["ok"]:
         raise RunError(f"the monolithic reference failed: {ref['error']}", time_s=0.0)

@@ -99,7 +99,14 @@ def study_cases(
                 }
             sc: Scenario = scenario_from_data(data, "reproduce")
             out.append(
-                (tag, Case({"scenario": scen, "planner": planner, "L_m": L}, sc, case_key(sc)))
+                (
+                    tag,
+                    Case(
+                        {"scenario": scen, "planner": planner, "tether_length_m": L},
+                        sc,
+                        case_key(sc),
+                    ),
+                )
             )
     return out
 
@@ -145,7 +152,14 @@ def reproduce(
     }
     lengths = sorted({t[2] for t in by_tag})
 
-    stats_cols = ["scenario", "L_m", "F_mean_kN", "peaks_mean_kN", "delta_F_kN", "std_peaks_kN"]
+    stats_cols = [
+        "scenario",
+        "tether_length_m",
+        "tether_force_mean_kN",
+        "tether_force_peaks_mean_kN",
+        "tether_force_delta_kN",
+        "tether_force_peaks_std_kN",
+    ]
     stats = []
     for scen in ("onshore", "wave_a", "wave_b"):
         for L in lengths:
@@ -155,16 +169,22 @@ def reproduce(
             stats.append(
                 {
                     "scenario": scen,
-                    "L_m": L,
-                    "F_mean_kN": s["tether_force_mean_kN"],
-                    "peaks_mean_kN": s["tether_force_peaks_mean_kN"],
-                    "delta_F_kN": s["tether_force_delta_kN"],
-                    "std_peaks_kN": s["tether_force_peaks_std_kN"],
+                    "tether_length_m": L,
+                    "tether_force_mean_kN": s["tether_force_mean_kN"],
+                    "tether_force_peaks_mean_kN": s["tether_force_peaks_mean_kN"],
+                    "tether_force_delta_kN": s["tether_force_delta_kN"],
+                    "tether_force_peaks_std_kN": s["tether_force_peaks_std_kN"],
                 }
             )
     _write_csv(out / "tether_force_stats.csv", stats, stats_cols)
 
-    eta_cols = ["L_m", "f_traj_hz", "Fy_peak_kN", "yP_peak_m", "eta_m_per_kN"]
+    eta_cols = [
+        "tether_length_m",
+        "f_traj_hz",
+        "tether_force_y_peak_kN",
+        "sway_peak_m",
+        "eta_m_per_kN",
+    ]
     eta: dict[str, list[dict[str, Any]]] = {}
     for planner in ("baseline", "frequency_targeting"):
         for wave in ("wave_a", "wave_b"):
@@ -175,10 +195,10 @@ def reproduce(
                     continue
                 rows.append(
                     {
-                        "L_m": L,
+                        "tether_length_m": L,
                         "f_traj_hz": s["f_traj_hz"],
-                        "Fy_peak_kN": s["tether_force_y_peak_kN"],
-                        "yP_peak_m": s["sway_peak_m"],
+                        "tether_force_y_peak_kN": s["tether_force_y_peak_kN"],
+                        "sway_peak_m": s["sway_peak_m"],
                         "eta_m_per_kN": s["eta_m_per_kN"],
                     }
                 )
@@ -192,7 +212,7 @@ def reproduce(
 
     validity_cols = [
         "scenario",
-        "L_m",
+        "tether_length_m",
         "pitch_max_abs_deg",
         "heave_max_abs_m",
         "deck_wetting_fraction",
@@ -208,7 +228,7 @@ def reproduce(
             validity.append(
                 {
                     "scenario": scen,
-                    "L_m": L,
+                    "tether_length_m": L,
                     **{c: s.get(c) for c in validity_cols[2:-1]},
                     "warnings": len(s.get("validity_warnings", [])),
                 }
