@@ -184,6 +184,16 @@ class ControllerParameters:
     )
 
 
+def _degrees_hint(value: float, low_deg: float) -> str:
+    """A hint for an angle in radians out of its range that would be in it in degrees."""
+    if low_deg < value < 90.0:
+        return (
+            f"; it looks like degrees: the targets are (theta, phi) in radians, "
+            f"{value:g} deg = {math.radians(value):.4g} rad"
+        )
+    return ""
+
+
 @dataclass(frozen=True)
 class PlannerParameters:
     """Path planners (docs/model.md, path planners): ``baseline`` and ``frequency_targeting``."""
@@ -192,10 +202,10 @@ class PlannerParameters:
         "baseline", "-", "path planner: fixed targets or the paper's frequency targeting"
     )
     target_minus: tuple[float, float] = param(
-        (0.6, -0.4), "rad", "baseline target P- as (theta, phi) (paper)"
+        (0.6, -0.4), "rad", "baseline target P- as (theta, phi) in radians (paper)"
     )
     target_plus: tuple[float, float] = param(
-        (0.6, 0.4), "rad", "baseline target P+ as (theta, phi) (paper)"
+        (0.6, 0.4), "rad", "baseline target P+ as (theta, phi) in radians (paper)"
     )
     target_frequency_hz: float = param(
         0.0305,
@@ -247,12 +257,12 @@ class PlannerParameters:
             if not 0.0 < theta < math.pi / 2:
                 raise ValueError(
                     f"{key}[0] = {theta!r} rad: the elevation theta must lie in (0, pi/2) "
-                    "(above the horizon, below the zenith)"
+                    f"(above the horizon, below the zenith){_degrees_hint(theta, 0.0)}"
                 )
             if not -math.pi / 2 < phi < math.pi / 2:
                 raise ValueError(
                     f"{key}[1] = {phi!r} rad: the azimuth phi must lie in (-pi/2, pi/2) "
-                    "(downwind of the exit point)"
+                    f"(downwind of the exit point){_degrees_hint(phi, -90.0)}"
                 )
         if not self.target_minus[1] < self.target_plus[1]:
             raise ValueError(

@@ -334,14 +334,22 @@ class KiteUnit:
         )
         tau = n * rec_ns * 1e-9
         self._exit_point = tuple(a + b * tau for a, b in zip(e0, ev, strict=True))
+        first = None  # the first recorded sample above the breaking load (the batch ends later)
+        if self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported:
+            over = out[:n, COLUMN_INDEX["tether_force_N"]] > self.kite.tether_breaking_load_n
+            if over.any():
+                first = float(out[int(np.argmax(over)), COLUMN_INDEX["t_s"]])
         try:
-            self._check_health()
+            self._check_health(first)
         except (FloatingPointError, KiteCrashError, TetherOverloadError) as exc:
             exc.records = out[:n]  # type: ignore[attr-defined]
             raise
         return out[:n]
 
-    def _check_health(self) -> None:
+    def _check_health(self, overload_time_s: float | None = None) -> None:
+        """Raise on a non-finite state or a crash; report a first overload (a warning, or
+        TetherOverloadError with ``stop``) at ``overload_time_s`` if known (the first
+        recorded sample above the load), else at the unit's time (its step's end)."""
         if not np.all(np.isfinite(self.x)):
             raise FloatingPointError(f"kite state is not finite at t = {self.time_s:.3f} s")
         if self.x[2] < self._exit_point[2]:
@@ -349,13 +357,16 @@ class KiteUnit:
         if self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported:
             self._overload_reported = True
             fmax = float(self.ctrl[dyn.C_F_MAX])
+            when = self.time_s if overload_time_s is None else overload_time_s
             if self.kite.overload_action == "stop":
-                raise TetherOverloadError(self.time_s, fmax, self.kite.tether_breaking_load_n)
+                raise TetherOverloadError(when, fmax, self.kite.tether_breaking_load_n)
             log.warning(
-                "t = %.2f s: tether force %.1f kN exceeded the breaking load %.1f kN",
-                self.time_s,
-                fmax / 1e3,
+                "t = %.2f s: the tether force exceeded the breaking load %.1f kN "
+                "(largest %.1f kN by t = %.2f s)",
+                when,
                 self.kite.tether_breaking_load_n / 1e3,
+                fmax / 1e3,
+                self.time_s,
             )
 
     # ------------------------------------------------------------------ state

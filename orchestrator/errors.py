@@ -1,8 +1,11 @@
-"""Structured, user-facing exceptions.
+"""Structured, user-facing exceptions and the command line's exit codes.
 
 Every error a user can cause (a bad scenario, a missing file, an unparsable override)
 is a :class:`UserError`: the CLI prints its message on one line per problem and exits
-with code 2, without a traceback. Errors of the program itself keep their traceback.
+with code 2 (:data:`EXIT_BAD_INPUT`), without a traceback. A run that started and
+failed is a :class:`RunFailed` (exit code 3, :data:`EXIT_RUN_FAILED`), a command ended by
+a signal an :class:`Interrupted` (128 + the signal: 130 for SIGINT/Ctrl-C, 143 for
+SIGTERM). Errors of the program itself keep their traceback.
 """
 
 from __future__ import annotations
@@ -10,11 +13,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+#: Exit codes of ``awe-cosim``: bad input; a run (or a case of a sweep or study) that
+#: failed; interrupted by SIGINT (128 + the signal number).
+EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_INTERRUPTED = 2, 3, 130
+
 
 class UserError(Exception):
     """An error caused by user input; the CLI exits with code 2 and no traceback."""
 
-    exit_code = 2
+    exit_code = EXIT_BAD_INPUT
+
+
+class RunFailed(UserError):
+    """A run that started and stopped early (a unit failed); the CLI exits with code 3."""
+
+    exit_code = EXIT_RUN_FAILED
 
 
 @dataclass(frozen=True)

@@ -161,24 +161,28 @@ def test_failing_run_keeps_partial_results(run_cli, tmp_path):
         "--set",
         "controller.steering_limit_m=0.2",
     )
-    assert code == 2
+    assert code == 3  # a run that failed (2 is bad input)
     assert "run stopped at t =" in err and "crash" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed"
     assert timeseries_file(out) is not None
+    # the plots of the run up to the crash
+    for name in ("tether_force.png", "kite_path.png"):
+        assert (out / name).stat().st_size > 1000, name
 
 
 def test_validate_and_params(run_cli):
     code, out, _ = run_cli("validate", SCENARIOS / "onshore_L600.yaml")
     assert code == 0 and "ok" in out
-    code, out, _ = run_cli("params")
+    code, out, _ = run_cli("params", "--markdown")
     assert code == 0
-    assert "`kite.tether_length_m` | m | `900.0`" in out
+    assert "`kite.tether_length_m` | m | `900.0` | a number > 0 |" in out
 
 
 def test_parameter_docs_are_in_sync(run_cli):
-    code, out, _ = run_cli("params")
+    code, out, _ = run_cli("params", "--markdown")
     assert code == 0
     assert (ROOT / "docs" / "parameters.md").read_text() == out, (
-        "docs/parameters.md is stale: regenerate with `awe-cosim params > docs/parameters.md`"
+        "docs/parameters.md is stale: regenerate with "
+        "`awe-cosim params --markdown > docs/parameters.md`"
     )

@@ -153,7 +153,7 @@ def test_failed_run_writes_a_failed_summary_and_keeps_the_time_series(run_cli, t
         "--set",
         "output.plots=false",
     )
-    assert code == 2 and "crash" in err
+    assert code == 3 and "crash" in err
     summary = _strict_json(out / SUMMARY_FILE)
     assert summary["status"] == "failed"
     assert "crash" in summary["error"]

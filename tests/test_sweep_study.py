@@ -33,7 +33,7 @@ def test_sweep_runs_caches_resumes_and_records_failures(run_cli, tmp_path):
     sweep = write_sweep(tmp_path, SWEEP)
     out = tmp_path / "out"
     code, stdout, _ = run_cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
-    assert code == 1  # one case fails (the kite crashes), the others complete
+    assert code == 3  # one case fails (the kite crashes), the others complete
     assert "2 of 3 cases ok" in stdout
     rows = list(csv.DictReader(open(out / "table.csv")))
     assert [r["status"] for r in rows] == ["ok", "ok", "failed"]
@@ -44,7 +44,7 @@ def test_sweep_runs_caches_resumes_and_records_failures(run_cli, tmp_path):
     dirs = {r["case"]: out / "cases" / r["case"] / "summary.json" for r in rows}
     stamps = {k: p.stat().st_mtime_ns for k, p in dirs.items()}
     code, stdout, _ = run_cli("sweep", sweep, "--out", out, "--no-progress")
-    assert code == 1
+    assert code == 3
     after = {k: p.stat().st_mtime_ns for k, p in dirs.items()}
     assert [after[r["case"]] == stamps[r["case"]] for r in rows] == [True, True, False]
 

@@ -135,7 +135,7 @@ def test_schema_problems_are_reported_together_with_their_paths():
     expected = [
         "units[0]: unit 'kite': give exactly one of fmu: or builtin:",
         "units[2].name: missing required key",
-        "connections[0].form: unknown key (known keys: from, mode, scale, to)",
+        "connections[0].form: unknown key (did you mean 'from'? known keys: from, mode, scale, to)",
         "connections[0].from: missing required key",
         "connections[1]: from: got 'platform', expected unit.variable",
         "connections[2].mode: got 'middle', expected one of 'mean', 'start'",

@@ -28,9 +28,13 @@ def new_figure(**kwargs) -> Figure:
 
 def save_figure(fig: Figure, path: Path, dpi: int = 120) -> None:
     """Lay out ``fig`` and write it to ``path`` with its Agg canvas (atomically)."""
+    from orchestrator.analysis.provenance import current_footer
     from orchestrator.analysis.results import atomic_path
 
-    fig.tight_layout()
+    footer = current_footer()  # the run's provenance line (analysis.provenance)
+    if footer:
+        fig.text(0.005, 0.003, footer, fontsize=6, color="0.35", ha="left", va="bottom")
+    fig.tight_layout(rect=(0, 0.025, 1, 1) if footer else None)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
 

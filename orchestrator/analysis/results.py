@@ -28,10 +28,11 @@ time-series file, block by block while the run goes on:
     ...}}`` (unit ``-`` for a dimensionless column).
 ``summary.json``
     The run's summary, written once by :func:`write_summary`, after the time series and
-    the plots: ``status`` ``ok`` (the metrics, ``sim_time_s``, ``wall_time_s``, the
-    resolved ``scenario`` ...), ``failed`` or ``interrupted`` (``error``, ``sim_time_s``
-    reached, the ``scenario``; the time series computed so far is kept). Strict JSON: a
-    non-finite number is written as ``null``.
+    the plots: ``status`` ``ok`` or ``ok_with_events`` (the metrics, ``sim_time_s``,
+    ``wall_time_s``, the ``events``, the ``provenance``, the resolved ``scenario`` ...),
+    ``failed`` or ``interrupted`` (``error``, ``sim_time_s`` reached, the ``scenario``;
+    the time series computed so far is kept). Strict JSON: a non-finite number is
+    written as ``null``. Names: docs/results.md.
 
 Every file but the Parquet dataset is written under a temporary name and renamed when
 complete (:func:`atomic_path`; the Parquet dataset's parts are, one by one), so a reader
@@ -73,7 +74,16 @@ PARQUET_OPTIONS: dict[str, Any] = {
 }
 COLUMNS_FILE = "columns.json"
 SUMMARY_FILE = "summary.json"
-STATUSES = ("ok", "failed", "interrupted")
+STATUSES = ("ok", "ok_with_events", "failed", "interrupted")
+#: The statuses of a run that reached its end (``ok_with_events``: with events such as a
+#: tether overload, :mod:`orchestrator.runs.events`).
+COMPLETED = ("ok", "ok_with_events")
+
+
+def completed(summary: Mapping[str, Any]) -> bool:
+    """Whether the run of ``summary`` reached its end (status ``ok`` or ``ok_with_events``)."""
+    return summary.get("status") in COMPLETED
+
 
 # Unit suffixes of the column names, longest first ("speed_m_s" must not match "_s").
 _SUFFIX_UNITS = (
@@ -497,14 +507,14 @@ def failed_summary(
 def write_summary(out_dir: Path, summary: Mapping[str, Any]) -> Path:
     """Write ``summary.json`` of a completed, failed or interrupted run; return its path.
 
-    The summary must have a ``status`` of :data:`STATUSES` (one other than ``ok`` also
-    ``error`` and ``sim_time_s``). Non-finite numbers become ``null`` so that the file is strict
-    JSON (e.g. an infinite real-time factor or an undefined eta).
+    The summary must have a ``status`` of :data:`STATUSES` (a failed or interrupted one
+    also ``error`` and ``sim_time_s``). Non-finite numbers become ``null`` so that the
+    file is strict JSON (e.g. an infinite real-time factor or an undefined eta).
     """
     status = summary.get("status")
     if status not in STATUSES:
         raise ValueError(f"summary status must be one of {STATUSES}, got {status!r}")
-    if status != "ok" and not {"error", "sim_time_s"} <= set(summary):
+    if status not in COMPLETED and not {"error", "sim_time_s"} <= set(summary):
         raise ValueError(f"a {status} run's summary needs 'error' and 'sim_time_s'")
     path = Path(out_dir) / SUMMARY_FILE
     text = json.dumps(_finite(summary), indent=2, default=_plain, allow_nan=False)

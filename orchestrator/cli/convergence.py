@@ -12,7 +12,7 @@ import logging
 import math
 import os
 
-from orchestrator.cli.core import add_overrides
+from orchestrator.cli.core import add_command, add_overrides
 from orchestrator.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -106,12 +106,18 @@ def _print_table(result: dict) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "convergence",
         help="coupling study: error vs communication step per scheme, orders, stability",
         description=(
             "Run SCENARIO at each communication step and scheme, compare with the monolithic "
             "reference, write convergence.json and convergence.png to --out."
+        ),
+        examples=(
+            "awe-cosim convergence scenarios/wave_a_L900.yaml --out study --stability",
+            "awe-cosim convergence scenarios/wave_a_L900.yaml --out quick "
+            "--steps 0.08,0.04 --schemes jacobi_zoh --duration 60 --workers 1",
         ),
     )
     p.add_argument("scenario", help="coupled scenario YAML file")

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from orchestrator.errors import Interrupted, UserError
+from orchestrator.errors import Interrupted, RunFailed, UserError
 from orchestrator.scenario.model import Scenario, load_scenario
 
 log = logging.getLogger(__name__)
@@ -25,6 +26,30 @@ def prepare_out_dir(out: str | Path, *, force: bool, kind: str = "run") -> Path:
     return hold_output_dir(out, kind=kind, force=force)
 
 
+def add_command(
+    sub: argparse._SubParsersAction,
+    name: str,
+    *,
+    help: str,
+    description: str,
+    examples: Sequence[str],
+    notes: str = "",
+) -> argparse.ArgumentParser:
+    """A sub-command's parser with its one-line ``help`` (the command list), its
+    ``description`` and an ``examples:`` section (and ``notes``) in its ``--help``; every
+    command is made with it (a test checks each ``--help``)."""
+    epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+    if notes:
+        epilog += "\n\n" + notes.strip()
+    return sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=epilog + "\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+
+
 def add_overrides(
     p: argparse.ArgumentParser,
     help: str = "override a scenario field (repeatable; the value is parsed as YAML)",
@@ -35,13 +60,15 @@ def add_overrides(
     )
 
 
-def _load(path: str, overrides: list[str]) -> Any:
-    """A scenario file, or an SSP package (``.ssp``) read as a ``kind: system`` scenario."""
+def _load(path: str, overrides: list[str], *, strict: bool = False) -> Any:
+    """A scenario file, or an SSP package (``.ssp``) read as a ``kind: system`` scenario.
+
+    ``strict``: a key the scenario's kind ignores is an error (else a warning)."""
     if str(path).lower().endswith(".ssp"):
         from orchestrator.interop.ssp import load_ssp
 
         return load_ssp(path, overrides)
-    return load_scenario(path, overrides)
+    return load_scenario(path, overrides, strict=strict)
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -51,12 +78,28 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
         "override a scenario field, e.g. --set kite.tether_length_m=1100 "
         "(repeatable; the value is parsed as YAML)",
     )
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="a key the scenario's kind ignores (e.g. waves.* onshore) is an error, not a warning",
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from orchestrator.analysis.provenance import provenance, run_name
     from orchestrator.runs.registry import check_scenario, run_scenario
 
-    scenario = _load(args.scenario, args.overrides)
+    scenario = _load(args.scenario, args.overrides, strict=args.strict)
+    name = run_name(scenario.name, args.overrides, args.name)
+    prov = provenance(
+        scenario_name=scenario.name,
+        overrides=args.overrides,
+        source=str(args.scenario),
+        argv=getattr(args, "argv", None),
+    )
+    scenario = dataclasses.replace(scenario, name=name)
     source, base_dir = str(args.scenario), Path(args.scenario).parent
     # every check before the output directory is touched (--force would empty it)
     check_scenario(scenario, source=source, base_dir=base_dir)
@@ -68,6 +111,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         source=source,
         base_dir=base_dir,
         checked=True,
+        provenance=prov,
     )
     if summary["status"] == "interrupted":
         import signal
@@ -76,13 +120,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"{args.scenario}: {summary['error']} (partial results kept in {out})",
             signum=signal.Signals[summary.get("signal", "SIGINT")].value,
         )
-    if summary["status"] != "ok":
-        raise UserError(f"{args.scenario}: {summary['error']} (partial results kept in {out})")
+    if summary["status"] == "failed":
+        raise RunFailed(f"{args.scenario}: {summary['error']} (partial results kept in {out})")
     _print_summary(summary, out)
     return 0
 
 
 def _print_summary(summary: dict[str, Any], out: Path) -> None:
+    print(f"  {'name':<{24}}  {summary.get('name')}")
+    print(f"  {'status':<{24}}  {summary.get('status')}")
     keys = [k for k, v in summary.items() if isinstance(v, int | float) and not isinstance(v, bool)]
     width = max((len(k) for k in keys), default=0)
     for k in keys:
@@ -93,49 +139,138 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
         print("  validity warnings:" if warnings else "  validity warnings: none")
         for w in warnings:
             print(f"    - {w}")
+    events = summary.get("events") or []
+    if events:
+        print(f"  events ({len(events)}{'+' if summary.get('events_dropped') else ''}):")
+        for e in events[:10]:
+            unit = e.get("unit", "")
+            print(f"    - t = {e['time_s']:.2f} s: {e['kind']}, {e['value']:.6g} {unit}".rstrip())
     print(f"results in {out}")
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from orchestrator.runs.registry import check_scenario
+    from orchestrator.scenario.model import scenario_warnings
 
-    scenario: Scenario = _load(args.scenario, args.overrides)
+    scenario: Scenario = _load(args.scenario, args.overrides, strict=args.strict)
     check_scenario(scenario, source=str(args.scenario), base_dir=Path(args.scenario).parent)
     extra = ""
     if scenario.kind == "coupled":
         from orchestrator.runs.coupled import connections
 
         extra = f", {len(connections(scenario, str(args.scenario)))} connections checked"
+    warnings = scenario_warnings(scenario)
+    if warnings:
+        extra += f", {len(warnings)} warning{'s' if len(warnings) > 1 else ''}"
     print(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r}{extra})")
+    for w in warnings:
+        print(f"{args.scenario}: warning: {w}")
     return 0
+
+
+#: Width of the text of ``awe-cosim params`` [characters].
+PARAMS_WIDTH = 88
 
 
 def cmd_params(args: argparse.Namespace) -> int:
+    import textwrap
+
     from orchestrator.scenario.schema import describe
 
     rows = describe(Scenario)
-    print("# Scenario parameters\n")
-    print("Generated by `awe-cosim params > docs/parameters.md` from the parameter metadata")
-    print("(the single source); a test keeps this file in sync.\n")
-    print("| key | unit | default | meaning |")
-    print("|---|---|---|---|")
+    if args.prefix:
+        prefix = args.prefix.rstrip(".")
+        rows = [r for r in rows if r["path"] == prefix or r["path"].startswith(prefix + ".")]
+        if not rows:
+            from orchestrator.scenario.schema import unknown_key
+
+            sections = sorted({r["path"].split(".")[0] for r in describe(Scenario)})
+            raise UserError(f"params {args.prefix}: {unknown_key(prefix, sections)}")
+    if args.markdown:
+        print("# Scenario parameters\n")
+        print("Generated by `awe-cosim params --markdown > docs/parameters.md` from the parameter")
+        print("metadata (the single source); a test keeps this file in sync. Names and units of")
+        print("the results: [results.md](results.md).\n")
+        print("| key | unit | default | allowed values | meaning |")
+        print("|---|---|---|---|---|")
+        for r in rows:
+            default = json.dumps(r["default"])
+            print(f"| `{r['path']}` | {r['unit']} | `{default}` | {r['allowed']} | {r['doc']} |")
+        return 0
+    wrap = textwrap.TextWrapper(width=PARAMS_WIDTH, initial_indent="    ", subsequent_indent="    ")
     for r in rows:
-        default = json.dumps(r["default"])
-        print(f"| `{r['path']}` | {r['unit']} | `{default}` | {r['doc']} |")
+        unit = "" if r["unit"] in ("-", "") else f" [{r['unit']}]"
+        print(f"{r['path']}{unit} = {json.dumps(r['default'])}")
+        print(wrap.fill(f"allowed: {r['allowed']}"))
+        if r["doc"]:
+            print(wrap.fill(r["doc"]))
     return 0
 
 
+_RUN_NOTES = """\
+The run's name (summary.json, progress bar, plot titles) is the scenario's name followed
+by its overrides (scenario+key=value+...; shortened with a hash when long) unless --name
+is given. Exit codes: 0 done, 2 bad input, 3 the run failed (its partial results, plots
+and summary.json are kept), 130 interrupted (143 for SIGTERM).
+"""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run a scenario and write results to --out")
+    p = add_command(
+        sub,
+        "run",
+        help="run a scenario and write results to --out",
+        description="Run a scenario (YAML) or an SSP package and write its time series, "
+        "columns.json, plots and summary.json (with provenance and events) to --out.",
+        examples=(
+            "awe-cosim run scenarios/onshore_L900.yaml --out runs/onshore_L900",
+            "awe-cosim run scenarios/wave_b_L900.yaml --out runs/b1100 "
+            "--set kite.tether_length_m=1100 --set planner.name=frequency_targeting",
+            "awe-cosim run scenarios/wave_a_L900.yaml --out runs/a "
+            "--set coupling.backend=inprocess --name wave_a_inprocess",
+            "awe-cosim run system.ssp --out runs/ssp --set coupling.step_s=0.02",
+        ),
+        notes=_RUN_NOTES,
+    )
     _add_scenario_args(p)
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--name", help="the run's name (default: the scenario's name and its overrides)")
     p.add_argument("--force", action="store_true", help="overwrite a non-empty output directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("validate", help="check a scenario without running it")
+    p = add_command(
+        sub,
+        "validate",
+        help="check a scenario without running it",
+        description="Check a scenario or SSP package with every check `run` makes, "
+        "without running it: prints ok and the warnings (keys the scenario's kind "
+        "ignores), exit code 0, or one line per problem with its YAML path, exit code 2.",
+        examples=(
+            "awe-cosim validate scenarios/wave_a_L900.yaml",
+            "awe-cosim validate scenarios/onshore_L900.yaml --set kite.tether_length_m=1200",
+            "awe-cosim validate scenarios/onshore_L900.yaml "
+            "--set waves.significant_height_m=2 --strict",
+        ),
+    )
     _add_scenario_args(p)
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("params", help="print every scenario parameter (unit, default, meaning)")
+    p = add_command(
+        sub,
+        "params",
+        help="print the scenario parameters (unit, default, allowed values, meaning)",
+        description="Print every scenario parameter, or those under PREFIX: its key, "
+        "unit, default, allowed values and meaning.",
+        examples=(
+            "awe-cosim params                  # every parameter",
+            "awe-cosim params kite             # the kite section",
+            "awe-cosim params waves.seed       # one parameter",
+            "awe-cosim params --markdown > docs/parameters.md",
+        ),
+    )
+    p.add_argument(
+        "prefix", nargs="?", default="", help="a section or key, e.g. kite or waves.seed"
+    )
+    p.add_argument("--markdown", action="store_true", help="a Markdown table (docs/parameters.md)")
     p.set_defaults(func=cmd_params)

@@ -6,7 +6,7 @@ import argparse
 import logging
 from pathlib import Path
 
-from orchestrator.cli.core import add_overrides
+from orchestrator.cli.core import add_command, add_overrides
 from orchestrator.errors import UserError
 from orchestrator.scenario.model import load_scenario
 
@@ -30,9 +30,18 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "export",
         help="export a coupled scenario as an SSP 1.0 package (SystemStructure.ssd + FMUs)",
+        description="Write a coupled scenario as an SSP 1.0 package: the two FMUs, their "
+        "connections and the scenario's parameter values, to run in libcosim, fmpy or "
+        "`awe-cosim run PACKAGE.ssp`.",
+        examples=(
+            "awe-cosim export scenarios/wave_a_L900.yaml --out wave_a.ssp",
+            "awe-cosim export scenarios/wave_a_L900.yaml --out l1100.ssp "
+            "--set kite.tether_length_m=1100",
+        ),
     )
     p.add_argument("scenario", help="coupled scenario YAML file")
     p.add_argument("--out", required=True, help="the .ssp file to write")

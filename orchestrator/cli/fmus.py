@@ -36,9 +36,18 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``build-fmus`` sub-command."""
-    p = sub.add_parser(
+    from orchestrator.cli.core import add_command
+
+    p = add_command(
+        sub,
         "build-fmus",
         help="build fmus/AWEKite.fmu and fmus/SparPlatform.fmu when their sources changed",
+        description="Build the kite and platform FMUs (FMI 2.0 co-simulation, pythonfmu); "
+        "an FMU whose sources have not changed is kept (content hash).",
+        examples=(
+            "awe-cosim build-fmus",
+            "awe-cosim build-fmus --out build/fmus --force AWEKite",
+        ),
     )
     p.add_argument("--out", help="output folder (default: fmus/ or $AWE_COSIM_FMU_DIR)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")

@@ -7,7 +7,7 @@ import csv
 import time
 
 from orchestrator.analysis.results import write_json
-from orchestrator.cli.core import add_overrides, prepare_out_dir
+from orchestrator.cli.core import add_command, add_overrides, prepare_out_dir
 from orchestrator.errors import UserError
 from orchestrator.scenario.model import Scenario, load_scenario, scenario_from_data
 
@@ -138,19 +138,35 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    for name, func, helptext in (
+    for name, func, helptext, description, examples in (
         (
             "kite-table",
             cmd_kite_table,
             "onshore table f_traj, F_mean, Peaks_mean, Delta_F over tether lengths",
+            "Run the kite onshore at each tether length and write table.csv, table.md and "
+            "table.json (columns named as in summary.json, docs/results.md) and, for the "
+            "baseline planner, table_vs_paper.png.",
+            (
+                "awe-cosim kite-table --out runs/table",
+                "awe-cosim kite-table --out runs/ft --lengths 600,900,1200 "
+                "--set planner.name=frequency_targeting",
+                "awe-cosim kite-table --scenario scenarios/onshore_L900.yaml --out runs/t",
+            ),
         ),
         (
             "calibrate-kite",
             cmd_calibrate,
             "calibrate the kite's unpublished parameters to the paper's onshore table",
+            "Search the kite's unpublished parameters (least squares) so that the onshore "
+            "table matches the paper's force table and frequencies; write the result, the "
+            "deviations and the table to --out.",
+            (
+                "awe-cosim calibrate-kite --out runs/calibration",
+                "awe-cosim calibrate-kite --out runs/cal --start prior --max-evaluations 30",
+            ),
         ),
     ):
-        p = sub.add_parser(name, help=helptext)
+        p = add_command(sub, name, help=helptext, description=description, examples=examples)
         p.add_argument("--scenario", help="base onshore scenario (default: built-in defaults)")
         add_overrides(p, "override a scenario field (repeatable)")
         p.add_argument("--out", required=True, help="output directory")

@@ -1,8 +1,11 @@
 """The ``awe-cosim`` command line: a thin front over library functions.
 
 Each sub-command lives in a module with a ``register(subparsers)`` function that adds
-its parser and sets ``func``; this module only wires them up, sets up logging and turns
-:class:`~orchestrator.errors.UserError` into a one-line message and exit code 2.
+its parser (:func:`orchestrator.cli.core.add_command`: a description and examples in its
+``--help``) and sets ``func``; a new module is added to :data:`COMMAND_MODULES`. This
+module only wires them up, sets up logging and turns
+:class:`~orchestrator.errors.UserError` into a one-line message and its exit code (2 bad
+input, 3 a run that failed: :mod:`orchestrator.errors`); Ctrl-C exits with 130.
 """
 
 from __future__ import annotations
@@ -35,7 +38,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="awe-cosim",
-        description="Co-simulation of a pumping AWE kite on a moored spar buoy.",
+        description="Co-simulation of a pumping AWE kite on a moored spar buoy. "
+        "`awe-cosim COMMAND --help` describes each command with examples.",
+        epilog="examples:\n"
+        "  awe-cosim run scenarios/onshore_L900.yaml --out runs/onshore_L900\n"
+        "  awe-cosim validate scenarios/wave_a_L900.yaml --set kite.tether_length_m=1100\n"
+        "  awe-cosim params kite\n\n"
+        "exit codes: 0 done, 2 bad input, 3 a run (or a case) failed, 130 interrupted "
+        "(143 for SIGTERM)\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument(
@@ -51,7 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``awe-cosim`` console script; returns the exit code."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = ["awe-cosim", *map(str, argv)]  # the command line (a run's provenance)
     level = (logging.INFO, logging.DEBUG)[min(args.verbose, 1)]
     logging.basicConfig(level=level, format="%(levelname)s: %(message)s")
     for noisy in ("numba", "matplotlib", "PIL"):

@@ -180,13 +180,32 @@ def cmd_frf(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("platform", help="platform unit tools (hydrodynamic database, fits)")
+    from orchestrator.cli.core import add_command
+
+    p = add_command(
+        sub,
+        "platform",
+        help="platform unit tools (hydrodynamic database, fits)",
+        description="Tools of the platform unit: rebuild the hydrodynamic database "
+        "(build-db), report the quality of the radiation fit (fit-report).",
+        examples=(
+            "awe-cosim platform fit-report",
+            "awe-cosim platform build-db --out spar.nc --coarse",
+        ),
+    )
     psub = p.add_subparsers(dest="platform_command", metavar="PLATFORM_COMMAND")
     psub.required = True
 
-    b = psub.add_parser(
+    b = add_command(
+        psub,
         "build-db",
         help="compute the hydrodynamic database (needs the 'design' extra: capytaine, moorpy)",
+        description="Compute the spar's hydrodynamic database with Capytaine (BEM) and "
+        "MoorPy (mooring) and write it as a NetCDF-3 file (the 'design' extra).",
+        examples=(
+            "awe-cosim platform build-db --out spar.nc",
+            "awe-cosim platform build-db --out coarse.nc --coarse   # minutes, for tests",
+        ),
     )
     b.add_argument("--out", required=True, help="output NetCDF-3 file")
     b.add_argument("--force", action="store_true", help="overwrite an existing file")
@@ -198,13 +217,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.set_defaults(func=cmd_build_db)
 
-    r = psub.add_parser("fit-report", help="radiation fit quality (R^2, poles, passivity)")
+    r = add_command(
+        psub,
+        "fit-report",
+        help="radiation fit quality (R^2, poles, passivity)",
+        description="Fit the radiation memory of the database as state-space models and "
+        "print their quality per entry: R^2 on added mass and damping, stability, "
+        "passivity.",
+        examples=(
+            "awe-cosim platform fit-report",
+            "awe-cosim platform fit-report --db spar.nc --order 6 --method era",
+        ),
+    )
     r.add_argument("--db", default=None, help="database file (default: the committed one)")
     r.add_argument("--order", type=int, default=4, help="states per entry")
     r.add_argument("--method", choices=("fit", "era"), default="fit")
     r.set_defaults(func=cmd_fit_report)
 
-    f = sub.add_parser("frf", help="platform frequency response: frf.json and Bode plots")
+    f = add_command(
+        sub,
+        "frf",
+        help="platform frequency response: frf.json and Bode plots",
+        description="The linear frequency response of the moored platform (exit-point "
+        "motion per tether force) from the BEM data and from the state-space model: "
+        "frf.json (resonances, differences), bode.csv and Bode plots in --out.",
+        examples=("awe-cosim frf --out runs/frf", "awe-cosim frf --db spar.nc --out runs/frf2"),
+    )
     f.add_argument("--db", default=None, help="database file (default: the committed one)")
     f.add_argument("--out", required=True, help="output directory")
     f.add_argument("--force", action="store_true", help="overwrite a non-empty directory")

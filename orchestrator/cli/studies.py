@@ -6,9 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
-from orchestrator.analysis.results import write_text
-from orchestrator.cli.core import add_overrides
-from orchestrator.errors import UserError
+from orchestrator.analysis.results import completed, write_text
+from orchestrator.cli.core import add_command, add_overrides
+from orchestrator.errors import EXIT_RUN_FAILED, UserError
 
 MARKER = "sweep.json"
 
@@ -28,7 +28,7 @@ def _progress(total: int, disable: bool):
 
     def done(case, summary, cached):
         bar.update(1)
-        if summary.get("status") != "ok":
+        if not completed(summary):
             bar.write(f"case failed ({case.label}): {summary.get('error')}")
 
     return bar, done
@@ -67,11 +67,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     write_tables(out, cases, summaries)
-    n_bad = sum(s.get("status") != "ok" for s in summaries)
+    n_bad = sum(not completed(s) for s in summaries)
     print((out / "table.md").read_text(), end="")
     print(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
     _raise_if_interrupted(out)
-    return 1 if n_bad else 0
+    return EXIT_RUN_FAILED if n_bad else 0
 
 
 def _raise_if_interrupted(out: Path) -> None:
@@ -110,11 +110,23 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         bar.close()
     print((out / "report.md").read_text(), end="")
     print(f"results in {out} ({r['wall_time_s']:.0f} s)")
-    return 1 if r["failed"] else 0
+    return EXIT_RUN_FAILED if r["failed"] else 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("sweep", help="run a cached, parallel parameter sweep")
+    p = add_command(
+        sub,
+        "sweep",
+        help="run a cached, parallel parameter sweep",
+        description="Run a base scenario over a grid or list of overrides in parallel, each "
+        "case cached under the hash of its resolved scenario (an interrupted sweep "
+        "resumes); write table.csv and table.md. Exit code 3 when a case failed.",
+        examples=(
+            "awe-cosim sweep sweep.yaml --out runs/sweep",
+            "awe-cosim sweep sweep.yaml --out runs/sweep --workers 2 "
+            "--set simulation.figure_eights=20",
+        ),
+    )
     p.add_argument("sweep", help="sweep YAML file (base scenario + grid/cases)")
     p.add_argument("--out", required=True, help="sweep directory (resumed if it exists)")
     p.add_argument("--workers", type=int, default=None, help="local processes (default 2)")
@@ -128,8 +140,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser(
-        "reproduce", help="run the paper's study and write tables, figures and report.md"
+    p = add_command(
+        sub,
+        "reproduce",
+        help="run the paper's study and write tables, figures and report.md",
+        description="Run the paper's study (onshore, wave A and wave B over the tether "
+        "lengths, both planners) and write its tables, figures and report.md to --out "
+        "(resumed if it exists). Exit code 3 when a case failed.",
+        examples=(
+            "awe-cosim reproduce --out study",
+            "awe-cosim reproduce --out quick --quick --workers 2",
+            "awe-cosim reproduce --out linear --no-viscous-drag",
+        ),
     )
     p.add_argument("--out", required=True, help="study directory (resumed if it exists)")
     p.add_argument(

@@ -47,6 +47,7 @@ from orchestrator.runs.checks import (
     nonfinite_message,
     size_problems,
 )
+from orchestrator.runs.events import recorder
 from orchestrator.runs.onshore import (
     digest_metrics,
     kite_digest,
@@ -696,11 +697,13 @@ def run_coupled(
             out_dir, columns, _docs(), fmt=out.timeseries, block_rows=out.block_rows
         )
         digest = kite_digest(columns, scenario, duration_s)
+        events = recorder(columns, scenario)
         opened.update(writer=writer, digest=digest)
 
         def sink(block: np.ndarray) -> None:
             writer.append(block)
             digest.add(block)
+            events.add(block)
 
         return sink
 

@@ -31,6 +31,7 @@ from orchestrator.analysis.stream import RunDigest, envelope
 from orchestrator.errors import Problem, RunError
 from orchestrator.runs import interrupt
 from orchestrator.runs.checks import size_problems
+from orchestrator.runs.events import recorder
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.model import Scenario
 
@@ -276,10 +277,12 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
         out_dir, OUTPUT_COLUMNS, OUTPUT_DOCS, fmt=out.timeseries, block_rows=out.block_rows
     )
     digest = kite_digest(OUTPUT_COLUMNS, scenario, duration)
+    events = recorder(OUTPUT_COLUMNS, scenario)
 
     def sink(block: np.ndarray) -> None:
         writer.append(block)
         digest.add(block)
+        events.add(block)
 
     try:
         _, wall = simulate_onshore(scenario, progress=progress, sink=sink)

@@ -99,31 +99,47 @@ def run_scenario(
     base_dir: Path | None = None,
     checked: bool = False,
     extra: Mapping[str, Any] | None = None,
+    provenance: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Check and run ``scenario``; write ``summary.json``; return the summary.
 
     The runner writes the time series and plots to ``out_dir``. A run that stops early
-    (:class:`~orchestrator.errors.RunError`) keeps its partial time series and returns
-    (and writes) a summary with ``status: failed``, the ``error`` and the ``sim_time_s``
-    reached; a run stopped by SIGINT or SIGTERM (:mod:`orchestrator.runs.interrupt`)
-    likewise, with ``status: interrupted`` and the ``signal``. ``checked``: the caller
-    already called :func:`check_scenario`. ``extra`` entries are added to the summary
-    (e.g. a sweep's case key).
+    (:class:`~orchestrator.errors.RunError`) keeps its partial time series, gets the plots
+    of what it computed (:func:`partial_plots`) and returns (and writes) a summary with
+    ``status: failed``, the ``error`` and the ``sim_time_s`` reached; a run stopped by
+    SIGINT or SIGTERM (:mod:`orchestrator.runs.interrupt`) likewise, with ``status:
+    interrupted`` and the ``signal``. Every summary lists the run's ``events``
+    (:mod:`orchestrator.runs.events`; a completed run with events has ``status:
+    ok_with_events``) and its ``provenance`` (given, or made now without overrides:
+    :func:`orchestrator.analysis.provenance.provenance`), whose one-line form is the
+    footer of every figure. ``checked``: the caller already called
+    :func:`check_scenario`. ``extra`` entries are added to the summary (e.g. a sweep's
+    case key).
 
     Raises
     ------
     ScenarioError
         If the scenario fails its checks (nothing is written then).
     """
+    from orchestrator.analysis import provenance as prov_mod
+    from orchestrator.runs import events as events_mod
+
     if not checked:
         check_scenario(scenario, source=source, base_dir=base_dir)
     runner = get_runner(scenario.kind)
     kwargs: dict[str, Any] = {"progress": progress}
     if scenario.kind in ("coupled", "system"):
         kwargs.update(source=source, base_dir=base_dir)
+    if provenance is None:
+        provenance = prov_mod.provenance(scenario_name=scenario.name, source=source)
+    footer = prov_mod.provenance_text({"name": scenario.name, "provenance": provenance})
     from orchestrator.runs.interrupt import interruptible
 
-    with interruptible():
+    with (
+        interruptible(),
+        prov_mod.figure_footer(footer),
+        events_mod.collecting() as recorders,
+    ):
         try:
             summary = runner(scenario, out_dir, **kwargs)
         except RunError as exc:
@@ -137,6 +153,69 @@ def run_scenario(
             if isinstance(exc, RunInterrupted):
                 summary["status"] = "interrupted"
                 summary["signal"] = exc.signal
+            else:
+                partial_plots(scenario, out_dir)
+        events = events_mod.summary_events(recorders)
+        if events["events"] and summary["status"] == "ok":
+            summary["status"] = "ok_with_events"
+        resolved = summary.pop("scenario", None)
+        summary.update(events)
+        summary["provenance"] = dict(provenance)
         summary.update(extra or {})
+        if resolved is not None:
+            summary["scenario"] = resolved
         write_summary(out_dir, summary)
     return summary
+
+
+def partial_plots(scenario: Scenario, out_dir: Path) -> list[Path]:
+    """Plots of a failed run up to its failure, from the time series it wrote: the
+    tether force (``tether_force.png``) and the kite path (``kite_path.png``) of a run
+    with the kite, the platform's surge, sway and heave (``platform_motions.png``) of a
+    run with the platform. A problem here is logged, never raised (the failure is the
+    result). Returns the files written."""
+    import logging
+
+    import numpy as np
+
+    log = logging.getLogger(__name__)
+    if not getattr(getattr(scenario, "output", None), "plots", False):
+        return []
+    written: list[Path] = []
+    try:
+        from orchestrator.analysis import plots
+        from orchestrator.analysis.results import load_run
+
+        data = load_run(out_dir).data
+        if len(data) < 2:
+            return []
+        t = data["t_s"].to_numpy()
+        title = f"{scenario.name} (failed at t = {t[-1]:.1f} s)"
+        forces = {
+            label: data[c].to_numpy() / 1e3
+            for label, c in (("|F|", "tether_force_N"), ("F_y", "tether_force_y_N"))
+            if c in data
+        }
+        if forces:
+            plots.plot_time_series(
+                out_dir / "tether_force.png", t, forces, "tether force [kN]", title=title
+            )
+            written.append(out_dir / "tether_force.png")
+        if "phi_rad" in data and "theta_rad" in data:
+            pl = scenario.planner
+            plots.plot_kite_path(
+                out_dir / "kite_path.png",
+                [(scenario.name, data["phi_rad"].to_numpy(), data["theta_rad"].to_numpy())],
+                [("target points", np.array([pl.target_minus, pl.target_plus]))],
+                title=title,
+            )
+            written.append(out_dir / "kite_path.png")
+        motions = {c: data[c].to_numpy() for c in ("surge_m", "sway_m", "heave_m") if c in data}
+        if motions:
+            plots.plot_time_series(
+                out_dir / "platform_motions.png", t, motions, "displacement [m]", title=title
+            )
+            written.append(out_dir / "platform_motions.png")
+    except Exception as exc:
+        log.warning("%s: no plots of the failed run (%s)", out_dir, exc)
+    return written

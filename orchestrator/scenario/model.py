@@ -9,7 +9,9 @@ to the YAML data before validation, so they are checked exactly like the file.
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -22,6 +24,8 @@ from orchestrator.scenario.schema import parse_record, set_dotted, to_plain
 from orchestrator.scenario.schema import show as schema_show
 from platform_unit.parameters import PlatformParameters, TetherLoadParameters, WaveParameters
 
+log = logging.getLogger(__name__)
+
 
 @dataclass(frozen=True)
 class SimulationSettings:
@@ -30,8 +34,11 @@ class SimulationSettings:
     duration_s: float | None = param(
         None,
         "s",
-        "simulated time; null = run until `figure_eights` complete figure-eights "
-        "follow the transient (onshore runs only)",
+        "simulated time; null = long enough for `figure_eights` complete figure-eights "
+        "after the transient: an onshore run stops once they are complete (at most "
+        "max_duration_s), a coupled run lasts the time a quick onshore run of the same "
+        "kite predicts (transient + (figure_eights + 1.5) / f_traj, plus 3 %); a "
+        "platform run needs a number",
         min=0,
         exclusive_min=True,
     )
@@ -42,7 +49,8 @@ class SimulationSettings:
     max_duration_s: float = param(
         20000.0,
         "s",
-        "safety cap on the simulated time when duration_s is null",
+        "with duration_s null: the longest an onshore run goes on, and the length the "
+        "memory estimate of a coupled run assumes",
         min=0,
         exclusive_min=True,
     )
@@ -333,10 +341,87 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def scenario_from_data(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
+#: Scenario keys (a section or ``section.key``) that a run of each kind does not use,
+#: with the reason shown in the warning.
+IGNORED_BY_KIND: dict[str, dict[str, str]] = {
+    "onshore": {
+        "platform": "an onshore run has no platform",
+        "waves": "an onshore run has no waves",
+        "tether_load": "only platform runs apply a prescribed tether load",
+        "units": "only coupled runs choose their units' FMUs",
+        "coupling": "only coupled runs have a coupling scheme",
+    },
+    "platform": {
+        "kite": "a platform run has no kite (the tether load is tether_load)",
+        "controller": "a platform run has no kite controller",
+        "planner": "a platform run has no path planner",
+        "units": "only coupled runs choose their units' FMUs",
+        "coupling": "only coupled runs have a coupling scheme",
+        "simulation.figure_eights": "a platform run has no figure-eights",
+        "simulation.exit_point_m": "the exit point is on the platform",
+        "simulation.max_duration_s": "a platform run needs simulation.duration_s",
+    },
+    "coupled": {
+        "tether_load": "the tether load of a coupled run comes from the kite",
+        "simulation.exit_point_m": "the exit point of a coupled run is on the platform",
+    },
+}
+
+
+def ignored_keys(data: Mapping[str, Any], kind: str) -> list[Problem]:
+    """The keys of scenario ``data`` that a run of ``kind`` ignores (:data:`IGNORED_BY_KIND`),
+    one problem per leaf key whose value differs from its default (a fully resolved
+    scenario, which holds every key at its default, has none)."""
+    defaults = _defaults()
+    problems: list[Problem] = []
+    for dotted, why in IGNORED_BY_KIND.get(kind, {}).items():
+        node: Any = data
+        default: Any = defaults
+        for k in dotted.split("."):
+            node = node.get(k, _UNSET) if isinstance(node, Mapping) else _UNSET
+            default = default.get(k, _UNSET) if isinstance(default, Mapping) else _UNSET
+        for path, value, dflt in _leaves(dotted, node, default):
+            if value is not _UNSET and to_plain(value) != dflt:
+                problems.append(Problem(path, f"ignored by a kind: {kind} run ({why})"))
+    return problems
+
+
+_UNSET = object()
+
+
+def _leaves(path: str, value: Any, default: Any) -> list[tuple[str, Any, Any]]:
+    if isinstance(value, Mapping) and isinstance(default, Mapping):
+        out: list[tuple[str, Any, Any]] = []
+        for k, v in value.items():
+            out += _leaves(f"{path}.{k}", v, default.get(k, _UNSET))
+        return out
+    return [(path, value, default)]
+
+
+def _defaults() -> dict[str, Any]:
+    """The default scenario as plain data (made on first use)."""
+    if not _DEFAULTS:
+        _DEFAULTS.append(Scenario().to_dict())
+    return _DEFAULTS[0]
+
+
+_DEFAULTS: list[dict[str, Any]] = []
+_WARNED: set[str] = set()  # the warnings already logged by this process
+
+
+def scenario_warnings(scenario: Any) -> tuple[Problem, ...]:
+    """The warnings found when ``scenario`` was loaded (keys its kind ignores)."""
+    return getattr(scenario, "_load_warnings", ())
+
+
+def scenario_from_data(
+    data: dict[str, Any], source: str = "<scenario>", *, strict: bool = False
+) -> Scenario:
     """Validate plain data into a :class:`Scenario`; raise ScenarioError with all problems.
 
     ``kind: system`` data becomes a :class:`orchestrator.scenario.system.SystemScenario`.
+    A key the scenario's kind ignores (:func:`ignored_keys`) is a warning, logged once per
+    process and kept (:func:`scenario_warnings`); with ``strict`` it is a problem.
     """
     if data.get("kind") == "system":
         from orchestrator.scenario.system import system_from_data
@@ -346,17 +431,30 @@ def scenario_from_data(data: dict[str, Any], source: str = "<scenario>") -> Scen
     scenario = parse_record(Scenario, data, "", problems)
     if problems:
         raise ScenarioError(source, problems)
+    ignored = ignored_keys(data, scenario.kind)
+    if ignored and strict:
+        raise ScenarioError(source, ignored)
+    for p in ignored:
+        text = f"{source}: {p}"
+        if text not in _WARNED:
+            _WARNED.add(text)
+            log.warning("%s", text)
+    object.__setattr__(scenario, "_load_warnings", tuple(ignored))
     return scenario
 
 
-def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Load a scenario file and apply ``--set`` overrides, then validate everything."""
+def load_scenario(
+    path: str | Path, overrides: list[str] | tuple[str, ...] = (), *, strict: bool = False
+) -> Scenario:
+    """Load a scenario file and apply ``--set`` overrides, then validate everything
+    (``strict``: a key the scenario's kind ignores is an error, see
+    :func:`scenario_from_data`)."""
     data = read_yaml(path)
     for text in overrides:
         key, value = parse_override(text)
         set_dotted(data, key, value)
     resolve_paths(data, Path(path).parent)
-    return scenario_from_data(data, str(path))
+    return scenario_from_data(data, str(path), strict=strict)
 
 
 def resolve_paths(data: dict[str, Any], base_dir: Path) -> None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import reprlib
 import types
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
 from orchestrator.errors import Problem
@@ -76,6 +76,20 @@ def _type_name(tp: Any) -> str:
     if tp is str:
         return "a string"
     return getattr(tp, "__name__", str(tp))
+
+
+def unknown_key(key: Any, known: Iterable[str], what: str = "") -> str:
+    """The message for an unknown ``key``: the closest known keys first ("did you mean"),
+    then every known key. ``what`` names the known keys (e.g. ``"of kite"``)."""
+    import difflib
+
+    known = sorted(known)
+    close = difflib.get_close_matches(str(key), known, n=3, cutoff=0.6)
+    hint = ""
+    if close:
+        hint = "did you mean " + " or ".join(repr(c) for c in close) + "? "
+    of = f" {what}" if what else ""
+    return f"unknown key ({hint}known keys{of}: {', '.join(known)})"
 
 
 def _check_range(value: float, meta: Mapping[str, Any], path: str, problems: list[Problem]):
@@ -199,9 +213,8 @@ def parse_record(cls: type[T], data: Mapping[str, Any], path: str, problems: lis
     n_before = len(problems)
     for key in data:
         if key not in fields:
-            known = ", ".join(sorted(fields))
             name = key if isinstance(key, str) and key.isprintable() else show(key)
-            problems.append(Problem(_join(path, name), f"unknown key (known keys: {known})"))
+            problems.append(Problem(_join(path, name), unknown_key(key, fields)))
     kwargs: dict[str, Any] = {}
     for name, f in fields.items():
         if name in data:
@@ -253,12 +266,39 @@ def describe(cls: type, prefix: str = "") -> list[dict[str, Any]]:
             {
                 "path": path,
                 "type": _type_name(tp),
+                "allowed": allowed_values(tp, f.metadata),
                 "unit": f.metadata.get("unit", "-"),
                 "default": to_plain(default),
                 "doc": f.metadata.get("doc", ""),
             }
         )
     return rows
+
+
+def allowed_values(tp: Any, meta: Mapping[str, Any]) -> str:
+    """What a field accepts, in words: its type and range (``a number > 0``, ``one of
+    'warn', 'stop'``, ``null or a number >= 0``)."""
+    lo, hi = meta.get("min"), meta.get("max")
+    bounds = []
+    if lo is not None:
+        bounds.append(f"{'>' if meta.get('exclusive_min', False) else '>='} {lo:g}")
+    if hi is not None:
+        bounds.append(f"<= {hi:g}")
+    rng = " and ".join(bounds)
+
+    def name(t: Any) -> str:
+        text = _type_name(t)
+        if not rng:
+            return text
+        if t in (int, float):
+            return f"{text} {rng}"
+        if get_origin(t) is tuple and all(a in (int, float, Ellipsis) for a in get_args(t)):
+            return f"{text}, each {rng}"
+        return text
+
+    if get_origin(tp) in (Union, types.UnionType):
+        return " or ".join(name(a) for a in get_args(tp))
+    return name(tp)
 
 
 def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
@@ -274,4 +314,12 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
     node[keys[-1]] = value
 
 
-__all__ = ["describe", "parse_record", "set_dotted", "show", "to_plain"]
+__all__ = [
+    "allowed_values",
+    "describe",
+    "parse_record",
+    "set_dotted",
+    "show",
+    "to_plain",
+    "unknown_key",
+]

@@ -28,7 +28,7 @@ from typing import Any, Literal
 from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters, param
 from orchestrator.errors import Problem, ScenarioError
 from orchestrator.scenario.model import CouplingConfig
-from orchestrator.scenario.schema import parse_record, to_plain
+from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
 from platform_unit.parameters import PlatformParameters, WaveParameters
 
 #: Scenario sections behind each builtin unit's parameters (as the builtin FMUs').
@@ -229,8 +229,7 @@ def apply_overrides(
         section, name, index = m.group(1), m.group(2), m.group(3)
         record = plain[section]
         if name not in record:
-            known = ", ".join(sorted(record))
-            problems.append(Problem(where, f"unknown key (known keys of {section}: {known})"))
+            problems.append(Problem(where, unknown_key(name, record, f"of {section}")))
             continue
         if index is None:
             record[name] = value

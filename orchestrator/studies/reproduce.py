@@ -26,7 +26,7 @@ import numpy as np
 from orchestrator import __version__
 from orchestrator.analysis import plots
 from orchestrator.analysis.metrics import spectrum
-from orchestrator.analysis.results import atomic_path, read_timeseries, write_text
+from orchestrator.analysis.results import atomic_path, completed, read_timeseries, write_text
 from orchestrator.scenario.model import Scenario, scenario_from_data
 from orchestrator.studies.sweep import Case, case_key, run_cases
 
@@ -146,9 +146,7 @@ def reproduce(
     by_tag = {tag: s for (tag, _), s in zip(tagged, summaries, strict=True)}
     case_dir = {tag: out / "cases" / c.key for tag, c in tagged}
     failed = {
-        f"{t[0]} {t[1]} L={t[2]}": s.get("error")
-        for t, s in by_tag.items()
-        if s.get("status") != "ok"
+        f"{t[0]} {t[1]} L={t[2]}": s.get("error") for t, s in by_tag.items() if not completed(s)
     }
     lengths = sorted({t[2] for t in by_tag})
 
@@ -164,7 +162,7 @@ def reproduce(
     for scen in ("onshore", "wave_a", "wave_b"):
         for L in lengths:
             s = by_tag[(scen, "baseline", L)]
-            if s.get("status") != "ok":
+            if not completed(s):
                 continue
             stats.append(
                 {
@@ -191,7 +189,7 @@ def reproduce(
             rows = []
             for L in lengths:
                 s = by_tag[(wave, planner, L)]
-                if s.get("status") != "ok":
+                if not completed(s):
                     continue
                 rows.append(
                     {
@@ -223,7 +221,7 @@ def reproduce(
     for scen in ("wave_a", "wave_b"):
         for L in lengths:
             s = by_tag[(scen, "baseline", L)]
-            if s.get("status") != "ok":
+            if not completed(s):
                 continue
             validity.append(
                 {

@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator import __version__
-from orchestrator.analysis.results import atomic_path, write_text
+from orchestrator.analysis.results import atomic_path, completed, write_text
 from orchestrator.errors import Problem, ScenarioError, UserError
 from orchestrator.scenario.model import (
     Scenario,
@@ -263,7 +263,7 @@ def cache_problem(summary: Mapping[str, Any], case: Case) -> str | None:
     It must be a completed run (``status: ok``) of exactly this case: its case key and
     its fully resolved scenario equal the case's, and it has the run's measured times.
     """
-    if summary.get("status") != "ok":
+    if not completed(summary):
         return f"status {summary.get('status')!r}"
     if summary.get("case_key") != case.key:
         return f"case key {summary.get('case_key')!r}, expected {case.key!r}"
@@ -289,10 +289,10 @@ def _cached(case_dir: Path, case: Case | None = None) -> dict[str, Any] | None:
         log.warning("%s: not a summary; the case is run again", f)
         return None
     if case is None:
-        return summary if summary.get("status") == "ok" else None
+        return summary if completed(summary) else None
     why = cache_problem(summary, case)
     if why is not None:
-        if summary.get("status") == "ok":
+        if completed(summary):
             log.warning("%s: not this case's result (%s); the case is run again", f, why)
         return None
     return summary

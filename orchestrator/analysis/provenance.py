@@ -1,0 +1,147 @@
+"""Provenance of a run: what made it, recorded in its ``summary.json`` and on its figures.
+
+``summary["provenance"]`` (:func:`provenance`) holds the package version, the git commit
+of the source tree when the package runs from a git checkout (``null`` otherwise), the
+command line, the scenario file and its overrides, the scenario's own name and the UTC
+time the run started. The run's name (``summary["name"]``, the progress bar, the plot
+titles) is the scenario's name followed by its overrides (:func:`run_name`), unless the
+user gives one (``awe-cosim run --name``). :func:`provenance_text` is the one-line form
+drawn at the foot of every figure a run writes (:func:`figure_footer`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import hashlib
+import shlex
+import subprocess
+import sys
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+#: Longest run name made from the overrides [characters]; a longer one is shortened to
+#: the scenario's name and a hash of the overrides.
+MAX_NAME_CHARS = 80
+
+_FOOTER: list[str | None] = []  # the footers of the open figure_footer blocks (a stack)
+_COMMIT: list[str | None] = []  # the source tree's commit, looked up once per process
+
+
+def git_commit(root: Path | None = None) -> str | None:
+    """The commit of the git checkout the package runs from (with ``+dirty`` when the
+    tracked files differ from it), or None outside a checkout or without git."""
+    if root is None and _COMMIT:
+        return _COMMIT[0]
+    here = root or Path(__file__).resolve().parents[2]
+    commit = None
+    try:
+        top = _git(here, "rev-parse", "--show-toplevel")
+        if top is not None and Path(top).resolve() == here.resolve():
+            commit = _git(here, "rev-parse", "HEAD")
+            if commit is not None and _git(here, "status", "--porcelain", "-uno"):
+                commit += "+dirty"
+    except OSError:
+        commit = None
+    if root is None:
+        _COMMIT.append(commit)
+    return commit
+
+
+def _git(cwd: Path, *args: str) -> str | None:
+    try:
+        res = subprocess.run(
+            ["git", *args], cwd=cwd, capture_output=True, text=True, timeout=10, check=False
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return res.stdout.strip() if res.returncode == 0 else None
+
+
+def normalise_override(text: str) -> str:
+    """``--set`` text as ``key=value`` without the spaces around the key."""
+    key, _, value = text.partition("=")
+    return f"{key.strip()}={value.strip()}"
+
+
+def run_name(scenario_name: str, overrides: Sequence[str] = (), name: str | None = None) -> str:
+    """The run's name: ``name`` if given, else the scenario's name with each override
+    appended (``wave_b_L900+kite.tether_length_m=1100+planner.name=frequency_targeting``);
+    above :data:`MAX_NAME_CHARS` characters, the scenario's name and the first 8 hex
+    digits of the overrides' SHA-256 (``wave_b_L900+3f2a9c01``)."""
+    if name:
+        return name
+    parts = [normalise_override(o) for o in overrides]
+    full = "+".join([scenario_name, *parts])
+    if len(full) <= MAX_NAME_CHARS:
+        return full
+    digest = hashlib.sha256("\n".join(parts).encode("utf-8")).hexdigest()[:8]
+    return f"{scenario_name}+{digest}"
+
+
+def provenance(
+    *,
+    scenario_name: str,
+    overrides: Sequence[str] = (),
+    source: str | None = None,
+    argv: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """The provenance record of a run started now (module docstring)."""
+    from orchestrator import __version__
+
+    args = [str(a) for a in (sys.argv if argv is None else argv)]
+    if args:
+        args[0] = Path(args[0]).name
+    return {
+        "package": "offshore-awe-cosim",
+        "version": __version__,
+        "git_commit": git_commit(),
+        "command": shlex.join(args),
+        "scenario_file": source,
+        "scenario_name": scenario_name,
+        "overrides": [normalise_override(o) for o in overrides],
+        "python": sys.version.split()[0],
+        "started_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
+
+
+def provenance_text(summary: Mapping[str, Any]) -> str:
+    """One line that traces a figure to its run: name, package version, commit, time
+    (``wave_b_L900+kite.tether_length_m=1100 | offshore-awe-cosim 0.1.0, git 1a2b3c4d |
+    2026-12-16T05:30:00Z``); empty without provenance."""
+    prov = summary.get("provenance")
+    if not isinstance(prov, Mapping):
+        return ""
+    version = f"{prov.get('package', 'offshore-awe-cosim')} {prov.get('version', '?')}"
+    commit = prov.get("git_commit")
+    if commit:
+        version += f", git {commit[:8]}{'+dirty' if commit.endswith('+dirty') else ''}"
+    parts = [str(summary.get("name", "")), version, str(prov.get("started_utc", ""))]
+    return " | ".join(p for p in parts if p)
+
+
+@contextlib.contextmanager
+def figure_footer(text: str | None) -> Iterator[None]:
+    """Within the block, :func:`current_footer` is ``text`` (the figures of a run draw it)."""
+    _FOOTER.append(text or None)
+    try:
+        yield
+    finally:
+        _FOOTER.pop()
+
+
+def current_footer() -> str | None:
+    """The footer text of the figures being written (None: no footer)."""
+    return _FOOTER[-1] if _FOOTER else None
+
+
+__all__ = [
+    "current_footer",
+    "figure_footer",
+    "git_commit",
+    "normalise_override",
+    "provenance",
+    "provenance_text",
+    "run_name",
+]

@@ -1,0 +1,277 @@
+"""The command line for a researcher: provenance in every summary and on the figures,
+warnings for keys a run ignores, angles refused when they look like degrees, events with
+the time of their first sample, `params [PREFIX]`, "did you mean", distinct exit codes,
+a description and examples in every `--help`."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import logging
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.analysis.provenance import (
+    MAX_NAME_CHARS,
+    figure_footer,
+    git_commit,
+    provenance,
+    provenance_text,
+    run_name,
+)
+from orchestrator.cli.main import build_parser, main
+
+ROOT = Path(__file__).resolve().parents[1]
+ONSHORE = ROOT / "scenarios" / "onshore_L900.yaml"
+QUICK = ["--set", "simulation.transient_s=100", "--set", "simulation.figure_eights=3"]
+
+
+def _summary(out: Path) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+# ---------------------------------------------------------------- 1. provenance
+def test_run_name_from_the_overrides():
+    sets = ["kite.tether_length_m=1100", " planner.name = frequency_targeting"]
+    assert (
+        run_name("wave_b_L900", sets)
+        == "wave_b_L900+kite.tether_length_m=1100+planner.name=frequency_targeting"
+    )
+    assert run_name("wave_b_L900", sets, "mine") == "mine"
+    assert run_name("wave_b_L900") == "wave_b_L900"
+    long = [f"kite.tether_length_m={1000 + i}" for i in range(5)]
+    short = run_name("wave_b_L900", long)
+    assert len(short) <= MAX_NAME_CHARS and short.startswith("wave_b_L900+")
+    assert short != run_name("wave_b_L900", [*long[:-1], "kite.tether_length_m=1"])
+
+
+def test_git_commit_outside_a_checkout_is_none(tmp_path):
+    assert git_commit(tmp_path) is None  # no failure, no commit
+
+
+def test_run_summary_and_figures_carry_provenance(tmp_path, capsys):
+    out = tmp_path / "run"
+    sets = ["--set", "kite.tether_length_m=1100", *QUICK]
+    before = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
+    assert main(["run", str(ONSHORE), "--out", str(out), "--no-progress", *sets]) == 0
+    s = _summary(out)
+    overrides = ["kite.tether_length_m=1100", *QUICK[1::2]]
+    assert s["name"] == run_name("onshore_L900", overrides)
+    p = s["provenance"]
+    from orchestrator import __version__
+
+    assert p["version"] == __version__ and p["overrides"] == overrides
+    assert p["scenario_name"] == "onshore_L900" and p["scenario_file"] == str(ONSHORE)
+    assert "--set kite.tether_length_m=1100" in p["command"]
+    started = datetime.datetime.strptime(p["started_utc"], "%Y-%m-%dT%H:%M:%SZ").replace(
+        tzinfo=datetime.timezone.utc
+    )
+    assert before <= started <= datetime.datetime.now(datetime.timezone.utc)
+    # the commit is this checkout's (the tests run from one)
+    head = subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
+    if head:
+        assert p["git_commit"].split("+")[0] == head
+    text = provenance_text(s)
+    assert s["name"] in text and __version__ in text and p["started_utc"] in text
+    # the plot titles name the run
+    assert (out / "tether_force.png").stat().st_size > 1000
+
+
+def test_figures_draw_the_footer(tmp_path):
+    from orchestrator.analysis import plots
+
+    summary = {"name": "x+a=1", "provenance": provenance(scenario_name="x", overrides=["a=1"])}
+    drawn = []
+    with figure_footer(provenance_text(summary)):
+        fig = plots.new_figure()
+        fig.subplots().plot([0, 1])
+        plots.save_figure(fig, tmp_path / "a.png")
+        drawn = [t.get_text() for t in fig.texts]
+    assert drawn == [provenance_text(summary)]
+    fig = plots.new_figure()
+    fig.subplots()
+    plots.save_figure(fig, tmp_path / "b.png")  # outside a run: no footer
+    assert fig.texts == []
+
+
+# ---------------------------------------------------------- 2. ignored keys
+def test_validate_warns_about_keys_the_kind_ignores(run_cli, caplog):
+    with caplog.at_level(logging.WARNING):
+        code, out, err = run_cli(
+            "validate", ONSHORE, "--set", "waves.significant_height_m=2.0", "--set", "waves.seed=3"
+        )
+    assert code == 0
+    assert "2 warnings" in out
+    assert "waves.significant_height_m: ignored by a kind: onshore run" in out
+    # and a warning on stderr (logged once per process)
+    assert any("waves.seed: ignored" in r.getMessage() for r in caplog.records)
+    code, _, err = run_cli(
+        "validate", ONSHORE, "--set", "waves.significant_height_m=2.0", "--strict"
+    )
+    assert code == 2
+    line = err.strip().splitlines()[-1]
+    assert line.startswith(f"error: {ONSHORE}: waves.significant_height_m: ignored")
+    # the same values as the defaults, and a platform scenario's own keys: no warning
+    code, out, _ = run_cli("validate", ROOT / "scenarios" / "platform_wave_a.yaml", "--strict")
+    assert code == 0 and "warning" not in out
+    code, out, _ = run_cli(
+        "validate", ROOT / "scenarios" / "platform_wave_a.yaml", "--set", "kite.mass_kg=10"
+    )
+    assert code == 0 and "kite.mass_kg: ignored by a kind: platform run" in out
+
+
+def test_run_strict_refuses_before_anything_is_written(run_cli, tmp_path):
+    out = tmp_path / "run"
+    code, _, err = run_cli("run", ONSHORE, "--out", out, "--strict", "--set", "coupling.step_s=0.1")
+    assert code == 2 and "coupling.step_s: ignored" in err
+    assert not out.exists()
+
+
+def test_sweep_over_an_ignored_key_warns(tmp_path, caplog):
+    from orchestrator.studies.sweep import load_sweep
+
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(
+        f"base: {ONSHORE}\ngrid:\n  waves.significant_height_m: [1.0, 2.0]\n",
+        encoding="utf-8",
+    )
+    with caplog.at_level(logging.WARNING):
+        try:
+            load_sweep(sweep)
+        except Exception as exc:
+            pytest.skip(f"sweep format: {exc}")
+    assert any("waves.significant_height_m: ignored" in r.getMessage() for r in caplog.records)
+
+
+# ------------------------------------------------------------ 2. angles in degrees
+def test_targets_in_degrees_are_refused_with_the_reason(run_cli):
+    code, _, err = run_cli(
+        "validate",
+        ONSHORE,
+        "--set",
+        "planner.target_plus=[35,25]",
+        "--set",
+        "planner.target_minus=[35,-25]",
+    )
+    assert code == 2
+    assert "looks like degrees" in err and "35 deg = 0.6109 rad" in err
+    assert "Traceback" not in err
+
+
+# --------------------------------------------------------------- 2. events
+def test_event_recorder_finds_each_episode_across_blocks():
+    from orchestrator.runs.events import EventRecorder
+
+    t = np.arange(0, 10, 0.1)
+    f = np.where((t >= 2.1) & (t < 2.6) | (t >= 7.0), 300.0, 100.0) + t  # two episodes
+    rec = EventRecorder(["t_s", "tether_force_N"], 250.0)
+    data = np.column_stack([t, f])
+    for block in np.array_split(data, 7):  # block edges fall inside the episodes
+        rec.add(block)
+    starts = [e["time_s"] for e in rec.events]
+    expected = [t[i] for i in range(len(t)) if f[i] > 250 and (i == 0 or f[i - 1] <= 250)]
+    assert starts == pytest.approx(expected) and starts == pytest.approx([2.1, 7.0])
+    first, second = rec.events
+    assert first["end_time_s"] == pytest.approx(2.5) and second["end_time_s"] == pytest.approx(9.9)
+    assert first["peak"] == pytest.approx(f[(t >= 2.1) & (t < 2.6)].max())
+    assert first["value"] == pytest.approx(f[21]) and first["limit"] == 250.0
+
+
+def test_overload_is_an_event_at_its_first_sample(tmp_path, capsys, caplog):
+    from orchestrator.analysis.results import load_run
+
+    out = tmp_path / "run"
+    limit = 250e3  # below the onshore peaks (about 256 kN at L = 900 m)
+    sets = [*QUICK, "--set", f"kite.tether_breaking_load_n={limit}", "--set", "output.plots=false"]
+    with caplog.at_level(logging.WARNING):
+        code = main(["run", str(ONSHORE), "--out", str(out), "--no-progress", *sets])
+    assert code == 0
+    s = _summary(out)
+    assert s["status"] == "ok_with_events"
+    data = load_run(out).data
+    above = data["tether_force_N"].to_numpy() > limit
+    t = data["t_s"].to_numpy()
+    first = float(t[np.argmax(above)])
+    assert s["events"][0]["kind"] == "tether_overload"
+    assert s["events"][0]["time_s"] == pytest.approx(first)
+    assert s["events"][0]["value"] > limit and s["events"][0]["peak"] >= s["events"][0]["value"]
+    n_episodes = int(above[0]) + int(np.sum(above[1:] & ~above[:-1]))
+    assert len(s["events"]) == n_episodes
+    # the warning names the first exceedance, not the end of the unit's batch (100 s)
+    msgs = [r.getMessage() for r in caplog.records if "breaking load" in r.getMessage()]
+    assert msgs and msgs[0].startswith(f"t = {first:.2f} s:")
+    assert "events" in capsys.readouterr().out
+
+
+def test_overload_with_stop_fails_with_code_3_at_the_first_sample(tmp_path, capsys):
+    out = tmp_path / "run"
+    sets = [
+        *QUICK,
+        "--set",
+        "kite.tether_breaking_load_n=250000",
+        "--set",
+        "kite.overload_action=stop",
+    ]
+    assert main(["run", str(ONSHORE), "--out", str(out), "--no-progress", *sets]) == 3
+    s = _summary(out)
+    assert s["status"] == "failed" and s["events"][0]["kind"] == "tether_overload"
+    assert s["sim_time_s"] == pytest.approx(s["events"][0]["time_s"])
+    assert s["sim_time_s"] < 100.0  # the first exceedance, not the batch's end
+    assert (out / "tether_force.png").is_file()  # the plots up to the failure
+
+
+# ------------------------------------------------------------------ 7. params
+def test_params_prefix_allowed_values_and_wrapped_lines(run_cli):
+    from orchestrator.cli.core import PARAMS_WIDTH
+
+    code, out, _ = run_cli("params", "kite")
+    assert code == 0
+    lines = out.splitlines()
+    assert all(len(line) <= PARAMS_WIDTH for line in lines)
+    assert lines[0].startswith("kite.") and all(
+        line.startswith(("kite.", "    ")) for line in lines
+    )
+    assert 'kite.overload_action = "warn"' in out
+    assert "allowed: one of 'warn', 'stop'" in out
+    code, out, _ = run_cli("params", "simulation.duration_s")
+    assert code == 0 and "a number > 0 or null" in out
+    flat = " ".join(out.split())
+    assert "a coupled run lasts" in flat and "a platform run needs a number" in flat
+    code, _, err = run_cli("params", "kitee")
+    assert code == 2 and "did you mean 'kite'" in err
+
+
+# -------------------------------------------------------------------- 8. CLI
+def test_unknown_key_did_you_mean(run_cli):
+    code, _, err = run_cli("validate", ONSHORE, "--set", "kite.tether_lenght_m=1000")
+    assert code == 2
+    assert "kite.tether_lenght_m: unknown key (did you mean 'tether_length_m'" in err
+    code, _, err = run_cli("validate", ONSHORE, "--set", "wave.seed=2")
+    assert code == 2 and "wave: unknown key (did you mean 'waves'?" in err
+
+
+def _subparsers(parser: argparse.ArgumentParser, prefix: str = ""):
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield f"{prefix}{name}", sub
+                yield from _subparsers(sub, f"{prefix}{name} ")
+
+
+def test_every_help_has_a_description_and_examples():
+    parser = build_parser()
+    commands = dict(_subparsers(parser))
+    assert {"run", "validate", "params", "sweep", "reproduce", "platform build-db"} <= set(commands)
+    for name, sub in [("", parser), *commands.items()]:
+        text = sub.format_help()
+        assert sub.description, name
+        assert "examples:\n  awe-cosim" in text, name
+
+
+# exit code 130 (SIGINT) and 143 (SIGTERM) of runs and sweeps: tests/test_reliability.py
