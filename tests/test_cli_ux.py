@@ -275,3 +275,22 @@ def test_every_help_has_a_description_and_examples():
 
 
 # exit code 130 (SIGINT) and 143 (SIGTERM) of runs and sweeps: tests/test_reliability.py
+
+
+def test_onshore_progress_bar_ends_near_the_last_figure_eight():
+    """With duration_s: null the bar's end follows the figure-eight rate, not the cap."""
+    from types import SimpleNamespace
+
+    from orchestrator.runs.onshore import _update_bar_end
+
+    bar = SimpleNamespace(total=20000, refresh=lambda: None)
+    sim = SimpleNamespace(figure_eights=100, transient_s=400.0)
+    t = np.array([500.0])
+    rec = np.column_stack([t, np.array([10.0])])  # 10 figure-eights in 500 s: 0.02 Hz
+    _update_bar_end(bar, rec, 1, 8.0, sim, 20000.0)
+    # 8 at the transient + 101 to go = 109 in all: 99 more at 0.02 per s after t = 500 s
+    assert bar.total == round(500.0 + 99 / 0.02)
+    _update_bar_end(
+        bar, rec, 1, 8.0, SimpleNamespace(figure_eights=10**6, transient_s=400.0), 20000.0
+    )
+    assert bar.total == 20000  # never beyond the cap

@@ -111,7 +111,9 @@ def simulate_onshore(
     i_eights = COLUMN_INDEX["figure_eights"]
     eights_at_transient: float | None = None
     t_wall = time.perf_counter()
-    bar = progress_bar(scenario, duration, progress)
+    if until_cycles:  # the bar's end: re-estimated from the figure-eight rate as it goes
+        duration_bar = min(duration, sim.transient_s + 50.0 * (sim.figure_eights + 1))
+    bar = progress_bar(scenario, duration_bar if until_cycles else duration, progress)
     done = 0
     try:
         while done < n_total:
@@ -153,6 +155,7 @@ def simulate_onshore(
                     and rec[-1, i_eights] >= eights_at_transient + sim.figure_eights + 1
                 ):
                     break
+                _update_bar_end(bar, rec, i_eights, eights_at_transient, sim, duration)
     finally:
         bar.close()
     wall = time.perf_counter() - t_wall
@@ -165,6 +168,32 @@ def simulate_onshore(
             sim.figure_eights,
         )
     return data, wall
+
+
+def _update_bar_end(
+    bar: Any,
+    rec: np.ndarray,
+    i_eights: int,
+    eights_at_transient: float | None,
+    sim: Any,
+    cap_s: float,
+) -> None:
+    """Move the progress bar's end of a run until ``figure_eights`` figure-eights to the
+    time the figure-eights so far predict (at most the cap ``max_duration_s``)."""
+    t_now, eights = float(rec[-1, 0]), float(rec[-1, i_eights])
+    if eights < 2 or t_now <= 0:
+        return
+    rate = eights / t_now  # figure-eights per second since the start
+    target = (eights_at_transient if eights_at_transient is not None else eights) + (
+        sim.figure_eights + 1
+    )
+    if eights_at_transient is None:
+        target = max(target, rate * sim.transient_s + sim.figure_eights + 1)
+    end = min(cap_s, t_now + max(0.0, target - eights) / rate)
+    total = max(round(end), round(t_now))
+    if getattr(bar, "total", None) != total:
+        bar.total = total
+        bar.refresh()
 
 
 def _stack(chunks: list[np.ndarray]) -> np.ndarray:
