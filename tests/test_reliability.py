@@ -500,7 +500,7 @@ def _thirdparty(tmp_path: Path, fmu: Path, **parameters: float) -> Path:
 def test_fmu_failure_is_named_by_the_unit(run_cli, tmp_path, spar_fmu):
     path = _thirdparty(tmp_path, spar_fmu, fail_at_time=20.0)
     code, _, err = run_cli("run", path, "--out", tmp_path / "o", "--no-progress")
-    assert code == 2
+    assert code == 3  # a run that failed
     assert "the unit logged: fmi2DoStep: failing on purpose at t = 20 s" in err
 
 
@@ -510,7 +510,7 @@ def test_fmu_nan_outputs_fail_the_run(run_cli, tmp_path, spar_fmu):
     path = _thirdparty(tmp_path, spar_fmu, nan_at_time=30.0)
     out = tmp_path / "o"
     code, _, err = run_cli("run", path, "--out", out, "--no-progress")
-    assert code == 2 and "finite" in err
+    assert code == 3 and "finite" in err
     summary = json.loads((out / "summary.json").read_text())  # strict JSON
     assert summary["status"] == "failed" and summary["sim_time_s"] == pytest.approx(30.05, abs=0.1)
     run = load_run(out)  # the samples before the first non-finite one, all finite

@@ -170,7 +170,7 @@ def test_failing_fmu_stops_the_run_and_keeps_partial_results(tmp_path, spar_fmu,
     path = scenario_file(tmp_path, spar_fmu, edit)
     out = tmp_path / "out"
     code, _, err = run_cli("run", path, "--out", out, "--no-progress")
-    assert code == 2
+    assert code == 3  # a run that failed
     assert "unit 'platform'" in err
     assert "fmi2DoStep failed at t = 50 s" in err
     assert "status fmi2Error" in err
