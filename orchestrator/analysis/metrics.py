@@ -22,8 +22,12 @@ Definitions (documented once, here):
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import signal
@@ -91,12 +95,109 @@ def spectrum(t: np.ndarray, x: np.ndarray, segment_s: float | None = None):
     """One-sided Welch power spectral density of ``x`` (mean removed).
 
     Returns ``(f [Hz], psd [unit^2/Hz])``. ``segment_s`` defaults to a quarter of the record.
+    The estimate uses :data:`WELCH` (Hann windows, half-overlapping segments).
     """
     dt = float(t[1] - t[0])
     n = len(x)
     nper = max(16, n // 4) if segment_s is None else min(n, max(16, round(segment_s / dt)))
-    f, p = signal.welch(x - np.mean(x), fs=1.0 / dt, nperseg=nper, detrend="constant")
+    f, p = signal.welch(
+        x - np.mean(x),
+        fs=1.0 / dt,
+        window=WELCH.window,
+        nperseg=nper,
+        noverlap=round(WELCH.overlap * nper),
+        detrend=WELCH.detrend,
+    )
     return f, p
+
+
+@dataclass(frozen=True)
+class WelchSettings:
+    """How the spectra of a run are estimated (saved with every spectrum file).
+
+    ``scipy.signal.welch`` on the signal minus its mean: segments of ``segment_s``
+    seconds, capped at ``max_fraction`` of the record (so at least two segments are
+    averaged), each with a ``window`` taper and ``detrend`` removed, successive
+    segments overlapping by ``overlap``; one-sided PSD in unit^2/Hz.
+    """
+
+    segment_s: float = 2000.0  # segment length, at most max_fraction of the record [s]
+    max_fraction: float = 0.5  # longest segment as a fraction of the record [-]
+    window: str = "hann"  # taper of each segment
+    overlap: float = 0.5  # overlap of successive segments [-]
+    detrend: str = "constant"  # removed from each segment
+
+    def segment_for(self, duration_s: float) -> float:
+        """The segment length used on a record of ``duration_s`` [s]."""
+        return float(min(self.segment_s, self.max_fraction * duration_s))
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+#: The Welch settings of every spectrum a run writes (figures, spectrum files, band
+#: variances).
+WELCH = WelchSettings()
+
+#: Frequency bands of the band variances, as multiples of the band's reference
+#: frequency: the trajectory band around f_traj (the figure-eight frequency and its
+#: second harmonic, at which |F| peaks twice per figure-eight), the wave band around the
+#: wave peak frequency 1 / T_p [-].
+TRAJECTORY_BAND = (0.5, 2.5)
+WAVE_BAND = (0.5, 2.0)
+
+
+def run_spectra(
+    t: np.ndarray,
+    signals: Mapping[str, np.ndarray],
+    welch: WelchSettings = WELCH,
+) -> tuple[np.ndarray, dict[str, np.ndarray], float]:
+    """Welch PSDs of ``signals`` over ``t`` with ``welch``: ``(f [Hz], {name: psd},
+    segment_s)`` (each psd in the signal's unit^2/Hz)."""
+    seg = welch.segment_for(float(t[-1] - t[0]))
+    psd: dict[str, np.ndarray] = {}
+    f = np.zeros(0)
+    for name, x in signals.items():
+        f, psd[name] = spectrum(t, np.asarray(x, dtype=float), segment_s=seg)
+    return f, psd, seg
+
+
+def band_variance(f: np.ndarray, psd: np.ndarray, band_hz: tuple[float, float]) -> float:
+    """Variance of a signal in the frequency band ``band_hz`` [Hz]: the integral of its
+    one-sided PSD over the band (trapezoidal, band edges interpolated) [unit^2]."""
+    lo, hi = float(band_hz[0]), float(band_hz[1])
+    if not hi > lo or len(f) < 2:
+        return 0.0
+    lo, hi = max(lo, float(f[0])), min(hi, float(f[-1]))
+    if not hi > lo:
+        return 0.0
+    inner = (f > lo) & (f < hi)
+    ff = np.concatenate([[lo], f[inner], [hi]])
+    pp = np.concatenate([[np.interp(lo, f, psd)], psd[inner], [np.interp(hi, f, psd)]])
+    return float(np.trapezoid(pp, ff))
+
+
+def spectral_bands(f_traj_hz: float | None, wave_peak_hz: float | None) -> dict[str, list[float]]:
+    """The bands of the band variances [Hz] (:data:`TRAJECTORY_BAND`, :data:`WAVE_BAND`):
+    ``trajectory`` (with an ``f_traj_hz``) and ``wave`` (with a ``wave_peak_hz``)."""
+    bands: dict[str, list[float]] = {}
+    if f_traj_hz and np.isfinite(f_traj_hz) and f_traj_hz > 0:
+        bands["trajectory"] = [TRAJECTORY_BAND[0] * f_traj_hz, TRAJECTORY_BAND[1] * f_traj_hz]
+    if wave_peak_hz and np.isfinite(wave_peak_hz) and wave_peak_hz > 0:
+        bands["wave"] = [WAVE_BAND[0] * wave_peak_hz, WAVE_BAND[1] * wave_peak_hz]
+    return bands
+
+
+def band_variances(
+    f: np.ndarray, psd: Mapping[str, np.ndarray], bands: Mapping[str, Sequence[float]]
+) -> dict[str, dict[str, float]]:
+    """``{signal: {band: variance [unit^2]}}`` plus ``total`` (the whole spectrum)."""
+    out: dict[str, dict[str, float]] = {}
+    for name, p in psd.items():
+        row = {b: band_variance(f, p, (lo, hi)) for b, (lo, hi) in bands.items()}
+        row["total"] = band_variance(f, p, (float(f[0]), float(f[-1]))) if len(f) > 1 else 0.0
+        out[name] = row
+    return out
 
 
 def dominant_frequency(t: np.ndarray, x: np.ndarray, fmin: float = 1e-3) -> float:
@@ -187,3 +288,67 @@ def is_up_loop(
     i = np.flatnonzero(np.sign(ph[:-1]) != np.sign(ph[1:]))
     n_later, later_descending = later
     return bool(len(i) + n_later > 0 and np.all(th_dot[i] < 0.0) and later_descending)
+
+
+#: Name of the frequency column of a spectrum file.
+FREQUENCY_COLUMN = "frequency_Hz"
+
+
+def psd_column(column: str) -> str:
+    """The column of a spectrum file holding the PSD of the time-series ``column``."""
+    return f"psd_{column}"
+
+
+def write_spectrum_file(
+    path: str | Path,
+    f: np.ndarray,
+    psd: Mapping[str, np.ndarray],
+    units: Mapping[str, str],
+    meta: Mapping[str, Any],
+) -> Path:
+    """Write spectra as a Parquet file: ``frequency_Hz``, then ``psd_<column>`` per
+    signal, each field with its ``unit`` (``<unit>^2/Hz``) and ``description``; the file
+    metadata ``spectrum`` holds ``meta`` as JSON (the Welch settings, the record used,
+    the marked frequencies). Written under a temporary name and renamed."""
+    import json
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from orchestrator.analysis.results import atomic_path
+
+    fields = [pa.field(FREQUENCY_COLUMN, pa.float64(), metadata={"unit": "Hz"})]
+    arrays = [pa.array(np.asarray(f, dtype=float))]
+    for col, p in psd.items():
+        unit = units.get(col, "-")
+        fields.append(
+            pa.field(
+                psd_column(col),
+                pa.float64(),
+                metadata={"unit": f"{unit}^2/Hz", "description": f"one-sided Welch PSD of {col}"},
+            )
+        )
+        arrays.append(pa.array(np.asarray(p, dtype=float)))
+    schema = pa.schema(fields, metadata={"spectrum": json.dumps(dict(meta), default=float)})
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        pq.write_table(pa.Table.from_arrays(arrays, schema=schema), tmp)
+    return path
+
+
+def read_spectrum_file(path: str | Path) -> Any:
+    """A spectrum file (:func:`write_spectrum_file`) as a pandas DataFrame;
+    ``attrs["units"]``: column -> unit, ``attrs["spectrum"]``: its metadata (Welch
+    settings ...)."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    frame = table.to_pandas()
+    frame.attrs["units"] = {
+        fld.name: (fld.metadata or {}).get(b"unit", b"-").decode() for fld in table.schema
+    }
+    meta = (table.schema.metadata or {}).get(b"spectrum", b"{}")
+    frame.attrs["spectrum"] = json.loads(meta)
+    return frame

@@ -14,7 +14,6 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from orchestrator.analysis.metrics import spectrum
 from orchestrator.analysis.stream import envelope
 
 
@@ -26,13 +25,49 @@ def new_figure(**kwargs) -> Figure:
     return fig
 
 
-def save_figure(fig: Figure, path: Path, dpi: int = 120) -> None:
-    """Lay out ``fig`` and write it to ``path`` with its Agg canvas (atomically)."""
+def save_figure(fig: Figure, path: Path, dpi: int = 120) -> Figure:
+    """Lay out ``fig`` (unless it has a layout engine) and write it to ``path`` with its
+    Agg canvas (atomically); return it (for checks of its texts and limits)."""
     from orchestrator.analysis.results import atomic_path
 
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+    return fig
+
+
+#: A signal whose largest absolute deviation from its mean stays below this is drawn as
+#: "no motion" instead of as numerical noise (1e-17 m of an unforced DOF) [signal unit].
+NO_MOTION = 1e-9
+#: Decades of PSD shown below the largest value of a spectrum figure [-].
+PSD_DECADES = 8.0
+
+
+def label_with_unit(name: str, unit: str) -> str:
+    """An axis or legend label: ``name [unit]`` (``[-]`` for a dimensionless one)."""
+    return f"{name} [{unit or '-'}]"
+
+
+def _is_envelope(t: np.ndarray) -> bool:
+    """Whether ``t`` is that of a min/max envelope (every bin centre twice)."""
+    return len(t) >= 2 and len(t) % 2 == 0 and bool(np.all(t[0::2] == t[1::2]))
+
+
+def _draw(ax, t: np.ndarray, x: np.ndarray, color: str, label: str, lw: float = 0.8) -> None:
+    """A line, or for an envelope the band between the bins' minima and maxima."""
+    if _is_envelope(t):
+        tc, lo, hi = t[0::2], x[0::2], x[1::2]
+        ax.fill_between(tc, lo, hi, color=color, alpha=0.35, lw=0)
+        ax.plot(tc, lo, lw=0.5, color=color, label=label)
+        ax.plot(tc, hi, lw=0.5, color=color)
+    else:
+        ax.plot(t, x, lw=lw, color=color, label=label)
+
+
+def _no_motion(x: np.ndarray) -> bool:
+    x = np.asarray(x, dtype=float)
+    return len(x) == 0 or float(np.nanmax(np.abs(x - np.nanmean(x)))) < NO_MOTION
 
 
 def plot_kite_path(
@@ -40,7 +75,7 @@ def plot_kite_path(
     series: Sequence[tuple[str, np.ndarray, np.ndarray]],
     targets: Sequence[tuple[str, np.ndarray]] = (),
     title: str = "",
-) -> None:
+) -> Figure:
     """Kite path(s) in the (phi, theta) plane with target points.
 
     ``series``: (label, phi [rad], theta [rad]); ``targets``: (label, (n, 2) array of
@@ -68,7 +103,7 @@ def plot_kite_path(
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
     ax.set_aspect("equal", adjustable="datalim")
-    save_figure(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_time_series(
@@ -79,59 +114,201 @@ def plot_time_series(
     title: str = "",
     zoom_s: tuple[float, float] | None = None,
     whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-) -> None:
-    """Signals over time; with ``zoom_s`` a second panel shows that interval.
+    *,
+    window_s: tuple[float, float] | None = None,
+    separate: Mapping[str, str] | None = None,
+) -> Figure:
+    """Signals over time; with ``zoom_s`` a second column (or row) shows that interval.
 
-    ``whole``: label -> (t, x) drawn in the first panel instead of ``(t, signals)``, e.g.
-    the min/max envelopes of a streamed run (:mod:`orchestrator.analysis.stream`). A line
-    of more than ``2 ENVELOPE_BINS`` samples is drawn through its min/max envelope (the
-    same picture at the figure's resolution); the legend has a fixed place.
+    ``whole``: label -> (t, x) drawn in the whole-run panel instead of ``(t, signals)``,
+    e.g. the min/max envelopes of a streamed run (:mod:`orchestrator.analysis.stream`).
+    A line of more than ``2 ENVELOPE_BINS`` samples is drawn as the band between its
+    per-bin minima and maxima (the same picture at the figure's resolution).
+    ``window_s``: the steady window, shaded in the whole-run panel. ``separate``: label
+    -> y-axis label; each signal gets its own row (so a small one is not hidden under a
+    large one) and ``ylabel`` is unused. A signal that does not move (:data:`NO_MOTION`)
+    is drawn as a note, not as its numerical noise.
     """
-    n = 2 if zoom_s else 1
-    fig = new_figure(figsize=(9, 3.2 * n))
-    axes = fig.subplots(n, 1, squeeze=False)
-    for ax, rng in zip(axes[:, 0], [None, zoom_s][:n], strict=True):
-        if rng is None and whole is not None:
-            lines = dict(whole)
-        else:
-            sel = slice(None) if rng is None else (t >= rng[0]) & (t <= rng[1])
-            lines = {label: envelope(t[sel], x[sel]) for label, x in signals.items()}
-        for label, (tl, xl) in lines.items():
-            ax.plot(tl, xl, lw=0.8, label=label)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    axes[0, 0].set_title(title)
-    if len(signals) > 1:
-        axes[0, 0].legend(fontsize=8, loc="upper right")
-    save_figure(fig, path)
+    rows = list(signals) if separate else [None]
+    ncol = 2 if zoom_s else 1
+    if separate:
+        fig = new_figure(figsize=(10, 2.2 * len(rows) + 0.6), layout="constrained")
+        axes = fig.subplots(len(rows), ncol, squeeze=False, sharex="col")
+    else:
+        fig = new_figure(figsize=(9, 3.2 * ncol), layout="constrained")
+        axes = fig.subplots(ncol, 1, squeeze=False).T
+    colors = {label: f"C{i}" for i, label in enumerate(signals)}
+    for r, row in enumerate(rows):
+        labels = list(signals) if row is None else [row]
+        for c, rng in enumerate([None, zoom_s][:ncol]):
+            ax = axes[r, c]
+            for label in labels:
+                x = signals[label]
+                if rng is None and whole is not None and label in whole:
+                    tl, xl = whole[label]
+                else:
+                    sel = slice(None) if rng is None else (t >= rng[0]) & (t <= rng[1])
+                    tl, xl = envelope(t[sel], x[sel])
+                if separate and _no_motion(x):
+                    ax.text(
+                        0.5,
+                        0.5,
+                        f"no motion (|deviation| < {NO_MOTION:g})",
+                        ha="center",
+                        va="center",
+                        transform=ax.transAxes,
+                        fontsize=8,
+                    )
+                    ax.set_xlim(float(t[0]), float(t[-1])) if len(t) else None
+                    ax.set_yticks([])
+                    continue
+                _draw(ax, tl, xl, colors[label], label)
+            if rng is None and window_s is not None:
+                ax.axvspan(*window_s, color="0.5", alpha=0.15, lw=0, label="steady window")
+            if rng is not None:
+                ax.set_xlim(*rng)
+            ax.set_ylabel(separate[row] if separate else ylabel, fontsize=8)
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=8)
+        for c in range(ncol):
+            if r == len(rows) - 1 or not separate:
+                axes[r, c].set_xlabel("time [s]", fontsize=8)
+    axes[0, 0].set_title(f"{title}: whole run" if zoom_s and title else title, fontsize=9)
+    if zoom_s:
+        axes[0, 1].set_title(f"last {zoom_s[1] - zoom_s[0]:.0f} s of the window", fontsize=9)
+    if (len(signals) > 1 and not separate) or window_s is not None:
+        axes[0, 0].legend(fontsize=7, loc="upper right")
+    return save_figure(fig, path)
+
+
+def _marker_label(label: str, f_hz: float) -> str:
+    return f"{label} = {f_hz:.4g} Hz"
+
+
+def mark_frequencies(ax, markers: Mapping[str, float]) -> None:
+    """Vertical lines at the frequencies ``markers`` (label -> Hz), each with its label and
+    value in the legend (so labels neither overlap nor leave the axes); equal
+    frequencies (surge and sway resonance) share a line."""
+    merged: dict[float, list[str]] = {}
+    for label, fm in markers.items():
+        if fm is None or not np.isfinite(fm) or fm <= 0:
+            continue
+        key = next((k for k in merged if abs(k - fm) <= 1e-3 * fm), float(fm))
+        merged.setdefault(key, []).append(label)
+    styles = ("--", ":", "-.", (0, (5, 2, 1, 2)))
+    for i, (fm, labels) in enumerate(sorted(merged.items())):
+        ax.axvline(
+            fm,
+            ls=styles[i % len(styles)],
+            lw=1.0,
+            color=f"0.{2 + 2 * (i % 3)}",
+            label=_marker_label(" / ".join(labels), fm),
+        )
 
 
 def plot_spectra(
     path: Path,
-    t: np.ndarray,
-    signals: Mapping[str, np.ndarray],
+    f: np.ndarray,
+    psd: Mapping[str, np.ndarray],
     ylabel: str,
     title: str = "",
     fmax: float = 0.5,
     markers: Mapping[str, float] | None = None,
-) -> None:
-    """Welch PSDs of the signals on a log scale, with optional vertical frequency markers."""
-    fig = new_figure(figsize=(8, 4))
+    *,
+    styles: Mapping[str, Mapping[str, object]] | None = None,
+    note: str = "",
+) -> Figure:
+    """Welch PSDs on a log scale over frequency [Hz], with vertical frequency markers.
+
+    ``psd``: legend label -> PSD (on ``f``); ``styles``: label -> keyword arguments of
+    the line (e.g. a thicker black line drawn on top for the magnitude); ``markers``:
+    label -> frequency [Hz] (:func:`mark_frequencies`). The y range spans at most
+    :data:`PSD_DECADES` decades below the largest value shown; the x range holds every
+    marker. ``note``: a line under the axes (e.g. the Welch settings).
+    """
+    fig = new_figure(figsize=(9, 4.2), layout="constrained")
     ax = fig.subplots()
-    for label, x in signals.items():
-        f, p = spectrum(t, x, segment_s=min(2000.0, (t[-1] - t[0]) / 2))
-        sel = (f > 0) & (f <= fmax)
-        ax.semilogy(f[sel], p[sel], lw=0.9, label=label)
-    for label, fm in (markers or {}).items():
-        ax.axvline(fm, ls="--", lw=0.8, color="k")
-        ax.text(fm, ax.get_ylim()[1], f" {label}", va="top", fontsize=8)
+    marks = {k: v for k, v in (markers or {}).items() if v is not None and np.isfinite(v)}
+    top = max([fmax, *(1.15 * v for v in marks.values())])
+    sel = (f > 0) & (f <= top)
+    peak = 0.0
+    for p in psd.values():
+        y = np.asarray(p)[sel]
+        if y.size and np.any(y > 0):
+            peak = max(peak, float(np.nanmax(y)))
+    for i, (label, p) in enumerate(psd.items()):
+        kw = {"lw": 0.9, "color": f"C{i}", **dict((styles or {}).get(label, {}))}
+        y = np.asarray(p)[sel]
+        if peak > 0:
+            y = np.maximum(y, peak * 10 ** (-PSD_DECADES - 1))
+        ax.semilogy(f[sel], y, label=label, **kw)
+    mark_frequencies(ax, marks)
+    if peak > 0:
+        ax.set_ylim(peak * 10 ** (-PSD_DECADES), peak * 3)
+    if np.any(sel):
+        ax.set_xlim(0, top)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    save_figure(fig, path)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    if note:
+        fig.text(0.01, 0.005, note, fontsize=6, color="0.35", va="bottom", ha="left")
+        fig.get_layout_engine().set(h_pad=0.12)
+    return save_figure(fig, path)
+
+
+def plot_panels_spectra(
+    path: Path,
+    f: np.ndarray,
+    psd: Mapping[str, np.ndarray],
+    ylabels: Mapping[str, str],
+    title: str = "",
+    fmax: float = 0.6,
+    markers: Mapping[str, float] | None = None,
+) -> Figure:
+    """One log-scale PSD panel per signal (label -> PSD on ``f`` [Hz]; ``ylabels``: label
+    -> axis label with unit); a signal without motion is a note (:data:`NO_MOTION`,
+    applied to the PSD's integral)."""
+    n = len(psd)
+    ncol = 2
+    nrow = (n + 1) // ncol
+    fig = new_figure(figsize=(10, 2.5 * nrow + 0.8), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False)
+    sel = (f > 0) & (f <= fmax)
+    for ax, (label, p) in zip(axes.T.ravel(), psd.items(), strict=False):
+        y = np.asarray(p)[sel]
+        variance = float(np.trapezoid(p, f)) if len(f) > 1 else 0.0
+        ax.set_title(label, fontsize=9)
+        ax.set_xlim(0, fmax)
+        ax.set_xlabel("frequency [Hz]", fontsize=8)
+        ax.set_ylabel(ylabels[label], fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+        if not y.size or variance < NO_MOTION**2 or not np.any(y > 0):
+            ax.text(
+                0.5,
+                0.5,
+                "no motion in this DOF",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+                fontsize=8,
+            )
+            ax.set_yticks([])
+            continue
+        peak = float(np.nanmax(y))
+        ax.semilogy(f[sel], np.maximum(y, peak * 10 ** (-PSD_DECADES - 1)), lw=0.8)
+        ax.set_ylim(peak * 10 ** (-PSD_DECADES), peak * 3)
+        mark_frequencies(ax, markers or {})
+    for ax in axes.T.ravel()[n:]:
+        ax.set_visible(False)
+    if markers:
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", fontsize=7, ncols=3)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path, dpi=100)
 
 
 def plot_onshore_table(

@@ -27,7 +27,6 @@ import numpy as np
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis import plots
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
@@ -51,7 +50,6 @@ from orchestrator.runs.onshore import (
     digest_metrics,
     kite_digest,
     run_length_problems,
-    write_kite_plots,
 )
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.model import Scenario
@@ -719,7 +717,6 @@ def run_coupled(
     cols = {c: data[:, i] for i, c in enumerate(columns)}
     t = cols["t_s"]
     t_end = float(digest.last[0])
-    kite = _kite_array(data)
     try:
         metrics = digest_metrics(digest, scenario, len(OUTPUT_COLUMNS))
     except ValueError as exc:
@@ -749,9 +746,12 @@ def run_coupled(
             "power_bond": res["power_bond"],
         }
     )
-    if out.plots:
-        write_kite_plots(out_dir, kite, scenario, metrics, overview=digest)
-        write_platform_plots(out_dir, t, cols, scenario, metrics, overview=digest)
+    from orchestrator.runs.figures import run_figures
+
+    whole = {c: digest.envelope(c) for c in digest.envelope_columns}
+    summary["spectra"], _ = run_figures(
+        out_dir, cols, scenario, metrics, whole=whole, plot=out.plots
+    )
     summary["scenario"] = scenario.to_dict()
     return summary
 
@@ -761,48 +761,6 @@ def _docs() -> dict[str, str]:
     docs = dict(OUTPUT_DOCS)
     docs.update({c: d for c, (_, d) in PLATFORM_COLUMNS.items()})
     return docs
-
-
-def write_platform_plots(
-    out_dir: Path,
-    t: np.ndarray,
-    cols: dict[str, np.ndarray],
-    scenario: Scenario,
-    metrics: dict[str, Any],
-    *,
-    overview: RunDigest | None = None,
-) -> None:
-    """Platform motions over time and their spectra.
-
-    ``t``, ``cols``: the records through the steady window (at least); ``overview``: the
-    digest whose envelopes show the whole run (default: ``cols`` hold the whole run).
-    """
-    motions = {k: cols[k] for k in ("surge_m", "sway_m", "heave_m") if k in cols}
-    if not motions:
-        return
-    whole = None
-    if overview is not None:
-        whole = {k: overview.envelope(k) for k in motions}
-    period = 1.0 / metrics["f_traj_hz"]
-    t1 = metrics["window_end_s"]
-    plots.plot_time_series(
-        out_dir / "platform_motions.png",
-        t,
-        motions,
-        "displacement [m]",
-        title=f"Platform motions, {scenario.name}",
-        zoom_s=(t1 - 5 * period, t1),
-        whole=whole,
-    )
-    sel = (t >= metrics["window_start_s"]) & (t <= t1)
-    plots.plot_spectra(
-        out_dir / "platform_spectra.png",
-        t[sel],
-        {k: v[sel] for k, v in motions.items()},
-        "PSD [m^2/Hz]",
-        title=f"Platform motion spectra, {scenario.name}",
-        markers={"f_traj": metrics["f_traj_hz"], "sway/surge res.": 0.0185},
-    )
 
 
 __all__ = [

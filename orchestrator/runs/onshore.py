@@ -25,9 +25,8 @@ from kite_unit.unit import (
     TetherOverloadError,
 )
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis import plots
 from orchestrator.analysis.results import TimeSeriesWriter
-from orchestrator.analysis.stream import RunDigest, envelope
+from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError
 from orchestrator.runs import interrupt
 from orchestrator.runs.checks import size_problems
@@ -303,8 +302,9 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
             "planner": scenario.planner.name,
         }
     )
-    if out.plots:
-        write_kite_plots(out_dir, digest.head, scenario, metrics, overview=digest)
+    summary["spectra"] = write_kite_plots(
+        out_dir, digest.head, scenario, metrics, overview=digest, plot=out.plots
+    )
     summary["scenario"] = scenario.to_dict()
     return summary
 
@@ -316,55 +316,19 @@ def write_kite_plots(
     metrics: dict[str, Any],
     *,
     overview: RunDigest | None = None,
-) -> None:
-    """Kite path with targets, tether force over time, tether force spectrum.
+    plot: bool = True,
+) -> dict[str, Any]:
+    """The onshore run's spectra, their files and its figures
+    (:func:`orchestrator.runs.figures.run_figures`); return the summary's ``spectra``.
 
     ``data``: the kite's records through the steady window (at least); ``overview``: the
     digest whose envelopes show the whole run (default: ``data`` is the whole run).
     """
-    col = {k: data[:, i] for k, i in COLUMN_INDEX.items()}
-    t = col["t_s"]
-    t0, t1 = metrics["window_start_s"], metrics["window_end_s"]
-    sel = (t >= t0) & (t <= t1)
-    pl = scenario.planner
-    if pl.name == "baseline":
-        targets = np.array([pl.target_minus, pl.target_plus])
-    else:
-        th = pl.target_minus[0]
-        span = metrics["span_final_rad"]
-        targets = np.array([[th, -span / 2], [th, span / 2]])
-    plots.plot_kite_path(
-        out_dir / "kite_path.png",
-        [(f"{scenario.name} (steady window)", col["phi_rad"][sel], col["theta_rad"][sel])],
-        [("target points", targets)],
-        title=f"Kite path, L = {scenario.kite.tether_length_m:.0f} m, planner {pl.name}",
-    )
-    period = 1.0 / metrics["f_traj_hz"]
-    names = {"|F|": "tether_force_N", "F_y": "tether_force_y_N"}
-    if overview is None:
-        whole = {k: envelope(t, col[c] / 1e3) for k, c in names.items()}
-    else:
-        whole = {k: overview.envelope(c) for k, c in names.items()}
-        whole = {k: (te, xe / 1e3) for k, (te, xe) in whole.items()}
-    plots.plot_time_series(
-        out_dir / "tether_force.png",
-        t,
-        {k: col[c] / 1e3 for k, c in names.items()},
-        "tether force [kN]",
-        title=f"Tether force, {scenario.name}",
-        zoom_s=(t1 - 3 * period, t1),
-        whole=whole,
-    )
-    plots.plot_spectra(
-        out_dir / "tether_force_spectrum.png",
-        t[sel],
-        {
-            "|F|": col["tether_force_N"][sel] / 1e3,
-            "F_x": col["tether_force_x_N"][sel] / 1e3,
-            "F_y": col["tether_force_y_N"][sel] / 1e3,
-            "F_z": col["tether_force_z_N"][sel] / 1e3,
-        },
-        "PSD [kN^2/Hz]",
-        title=f"Tether force spectrum, {scenario.name}",
-        markers={"f_traj": metrics["f_traj_hz"]},
-    )
+    from orchestrator.runs.figures import run_figures
+
+    cols = {k: data[:, i] for k, i in COLUMN_INDEX.items()}
+    whole = None
+    if overview is not None:
+        whole = {c: overview.envelope(c) for c in overview.envelope_columns}
+    spectra, _ = run_figures(out_dir, cols, scenario, metrics, whole=whole, plot=plot)
+    return spectra

@@ -194,7 +194,6 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     """
     from platform_unit.cummins import CumminsModel
     from platform_unit.database import DatabaseError
-    from platform_unit.waves import jonswap
 
     sim = scenario.simulation
     pp = scenario.platform
@@ -296,7 +295,6 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         }
     eta = data[:, _K_WAVE]
     hs_measured = float(4 * eta.std())
-    rec_dt = scenario.output.interval_s
     summary: dict[str, Any] = {
         "status": "ok",
         "name": scenario.name,
@@ -316,70 +314,16 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     cols = {name: data[steady, 1 + j] for j, name in enumerate(DOF_COLUMNS)}
     cols["exit_point_z_m"] = data[steady, _K_EXIT_Z]
     summary.update(platform_validity(model.db, scenario.waves, model.waves, t[steady], cols))
+    from orchestrator.runs.figures import TIME, WAVE, run_figures
+
+    rec = {TIME: t, WAVE: data[:, _K_WAVE]}
+    rec.update({name: data[:, 1 + j] for j, name in enumerate(DOF_COLUMNS)})
+    summary["spectra"], _ = run_figures(
+        out_dir,
+        rec,
+        scenario,
+        {"statistics_after_s": float(sim.transient_s)},
+        plot=scenario.output.plots,
+    )
     summary["scenario"] = scenario.to_dict()
-    if scenario.output.plots:
-        w_target = model.waves.omega
-        s_target = model.waves.spectrum
-        if scenario.waves.enabled:
-            s_target = jonswap(
-                w_target,
-                scenario.waves.significant_height_m,
-                scenario.waves.peak_period_s,
-                scenario.waves.gamma,
-                band=(w_target[0] * 0.5, w_target[-1] + 0.5 * (w_target[1] - w_target[0])),
-            )
-        _plots(out_dir, data, steady, rec_dt, w_target, s_target, scenario.name)
     return summary
-
-
-def _plots(
-    out: Path,
-    data: np.ndarray,  # columns _KEPT
-    steady: np.ndarray,
-    dt: float,
-    w_target: np.ndarray,
-    s_target: np.ndarray,
-    name: str,
-) -> None:
-    from orchestrator.analysis.plots import new_figure, save_figure
-    from orchestrator.analysis.stream import envelope
-
-    t = data[:, 0]
-    fig = new_figure(figsize=(8, 10))
-    axes = fig.subplots(6, 1, sharex=True)
-    for j, ax in enumerate(axes):
-        ax.plot(*envelope(t, data[:, 1 + j]), lw=0.6)
-        ax.set_ylabel(DOF_COLUMNS[j].replace("_", " ["), fontsize=8)
-        ax.grid(alpha=0.3)
-    axes[0].set_title(f"{name}: platform motions")
-    axes[-1].set_xlabel("time [s]")
-    save_figure(fig, out / "motions.png", dpi=100)
-
-    fig = new_figure(figsize=(9, 8))
-    axes = fig.subplots(3, 2)
-    for j, ax in enumerate(axes.T.ravel()):
-        w, p = _welch(data[steady, 1 + j], dt)
-        if p.max() <= 1e-25:
-            ax.text(0.5, 0.5, "no motion in this DOF", ha="center", transform=ax.transAxes)
-        else:
-            ax.semilogy(w / (2 * np.pi), np.maximum(p, p.max() * 1e-12), lw=0.8)
-        ax.set_title(DOF_COLUMNS[j], fontsize=9)
-        ax.set_xlim(0, 0.6)
-        ax.grid(alpha=0.3)
-        ax.set_xlabel("frequency [Hz]", fontsize=8)
-        ax.set_ylabel("PSD [unit^2 s/rad]", fontsize=8)
-    fig.suptitle(f"{name}: motion spectra (Welch, after the transient)")
-    save_figure(fig, out / "motion_spectra.png", dpi=100)
-
-    fig = new_figure(figsize=(7, 4))
-    ax = fig.subplots()
-    w, p = _welch(data[:, _K_WAVE], dt, seg_s=200.0)
-    ax.plot(w, p, label="simulated elevation (Welch, 200 s segments)")
-    ax.plot(w_target, s_target, "--", label="JONSWAP target")
-    ax.set_xlim(0, min(6.0, w_target[-1] * 1.1 if w_target.size else 6.0))
-    ax.set_xlabel("omega [rad/s]")
-    ax.set_ylabel("S(omega) [m^2 s/rad]")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title(f"{name}: wave elevation spectrum")
-    save_figure(fig, out / "wave_spectrum.png", dpi=100)

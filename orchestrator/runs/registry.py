@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.analysis.results import failed_summary, write_summary
-from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
+from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError, UserError
 from orchestrator.scenario.model import Scenario
 
 Runner = Callable[..., dict[str, Any]]
@@ -114,9 +114,23 @@ def run_scenario(
     ------
     ScenarioError
         If the scenario fails its checks (nothing is written then).
+    UserError
+        If ``out_dir`` is not an existing, writable directory (``orchestrator.api.
+        run_scenario`` creates it; :func:`orchestrator.runs.outdir.output_dir` too).
     """
     if not checked:
         check_scenario(scenario, source=source, base_dir=base_dir)
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        what = "is not a directory" if out_dir.exists() else "does not exist"
+        raise UserError(
+            f"{out_dir}: the output folder {what} (expected an existing directory; "
+            "orchestrator.api.run_scenario creates it)"
+        )
+    import os
+
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise UserError(f"{out_dir}: the output folder is not writable")
     runner = get_runner(scenario.kind)
     kwargs: dict[str, Any] = {"progress": progress}
     if scenario.kind in ("coupled", "system"):

@@ -1,0 +1,466 @@
+"""The figures and spectrum files of a run, from its records or from its saved results.
+
+Every run kind draws its figures here, from the recorded columns (a dict column ->
+array), the scenario and the run's metrics, so that a run writes them while it ends and
+:func:`replot` writes the same figures again from a saved run directory
+(``awe-cosim plot DIR``). Each spectrum figure has its data beside it as a Parquet file
+of the same name (:func:`orchestrator.analysis.metrics.write_spectrum_file`: frequency,
+PSD per signal with units, the Welch settings), and the summary holds the band
+variances (:func:`spectra_summary`).
+
+The figures of a run kind (:data:`FIGURES`):
+
+* onshore: ``kite_path.png``, ``tether_force.png``, ``tether_force_spectrum.png``;
+* coupled: those and ``platform_motions.png``, ``platform_spectra.png``;
+* platform: ``motions.png``, ``motion_spectra.png``, ``wave_spectrum.png``.
+
+Spectra are in Hz everywhere; the platform's resonances (the magnitude peaks of its
+frequency response, :func:`platform_resonances`) and the figure-eight frequency
+``f_traj`` are marked with their values.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kite_unit import ports as kite_ports
+from orchestrator.analysis import metrics, plots
+from orchestrator.analysis.stream import envelope
+from platform_unit import ports as platform_ports
+
+TIME = kite_ports.OUTPUT_COLUMNS[0]
+FORCE, FORCE_X, FORCE_Y, FORCE_Z = kite_ports.FORCE_COLUMNS
+#: The six displacement columns of the platform (surge ... yaw).
+DOF_COLUMNS = tuple(p.column for p in platform_ports.MOTION_OUTPUTS[: len(platform_ports.DOF)])
+WAVE = platform_ports.WAVE_OUTPUT.column
+
+#: The figures each run kind writes.
+FIGURES: dict[str, tuple[str, ...]] = {
+    "onshore": ("kite_path.png", "tether_force.png", "tether_force_spectrum.png"),
+    "coupled": (
+        "kite_path.png",
+        "tether_force.png",
+        "tether_force_spectrum.png",
+        "platform_motions.png",
+        "platform_spectra.png",
+    ),
+    "platform": ("motions.png", "motion_spectra.png", "wave_spectrum.png"),
+}
+#: The spectrum files a run can write (``<name>.parquet`` beside ``<name>.png``).
+SPECTRUM_FILES = ("tether_force_spectrum", "platform_spectra", "motion_spectra", "wave_spectrum")
+#: Welch settings of the wave-elevation spectrum (shorter segments: a smooth estimate to
+#: compare with the JONSWAP target).
+WAVE_WELCH = metrics.WelchSettings(segment_s=200.0)
+
+
+def _unit(column: str) -> str:
+    from orchestrator.analysis.results import column_unit, port_units
+
+    return port_units().get(column) or column_unit(column)
+
+
+def _dof_name(column: str) -> str:
+    return platform_ports.DOF[DOF_COLUMNS.index(column)]
+
+
+@dataclass
+class Spectra:
+    """The spectra of one figure: ``psd`` column -> PSD [unit^2/Hz] on ``f`` [Hz]."""
+
+    stem: str  # figure and data file name without suffix
+    f: np.ndarray
+    psd: dict[str, np.ndarray]
+    record_s: tuple[float, float]  # the part of the run analysed [s]
+    welch: metrics.WelchSettings
+    segment_s: float
+    markers: dict[str, float] = field(default_factory=dict)
+
+    def meta(self, bands: Mapping[str, Any]) -> dict[str, Any]:
+        return {
+            "welch": {**self.welch.as_dict(), "segment_used_s": self.segment_s},
+            "record_s": list(self.record_s),
+            "markers_hz": self.markers,
+            "bands_hz": dict(bands),
+        }
+
+    def note(self) -> str:
+        w = self.welch
+        return (
+            f"Welch: {self.segment_s:.0f} s {w.window} segments, {w.overlap:.0%} overlap, "
+            f"detrend {w.detrend}; record {self.record_s[0]:.0f}-{self.record_s[1]:.0f} s"
+        )
+
+
+def platform_resonances(scenario: Any) -> dict[str, float]:
+    """The platform's resonances [Hz]: magnitude peaks of its frequency response at the
+    exit point (surge, sway, heave; ``platform_unit.frf.frequency_report``) for the
+    scenario's platform; empty if the model cannot be built."""
+    from platform_unit.cummins import CumminsModel
+    from platform_unit.frf import frequency_report
+    from platform_unit.parameters import WaveParameters
+
+    try:
+        model = CumminsModel(scenario.platform, WaveParameters(enabled=False), duration_s=10.0)
+        rep = frequency_report(model, n=800)
+    except Exception:  # a figure annotation is not worth failing a run for
+        return {}
+    return {f"{dof} resonance": float(rep[f"{dof}_hz"]) for dof in ("surge", "sway", "heave")}
+
+
+def _wave_peak_hz(scenario: Any) -> float | None:
+    waves = getattr(scenario, "waves", None)
+    if scenario.kind == "onshore" or waves is None or not waves.enabled:
+        return None
+    return 1.0 / float(waves.peak_period_s)
+
+
+def compute_spectra(
+    cols: Mapping[str, np.ndarray],
+    scenario: Any,
+    metrics_: Mapping[str, Any],
+    resonances: Mapping[str, float] | None = None,
+) -> list[Spectra]:
+    """The spectra of a run of ``scenario`` (the columns it recorded, its metrics)."""
+    t = np.asarray(cols[TIME])
+    out: list[Spectra] = []
+    res = dict(resonances or {})
+    if scenario.kind in ("onshore", "coupled") and FORCE in cols:
+        t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
+        sel = (t >= t0) & (t <= t1)
+        force = {c: cols[c][sel] for c in kite_ports.FORCE_COLUMNS if c in cols}
+        f, psd, seg = metrics.run_spectra(t[sel], force)
+        marks = {"f_traj": float(metrics_["f_traj_hz"])}
+        if scenario.kind == "coupled":
+            marks.update(res)
+        out.append(Spectra("tether_force_spectrum", f, psd, (t0, t1), metrics.WELCH, seg, marks))
+        motions = {c: cols[c][sel] for c in DOF_COLUMNS[:3] if c in cols}
+        if scenario.kind == "coupled" and motions:
+            f, psd, seg = metrics.run_spectra(t[sel], motions)
+            out.append(
+                Spectra(
+                    "platform_spectra",
+                    f,
+                    psd,
+                    (t0, t1),
+                    metrics.WELCH,
+                    seg,
+                    {"f_traj": float(metrics_["f_traj_hz"]), **res},
+                )
+            )
+    if scenario.kind == "platform":
+        t0 = float(metrics_.get("statistics_after_s", t[0]))
+        sel = t >= t0
+        motions = {c: cols[c][sel] for c in DOF_COLUMNS if c in cols}
+        f, psd, seg = metrics.run_spectra(t[sel], motions)
+        out.append(Spectra("motion_spectra", f, psd, (t0, float(t[-1])), metrics.WELCH, seg, res))
+        if WAVE in cols:
+            f, psd, seg = metrics.run_spectra(t, {WAVE: cols[WAVE]}, WAVE_WELCH)
+            marks = {}
+            if _wave_peak_hz(scenario):
+                marks["wave peak 1/T_p"] = _wave_peak_hz(scenario)
+            out.append(
+                Spectra(
+                    "wave_spectrum", f, psd, (float(t[0]), float(t[-1])), WAVE_WELCH, seg, marks
+                )
+            )
+    return out
+
+
+def spectra_summary(
+    spectra: list[Spectra], scenario: Any, metrics_: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The summary's ``spectra`` entry: the Welch settings, the bands [Hz] and per
+    spectrum and signal the variance in each band and in total [unit^2]
+    (:func:`orchestrator.analysis.metrics.band_variances`), the marked frequencies."""
+    bands = metrics.spectral_bands(metrics_.get("f_traj_hz"), _wave_peak_hz(scenario))
+    out: dict[str, Any] = {"welch": metrics.WELCH.as_dict(), "bands_hz": bands}
+    variances: dict[str, Any] = {}
+    for s in spectra:
+        var = metrics.band_variances(s.f, s.psd, bands)
+        variances[s.stem] = {c: {"unit": f"{_unit(c)}^2", **v} for c, v in var.items()}
+    out["band_variance"] = variances
+    markers: dict[str, float] = {}
+    for s in spectra:
+        markers.update(s.markers)
+    out["markers_hz"] = markers
+    return out
+
+
+def _write_spectra(out_dir: Path, s: Spectra, bands: Mapping[str, Any]) -> None:
+    metrics.write_spectrum_file(
+        out_dir / f"{s.stem}.parquet", s.f, s.psd, {c: _unit(c) for c in s.psd}, s.meta(bands)
+    )
+
+
+def kite_figures(
+    out_dir: Path,
+    cols: Mapping[str, np.ndarray],
+    scenario: Any,
+    metrics_: Mapping[str, Any],
+    spectra: list[Spectra],
+    *,
+    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+) -> list[Any]:
+    """Kite path with targets, tether force over time, tether force spectrum.
+
+    ``cols``: the kite's records through the steady window (at least); ``whole``: column
+    -> the min/max envelope of the whole run (default: ``cols`` hold the whole run).
+    """
+    t = np.asarray(cols[TIME])
+    t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
+    sel = (t >= t0) & (t <= t1)
+    pl = scenario.planner
+    if pl.name == "baseline":
+        targets = np.array([pl.target_minus, pl.target_plus])
+    else:
+        th = pl.target_minus[0]
+        span = metrics_["span_final_rad"]
+        targets = np.array([[th, -span / 2], [th, span / 2]])
+    figs = [
+        plots.plot_kite_path(
+            out_dir / "kite_path.png",
+            [(f"{scenario.name} (steady window)", cols["phi_rad"][sel], cols["theta_rad"][sel])],
+            [("target points", targets)],
+            title=f"Kite path, L = {scenario.kite.tether_length_m:.0f} m, planner {pl.name}",
+        )
+    ]
+    period = 1.0 / metrics_["f_traj_hz"]
+    names = {"|F|": FORCE, "F_y": FORCE_Y}
+    if whole is None:
+        env = {k: envelope(t, cols[c] / 1e3) for k, c in names.items()}
+    else:
+        env = {k: (whole[c][0], whole[c][1] / 1e3) for k, c in names.items()}
+    figs.append(
+        plots.plot_time_series(
+            out_dir / "tether_force.png",
+            t,
+            {k: cols[c] / 1e3 for k, c in names.items()},
+            "tether force [kN]",
+            title=f"Tether force, {scenario.name}",
+            zoom_s=(max(t1 - 3 * period, float(t[0])), t1),
+            whole=env,
+            window_s=(t0, t1),
+        )
+    )
+    s = next(x for x in spectra if x.stem == "tether_force_spectrum")
+    labels = {FORCE: "|F|", FORCE_X: "F_x", FORCE_Y: "F_y", FORCE_Z: "F_z"}
+    psd = {labels[c]: p / 1e6 for c, p in s.psd.items()}
+    figs.append(
+        plots.plot_spectra(
+            out_dir / "tether_force_spectrum.png",
+            s.f,
+            psd,
+            "PSD [kN^2/Hz]",
+            title=f"Tether force spectrum, {scenario.name}",
+            fmax=max(0.5, 6 * float(metrics_["f_traj_hz"])),
+            markers=s.markers,
+            styles={"|F|": {"color": "k", "lw": 1.6, "zorder": 5}},
+            note=s.note(),
+        )
+    )
+    return figs
+
+
+def coupled_platform_figures(
+    out_dir: Path,
+    cols: Mapping[str, np.ndarray],
+    scenario: Any,
+    metrics_: Mapping[str, Any],
+    spectra: list[Spectra],
+    *,
+    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+) -> list[Any]:
+    """Platform motions (one row per DOF, whole run and the end of the window) and
+    their spectra in a coupled run."""
+    motions = {c: cols[c] for c in DOF_COLUMNS[:3] if c in cols}
+    if not motions:
+        return []
+    t = np.asarray(cols[TIME])
+    period = 1.0 / metrics_["f_traj_hz"]
+    t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
+    label = {c: f"{_dof_name(c)} [{_unit(c)}]" for c in motions}
+    figs = [
+        plots.plot_time_series(
+            out_dir / "platform_motions.png",
+            t,
+            {_dof_name(c): x for c, x in motions.items()},
+            "",
+            title=f"Platform motions, {scenario.name}",
+            zoom_s=(max(t1 - 5 * period, float(t[0])), t1),
+            whole=None if whole is None else {_dof_name(c): whole[c] for c in motions},
+            window_s=(t0, t1),
+            separate={_dof_name(c): label[c] for c in motions},
+        )
+    ]
+    s = next(x for x in spectra if x.stem == "platform_spectra")
+    figs.append(
+        plots.plot_spectra(
+            out_dir / "platform_spectra.png",
+            s.f,
+            {f"{_dof_name(c)} [{_unit(c)}^2/Hz]": p for c, p in s.psd.items()},
+            "PSD [m^2/Hz]",
+            title=f"Platform motion spectra, {scenario.name}",
+            markers=s.markers,
+            note=s.note(),
+        )
+    )
+    return figs
+
+
+def platform_figures(
+    out_dir: Path,
+    cols: Mapping[str, np.ndarray],
+    scenario: Any,
+    spectra: list[Spectra],
+) -> list[Any]:
+    """A platform run: the six motions over time, their spectra, the wave spectrum
+    against its JONSWAP target (all in Hz)."""
+    from platform_unit.waves import jonswap
+
+    t = np.asarray(cols[TIME])
+    dofs = [c for c in DOF_COLUMNS if c in cols]
+    figs = [
+        plots.plot_time_series(
+            out_dir / "motions.png",
+            t,
+            {_dof_name(c): cols[c] for c in dofs},
+            "",
+            title=f"{scenario.name}: platform motions",
+            separate={_dof_name(c): f"{_dof_name(c)} [{_unit(c)}]" for c in dofs},
+        )
+    ]
+    s = next(x for x in spectra if x.stem == "motion_spectra")
+    figs.append(
+        plots.plot_panels_spectra(
+            out_dir / "motion_spectra.png",
+            s.f,
+            {_dof_name(c): p for c, p in s.psd.items()},
+            {_dof_name(c): f"PSD [{_unit(c)}^2/Hz]" for c in s.psd},
+            title=f"{scenario.name}: motion spectra ({s.note()})",
+            markers=s.markers,
+        )
+    )
+    w = next((x for x in spectra if x.stem == "wave_spectrum"), None)
+    if w is None:
+        return figs
+    fig = plots.new_figure(figsize=(8, 4.2), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(w.f, w.psd[WAVE], label=f"simulated elevation ({w.note()})")
+    waves = scenario.waves
+    fmax = 1.0
+    if waves.enabled:
+        f_target = np.linspace(0.0, 1.0, 2001)[1:]
+        omega = 2 * np.pi * f_target
+        s_target = jonswap(omega, waves.significant_height_m, waves.peak_period_s, waves.gamma) * (
+            2 * np.pi
+        )
+        ax.plot(f_target, s_target, "--", label="JONSWAP target")
+        fmax = min(1.0, 4.0 / waves.peak_period_s)
+    plots.mark_frequencies(ax, w.markers)
+    ax.set_xlim(0, fmax)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("S(f) [m^2/Hz]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(f"{scenario.name}: wave elevation spectrum", fontsize=10)
+    figs.append(plots.save_figure(fig, out_dir / "wave_spectrum.png", dpi=100))
+    return figs
+
+
+def run_figures(
+    out_dir: Path,
+    cols: Mapping[str, np.ndarray],
+    scenario: Any,
+    metrics_: Mapping[str, Any],
+    *,
+    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    plot: bool = True,
+    resonances: Mapping[str, float] | None = None,
+) -> tuple[dict[str, Any], list[Any]]:
+    """The spectra of a run, their files and its figures (``plot``: else only the
+    summary's spectra entry); return ``(spectra summary, figures)``.
+
+    ``cols``: column -> records (for a streamed run those through the steady window);
+    ``whole``: column -> min/max envelope over the whole run; ``resonances``: label ->
+    Hz (default :func:`platform_resonances` for runs with a platform).
+    """
+    if resonances is None:
+        resonances = platform_resonances(scenario) if scenario.kind != "onshore" else {}
+    spectra = compute_spectra(cols, scenario, metrics_, resonances)
+    summary = spectra_summary(spectra, scenario, metrics_)
+    figs: list[Any] = []
+    if not plot:
+        return summary, figs
+    for s in spectra:
+        _write_spectra(out_dir, s, summary["bands_hz"])
+    if scenario.kind in ("onshore", "coupled"):
+        figs += kite_figures(out_dir, cols, scenario, metrics_, spectra, whole=whole)
+    if scenario.kind == "coupled":
+        figs += coupled_platform_figures(out_dir, cols, scenario, metrics_, spectra, whole=whole)
+    if scenario.kind == "platform":
+        figs += platform_figures(out_dir, cols, scenario, spectra)
+    return summary, figs
+
+
+def replot(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Write every figure (and spectrum file) of a saved run again, from its
+    ``summary.json`` and time series, into ``out_dir`` (default: the run directory);
+    return the figure paths.
+
+    Raises
+    ------
+    UserError
+        If the directory holds no completed run with a time series, or of a kind
+        without figures.
+    """
+    from orchestrator.analysis.results import load_run
+    from orchestrator.errors import UserError
+    from orchestrator.scenario.model import scenario_from_data
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise UserError(f"{run_dir}: not a directory (expected a run's output directory)")
+    try:
+        run = load_run(run_dir)
+    except FileNotFoundError as exc:
+        raise UserError(f"{exc} (the run kept no time series: output.timeseries: none)") from None
+    summary = run.summary
+    if summary is None or "scenario" not in summary:
+        raise UserError(f"{run_dir}: no summary.json with the run's scenario")
+    if summary.get("status") != "ok":
+        raise UserError(
+            f"{run_dir}: the run's status is {summary.get('status')!r}; only a completed run "
+            "has the metrics its figures need"
+        )
+    scenario = scenario_from_data(summary["scenario"], str(run_dir / "summary.json"))
+    if scenario.kind not in FIGURES:
+        raise UserError(f"{run_dir}: a {scenario.kind} run has no figures to re-plot")
+    out = Path(out_dir) if out_dir is not None else run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    cols = {c: run.data[c].to_numpy() for c in run.data.columns}
+    metrics_ = dict(summary)
+    if scenario.kind == "platform":
+        metrics_.setdefault("statistics_after_s", scenario.simulation.transient_s)
+    resonances = None
+    spec = summary.get("spectra")
+    if isinstance(spec, dict) and isinstance(spec.get("markers_hz"), dict):
+        resonances = {k: v for k, v in spec["markers_hz"].items() if "resonance" in k}
+    run_figures(out, cols, scenario, metrics_, resonances=resonances)
+    return [out / name for name in FIGURES[scenario.kind]]
+
+
+__all__ = [
+    "FIGURES",
+    "SPECTRUM_FILES",
+    "Spectra",
+    "compute_spectra",
+    "platform_resonances",
+    "replot",
+    "run_figures",
+    "spectra_summary",
+]
