@@ -142,8 +142,16 @@ def run_scenario(
     base_dir = Path(scenario).parent if isinstance(scenario, str | Path) else Path(".")
     sc = load_scenario(scenario, overrides)
     check_scenario(sc, source=source, base_dir=base_dir)
-    with output_dir(out, kind="run", force=force) as path:
+    held = output_dir(out, kind="run", force=force)
+    try:
+        path = held.__enter__()
+    except UserError as exc:  # worded for this function's arguments
+        text = str(exc).replace("--force", "force=True").replace("--out", "out")
+        raise UserError(text) from None
+    try:
         summary = _run(sc, path, progress=progress, source=source, base_dir=base_dir, checked=True)
+    finally:
+        held.__exit__(None, None, None)
     try:
         return load_run(path)
     except UserError:
