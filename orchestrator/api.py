@@ -215,7 +215,7 @@ def compare(
     ``runs``: run folders, :class:`RunResults` or summaries; the first is the reference.
     Rows: every numeric summary entry (nested ones as dotted keys) and the scenario
     entries that differ; columns: ``unit``, each run (labelled by its folder's name, or
-    ``labels``), then ``B - ref`` and ``(B - ref) / |ref|`` per other run
+    ``labels``), then ``B - ref`` and ``(B - ref)/abs(ref)`` per other run
     (:func:`orchestrator.analysis.compare.compare_summaries`). ``keys``: only these rows.
     """
     from orchestrator.analysis.compare import compare_summaries

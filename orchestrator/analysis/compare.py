@@ -4,7 +4,7 @@ A summary (``summary.json``) is flattened to dotted keys (``motion_statistics.he
 ``spectra.band_variance.tether_force_spectrum.tether_force_N.trajectory``); every
 numeric entry is a row, the resolved scenario's entries only where the runs differ (what
 was changed between them). The first run is the reference: for every other run ``B``
-the table has ``B - ref`` and ``(B - ref) / |ref|`` (NaN where the reference is zero or
+the table has ``B - ref`` and ``(B - ref)/abs(ref)`` (NaN where the reference is zero or
 a value is missing).
 """
 
@@ -68,7 +68,7 @@ def compare_summaries(
 
     Index: the flattened summary keys (``keys``: only these, in this order); columns:
     ``unit``, one per run (``labels``), then per other run ``B``: ``B - <ref>`` and
-    ``(B - <ref>) / |<ref>|``. Rows: the numeric results of any run, and the scenario
+    ``(B - <ref>)/abs(<ref>)``. Rows: the numeric results of any run, and the scenario
     entries that differ between the runs (as text).
     """
     import pandas as pd
@@ -104,7 +104,7 @@ def compare_summaries(
             diff.append(d)
             rel.append(d / abs(a) if a not in (None, 0.0) and not math.isnan(d) else math.nan)
         table[f"{label} - {ref}"] = diff
-        table[f"({label} - {ref}) / |{ref}|"] = rel
+        table[f"({label} - {ref})/abs({ref})"] = rel
     frame = pd.DataFrame(table, index=pd.Index(rows, name="key"))
     if differing:
         extra = pd.DataFrame(

@@ -366,3 +366,77 @@ def plot_onshore_table(
     if title:
         fig.suptitle(title)
     save_figure(fig, path)
+
+
+def plot_overlaid(
+    path: Path,
+    panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    xlabel: str,
+    *,
+    title: str = "",
+    log_y: bool = False,
+    markers: Mapping[str, float] | None = None,
+) -> Figure:
+    """Runs overlaid, one panel per quantity: ``panels``: y-axis label (with its unit)
+    -> run label -> (x, y). ``log_y``: spectra (a log y axis over at most
+    :data:`PSD_DECADES` decades); ``markers``: vertical lines (label -> x, e.g. Hz)."""
+    n = max(1, len(panels))
+    fig = new_figure(figsize=(10, 2.6 * n + 0.8), layout="constrained")
+    axes = fig.subplots(n, 1, squeeze=False)[:, 0]
+    for ax, (ylabel, runs) in zip(axes, panels.items(), strict=False):
+        peak = 0.0
+        for i, (label, (x, y)) in enumerate(runs.items()):
+            x, y = np.asarray(x), np.asarray(y)
+            if log_y:
+                keep = x > 0
+                x, y = x[keep], y[keep]
+                peak = max(peak, float(np.nanmax(y))) if y.size else peak
+                ax.semilogy(x, np.maximum(y, 1e-300), lw=0.9, color=f"C{i}", label=label)
+            else:
+                xe, ye = envelope(x, y)
+                _draw(ax, xe, ye, f"C{i}", label)
+        if log_y and peak > 0:
+            ax.set_ylim(peak * 10 ** (-PSD_DECADES), peak * 3)
+        if markers:
+            mark_frequencies(ax, markers)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.set_xlabel(xlabel, fontsize=8)
+        ax.tick_params(labelsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    axes[0].set_title(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_bode_with_spectrum(
+    path: Path,
+    f_hz: np.ndarray,
+    gain_m_per_n: np.ndarray,
+    pair: str,
+    f_psd_hz: np.ndarray,
+    psd_kn2_hz: np.ndarray,
+    force: str,
+    *,
+    title: str = "",
+) -> Figure:
+    """A Bode magnitude ``|pair|`` [m/N] over ``f_hz`` with the PSD of the tether force
+    component ``force`` [kN^2/Hz] on a second axis (the part inside the Bode range); the
+    legend sits beside the axes, so it covers neither the title nor the curves."""
+    fig = new_figure(figsize=(9.5, 4.2), layout="constrained")
+    ax = fig.subplots()
+    ax.loglog(f_hz, gain_m_per_n, label=f"|{pair}| (BEM) [m/N]")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("|H| [m/N]")
+    ax2 = ax.twinx()
+    m = (f_psd_hz >= f_hz[0]) & (f_psd_hz <= f_hz[-1]) & (psd_kn2_hz > 0)
+    ax2.loglog(f_psd_hz[m], psd_kn2_hz[m], color="C1", lw=0.8, label=f"PSD of {force} [kN^2/Hz]")
+    ax2.set_ylabel(f"PSD of {force} [kN^2/Hz]")
+    if np.any(m):
+        peak = float(psd_kn2_hz[m].max())
+        ax2.set_ylim(peak * 10 ** (-PSD_DECADES), peak * 3)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    fig.legend(h1 + h2, l1 + l2, fontsize=8, loc="outside lower center", ncols=2)
+    return save_figure(fig, path)

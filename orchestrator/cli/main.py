@@ -26,6 +26,8 @@ COMMAND_MODULES = (
     "orchestrator.cli.convergence",
     "orchestrator.cli.fmus",
     "orchestrator.cli.export",
+    "orchestrator.cli.compare",
+    "orchestrator.cli.plot",
 )
 
 

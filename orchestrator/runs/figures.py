@@ -21,6 +21,7 @@ frequency response, :func:`platform_resonances`) and the figure-eight frequency
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -407,10 +408,10 @@ def run_figures(
     return summary, figs
 
 
-def replot(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Any]:
     """Write every figure (and spectrum file) of a saved run again, from its
     ``summary.json`` and time series, into ``out_dir`` (default: the run directory);
-    return the figure paths.
+    return the figures (matplotlib Figures, e.g. to check them).
 
     Raises
     ------
@@ -450,17 +451,108 @@ def replot(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]
     spec = summary.get("spectra")
     if isinstance(spec, dict) and isinstance(spec.get("markers_hz"), dict):
         resonances = {k: v for k, v in spec["markers_hz"].items() if "resonance" in k}
-    run_figures(out, cols, scenario, metrics_, resonances=resonances)
-    return [out / name for name in FIGURES[scenario.kind]]
+    _, figs = run_figures(out, cols, scenario, metrics_, resonances=resonances)
+    return figs
+
+
+def replot(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Write every figure (and spectrum file) of a saved run again, from its
+    ``summary.json`` and time series, into ``out_dir`` (default: the run directory);
+    return the figure paths (:func:`replot_figures` has the errors)."""
+    replot_figures(run_dir, out_dir)
+    out = Path(out_dir) if out_dir is not None else Path(run_dir)
+    kind = json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8"))["scenario"]
+    return [out / name for name in FIGURES[kind["kind"]]]
+
+
+#: Quantities overlaid by :func:`compare_figures` over time (when every run has them).
+COMPARED_SERIES = (FORCE, *DOF_COLUMNS[:3], WAVE)
+#: Figure-eights of each run's steady window overlaid over time (the start of the
+#: window; platform runs: ``COMPARED_SPAN_S`` seconds after the transient).
+COMPARED_PERIODS = 5
+COMPARED_SPAN_S = 300.0
+
+
+def _record(run: Any) -> tuple[float, float]:
+    """The span of a run overlaid over time: from the start of its steady window."""
+    s = run.summary or {}
+    if "window_start_s" in s and s.get("f_traj_hz"):
+        t0 = float(s["window_start_s"])
+        return t0, min(float(s["window_end_s"]), t0 + COMPARED_PERIODS / float(s["f_traj_hz"]))
+    t0 = float(s.get("statistics_after_s", 0.0) or 0.0)
+    return t0, t0 + COMPARED_SPAN_S
+
+
+def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> list[Path]:
+    """Overlaid figures of saved runs into ``out_dir``: ``compare_<spectrum>.png`` for
+    every spectrum file all runs have (one panel per signal) and ``compare_timeseries.png``
+    (:data:`COMPARED_SERIES` that all runs recorded, from the start of each steady
+    window, :func:`_record`); return the paths written."""
+    from orchestrator.analysis.metrics import FREQUENCY_COLUMN, psd_column, read_spectrum_file
+    from orchestrator.analysis.results import load_run
+
+    written: list[Path] = []
+    for stem in SPECTRUM_FILES:
+        files = [d / f"{stem}.parquet" for d in run_dirs]
+        if not all(f.is_file() for f in files):
+            continue
+        frames = [read_spectrum_file(f) for f in files]
+        signals = [c for c in frames[0].columns if c != FREQUENCY_COLUMN]
+        signals = [c for c in signals if all(c in fr.columns for fr in frames)]
+        panels = {}
+        for c in signals:
+            name = c.removeprefix(psd_column(""))
+            ylabel = f"PSD of {name} [{frames[0].attrs['units'].get(c, '-')}]"
+            panels[ylabel] = {
+                lab: (fr[FREQUENCY_COLUMN].to_numpy(), fr[c].to_numpy())
+                for lab, fr in zip(labels, frames, strict=True)
+            }
+        markers = {
+            f"{k} ({labels[0]})": v
+            for k, v in frames[0].attrs["spectrum"].get("markers_hz", {}).items()
+        }
+        path = out_dir / f"compare_{stem}.png"
+        plots.plot_overlaid(
+            path,
+            panels,
+            "frequency [Hz]",
+            title=f"{stem.replace('_', ' ')}: {', '.join(labels)}",
+            log_y=True,
+            markers=markers,
+        )
+        written.append(path)
+    runs = [load_run(d) for d in run_dirs]
+    common = [c for c in COMPARED_SERIES if all(c in r.data.columns for r in runs)]
+    if common:
+        panels = {}
+        for c in common:
+            per_run = {}
+            for lab, r in zip(labels, runs, strict=True):
+                t = r.data[TIME].to_numpy()
+                t0, t1 = _record(r)
+                sel = (t >= t0) & (t <= t1)
+                per_run[lab] = (t[sel] - t0, r.data[c].to_numpy()[sel])
+            panels[f"{c} [{_unit(c)}]"] = per_run
+        path = out_dir / "compare_timeseries.png"
+        plots.plot_overlaid(
+            path,
+            panels,
+            "time since the start of the steady window [s]",
+            title=f"Time series: {', '.join(labels)}",
+        )
+        written.append(path)
+    return written
 
 
 __all__ = [
     "FIGURES",
     "SPECTRUM_FILES",
     "Spectra",
+    "compare_figures",
     "compute_spectra",
     "platform_resonances",
     "replot",
+    "replot_figures",
     "run_figures",
     "spectra_summary",
 ]

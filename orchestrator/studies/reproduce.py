@@ -298,22 +298,19 @@ def _figures(out: Path, case_dir: dict, by_tag: dict, res: dict[str, Any]) -> li
                 ("z_P/F_z", "tether_force_z_N"),
             )
         ):
-            fig = plots.new_figure(figsize=(8, 4))
-            ax = fig.subplots()
-            ax.loglog(z["frequency_hz"], np.abs(z["bem"][:, c]), label=f"|{name}| (BEM)")
-            ax.set_xlabel("frequency [Hz]")
-            ax.set_ylabel("|H| [m/N]")
-            ax2 = ax.twinx()
             t = ts["t_s"][sel]
             fr, p = spectrum(t, ts[comp][sel] / 1e3, segment_s=min(1000.0, (t[-1] - t[0]) / 2))
-            m = (fr >= z["frequency_hz"][0]) & (fr <= z["frequency_hz"][-1])
-            ax2.loglog(fr[m], p[m], color="C1", lw=0.8, label=f"PSD of {comp}")
-            ax2.set_ylabel("force PSD [kN^2/Hz]")
-            ax.set_title(f"Bode |{name}| and tether force spectrum, wave A, L = 900 m")
-            ax.grid(True, which="both", alpha=0.3)
-            fig.legend(loc="upper right", fontsize=8)
             fname = f"fig_bode_{comp.split('_')[2]}_waveA_L900.png"
-            plots.save_figure(fig, out / fname, dpi=120)
+            plots.plot_bode_with_spectrum(
+                out / fname,
+                z["frequency_hz"],
+                np.abs(z["bem"][:, c]),
+                name,
+                fr,
+                p,
+                "F_" + comp.split("_")[2],
+                title=f"Bode |{name}| and tether force spectrum, wave A, L = 900 m",
+            )
             figs.append(fname)
     # kite paths baseline vs frequency targeting at L = 1100 m, waves A and B
     for wave in ("wave_a", "wave_b"):

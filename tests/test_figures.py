@@ -1,0 +1,329 @@
+"""Every figure kind, rendered from short real runs, checked programmatically.
+
+The checks (:func:`check_figure`) are on the Agg renderer's extents, not on pixels: every
+visible text lies inside the figure; annotation texts do not overlap one another nor a
+legend; a legend covers no title; every axis limit is finite (positive on a log axis) and a
+log PSD axis spans a bounded number of decades; every labelled axis carries its unit in
+brackets, brackets balanced; every spectrum is over frequency in Hz. Then the behaviour
+the figures must show: f_traj and the platform's resonances marked with their values, a
+DOF without motion drawn as a note, the steady window shaded, re-plotting from the saved
+results, the spectrum files with their units and Welch settings, the band variances.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.legend import Legend
+from matplotlib.text import Text
+
+from orchestrator.analysis import plots
+from orchestrator.analysis.metrics import (
+    FREQUENCY_COLUMN,
+    band_variance,
+    psd_column,
+    read_spectrum_file,
+    spectrum,
+)
+from orchestrator.cli.main import main
+from orchestrator.runs import figures
+
+ROOT = Path(__file__).resolve().parents[1]
+SCEN = ROOT / "scenarios"
+SHORT = ["--set", "simulation.figure_eights=3", "--set", "simulation.transient_s=60"]
+UNIT = re.compile(r"\[[^\[\]]+\]")
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> dict[str, Path]:
+    """Short onshore, platform and coupled runs (a few seconds each)."""
+    root = tmp_path_factory.mktemp("figure_runs")
+    out = {k: root / k for k in ("onshore", "platform", "coupled")}
+    quiet = ["--no-progress"]
+    assert (
+        main(["run", str(SCEN / "onshore_L600.yaml"), "--out", str(out["onshore"]), *SHORT, *quiet])
+        == 0
+    )
+    assert (
+        main(
+            [
+                "run",
+                str(SCEN / "platform_wave_a.yaml"),
+                "--out",
+                str(out["platform"]),
+                "--set",
+                "simulation.duration_s=300",
+                "--set",
+                "simulation.transient_s=50",
+                *quiet,
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "run",
+                str(SCEN / "wave_a_L900.yaml"),
+                "--out",
+                str(out["coupled"]),
+                *SHORT,
+                "--set",
+                "coupling.backend=inprocess",
+                *quiet,
+            ]
+        )
+        == 0
+    )
+    return out
+
+
+def _texts(fig) -> list[Text]:
+    return [
+        t
+        for t in fig.findobj(Text)
+        if t.get_visible()
+        and t.get_text().strip()
+        and t.figure is not None
+        and (t.axes is None or t.axes.get_visible())
+    ]
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 - 1 and b.x0 < a.x1 - 1 and a.y0 < b.y1 - 1 and b.y0 < a.y1 - 1
+
+
+def check_figure(fig) -> None:
+    """The layout checks of the module docstring; raises AssertionError naming the text."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    box = fig.bbox
+    ticks = set()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            for tick in (*axis.get_major_ticks(), *axis.get_minor_ticks()):
+                ticks.update((id(tick.label1), id(tick.label2)))
+            if ax.get_visible():  # the tick labels drawn (those inside the view limits)
+                e = axis.get_tightbbox(renderer)
+                if e is not None:
+                    assert e.x0 >= box.x0 - 1 and e.x1 <= box.x1 + 1, "tick labels clipped"
+                    assert e.y0 >= box.y0 - 1 and e.y1 <= box.y1 + 1, "tick labels clipped"
+    for t in _texts(fig):
+        if id(t) in ticks:
+            continue
+        e = t.get_window_extent(renderer)
+        inside = e.x0 >= box.x0 - 1 and e.x1 <= box.x1 + 1 and e.y0 >= box.y0 - 1
+        assert inside and e.y1 <= box.y1 + 1, f"text {t.get_text()!r} outside the figure"
+        text = t.get_text()
+        assert text.count("[") == text.count("]"), f"unbalanced brackets in {text!r}"
+    legends = [leg for leg in fig.findobj(Legend) if leg.get_visible()]
+    for ax in fig.axes:
+        if not ax.get_visible():
+            continue
+        notes = [t for t in ax.texts if t.get_visible() and t.get_text().strip()]
+        extents = [t.get_window_extent(renderer) for t in notes]
+        for i in range(len(notes)):
+            for j in range(i + 1, len(notes)):
+                assert not _overlap(extents[i], extents[j]), (
+                    f"texts {notes[i].get_text()!r} and {notes[j].get_text()!r} overlap"
+                )
+            for leg in legends:
+                assert not _overlap(extents[i], leg.get_window_extent(renderer)), (
+                    f"text {notes[i].get_text()!r} under a legend"
+                )
+        if ax.get_title():
+            title = ax.title.get_window_extent(renderer)
+            for leg in legends:
+                assert not _overlap(title, leg.get_window_extent(renderer)), (
+                    f"a legend covers the title {ax.get_title()!r}"
+                )
+        for lim, scale in ((ax.get_xlim(), ax.get_xscale()), (ax.get_ylim(), ax.get_yscale())):
+            assert all(math.isfinite(v) for v in lim), f"non-finite limits {lim}"
+            if scale == "log":
+                assert min(lim) > 0
+        has_data = bool(ax.lines or ax.collections)
+        xlabel = ax.get_xlabel()
+        if not xlabel:  # a shared (or twin) x axis is labelled once
+            shared = ax.get_shared_x_axes().get_siblings(ax)
+            xlabel = next((a.get_xlabel() for a in shared if a.get_xlabel()), "")
+        if has_data:
+            for label in (xlabel, ax.get_ylabel()):
+                assert UNIT.search(label), f"axis label {label!r} without a unit"
+        if ax.get_yscale() == "log" and "PSD" in ax.get_ylabel():
+            lo, hi = ax.get_ylim()
+            assert math.log10(hi / lo) <= plots.PSD_DECADES + 1
+        if "PSD" in ax.get_ylabel() or "S(f)" in ax.get_ylabel():
+            assert xlabel == "frequency [Hz]"
+
+
+def _legend_texts(fig) -> list[str]:
+    return [t.get_text() for leg in fig.findobj(Legend) for t in leg.get_texts()]
+
+
+def test_every_run_figure_passes_the_layout_checks(runs, tmp_path):
+    for kind, run in runs.items():
+        out = tmp_path / kind
+        figs = figures.replot_figures(run, out)
+        names = sorted(p.name for p in out.glob("*.png"))
+        assert names == sorted(figures.FIGURES[kind])
+        assert len(figs) == len(figures.FIGURES[kind])
+        for fig in figs:
+            check_figure(fig)
+
+
+def test_spectra_mark_f_traj_and_the_resonances_with_their_values(runs, tmp_path):
+    figs = dict(
+        zip(
+            figures.FIGURES["coupled"],
+            figures.replot_figures(runs["coupled"], tmp_path),
+            strict=True,
+        )
+    )
+    summary = json.loads((runs["coupled"] / "summary.json").read_text())
+    f_traj = summary["f_traj_hz"]
+    for name in ("tether_force_spectrum.png", "platform_spectra.png"):
+        labels = _legend_texts(figs[name])
+        assert f"f_traj = {f_traj:.4g} Hz" in labels
+        assert any(re.fullmatch(r"heave resonance = 0\.1\d* Hz", t) for t in labels), labels
+        assert any("sway resonance" in t for t in labels), labels
+        ax = figs[name].axes[0]
+        lo, hi = ax.get_xlim()
+        for f in summary["spectra"]["markers_hz"].values():
+            assert lo < f < hi  # every marker inside the axes
+    # the magnitude is drawn on top of its components
+    ax = figs["tether_force_spectrum.png"].axes[0]
+    top = max(ax.lines, key=lambda line: line.get_zorder())
+    assert top.get_label() == "|F|"
+    # readable legend names, not column names
+    assert not any("_m" in t for t in _legend_texts(figs["platform_spectra.png"]))
+
+
+def test_onshore_spectrum_range_is_bounded(runs, tmp_path):
+    ((fig, _),) = [(f, 0) for f in figures.replot_figures(runs["onshore"], tmp_path)[2:]]
+    lo, hi = fig.axes[0].get_ylim()
+    assert math.log10(hi / lo) == pytest.approx(plots.PSD_DECADES + math.log10(3))
+    assert not any("resonance" in t for t in _legend_texts(fig))  # no platform onshore
+
+
+def test_motionless_dof_is_a_note_and_labels_keep_their_units(runs, tmp_path):
+    motions, spectra_fig, wave = figures.replot_figures(runs["platform"], tmp_path)
+    summary = json.loads((runs["platform"] / "summary.json").read_text())
+    still = [d for d, s in summary["motion_statistics"].items() if abs(s["max"] - s["min"]) < 1e-9]
+    assert "sway_m" in still  # wave A along +x, force in the x-z plane
+    by_label = {ax.get_ylabel(): ax for ax in motions.axes}
+    assert set(by_label) == {
+        "surge [m]",
+        "sway [m]",
+        "heave [m]",
+        "roll [rad]",
+        "pitch [rad]",
+        "yaw [rad]",
+    }
+    assert any("no motion" in t.get_text() for t in by_label["sway [m]"].texts)
+    assert not by_label["sway [m]"].lines  # noise not drawn as motion
+    assert by_label["surge [m]"].lines
+    units = {ax.get_title(): ax.get_ylabel() for ax in spectra_fig.axes if ax.get_visible()}
+    assert units["surge"] == "PSD [m^2/Hz]" and units["pitch"] == "PSD [rad^2/Hz]"
+    assert wave.axes[0].get_xlabel() == "frequency [Hz]"
+    assert wave.axes[0].get_ylabel() == "S(f) [m^2/Hz]"
+
+
+def test_tether_force_whole_run_shades_the_steady_window(runs, tmp_path):
+    fig = figures.replot_figures(runs["onshore"], tmp_path)[1]
+    summary = json.loads((runs["onshore"] / "summary.json").read_text())
+    whole = fig.axes[0]
+    spans = [p for p in whole.patches if p.get_label() == "steady window"]
+    assert len(spans) == 1
+    x0, x1 = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()
+    assert (x0, x1) == pytest.approx((summary["window_start_s"], summary["window_end_s"]))
+
+
+def test_saved_spectra_have_units_welch_settings_and_band_variances(runs):
+    run = runs["coupled"]
+    summary = json.loads((run / "summary.json").read_text())
+    frame = read_spectrum_file(run / "tether_force_spectrum.parquet")
+    assert frame.attrs["units"][FREQUENCY_COLUMN] == "Hz"
+    assert frame.attrs["units"][psd_column("tether_force_N")] == "N^2/Hz"
+    welch = frame.attrs["spectrum"]["welch"]
+    assert welch["window"] == "hann" and 0 < welch["segment_used_s"] <= welch["segment_s"]
+    # Parseval: the PSD's integral is the variance of the record it was computed from
+    from orchestrator.analysis.results import load_run
+
+    data = load_run(run).data
+    t0, t1 = frame.attrs["spectrum"]["record_s"]
+    sel = (data["t_s"] >= t0) & (data["t_s"] <= t1)
+    var = float(np.var(data["tether_force_N"][sel]))
+    bands = summary["spectra"]["band_variance"]["tether_force_spectrum"]["tether_force_N"]
+    assert bands["total"] == pytest.approx(var, rel=0.1)
+    assert 0 < bands["trajectory"] <= bands["total"]
+    assert 0 <= bands["wave"] <= bands["total"]
+    # the kite's force lives in the trajectory band, not the wave band
+    assert bands["trajectory"] > 10 * bands["wave"]
+
+
+def test_band_variance_of_a_sine_is_half_its_squared_amplitude():
+    t = np.arange(0, 4000, 0.1)
+    x = 3.0 * np.sin(2 * np.pi * 0.05 * t) + 0.5 * np.sin(2 * np.pi * 0.3 * t)
+    f, p = spectrum(t, x, segment_s=1000.0)
+    assert band_variance(f, p, (0.04, 0.06)) == pytest.approx(4.5, rel=0.02)
+    assert band_variance(f, p, (0.25, 0.35)) == pytest.approx(0.125, rel=0.02)
+    assert band_variance(f, p, (0.1, 0.2)) < 1e-3
+
+
+def test_bode_and_overlay_figures_pass_the_layout_checks(tmp_path):
+    f = np.geomspace(0.005, 0.5, 400)
+    gain = 1e-5 / np.abs(1 - (f / 0.0185) ** 2 + 0.5j * f / 0.0185)
+    t = np.arange(0, 2000, 0.1)
+    fr, p = spectrum(t, 50 * np.sin(2 * np.pi * 0.02 * t), segment_s=500.0)
+    fig = plots.plot_bode_with_spectrum(
+        tmp_path / "bode.png", f, gain, "y_P/F_y", fr, p, "F_y", title="Bode |y_P/F_y|, a test"
+    )
+    check_figure(fig)
+    assert "PSD of F_y [kN^2/Hz]" in _legend_texts(fig)
+    fig = plots.plot_overlaid(
+        tmp_path / "overlay.png",
+        {"PSD of x [m^2/Hz]": {"a": (fr, p), "b": (fr, 2 * p)}},
+        "frequency [Hz]",
+        title="overlay",
+        log_y=True,
+        markers={"f_traj": 0.02},
+    )
+    check_figure(fig)
+
+
+def test_plot_command_redraws_a_saved_run(runs, tmp_path, capsys):
+    out = tmp_path / "again"
+    assert main(["plot", str(runs["onshore"]), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(figures.FIGURES["onshore"])
+    assert (out / "tether_force_spectrum.parquet").is_file()
+    assert main(["plot", str(tmp_path / "missing")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_compare_command_table_and_figures(runs, tmp_path, capsys):
+    a, b = runs["onshore"], runs["coupled"]
+    out = tmp_path / "cmp"
+    assert (
+        main(["compare", str(a), str(b), "--keys", "tether_force_mean_kN", "--out", str(out)]) == 0
+    )
+    text = capsys.readouterr().out
+    sa = json.loads((a / "summary.json").read_text())
+    sb = json.loads((b / "summary.json").read_text())
+    row = next(line for line in text.splitlines() if line.startswith("| tether_force_mean_kN"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    diff = sb["tether_force_mean_kN"] - sa["tether_force_mean_kN"]
+    assert cells[1] == "kN"
+    assert float(cells[4]) == pytest.approx(diff, rel=1e-5)
+    assert float(cells[5]) == pytest.approx(diff / sa["tether_force_mean_kN"], rel=1e-5)
+    assert {p.name for p in out.glob("*.png")} == {
+        "compare_tether_force_spectrum.png",
+        "compare_timeseries.png",
+    }
+    assert (out / "compare.csv").is_file()
+    assert main(["compare", str(a), str(b), "--keys", "no_such_key"]) == 2
+    assert "no_such_key" in capsys.readouterr().err
