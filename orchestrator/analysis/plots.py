@@ -7,6 +7,7 @@ the backend of the caller (a notebook keeps its own) and works under any backend
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -440,3 +441,71 @@ def plot_bode_with_spectrum(
     h2, l2 = ax2.get_legend_handles_labels()
     fig.legend(h1 + h2, l1 + l2, fontsize=8, loc="outside lower center", ncols=2)
     return save_figure(fig, path)
+
+
+def plot_sweep(
+    path: Path,
+    rows: Sequence[Mapping[str, object]],
+    swept: Sequence[str],
+    metrics: Sequence[str],
+    units: Mapping[str, str],
+    *,
+    title: str = "",
+) -> Figure:
+    """A sweep's metrics against its first swept key (``swept[0]``), one panel per
+    metric, one line per combination of the other swept keys; ``rows``: the table's
+    rows (override values and metrics; a non-numeric metric value, e.g. of a failed
+    case, is left out). A non-numeric swept value (a planner name) is placed on a
+    categorical axis."""
+    x_key, others = swept[0], list(swept[1:])
+
+    def num(v: object) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    xs = [r.get(x_key, "") for r in rows]
+    categorical = not all(num(v) for v in xs)
+    cats = list(dict.fromkeys(str(v) for v in xs))
+    groups: dict[str, list[Mapping[str, object]]] = {}
+    for r in rows:
+        label = ", ".join(f"{k}={r.get(k, '') or '(base)'}" for k in others) or "cases"
+        groups.setdefault(label, []).append(r)
+    n = len(metrics)
+    ncol = min(3, n)
+    nrow = (n + ncol - 1) // ncol
+    fig = new_figure(figsize=(4.2 * ncol + 1.5, 3.0 * nrow + 0.6), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    for ax, m in zip(axes, metrics, strict=False):
+        for i, (label, rs) in enumerate(groups.items()):
+            pts = [
+                (cats.index(str(r.get(x_key))) if categorical else float(r[x_key]), float(r[m]))
+                for r in rs
+                if num(r.get(m)) and np.isfinite(float(r[m]))
+            ]
+            if not pts:
+                continue
+            pts.sort()
+            ax.plot(*zip(*pts, strict=True), "o-", ms=4, lw=1.0, color=f"C{i}", label=label)
+        if categorical:
+            ax.set_xticks(range(len(cats)), cats, fontsize=7)
+        ax.set_xlabel(f"{x_key} [{column_unit_of(x_key)}]", fontsize=8)
+        wrapped = textwrap.wrap(m.replace(".", ". "), 45)  # break long dotted keys at dots
+        ax.set_title("\n".join(wrapped).replace(". ", "."), fontsize=8)
+        ax.set_ylabel(f"{m.rsplit('.', 1)[-1]} [{units.get(m, '-')}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    if len(groups) > 1:
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", fontsize=7, ncols=2)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def column_unit_of(key: str) -> str:
+    """The unit a (dotted) parameter or column name carries as its suffix, or ``-``."""
+    from orchestrator.analysis.results import column_unit
+
+    last = key.rsplit(".", 1)[-1]
+    return "Hz" if last.endswith("_hz") else column_unit(last)

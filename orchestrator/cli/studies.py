@@ -66,7 +66,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    write_tables(out, cases, summaries)
+    columns = [c.strip() for c in args.columns.split(",") if c.strip()] if args.columns else None
+    write_tables(out, cases, summaries, columns)
     n_bad = sum(s.get("status") != "ok" for s in summaries)
     print((out / "table.md").read_text(), end="")
     print(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
@@ -124,6 +125,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="Dask distributed scheduler address (needs the 'cluster' extra)",
     )
     add_overrides(p, "override applied to every case (repeatable)")
+    p.add_argument(
+        "--columns",
+        default=None,
+        metavar="K1,K2",
+        help="summary keys of the table and of metrics.png, comma separated (nested ones "
+        "dotted, e.g. motion_statistics.heave_m.std; default: the main metrics)",
+    )
     p.add_argument("--force", action="store_true", help="replace the directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

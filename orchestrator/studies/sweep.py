@@ -469,18 +469,100 @@ TABLE_METRICS = (
 )
 
 
-def write_tables(
-    out_dir: Path, cases: Sequence[Case], summaries: Sequence[dict[str, Any]]
-) -> list[dict[str, Any]]:
-    """``table.csv`` and ``table.md``: one row per case, its overrides and metrics."""
+#: The sweep's index of cases (case folder -> overrides), beside ``cases/``.
+INDEX_CSV, INDEX_JSON = "index.csv", "index.json"
+#: The figure of every table metric against the swept values.
+METRICS_FIGURE = "metrics.png"
+
+
+def summary_value(summary: Mapping[str, Any], key: str) -> Any:
+    """A summary entry by key; a nested one by its dotted key
+    (``motion_statistics.heave_m.std``); ``""`` when absent."""
+    if key in summary:
+        return summary[key]
+    node: Any = summary
+    for part in key.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return ""
+        node = node[part]
+    return "" if isinstance(node, Mapping) else node
+
+
+def table_columns(
+    summaries: Sequence[Mapping[str, Any]], columns: Sequence[str] | None = None
+) -> list[str]:
+    """The metric columns of a sweep's table: ``columns`` (summary keys, dotted for nested
+    ones) or the :data:`TABLE_METRICS` present in any summary.
+
+    Raises
+    ------
+    UserError
+        If a requested column is in no summary (the message lists those available).
+    """
+    if columns is None:
+        return [m for m in TABLE_METRICS if any(m in s for s in summaries)]
+    missing = [c for c in columns if all(summary_value(s, c) == "" for s in summaries)]
+    if missing:
+        from orchestrator.analysis.compare import flatten
+
+        known: list[str] = []
+        for s in summaries:
+            flat = flatten({k: v for k, v in s.items() if k != "scenario"})
+            known += [k for k in flat if k not in known]
+        raise UserError(
+            f"--columns: {', '.join(missing)}: in no case's summary (available: {', '.join(known)})"
+        )
+    return list(columns)
+
+
+def write_index(out_dir: Path, cases: Sequence[Case]) -> None:
+    """``index.csv`` and ``index.json``: for every case its folder (``cases/<key>``, the
+    hash of its resolved scenario), a readable label and its overrides."""
     keys: list[str] = []
     for c in cases:
         keys += [k for k in c.overrides if k not in keys]
-    metrics = [m for m in TABLE_METRICS if any(m in s for s in summaries)]
+    rows = [
+        {
+            "case": c.key,
+            "folder": f"cases/{c.key}",
+            "label": c.label,
+            **{k: c.overrides.get(k, "") for k in keys},
+        }
+        for c in cases
+    ]
+    with (
+        atomic_path(out_dir / INDEX_CSV) as tmp,
+        open(tmp, "w", newline="", encoding="utf-8") as fh,
+    ):
+        w = csv.DictWriter(fh, fieldnames=["case", "folder", "label", *keys])
+        w.writeheader()
+        w.writerows(rows)
+    index = {c.key: {"label": c.label, "overrides": c.overrides} for c in cases}
+    write_text(out_dir / INDEX_JSON, json.dumps(index, indent=2, default=str) + "\n")
+
+
+def write_tables(
+    out_dir: Path,
+    cases: Sequence[Case],
+    summaries: Sequence[dict[str, Any]],
+    columns: Sequence[str] | None = None,
+) -> list[dict[str, Any]]:
+    """``table.csv`` and ``table.md``: one row per case, its overrides and metrics
+    (``columns``: these summary keys, see :func:`table_columns`); also the index
+    (:func:`write_index`) and ``metrics.png`` (:func:`plot_metrics`)."""
+    keys: list[str] = []
+    for c in cases:
+        keys += [k for k in c.overrides if k not in keys]
+    write_index(out_dir, cases)
+    problem = None
+    try:
+        metrics = table_columns(summaries, columns)
+    except UserError as exc:  # the default table is written, then the error raised
+        metrics, problem = table_columns(summaries), exc
     rows = []
     for c, s in zip(cases, summaries, strict=True):
         row = {"case": c.key, **{k: c.overrides.get(k, "") for k in keys}}
-        row.update({m: s.get(m, "") for m in metrics})
+        row.update({m: summary_value(s, m) for m in metrics})
         rows.append(row)
     cols = ["case", *keys, *metrics]
     with (
@@ -499,4 +581,25 @@ def write_tables(
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for r in rows]
     write_text(out_dir / "table.md", "\n".join(lines) + "\n")
+    plot_metrics(out_dir / METRICS_FIGURE, rows, keys, metrics)
+    if problem is not None:
+        raise problem
     return rows
+
+
+def plot_metrics(
+    path: Path, rows: Sequence[Mapping[str, Any]], swept: Sequence[str], metrics: Sequence[str]
+) -> None:
+    """Each numeric metric against the first swept key, one line per combination of the
+    other swept keys (:func:`orchestrator.analysis.plots.plot_sweep`); nothing without a
+    swept key or a numeric metric."""
+    from orchestrator.analysis.compare import unit_of_key
+    from orchestrator.analysis.plots import plot_sweep
+
+    def number(v: Any) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    numeric = [m for m in metrics if any(number(r.get(m)) for r in rows)]
+    if not swept or not numeric:
+        return
+    plot_sweep(path, rows, list(swept), numeric, {m: unit_of_key(m) for m in numeric})
