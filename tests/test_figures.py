@@ -248,3 +248,31 @@ def test_compare_command_table_and_figures(runs, tmp_path, capsys):
     assert (out / "compare.csv").is_file()
     assert main(["compare", str(a), str(b), "--keys", "no_such_key"]) == 2
     assert "no_such_key" in capsys.readouterr().err
+
+
+def test_onshore_table_and_kite_path_pass_the_layout_checks(tmp_path):
+    lengths = [600.0, 900.0, 1200.0]
+    rows = [
+        {
+            "L_m": L,
+            "F_mean_kN": 240 - L / 100,
+            "peaks_mean_kN": 290 - L / 100,
+            "delta_F_kN": 50.0,
+            "f_traj_hz": 18.0 / L,
+        }
+        for L in lengths
+    ]
+    targets = {L: (240 - L / 100, 290 - L / 100, 50.0) for L in lengths}
+    tol = {"F_mean_kN": 0.05, "peaks_mean_kN": 0.05, "delta_F_kN": 0.1, "f_traj_hz": 0.05}
+    fig = plots.plot_onshore_table(
+        tmp_path / "table.png", rows, targets, [(L, 18.0 / L) for L in lengths], tol, title="t"
+    )
+    check_figure(fig)
+    phi = np.linspace(0, 2 * np.pi, 400)
+    fig = plots.plot_kite_path(
+        tmp_path / "path.png",
+        [("run", 0.5 * np.sin(phi), 0.55 + 0.1 * np.sin(2 * phi))],
+        [("targets", np.array([[0.6, -0.4], [0.6, 0.4]]))],
+        title="Kite path",
+    )
+    check_figure(fig)

@@ -304,8 +304,9 @@ def plot_panels_spectra(
         mark_frequencies(ax, markers or {})
     for ax in axes.T.ravel()[n:]:
         ax.set_visible(False)
-    if markers:
-        handles, labels = axes[0, 0].get_legend_handles_labels()
+    if markers:  # the markers' legend, from the first panel that drew them
+        drawn = [a.get_legend_handles_labels() for a in axes.T.ravel() if a.lines]
+        handles, labels = drawn[0] if drawn else ([], [])
         if handles:
             fig.legend(handles, labels, loc="outside lower center", fontsize=7, ncols=3)
     fig.suptitle(title, fontsize=10)
@@ -319,7 +320,7 @@ def plot_onshore_table(
     frequency_targets: Sequence[tuple[float, float]],
     tolerances: dict[str, float],
     title: str = "",
-) -> None:
+) -> Figure:
     """The onshore length table against target values, with the tolerance bands.
 
     ``rows``: table rows with ``L_m``, ``F_mean_kN``, ``peaks_mean_kN``, ``delta_F_kN``,
@@ -366,7 +367,7 @@ def plot_onshore_table(
         ax.legend(fontsize=7)
     if title:
         fig.suptitle(title)
-    save_figure(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_overlaid(

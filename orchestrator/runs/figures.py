@@ -388,10 +388,11 @@ def run_figures(
 
     ``cols``: column -> records (for a streamed run those through the steady window);
     ``whole``: column -> min/max envelope over the whole run; ``resonances``: label ->
-    Hz (default :func:`platform_resonances` for runs with a platform).
+    Hz (default with ``plot``: :func:`platform_resonances` for runs with a platform).
     """
-    if resonances is None:
-        resonances = platform_resonances(scenario) if scenario.kind != "onshore" else {}
+    if resonances is None:  # (only for the figures: a sweep without plots skips them)
+        with_platform = plot and scenario.kind in ("platform", "coupled")
+        resonances = platform_resonances(scenario) if with_platform else {}
     spectra = compute_spectra(cols, scenario, metrics_, resonances)
     summary = spectra_summary(spectra, scenario, metrics_)
     figs: list[Any] = []

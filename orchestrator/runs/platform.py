@@ -178,15 +178,6 @@ def platform_validity(
     )
 
 
-def _welch(x: np.ndarray, dt: float, seg_s: float = 400.0) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided PSD in rad/s: S(omega) [unit^2 s/rad] (Welch, Hann windows)."""
-    from scipy.signal import welch
-
-    nper = min(len(x), max(16, int(seg_s / dt)))
-    f, p = welch(x, fs=1.0 / dt, nperseg=nper, detrend="constant")
-    return 2 * np.pi * f, p / (2 * np.pi)
-
-
 def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> dict[str, Any]:
     """Run a platform-only scenario; write files to ``out_dir``; return the summary.
 
