@@ -82,15 +82,17 @@ def draw(rows, imports, loose) -> None:
     from matplotlib.figure import Figure
     from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
-    fig = Figure(figsize=(11.5, 8.6), dpi=110)
+    # positions: the layers in bands, x spread so long arrows pass between the boxes
+    w, h, row_h = 1.55, 0.52, 1.2
+    legend_top = 6.6 - (len(rows) - 1) * row_h - 0.75  # the legend below the last band
+    bottom = min(-0.9, legend_top - 0.75)
+    fig = Figure(figsize=(11.5, 8.6 / 8.3 * (7.4 - bottom)), dpi=110)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0, 0, 1, 1))
     ax.set_xlim(0, 11.5)
-    ax.set_ylim(-0.9, 7.4)
+    ax.set_ylim(bottom, 7.4)
     ax.axis("off")
 
-    # positions: the layers in bands, x spread so long arrows pass between the boxes
-    w, h, row_h = 1.55, 0.52, 1.2
     x_of = {
         1: [3.6],
         2: [2.6, 5.2],
@@ -210,7 +212,7 @@ def draw(rows, imports, loose) -> None:
         (WRONG, "-", "an import against the layers (none when the contracts are kept)"),
     ]
     for j, (color, style, text) in enumerate(legend):
-        y = -0.15 - j * 0.19
+        y = min(-0.15, legend_top) - j * 0.19
         ax.plot([0.3, 0.8], [y, y], color=color, ls=style, lw=1.4)
         ax.text(0.9, y, text, fontsize=8, va="center")
     ax.text(
