@@ -133,7 +133,8 @@ def plot_time_series(
     rows = list(signals) if separate else [None]
     ncol = 2 if zoom_s else 1
     if separate:
-        fig = new_figure(figsize=(10, 2.2 * len(rows) + 0.6), layout="constrained")
+        row_in = 2.2 if len(rows) <= 3 else 1.5  # height of a row [in]
+        fig = new_figure(figsize=(10, row_in * len(rows) + 0.6), layout="constrained")
         axes = fig.subplots(len(rows), ncol, squeeze=False, sharex="col")
     else:
         fig = new_figure(figsize=(9, 3.2 * ncol), layout="constrained")
@@ -163,7 +164,7 @@ def plot_time_series(
                     ax.set_xlim(float(t[0]), float(t[-1])) if len(t) else None
                     ax.set_yticks([])
                     continue
-                _draw(ax, tl, xl, colors[label], label)
+                _draw(ax, tl, xl, colors[label], "_nolegend_" if separate else label)
             if rng is None and window_s is not None:
                 ax.axvspan(*window_s, color="0.5", alpha=0.15, lw=0, label="steady window")
             if rng is not None:
@@ -176,9 +177,11 @@ def plot_time_series(
                 axes[r, c].set_xlabel("time [s]", fontsize=8)
     axes[0, 0].set_title(f"{title}: whole run" if zoom_s and title else title, fontsize=9)
     if zoom_s:
-        axes[0, 1].set_title(f"last {zoom_s[1] - zoom_s[0]:.0f} s of the window", fontsize=9)
+        span = zoom_s[1] - zoom_s[0]
+        axes[0, 1].set_title(f"end of the steady window: last {span:.0f} s", fontsize=9)
     if (len(signals) > 1 and not separate) or window_s is not None:
-        axes[0, 0].legend(fontsize=7, loc="upper right")
+        # beside the panel: the legend covers no data
+        axes[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return save_figure(fig, path)
 
 

@@ -243,7 +243,7 @@ def kite_figures(
             {k: cols[c] / 1e3 for k, c in names.items()},
             "tether force [kN]",
             title=f"Tether force, {scenario.name}",
-            zoom_s=(max(t1 - 3 * period, float(t[0])), t1),
+            zoom_s=(max(t1 - 3 * period, t0), t1),
             whole=env,
             window_s=(t0, t1),
         )
@@ -292,7 +292,7 @@ def coupled_platform_figures(
             {_dof_name(c): x for c, x in motions.items()},
             "",
             title=f"Platform motions, {scenario.name}",
-            zoom_s=(max(t1 - 5 * period, float(t[0])), t1),
+            zoom_s=(max(t1 - 5 * period, t0), t1),
             whole=None if whole is None else {_dof_name(c): whole[c] for c in motions},
             window_s=(t0, t1),
             separate={_dof_name(c): label[c] for c in motions},
