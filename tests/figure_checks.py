@@ -59,6 +59,14 @@ def check_figure(fig) -> None:
         text = t.get_text()
         assert text.count("[") == text.count("]"), f"unbalanced brackets in {text!r}"
     legends = [leg for leg in fig.findobj(Legend) if leg.get_visible()]
+    for note in fig.texts:  # a figure-level note overlaps no axes (with its labels)
+        if note.get_visible() and note.get_text().strip():
+            e = note.get_window_extent(renderer)
+            for ax in fig.axes:
+                if ax.get_visible():
+                    assert not _overlap(e, ax.get_tightbbox(renderer)), (
+                        f"figure text {note.get_text()!r} over an axes"
+                    )
     for ax in fig.axes:
         if not ax.get_visible():
             continue

@@ -276,3 +276,20 @@ def test_onshore_table_and_kite_path_pass_the_layout_checks(tmp_path):
         title="Kite path",
     )
     check_figure(fig)
+
+
+def test_plot_refuses_a_run_without_what_its_figures_need(runs, tmp_path, run_cli):
+    import shutil
+
+    failed = tmp_path / "failed"
+    shutil.copytree(runs["onshore"], failed)
+    summary = json.loads((failed / "summary.json").read_text())
+    summary.update(status="failed", error="the kite crashed")
+    (failed / "summary.json").write_text(json.dumps(summary))
+    code, _, err = run_cli("plot", failed)
+    assert code == 2 and "status is 'failed'" in err
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    (bare / "summary.json").write_text(json.dumps({"status": "ok"}))
+    code, _, err = run_cli("plot", bare)
+    assert code == 2 and "no timeseries" in err
