@@ -2,7 +2,13 @@
 
 The figures are plain :class:`matplotlib.figure.Figure` objects drawn on an Agg canvas:
 no pyplot state and no backend switch, so importing or calling this module never changes
-the backend of the caller (a notebook keeps its own) and works under any backend.
+the backend of the caller (a notebook keeps its own) and works under any backend. Every
+plotting function returns its figure after writing it (for checks of its layout). The
+figures of each run kind are assembled in :mod:`orchestrator.runs.figures`.
+
+Conventions: spectra over frequency in Hz with a log PSD axis of at most
+:data:`PSD_DECADES` decades; marked frequencies in the legend with their values
+(:func:`mark_frequencies`); legends beside the axes; every axis label with its unit.
 """
 
 from __future__ import annotations
@@ -43,11 +49,6 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120) -> Figure:
 NO_MOTION = 1e-9
 #: Decades of PSD shown below the largest value of a spectrum figure [-].
 PSD_DECADES = 8.0
-
-
-def label_with_unit(name: str, unit: str) -> str:
-    """An axis or legend label: ``name [unit]`` (``[-]`` for a dimensionless one)."""
-    return f"{name} [{unit or '-'}]"
 
 
 def _is_envelope(t: np.ndarray) -> bool:
@@ -161,7 +162,8 @@ def plot_time_series(
                         transform=ax.transAxes,
                         fontsize=8,
                     )
-                    ax.set_xlim(float(t[0]), float(t[-1])) if len(t) else None
+                    if len(t):
+                        ax.set_xlim(float(t[0]), float(t[-1]))
                     ax.set_yticks([])
                     continue
                 _draw(ax, tl, xl, colors[label], "_nolegend_" if separate else label)
@@ -381,10 +383,12 @@ def plot_overlaid(
     title: str = "",
     log_y: bool = False,
     markers: Mapping[str, float] | None = None,
+    xmax: float | None = None,
 ) -> Figure:
     """Runs overlaid, one panel per quantity: ``panels``: y-axis label (with its unit)
     -> run label -> (x, y). ``log_y``: spectra (a log y axis over at most
-    :data:`PSD_DECADES` decades); ``markers``: vertical lines (label -> x, e.g. Hz)."""
+    :data:`PSD_DECADES` decades, shown from 0 to ``xmax``); ``markers``: vertical lines
+    (label -> x, e.g. Hz)."""
     n = max(1, len(panels))
     fig = new_figure(figsize=(10, 2.6 * n + 0.8), layout="constrained")
     axes = fig.subplots(n, 1, squeeze=False)[:, 0]
@@ -393,7 +397,7 @@ def plot_overlaid(
         for i, (label, (x, y)) in enumerate(runs.items()):
             x, y = np.asarray(x), np.asarray(y)
             if log_y:
-                keep = x > 0
+                keep = (x > 0) & (x <= (xmax if xmax is not None else np.inf))
                 x, y = x[keep], y[keep]
                 peak = max(peak, float(np.nanmax(y))) if y.size else peak
                 ax.semilogy(x, np.maximum(y, 1e-300), lw=0.9, color=f"C{i}", label=label)
@@ -402,6 +406,8 @@ def plot_overlaid(
                 _draw(ax, xe, ye, f"C{i}", label)
         if log_y and peak > 0:
             ax.set_ylim(peak * 10 ** (-PSD_DECADES), peak * 3)
+        if xmax is not None:
+            ax.set_xlim(0, xmax)
         if markers:
             mark_frequencies(ax, markers)
         ax.set_ylabel(ylabel, fontsize=8)

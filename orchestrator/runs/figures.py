@@ -472,6 +472,8 @@ COMPARED_SERIES = (FORCE, *DOF_COLUMNS[:3], WAVE)
 #: window; platform runs: ``COMPARED_SPAN_S`` seconds after the transient).
 COMPARED_PERIODS = 5
 COMPARED_SPAN_S = 300.0
+#: Highest frequency of the overlaid spectra (or 1.15 times the highest marker) [Hz].
+COMPARED_FMAX_HZ = 0.6
 
 
 def _record(run: Any) -> tuple[float, float]:
@@ -512,6 +514,7 @@ def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> l
             f"{k} ({labels[0]})": v
             for k, v in frames[0].attrs["spectrum"].get("markers_hz", {}).items()
         }
+        top = max([COMPARED_FMAX_HZ, *(1.15 * v for v in markers.values())])
         path = out_dir / f"compare_{stem}.png"
         plots.plot_overlaid(
             path,
@@ -520,6 +523,7 @@ def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> l
             title=f"{stem.replace('_', ' ')}: {', '.join(labels)}",
             log_y=True,
             markers=markers,
+            xmax=top,
         )
         written.append(path)
     runs = [load_run(d) for d in run_dirs]
