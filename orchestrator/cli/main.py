@@ -29,6 +29,8 @@ COMMAND_MODULES = (
     "orchestrator.cli.convergence",
     "orchestrator.cli.fmus",
     "orchestrator.cli.export",
+    "orchestrator.cli.compare",
+    "orchestrator.cli.plot",
 )
 
 
