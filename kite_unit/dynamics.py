@@ -587,3 +587,133 @@ def advance_recorded_packed(x, ctrl, clock, a, n_records, record_ns, dt_ns, ts_n
     return advance_recorded(
         x, ctrl, clock, constants_from_array(a), n_records, record_ns, dt_ns, ts_ns, e0, ev, out
     )
+
+
+# ---------------------------------------------------------------------------------------
+# A varying tether length (reeling) and the depowered kite. The fixed-length entry points
+# above are untouched: with the reel speed and the depower at 0 the unit calls them.
+
+#: Layout of the reeling constants (float array, built by KiteUnit.reeling_constants).
+R_KITE_MASS = 0  # m_K [kg]
+R_TETHER_MASS = 1  # rho_t pi d_t^2 / 8 [kg/m]: half the tether mass per metre
+R_STIFFNESS_LENGTH = 2  # F_break / eps_break [N]: k(L) = this / L
+R_KITE_DRAG = 3  # C_D of the powered kite [-]
+R_TETHER_DRAG = 4  # C_D,t d_t / (4 A) [1/m]: lumped tether drag per metre
+R_LIFT = 5  # C_L powered [-]
+R_LIFT_DEPOWERED = 6  # C_L depowered [-]
+R_DRAG_DEPOWERED = 7  # C_D depowered [-]
+R_TH_MINUS = 8  # the planner's targets P-, P+ (theta, phi) [rad] when powered
+R_PH_MINUS = 9
+R_TH_PLUS = 10
+R_PH_PLUS = 11
+R_TH_RETRACT = 12  # elevation of the targets when depowered [rad]
+R_SPAN_RETRACT = 13  # azimuth factor of the targets when depowered [-]
+N_REEL = 14
+
+STATUS_TETHER_LENGTH = 3  # the tether length left its valid range (reeled in to 0)
+
+# Positions of the length-dependent fields in the packed constants.
+_A_MASS = 0
+_A_LIFT = 3
+_A_DRAG = 4
+_A_STIFFNESS = 8
+_A_LENGTH = 9
+_A_FREQUENCY_TARGETING = 14
+_A_TARGETS = 15  # theta-, phi-, theta+, phi+
+
+
+@njit(cache=True)
+def set_length(a, r, length, depower):
+    """Write L, m(L), k(L), C_D,eq(L) and the depowered C_L, C_D into the packed constants."""
+    a[_A_LENGTH] = length
+    a[_A_MASS] = r[R_KITE_MASS] + r[R_TETHER_MASS] * length
+    a[_A_STIFFNESS] = r[R_STIFFNESS_LENGTH] / length
+    cd = r[R_KITE_DRAG] + depower * (r[R_DRAG_DEPOWERED] - r[R_KITE_DRAG])
+    a[_A_DRAG] = cd + r[R_TETHER_DRAG] * length
+    a[_A_LIFT] = r[R_LIFT] + depower * (r[R_LIFT_DEPOWERED] - r[R_LIFT])
+    for j in (0, 2):
+        a[_A_TARGETS + j] = r[R_TH_MINUS + j] + depower * (r[R_TH_RETRACT] - r[R_TH_MINUS + j])
+        a[_A_TARGETS + j + 1] = r[R_PH_MINUS + j] * (1.0 - depower * (1.0 - r[R_SPAN_RETRACT]))
+
+
+@njit(cache=True)
+def set_baseline_targets(ctrl, a):
+    """The baseline planner's targets in ``ctrl`` from the packed constants (they move
+    with the depower; the frequency-targeting planner sets its own at every sample)."""
+    if a[_A_FREQUENCY_TARGETING] < 0.5:
+        ctrl[C_TH_MINUS] = a[_A_TARGETS]
+        ctrl[C_PH_MINUS] = a[_A_TARGETS + 1]
+        ctrl[C_TH_PLUS] = a[_A_TARGETS + 2]
+        ctrl[C_PH_PLUS] = a[_A_TARGETS + 3]
+
+
+@njit(cache=True)
+def needs_reeling(a, r, reel_speed, depower):
+    """Whether a step must take the reeling path (reeling, depowered, or not yet powered
+    again after a depowered step)."""
+    return reel_speed != 0.0 or depower != 0.0 or a[_A_LIFT] != r[R_LIFT]
+
+
+@njit(cache=True)
+def advance_reeling(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed, depower):
+    """:func:`advance` with the unstretched length growing at ``reel_speed`` [m/s] and the
+    depower command ``depower`` [-] held over the step.
+
+    Each internal step uses the constants at the length of its midpoint (mass, stiffness
+    and tether drag follow L(t); the momentum the paid-out tether carries away is not
+    modelled, as in the fixed-length model); the controller and the planner see the
+    length at their sample. ``a`` ends with the constants of the length at the step end.
+    """
+    n = (h_ns + dt_ns - 1) // dt_ns
+    t_start = clock[K_TIME]
+    length = a[_A_LENGTH]
+    for i in range(n):
+        t_i = t_start + (i * h_ns) // n
+        t_next = t_start + ((i + 1) * h_ns) // n
+        dt = (t_next - t_i) * 1e-9
+        set_length(a, r, length, depower)
+        while t_i >= clock[K_NEXT_SAMPLE]:
+            set_baseline_targets(ctrl, a)
+            controller_sample(x, ctrl, t_i * 1e-9, constants_from_array(a))
+            clock[K_NEXT_SAMPLE] += ts_ns
+        set_length(a, r, length + 0.5 * dt * reel_speed, depower)
+        c = constants_from_array(a)
+        tau = (t_i - t_start) * 1e-9
+        e_i = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
+        ft = rk4_step(x, dt, e_i, ev, ctrl[C_DELTA], c)
+        if ft > ctrl[C_F_MAX]:
+            ctrl[C_F_MAX] = ft
+            if ft > c.breaking_load:
+                ctrl[C_OVERLOAD] = 1.0
+        length += dt * reel_speed
+        if not length > 1.0:
+            set_length(a, r, 1.0, depower)
+            clock[K_TIME] = t_next
+            return STATUS_TETHER_LENGTH
+    set_length(a, r, length, depower)
+    clock[K_TIME] = t_start + h_ns
+    tau = h_ns * 1e-9
+    if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])):
+        return STATUS_NOT_FINITE
+    if x[2] < e0[2] + ev[2] * tau:
+        return STATUS_CRASH
+    return STATUS_OK
+
+
+@njit(cache=True)
+def step_reeling_packed(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed, depower, row):
+    """:func:`step_packed` with a reel speed [m/s] and a depower command [-] (see
+    :func:`advance_reeling`); with both 0 (and the kite powered) it is :func:`step_packed`."""
+    if not needs_reeling(a, r, reel_speed, depower):
+        return step_packed(x, ctrl, clock, a, h_ns, dt_ns, ts_ns, e0, ev, row)
+    status = advance_reeling(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed, depower)
+    tau = h_ns * 1e-9
+    write_outputs(
+        x,
+        ctrl,
+        clock,
+        constants_from_array(a),
+        (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau),
+        row,
+    )
+    return status

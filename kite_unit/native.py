@@ -8,7 +8,9 @@ instance) is the buffer's address. A compiled master calls them through their ad
 exactly as it calls an FMU's functions, so one loop drives FMUs and builtin units alike.
 
 Value references are indices into the port values: first the inputs (the exit point and
-its velocity, :data:`kite_unit.ports`), then the outputs (one per output column). The
+its velocity, :data:`kite_unit.ports`), then the outputs (one per output column), then
+the reeling inputs (reel speed and depower, :data:`kite_unit.ports.REELING_INPUTS`; both 0
+take the fixed-length kernel, :func:`kite_unit.dynamics.step_reeling_packed`). The
 tether force follows the exit point (direct feedthrough): setting an input marks it stale
 and the next read recomputes it.
 
@@ -27,11 +29,14 @@ import numpy as np
 from numba import carray, cfunc, types
 
 from kite_unit import dynamics as dyn
-from kite_unit.ports import FORCE_COLUMNS, INPUTS, OUTPUT_COLUMNS, OUTPUTS
+from kite_unit.ports import FORCE_COLUMNS, INPUTS, OUTPUT_COLUMNS, OUTPUTS, REELING_INPUTS
 from kite_unit.unit import KiteUnit
 
 N_IN = len(INPUTS)
-N_VALUES = N_IN + dyn.N_OUT
+N_VALUES = N_IN + dyn.N_OUT + len(REELING_INPUTS)
+#: Value references of the reel speed and the depower inputs (after the output row).
+REEL_VR = N_IN + dyn.N_OUT
+DEPOWER_VR = REEL_VR + 1
 #: Value reference of the first tether-force output (magnitude, then x, y, z).
 FORCE_VR = N_IN + OUTPUT_COLUMNS.index(FORCE_COLUMNS[0])
 
@@ -46,7 +51,8 @@ V0 = 8  # port values (N_VALUES)
 X0 = V0 + N_VALUES  # kite state [p, v] (6)
 C0 = X0 + 6  # controller state (dyn.N_CTRL)
 P0 = C0 + dyn.N_CTRL  # packed constants (len(dyn.KiteConstants._fields))
-SIZE = P0 + len(dyn.KiteConstants._fields)
+R0 = P0 + len(dyn.KiteConstants._fields)  # reeling constants (dyn.N_REEL)
+SIZE = R0 + dyn.N_REEL
 
 _VALUES = types.int32(types.voidptr, types.voidptr, types.uintp, types.voidptr)
 _STEP = types.int32(types.voidptr, types.float64, types.float64, types.int32)
@@ -72,7 +78,7 @@ def _get_real(c, vr, n, v):
     iv = carray(c, SIZE, np.int64)
     if iv[I_STALE] != 0:
         e = (f[V0], f[V0 + 1], f[V0 + 2])
-        ft, fx, fy, fz = dyn.tether_force_packed(f[X0 : X0 + 6], f[P0:SIZE], e)
+        ft, fx, fy, fz = dyn.tether_force_packed(f[X0 : X0 + 6], f[P0:R0], e)
         f[V0 + FORCE_VR], f[V0 + FORCE_VR + 1] = ft, fx
         f[V0 + FORCE_VR + 2], f[V0 + FORCE_VR + 3] = fy, fz
         iv[I_STALE] = 0
@@ -92,17 +98,20 @@ def _do_step(c, t, h, no_set_prior):
     h_ns = np.int64(h * 1e9 + 0.5)
     e0 = (f[V0], f[V0 + 1], f[V0 + 2])
     ev = (f[V0 + 3], f[V0 + 4], f[V0 + 5])
-    status = dyn.step_packed(
+    status = dyn.step_reeling_packed(
         f[X0 : X0 + 6],
         f[C0:P0],
         iv[CLOCK : CLOCK + 2],
-        f[P0:SIZE],
+        f[P0:R0],
+        f[R0:SIZE],
         h_ns,
         iv[I_DT_NS],
         iv[I_TS_NS],
         e0,
         ev,
-        f[V0 + N_IN : V0 + N_VALUES],
+        f[V0 + REEL_VR],
+        f[V0 + DEPOWER_VR],
+        f[V0 + N_IN : V0 + REEL_VR],
     )
     iv[I_STALE] = 0
     if status != dyn.STATUS_OK:
@@ -130,6 +139,7 @@ class NativeKite:
     variables: tuple[tuple[str, str, str | None], ...] = (
         *((p.name, "input", p.unit) for p in INPUTS),
         *((p.name, "output", p.unit) for p in OUTPUTS),
+        *((p.name, "input", p.unit) for p in REELING_INPUTS),
     )
 
     def __init__(self, unit: KiteUnit, exit_point_m: Sequence[float] = (0.0, 0.0, 0.0)):
@@ -142,11 +152,13 @@ class NativeKite:
         self.buffer[X0 : X0 + 6] = unit.x
         self.buffer[C0:P0] = unit.ctrl
         ints[CLOCK : CLOCK + 2] = unit.clock
-        self.buffer[P0:SIZE] = unit._packed
+        self.buffer[P0:R0] = unit._packed
+        self.buffer[R0:SIZE] = unit._reel
         unit.x = self.buffer[X0 : X0 + 6]
         unit.ctrl = self.buffer[C0:P0]
         unit.clock = ints[CLOCK : CLOCK + 2]
-        unit._packed = self.buffer[P0:SIZE]
+        unit._packed = self.buffer[P0:R0]
+        unit._reel = self.buffer[R0:SIZE]
         ints[I_DT_NS], ints[I_TS_NS] = unit.dt_ns, unit.ts_ns
         self.values[0:3] = exit_point_m
         self._refs = {name: i for i, (name, _, _) in enumerate(self.variables)}
@@ -171,7 +183,7 @@ class NativeKite:
         """Initial state at the exit point and velocity set so far, at time ``t0_s``."""
         v = self.values
         self.unit.reset(v[0:3].copy(), v[3:6].copy(), t0_s)
-        v[N_IN:] = self.unit.outputs(v[0:3])
+        v[N_IN:REEL_VR] = self.unit.outputs(v[0:3])
         self._ints[I_STALE] = 0
         self._ints[I_OVERLOAD_REPORTED] = 0
 
@@ -242,4 +254,12 @@ def compile_entry_points() -> None:
     NativeKite.entry_points()
 
 
-__all__ = ["FORCE_VR", "N_IN", "N_VALUES", "NativeKite", "compile_entry_points"]
+__all__ = [
+    "DEPOWER_VR",
+    "FORCE_VR",
+    "N_IN",
+    "N_VALUES",
+    "REEL_VR",
+    "NativeKite",
+    "compile_entry_points",
+]

@@ -102,6 +102,20 @@ class KiteParameters:
         "velocity relative to the exit point); false removes it from the aerodynamics only "
         "(a rigid-tether reading, for comparison)",
     )
+    depowered_lift_coefficient: float = param(
+        0.15,
+        "-",
+        "lift coefficient C_L of the fully depowered kite (control.depower = 1, reel-in; "
+        "chosen, see docs/model.md, winch)",
+        min=0,
+    )
+    depowered_drag_coefficient: float = param(
+        0.06,
+        "-",
+        "kite drag coefficient C_D (without the tether) of the fully depowered kite (chosen)",
+        min=0,
+        exclusive_min=True,
+    )
     gravity_m_s2: float = param(9.81, "m/s^2", "gravitational acceleration", min=0)
     internal_step_s: float = param(
         0.01,
@@ -231,6 +245,21 @@ class PlannerParameters:
         min=0,
         max=1.0,
     )
+    retraction_elevation_rad: float = param(
+        1.1,
+        "rad",
+        "depowered (control.depower = 1, reel-in): elevation of both targets; in between "
+        "the targets move linearly with the depower (chosen: a high, slow retraction path)",
+        min=0.05,
+        max=1.5,
+    )
+    retraction_span_factor: float = param(
+        0.3,
+        "-",
+        "depowered: the targets' azimuths scaled by this factor (narrow figure-eights)",
+        min=0,
+        max=1.0,
+    )
     initial_mean_speed_m_s: float | None = param(
         None,
         "m/s",
@@ -261,3 +290,127 @@ class PlannerParameters:
             )
         if self.span_min_rad > self.span_max_rad:
             raise ValueError("span_min_rad must not exceed span_max_rad")
+
+
+@dataclass(frozen=True)
+class WinchParameters:
+    """Winch (drum and generator) and its pumping-cycle controller (docs/model.md, winch)."""
+
+    drum_radius_m: float = param(
+        0.8,
+        "m",
+        "drum radius r (chosen for a 500 kW-class drum, see docs)",
+        min=0,
+        exclusive_min=True,
+    )
+    inertia_kg_m2: float = param(
+        3000.0,
+        "kg m^2",
+        "drum and generator inertia J referred to the drum shaft (scaled, see docs)",
+        min=0,
+        exclusive_min=True,
+    )
+    friction_n_s_m: float = param(
+        2000.0,
+        "N s/m",
+        "viscous loss b of drum, bearings and gearbox at the drum surface",
+        min=0,
+    )
+    max_torque_n_m: float = param(
+        4.0e5,
+        "N m",
+        "rated generator torque at the drum tau_max (limits |F_g| to tau_max / r)",
+        min=0,
+        exclusive_min=True,
+    )
+    speed_bandwidth_rad_s: float = param(
+        10.0, "rad/s", "speed-loop bandwidth K_v", min=0, exclusive_min=True
+    )
+    pumping: bool = param(
+        True, "-", "run the pumping cycle; false holds the length (reference speed 0)"
+    )
+    reel_out_control: Literal["speed", "force"] = param(
+        "speed",
+        "-",
+        "reel-out: 'speed' tracks reel_out_speed_m_s; 'force' holds the generator force at "
+        "reel_out_force_n and lets the reel speed follow",
+    )
+    reel_out_speed_m_s: float = param(
+        4.0, "m/s", "reel-out speed v_out (about W / 3, the quasi-steady optimum)", min=0
+    )
+    reel_out_force_n: float = param(
+        2.6e5, "N", "reel-out generator force F_set of 'force' control", min=0
+    )
+    reel_in_speed_m_s: float = param(
+        8.0,
+        "m/s",
+        "reel-in speed v_in (positive; the drum reels in at -v_in)",
+        min=0,
+        exclusive_min=True,
+    )
+    min_length_m: float = param(
+        600.0,
+        "m",
+        "tether length L_min at which reel-in ends (paper's shortest length)",
+        min=0,
+        exclusive_min=True,
+    )
+    max_length_m: float = param(
+        1300.0,
+        "m",
+        "tether length L_max at which reel-out ends (paper's longest length)",
+        min=0,
+        exclusive_min=True,
+    )
+    transition_time_s: float = param(
+        10.0,
+        "s",
+        "duration T_tr of each transition (half depower, half speed ramp)",
+        min=0,
+        exclusive_min=True,
+    )
+    initial_length_m: float | None = param(
+        None,
+        "m",
+        "tether length at the start; null = the kite's kite.tether_length_m is expected "
+        "to be L_min (set it equal)",
+        min=0,
+        exclusive_min=True,
+    )
+    compensation_gain: float = param(
+        0.0,
+        "-",
+        "wave compensation g_c: the reference gets -g_c times the exit point's velocity "
+        "along the tether (0 = off, 1 = full)",
+        min=0,
+        max=2.0,
+    )
+    internal_step_s: float = param(
+        0.01,
+        "s",
+        "fixed internal step of the winch integrator",
+        min=0,
+        exclusive_min=True,
+        max=0.1,
+    )
+
+    def __post_init__(self) -> None:
+        if self.pumping and self.max_length_m <= self.min_length_m:
+            raise ValueError(
+                f"max_length_m = {self.max_length_m} m must exceed min_length_m = "
+                f"{self.min_length_m} m"
+            )
+
+    @property
+    def effective_mass_kg(self) -> float:
+        """m_w = J / r^2 [kg]: the drum and generator inertia at the drum surface."""
+        return self.inertia_kg_m2 / self.drum_radius_m**2
+
+    @property
+    def max_generator_force_n(self) -> float:
+        """tau_max / r [N]: the largest generator force at the drum surface."""
+        return self.max_torque_n_m / self.drum_radius_m
+
+    def start_length_m(self) -> float:
+        """The tether length at the start [m]."""
+        return self.min_length_m if self.initial_length_m is None else self.initial_length_m

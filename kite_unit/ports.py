@@ -20,7 +20,12 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
+from kite_unit.parameters import (
+    ControllerParameters,
+    KiteParameters,
+    PlannerParameters,
+    WinchParameters,
+)
 
 
 class Port(NamedTuple):
@@ -201,6 +206,65 @@ PARAMETER_GROUPS: tuple[tuple[str, type], ...] = (
 )
 
 
+# ---------------------------------------------------------------------- reeling (kite)
+#: Additional kite inputs for a varying tether length, after the output row in the value
+#: vector (the value references above are unchanged): the reel speed of the drum (positive
+#: reeling out; the unstretched length grows at this rate) and the depower command (0 =
+#: powered, 1 = the reel-in aerodynamics). Both 0 give the fixed-length kite exactly.
+REELING_INPUTS: tuple[Port, ...] = (
+    Port("tether.reel_speed", "m/s", "reel speed of the tether at the drum (+ = reel-out)"),
+    Port("control.depower", None, "depower command, 0 = powered, 1 = fully depowered"),
+)
+REELING_PORTS: tuple[str, ...] = tuple(p.name for p in REELING_INPUTS)
+#: Value references of the reeling inputs (after the inputs and the output row).
+REELING_VALUE_INDEX: dict[str, int] = {
+    p.name: N_INPUTS + len(OUTPUTS) + i for i, p in enumerate(REELING_INPUTS)
+}
+
+# ---------------------------------------------------------------------- winch unit
+#: Winch inputs, in value-vector order: the tether force at the drum (magnitude and the
+#: force vector at the exit point, whose direction is the tether's) and the exit-point
+#: velocity (for the wave-compensating option).
+WINCH_INPUTS: tuple[Port, ...] = (
+    Port("tether_force.magnitude", "N", "tether force magnitude at the drum"),
+    Port("tether_force.x", "N", "tether force on the platform at the exit point x"),
+    Port("tether_force.y", "N", "tether force y"),
+    Port("tether_force.z", "N", "tether force z"),
+    Port("exit_point.vx", "m/s", "exit point velocity x (wave compensation)"),
+    Port("exit_point.vy", "m/s", "exit point velocity y"),
+    Port("exit_point.vz", "m/s", "exit point velocity z"),
+)
+#: Winch outputs, in the order of the winch kernel's output row.
+WINCH_OUTPUTS: tuple[Port, ...] = (
+    Port("winch.reel_speed", "m/s", "reel speed v (+ = reel-out)", "reel_speed_m_s"),
+    Port("winch.tether_length", "m", "unstretched tether length paid out L", "tether_length_m"),
+    Port("winch.depower", None, "depower command to the kite", "depower"),
+    Port(
+        "winch.phase",
+        None,
+        "cycle phase: 0 reel-out, 1 transition out-in, 2 reel-in, 3 transition in-out",
+        "phase",
+    ),
+    Port("winch.cycles", None, "completed pumping cycles", "cycles"),
+    Port("winch.tether_power", "W", "mechanical power at the drum F v (+ = generated)", "power_W"),
+    Port("winch.generator_power", "W", "generator power F_g v", "generator_power_W"),
+    Port("winch.generator_torque", "N m", "generator torque at the drum tau_g", "torque_N_m"),
+    Port("winch.reel_speed_ref", "m/s", "reel speed reference of the controller", "v_ref_m_s"),
+    Port("winch.time", "s", "time of the winch", "t_s"),
+)
+WINCH_N_INPUTS = len(WINCH_INPUTS)
+#: Position of each winch port (inputs, then outputs) = value reference.
+WINCH_VALUE_INDEX: dict[str, int] = {
+    p.name: i for i, p in enumerate((*WINCH_INPUTS, *WINCH_OUTPUTS))
+}
+#: The winch has no direct feedthrough (its outputs follow its state).
+WINCH_OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...]] = {}
+
+
+#: The winch's FMU parameter group (``winch.drum_radius_m`` ...).
+WINCH_PARAMETER_GROUPS: tuple[tuple[str, type], ...] = (("winch", WinchParameters),)
+
+
 def port(name: str) -> Port:
     """The input or output port called ``name``.
 
@@ -234,8 +298,17 @@ __all__ = [
     "OUTPUT_INDEX",
     "OUTPUT_VALUES",
     "PARAMETER_GROUPS",
+    "REELING_INPUTS",
+    "REELING_PORTS",
+    "REELING_VALUE_INDEX",
     "TETHER_FORCE_PORTS",
     "VALUE_INDEX",
+    "WINCH_INPUTS",
+    "WINCH_N_INPUTS",
+    "WINCH_OUTPUTS",
+    "WINCH_OUTPUT_DEPENDENCIES",
+    "WINCH_PARAMETER_GROUPS",
+    "WINCH_VALUE_INDEX",
     "Port",
     "output_port",
     "port",

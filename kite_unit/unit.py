@@ -69,6 +69,8 @@ class KiteState:
     ctrl: np.ndarray
     clock: np.ndarray
     overload_reported: bool
+    #: The packed constants (they follow the tether length when it varies); None: keep.
+    packed: np.ndarray | None = None
 
 
 class KiteUnit:
@@ -98,6 +100,7 @@ class KiteUnit:
             )
         self.constants = self._pack_constants()
         self._packed = np.array(self.constants, dtype=float)
+        self._reel = self.reeling_constants()
         self.x = np.zeros(6)
         self.ctrl = np.zeros(dyn.N_CTRL)
         self.clock = np.zeros(2, dtype=np.int64)
@@ -141,6 +144,31 @@ class KiteUnit:
             stretch_in_apparent_wind=1.0 if k.apparent_wind_includes_stretch else 0.0,
         )
 
+    def reeling_constants(self) -> np.ndarray:
+        """The constants of a varying tether length and of the depowered kite
+        (:data:`kite_unit.dynamics.N_REEL` values, layout ``dynamics.R_*``)."""
+        k = self.kite
+        r = np.zeros(dyn.N_REEL)
+        r[dyn.R_KITE_MASS] = k.mass_kg
+        r[dyn.R_TETHER_MASS] = k.tether_density_kg_m3 * math.pi * k.tether_diameter_m**2 / 8.0
+        r[dyn.R_STIFFNESS_LENGTH] = k.tether_breaking_load_n / k.tether_breaking_strain
+        r[dyn.R_KITE_DRAG] = k.drag_coefficient
+        r[dyn.R_TETHER_DRAG] = k.tether_drag_coefficient * k.tether_diameter_m / (4.0 * k.area_m2)
+        r[dyn.R_LIFT] = k.lift_coefficient
+        r[dyn.R_LIFT_DEPOWERED] = k.depowered_lift_coefficient
+        r[dyn.R_DRAG_DEPOWERED] = k.depowered_drag_coefficient
+        pl = self.planner
+        r[dyn.R_TH_MINUS], r[dyn.R_PH_MINUS] = pl.target_minus
+        r[dyn.R_TH_PLUS], r[dyn.R_PH_PLUS] = pl.target_plus
+        r[dyn.R_TH_RETRACT] = pl.retraction_elevation_rad
+        r[dyn.R_SPAN_RETRACT] = pl.retraction_span_factor
+        return r
+
+    @property
+    def tether_length_m(self) -> float:
+        """The current unstretched tether length L [m]."""
+        return float(self._packed[dyn.KiteConstants._fields.index("length")])
+
     def crosswind_speed_estimate(self, elevation_rad: float) -> float:
         """Ideal crosswind speed W cos(theta) C_L / C_D,eq at phi = 0 [m/s] (Loyd)."""
         k = self.kite
@@ -164,6 +192,7 @@ class KiteUnit:
         crosswind force, so the start-up transient is short.
         """
         k = self.kite
+        self._packed[:] = self.constants  # the nominal length (a reeled run changes it)
         e = np.asarray(exit_point_position, dtype=float)
         ev = np.asarray(exit_point_velocity, dtype=float)
         th, ph, course = k.initial_elevation_rad, k.initial_azimuth_rad, k.initial_course_rad
@@ -233,6 +262,8 @@ class KiteUnit:
         h: float,
         exit_point_position: Sequence[float],
         exit_point_velocity: Sequence[float] = (0.0, 0.0, 0.0),
+        reel_speed: float = 0.0,
+        depower: float = 0.0,
     ) -> np.ndarray:
         """Advance by ``h`` [s]; return the output row at the end of the step.
 
@@ -244,6 +275,11 @@ class KiteUnit:
             Exit-point position at the start of the step [m] (inertial).
         exit_point_velocity : (3,) array_like
             Exit-point velocity over the step [m/s].
+        reel_speed : float
+            Reel speed of the drum over the step [m/s] (+ = reel-out; the unstretched
+            length grows at this rate).
+        depower : float
+            Depower command over the step [-] (0 powered, 1 depowered).
 
         Returns
         -------
@@ -262,18 +298,35 @@ class KiteUnit:
             float(exit_point_velocity[2]),
         )
         h_ns = self._step_ns(h)
-        status = dyn.step_packed(
-            self.x,
-            self.ctrl,
-            self.clock,
-            self._packed,
-            h_ns,
-            self.dt_ns,
-            self.ts_ns,
-            e0,
-            ev,
-            self._row,
-        )
+        if reel_speed == 0.0 and depower == 0.0 and self._packed[3] == self._reel[dyn.R_LIFT]:
+            status = dyn.step_packed(
+                self.x,
+                self.ctrl,
+                self.clock,
+                self._packed,
+                h_ns,
+                self.dt_ns,
+                self.ts_ns,
+                e0,
+                ev,
+                self._row,
+            )
+        else:
+            status = dyn.step_reeling_packed(
+                self.x,
+                self.ctrl,
+                self.clock,
+                self._packed,
+                self._reel,
+                h_ns,
+                self.dt_ns,
+                self.ts_ns,
+                e0,
+                ev,
+                float(reel_speed),
+                float(depower),
+                self._row,
+            )
         tau = h_ns * 1e-9
         self._exit_point = (e0[0] + ev[0] * tau, e0[1] + ev[1] * tau, e0[2] + ev[2] * tau)
         if status != dyn.STATUS_OK or (self.ctrl[dyn.C_OVERLOAD] and not self._overload_reported):
@@ -342,6 +395,10 @@ class KiteUnit:
         return out[:n]
 
     def _check_health(self) -> None:
+        if self.tether_length_m <= 1.0:
+            raise RuntimeError(
+                f"tether reeled in to {self.tether_length_m:.2f} m at t = {self.time_s:.3f} s"
+            )
         if not np.all(np.isfinite(self.x)):
             raise FloatingPointError(f"kite state is not finite at t = {self.time_s:.3f} s")
         if self.x[2] < self._exit_point[2]:
@@ -362,7 +419,11 @@ class KiteUnit:
     def get_state(self) -> KiteState:
         """A deep copy of the full mutable state."""
         return KiteState(
-            self.x.copy(), self.ctrl.copy(), self.clock.copy(), self._overload_reported
+            self.x.copy(),
+            self.ctrl.copy(),
+            self.clock.copy(),
+            self._overload_reported,
+            self._packed.copy(),
         )
 
     def set_state(self, state: KiteState) -> None:
@@ -371,6 +432,8 @@ class KiteUnit:
         self.ctrl[:] = state.ctrl
         self.clock[:] = state.clock
         self._overload_reported = state.overload_reported
+        if state.packed is not None:
+            self._packed[:] = state.packed
 
 
 def compile_kernels() -> None:
@@ -382,6 +445,7 @@ def compile_kernels() -> None:
     unit.outputs(e)
     unit.tether_force(e)
     unit.step(unit.controller.sample_time_s, e, (0.0, 0.0, 0.0))
+    unit.step(unit.controller.sample_time_s, e, (0.0, 0.0, 0.0), 1e-3, 0.5)
     unit.run_recorded(1, unit.controller.sample_time_s, e, (0.0, 0.0, 0.0))
 
 

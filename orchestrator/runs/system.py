@@ -77,6 +77,10 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
     s = apply_overrides(scenario, unit, "", problems)
     if problems:  # checked by the loader; a record built in Python may still be wrong
         raise ValueError("; ".join(map(str, problems)))
+    if unit.builtin == "winch":
+        from orchestrator.units.builtin import WinchSlave
+
+        return WinchSlave(unit.name, s["winch"])
     if unit.builtin == "kite":
         return KiteSlave(
             unit.name, s["kite"], s["controller"], s["planner"], scenario.platform.exit_point_m

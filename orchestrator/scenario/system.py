@@ -25,7 +25,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters, param
+from kite_unit.parameters import (
+    ControllerParameters,
+    KiteParameters,
+    PlannerParameters,
+    WinchParameters,
+    param,
+)
 from orchestrator.errors import Problem, ScenarioError
 from orchestrator.scenario.model import CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain
@@ -39,6 +45,7 @@ BUILTIN_SECTIONS: dict[str, dict[str, type]] = {
         "planner": PlannerParameters,
     },
     "platform": {"platform": PlatformParameters, "waves": WaveParameters},
+    "winch": {"winch": WinchParameters},
 }
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
@@ -60,7 +67,7 @@ class SystemUnit:
     fmu: str | None = param(
         None, "-", "path to an FMI 2.0 co-simulation FMU (relative to the scenario file)"
     )
-    builtin: Literal["kite", "platform"] | None = param(
+    builtin: Literal["kite", "platform", "winch"] | None = param(
         None,
         "-",
         "a builtin unit run in process, with the parameter sections of a coupled scenario",
@@ -182,6 +189,7 @@ class SystemScenario:
     planner: PlannerParameters = field(default_factory=PlannerParameters)
     platform: PlatformParameters = field(default_factory=PlatformParameters)
     waves: WaveParameters = field(default_factory=WaveParameters)
+    winch: WinchParameters = field(default_factory=WinchParameters)
 
     @property
     def unit_names(self) -> list[str]:
@@ -357,6 +365,8 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                     )
                 )
             steps = {"kite.internal_step_s": dt}
+        elif unit.builtin == "winch":
+            steps = {"winch.internal_step_s": sections["winch"].internal_step_s}
         else:
             steps = {"platform.internal_step_s": sections["platform"].internal_step_s}
             if scenario.simulation.start_s != 0.0:

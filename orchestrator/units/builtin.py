@@ -12,8 +12,15 @@ from __future__ import annotations
 
 from kite_unit import ports as kite_ports
 from kite_unit.native import NativeKite
-from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters
+from kite_unit.parameters import (
+    ControllerParameters,
+    KiteParameters,
+    PlannerParameters,
+    WinchParameters,
+)
 from kite_unit.unit import KiteUnit
+from kite_unit.winch import WinchUnit
+from kite_unit.winch_native import NativeWinch
 from orchestrator.master.native import NativeSlave
 from platform_unit import ports as platform_ports
 from platform_unit.cummins import CumminsModel
@@ -59,6 +66,15 @@ class PlatformSlave(NativeSlave):
         super().__init__(name, NativePlatform(model))
 
 
+class WinchSlave(NativeSlave):
+    """The winch (ground station) and its pumping-cycle controller as a slave: its compiled
+    entry points (:mod:`kite_unit.winch_native`), no feedthrough."""
+
+    def __init__(self, name: str, winch: WinchParameters):
+        self.unit = WinchUnit(winch)
+        super().__init__(name, NativeWinch(self.unit))
+
+
 def default_connections(kite: str = "kite", platform: str = "platform"):
     """The builtin port map: exit point platform -> kite, tether force kite -> platform.
 
@@ -82,5 +98,6 @@ __all__ = [
     "TETHER_FORCE_PORTS",
     "KiteSlave",
     "PlatformSlave",
+    "WinchSlave",
     "default_connections",
 ]

@@ -1,0 +1,42 @@
+# The whole pumping cycle onshore: the kite and the winch (ground station) with its
+# pumping-cycle controller, the exit point fixed on the ground station.
+# Absolute wind 12.5 m/s: with the reel-out speed 4 m/s the reel-out relative wind
+# (absolute wind minus the reel-out speed) is 8.5 m/s, the traction-phase wind of the
+# fixed-length study. Reel-out from 600 to 1300 m, reel-in at 8 m/s with the kite depowered.
+# Run: awe-cosim run scenarios/pumping_onshore.yaml --out runs/pumping_onshore
+name: pumping_onshore
+kind: system
+description: pumping cycle onshore, kite and winch, absolute wind 12.5 m/s
+simulation:
+  duration_s: 900.0
+kite:
+  tether_length_m: 600.0        # = winch.min_length_m: the cycle starts at reel-out
+  wind_speed_m_s: 12.5          # absolute wind; reel-out relative wind 12.5 - 4.0 = 8.5 m/s
+planner:
+  name: baseline
+winch:
+  min_length_m: 600.0
+  max_length_m: 1300.0
+  reel_out_speed_m_s: 4.0
+  reel_in_speed_m_s: 8.0
+units:
+  - {name: winch, builtin: winch}
+  - {name: kite, builtin: kite}
+connections:
+  - {from: kite.tether_force.magnitude, to: winch.tether_force.magnitude}
+  - {from: kite.tether_force.x, to: winch.tether_force.x}
+  - {from: kite.tether_force.y, to: winch.tether_force.y}
+  - {from: kite.tether_force.z, to: winch.tether_force.z}
+  - {from: winch.winch.reel_speed, to: kite.tether.reel_speed}
+  - {from: winch.winch.depower, to: kite.control.depower}
+coupling:
+  scheme: gauss_seidel
+  step_s: 0.05
+  extrapolation_order: 0
+  sequence: [winch, kite]
+output:
+  interval_s: 0.1
+  record: [winch.winch.tether_length, winch.winch.reel_speed, winch.winch.phase,
+           winch.winch.cycles, winch.winch.tether_power, winch.winch.depower,
+           kite.tether_force.magnitude, kite.kite.theta, kite.kite.phi, kite.kite.speed,
+           kite.kite.figure_eights]

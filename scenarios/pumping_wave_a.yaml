@@ -1,0 +1,69 @@
+# The whole pumping cycle offshore, wave A (Hs 0.5 m, Tp 3.7 s, gamma 3.1): kite, winch
+# (ground station on the deck, with its pumping-cycle controller) and spar platform.
+# Absolute wind 12.5 m/s: with the reel-out speed 4 m/s the reel-out relative wind
+# (absolute wind minus the reel-out speed) is 8.5 m/s, the traction-phase wind of the
+# fixed-length study. Reel-out from 600 to 1300 m, reel-in at 8 m/s with the kite
+# depowered; 900 s fly three complete cycles.
+# Run: awe-cosim run scenarios/pumping_wave_a.yaml --out runs/pumping_wave_a
+# (the same units as FMUs: fmu: AWEKite.fmu, AWEWinch.fmu, SparPlatform.fmu with these
+# sections as parameters, see tests/test_pumping.py).
+name: pumping_wave_a
+kind: system
+description: pumping cycle offshore, kite, winch and platform, wave A, absolute wind 12.5 m/s
+simulation:
+  duration_s: 900.0
+kite:
+  tether_length_m: 600.0        # = winch.min_length_m: the cycle starts at reel-out
+  wind_speed_m_s: 12.5          # absolute wind; reel-out relative wind 12.5 - 4.0 = 8.5 m/s
+planner:
+  name: baseline
+winch:
+  min_length_m: 600.0
+  max_length_m: 1300.0
+  reel_out_speed_m_s: 4.0
+  reel_in_speed_m_s: 8.0
+platform:
+  internal_step_s: 0.01
+  exit_point_follows_rotation: false   # the paper keeps P_OK fixed
+waves:
+  significant_height_m: 0.5
+  peak_period_s: 3.7
+  gamma: 3.1
+  seed: 1
+units:
+  - {name: platform, builtin: platform}
+  - {name: winch, builtin: winch}
+  - {name: kite, builtin: kite}
+connections:
+  # the kite integrates its exit point over a step: position at the step start
+  - {from: platform.exit_point.x, to: kite.exit_point.x, mode: start}
+  - {from: platform.exit_point.y, to: kite.exit_point.y, mode: start}
+  - {from: platform.exit_point.z, to: kite.exit_point.z, mode: start}
+  - {from: platform.exit_point.vx, to: kite.exit_point.vx}
+  - {from: platform.exit_point.vy, to: kite.exit_point.vy}
+  - {from: platform.exit_point.vz, to: kite.exit_point.vz}
+  - {from: kite.tether_force.x, to: platform.tether_force.x}
+  - {from: kite.tether_force.y, to: platform.tether_force.y}
+  - {from: kite.tether_force.z, to: platform.tether_force.z}
+  - {from: kite.tether_force.magnitude, to: winch.tether_force.magnitude}
+  - {from: kite.tether_force.x, to: winch.tether_force.x}
+  - {from: kite.tether_force.y, to: winch.tether_force.y}
+  - {from: kite.tether_force.z, to: winch.tether_force.z}
+  - {from: platform.exit_point.vx, to: winch.exit_point.vx}
+  - {from: platform.exit_point.vy, to: winch.exit_point.vy}
+  - {from: platform.exit_point.vz, to: winch.exit_point.vz}
+  - {from: winch.winch.reel_speed, to: kite.tether.reel_speed}
+  - {from: winch.winch.depower, to: kite.control.depower}
+coupling:
+  scheme: gauss_seidel
+  step_s: 0.05
+  extrapolation_order: 0
+  sequence: [platform, winch, kite]
+output:
+  interval_s: 0.1
+  record: [winch.winch.tether_length, winch.winch.reel_speed, winch.winch.phase,
+           winch.winch.cycles, winch.winch.tether_power, winch.winch.depower,
+           kite.tether_force.magnitude, kite.tether_force.x, kite.tether_force.y,
+           kite.tether_force.z, kite.kite.theta, kite.kite.phi, kite.kite.speed,
+           kite.kite.figure_eights, platform.platform.surge, platform.platform.sway,
+           platform.platform.heave, platform.platform.pitch, platform.wave.elevation]
