@@ -126,6 +126,11 @@ class AWEKite(support.UnitSlave):
         self._slots = support.parameter_slots(ports.PARAMETER_GROUPS)
         for slot in self._slots:
             table.add_parameter(slot, self._can_set_parameters)
+        # the reeling inputs (reel speed, depower) after every other variable
+        self._reeling_vrs = [
+            table.add_real(p.name, support.K_INPUT, p.start, p.unit, p.description)
+            for p in getattr(ports, "REELING_INPUTS", ())
+        ]
         self._stale = True
         self._unit = None
         self._t0 = 0.0
@@ -172,7 +177,8 @@ class AWEKite(support.UnitSlave):
 
     def _advance(self, step_size: float) -> None:
         r = self._real
-        row = self._unit.step(step_size, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
+        reeling = [r[vr] for vr in self._reeling_vrs]
+        row = self._unit.step(step_size, (r[0], r[1], r[2]), (r[3], r[4], r[5]), *reeling)
         r[self._outputs_vrs] = row.tolist()
         self._stale = False
 
@@ -195,6 +201,7 @@ class AWEKite(support.UnitSlave):
                 "ctrl": st.ctrl,
                 "clock": st.clock,
                 "overload_reported": bool(st.overload_reported),
+                "packed": st.packed,
             }
         return {"unit": unit, "stale": self._stale, "t0": self._t0}
 
@@ -205,6 +212,8 @@ class AWEKite(support.UnitSlave):
                 self._build_unit()
             u = state["unit"]
             self._unit.set_state(
-                self._pkg.unit.KiteState(u["x"], u["ctrl"], u["clock"], u["overload_reported"])
+                self._pkg.unit.KiteState(
+                    u["x"], u["ctrl"], u["clock"], u["overload_reported"], u.get("packed")
+                )
             )
         self._stale = state["stale"]

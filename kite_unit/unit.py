@@ -438,7 +438,8 @@ class KiteUnit:
 
 def compile_kernels() -> None:
     """Compile (or load from numba's cache) every kernel entry point the unit calls:
-    reset, outputs, tether force, step and recorded runs (the FMU host's preparation)."""
+    reset, outputs, tether force, step (fixed and varying length) and recorded runs, and
+    the winch's (the FMU host's preparation)."""
     unit = KiteUnit()
     e = (0.0, 0.0, 7.8475)
     unit.reset(e)
@@ -447,6 +448,10 @@ def compile_kernels() -> None:
     unit.step(unit.controller.sample_time_s, e, (0.0, 0.0, 0.0))
     unit.step(unit.controller.sample_time_s, e, (0.0, 0.0, 0.0), 1e-3, 0.5)
     unit.run_recorded(1, unit.controller.sample_time_s, e, (0.0, 0.0, 0.0))
+    from kite_unit.winch import WinchUnit  # the winch FMU's kernels (same package)
+
+    winch = WinchUnit()
+    winch.step(unit.controller.sample_time_s, np.zeros(7))
 
 
 __all__ = [

@@ -202,12 +202,15 @@ class WinchUnit:
         """Internal steps in a caller step of ``h`` [s] (at least one)."""
         if not h > 0.0:
             raise ValueError(f"step size must be positive, got {h} s")
-        return max(1, round(h / self.dt_s))
+        dt_ns = round(self.dt_s * 1e9)
+        return max(1, (round(h * 1e9) + dt_ns // 2) // dt_ns)
 
     def step(self, h: float, inputs: np.ndarray) -> np.ndarray:
         """Advance by ``h`` [s] with the inputs (force, force x/y/z, exit velocity x/y/z)
         held; the output row at the step end (the unit's buffer)."""
         f = inputs
+        h_ns = round(h * 1e9)  # the native unit's step, to the nanosecond
+        n = self.internal_steps(h)
         advance(
             self.state,
             self.constants,
@@ -218,10 +221,10 @@ class WinchUnit:
             f[4],
             f[5],
             f[6],
-            h,
-            self.internal_steps(h),
+            h_ns * 1e-9,
+            n,
         )
-        self.time_ns += round(h * 1e9)
+        self.time_ns += h_ns
         return self.outputs(f[0])
 
     def outputs(self, force: float) -> np.ndarray:

@@ -120,6 +120,9 @@ FMU_SPECS: dict[str, FmuSpec] = {
         "platform_unit",
         "platform_unit.cummins",
     ),
+    "AWEWinch": FmuSpec(
+        "AWEWinch", "awe_winch_slave.py", "awe_winch", "kite_unit", "kite_unit.winch"
+    ),
 }
 
 
@@ -489,6 +492,7 @@ def prepare_host() -> None:
 BUILTIN_PARAMETER_GROUPS: dict[str, tuple[str, ...]] = {
     "kite": tuple(key for key, _ in kite_ports.PARAMETER_GROUPS),
     "platform": tuple(key for key, _ in platform_ports.PARAMETER_GROUPS),
+    "winch": tuple(key for key, _ in kite_ports.WINCH_PARAMETER_GROUPS),
 }
 
 

@@ -1,0 +1,201 @@
+"""The pumping cycle: the winch unit, the kite with a varying tether length, three-unit
+systems in process and as FMUs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from kite_unit.parameters import KiteParameters, WinchParameters
+from kite_unit.unit import KiteUnit
+from kite_unit.winch import WinchUnit
+from orchestrator.runs.system import simulate_system
+from orchestrator.scenario.system import system_from_data
+
+E = (0.0, 0.0, 7.8475)
+
+
+def _winch_inputs(force: float) -> np.ndarray:
+    """Force along the tether at 30 deg elevation, exit point at rest."""
+    u = np.array([math.cos(0.5), 0.0, math.sin(0.5)])
+    return np.array([force, *(force * u), 0.0, 0.0, 0.0])
+
+
+def test_winch_speed_control_follows_the_first_order_law():
+    """Without the torque limit the reel speed follows dv/dt = K_v (v_ref - v)."""
+    p = WinchParameters(pumping=True, max_length_m=1e6, reel_out_speed_m_s=4.0)
+    unit = WinchUnit(p)
+    unit.state[0] = 1.0  # start below the reference
+    f = _winch_inputs(2.0e5)
+    t_end = 0.3
+    for _ in range(30):
+        out = unit.step(0.01, f)
+    expected = 4.0 - 3.0 * math.exp(-p.speed_bandwidth_rad_s * t_end)
+    assert out[0] == pytest.approx(expected, rel=2e-2)
+    # and the length is the integral of the speed
+    length = 600.0 + 4.0 * t_end - 3.0 * (1 - math.exp(-3.0)) / 10.0
+    assert out[1] == pytest.approx(length, rel=1e-4)
+
+
+def test_winch_torque_limit_lets_the_drum_run_away_under_overload():
+    """Above tau_max / r the generator cannot hold the force: the drum accelerates with
+    (F - F_g,max - b v) / m_w."""
+    p = WinchParameters(max_length_m=1e6, friction_n_s_m=0.0)
+    unit = WinchUnit(p)
+    excess = 1.0e5
+    f = _winch_inputs(p.max_generator_force_n + excess)
+    v0 = unit.state[0]
+    unit.step(1.0, f)
+    assert unit.state[0] - v0 == pytest.approx(excess / p.effective_mass_kg, rel=1e-9)
+
+
+def _first_run(mask: np.ndarray) -> np.ndarray:
+    """Indices of the first contiguous run of True in ``mask``."""
+    idx = np.flatnonzero(mask)
+    gaps = np.flatnonzero(np.diff(idx) > 1)
+    return idx if gaps.size == 0 else idx[: gaps[0] + 1]
+
+
+def test_winch_cycle_phases_and_limits():
+    """Reel-out to L_max, transition (depower first), reel-in to L_min, transition, cycle."""
+    p = WinchParameters(min_length_m=600.0, max_length_m=620.0, transition_time_s=4.0)
+    unit = WinchUnit(p)
+    f = _winch_inputs(1.0e5)
+    rows = np.array([unit.step(0.05, f) for _ in range(int(40 / 0.05))])
+    v, length, depower, phase, cycles = rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], rows[:, 4]
+    assert set(np.unique(phase)) == {0.0, 1.0, 2.0, 3.0}
+    assert cycles[-1] >= 1
+    assert length.max() < 620.0 + 4.0 * 4.0  # reel-out ends at L_max (plus the transition)
+    assert length.min() > 600.0 - 8.0 * 4.0
+    assert np.all(depower[phase == 0] == 0.0) and np.all(depower[phase == 2] == 1.0)
+    # the speed loop settles on -v_in within a second of reel-in (K_v = 10/s)
+    assert v[_first_run(phase == 2)[20:]] == pytest.approx(-p.reel_in_speed_m_s, abs=1e-3)
+    # out -> in: the kite is depowered before the drum slows down
+    out_in = _first_run(phase == 1)
+    first_half = out_in[: len(out_in) // 2 - 1]
+    assert np.all(v[first_half] == pytest.approx(p.reel_out_speed_m_s, abs=1e-6))
+
+
+def test_kite_with_zero_reel_speed_and_depower_is_the_fixed_length_kite():
+    """The reeling inputs at 0 take the fixed-length kernel: bit-identical outputs."""
+    a, b = KiteUnit(), KiteUnit()
+    a.reset(E)
+    b.reset(E)
+    for _ in range(400):
+        ra = a.step(0.05, E).copy()
+        rb = b.step(0.05, E, (0.0, 0.0, 0.0), 0.0, 0.0).copy()
+    assert np.array_equal(ra, rb)
+
+
+def test_reeling_kite_mass_stiffness_and_length_follow_the_reel_speed():
+    """L grows at the reel speed; m(L) and k(L) follow the model's laws."""
+    kp = KiteParameters(tether_length_m=600.0, wind_speed_m_s=12.5)
+    unit = KiteUnit(kp)
+    unit.reset(E)
+    for _ in range(200):
+        unit.step(0.05, E, (0.0, 0.0, 0.0), 4.0, 0.0)
+    assert unit.tether_length_m == pytest.approx(640.0, rel=1e-12)
+    at = KiteParameters(tether_length_m=unit.tether_length_m)
+    c = dict(zip(unit.constants._fields, unit._packed, strict=True))
+    assert c["mass"] == pytest.approx(at.total_mass_kg, rel=1e-12)
+    assert c["stiffness"] == pytest.approx(at.tether_stiffness_n_m, rel=1e-12)
+    assert c["drag_coefficient_eq"] == pytest.approx(at.equivalent_drag_coefficient, rel=1e-12)
+    # the radial speed of the kite follows the reel-out (the apparent wind sees it)
+    unit2 = KiteUnit(kp)
+    unit2.reset(E)
+    r = [unit2.step(0.05, E, (0.0, 0.0, 0.0), 4.0, 0.0)[10] for _ in range(400)]
+    assert np.mean(r[200:]) == pytest.approx(4.0, abs=0.3)
+
+
+def test_depowered_kite_pulls_less():
+    """The depowered kite (reel-in aerodynamics) pulls a fraction of the powered force."""
+    kp = KiteParameters(tether_length_m=1000.0, wind_speed_m_s=12.5)
+    forces = {}
+    for dep, v in ((0.0, 4.0), (1.0, -8.0)):
+        unit = KiteUnit(kp)
+        unit.reset(E)
+        f = [unit.step(0.05, E, (0.0, 0.0, 0.0), v, dep)[21] for _ in range(600)]
+        forces[dep] = np.mean(f[300:])
+    assert forces[1.0] < 0.35 * forces[0.0]
+
+
+def pumping_system(
+    fmus: dict | None, *, scheme: str = "gauss_seidel", duration: float = 60.0
+) -> dict:
+    """A short onshore pumping cycle (600 -> 640 m) of kite and winch."""
+    sections = {
+        "kite": {"tether_length_m": 600.0, "wind_speed_m_s": 12.5},
+        "winch": {
+            "min_length_m": 600.0,
+            "max_length_m": 640.0,
+            "transition_time_s": 4.0,
+        },
+    }
+    if fmus is None:
+        units = [{"name": "winch", "builtin": "winch"}, {"name": "kite", "builtin": "kite"}]
+    else:
+        from orchestrator.interop.fmu_build import flatten_parameters
+
+        kite_p = {
+            **flatten_parameters("kite", KiteParameters(**sections["kite"])),
+        }
+        winch_p = flatten_parameters("winch", WinchParameters(**sections["winch"]))
+        units = [
+            {"name": "winch", "fmu": str(fmus["AWEWinch"]), "parameters": winch_p},
+            {"name": "kite", "fmu": str(fmus["AWEKite"]), "parameters": kite_p},
+        ]
+    data = {
+        "name": "pumping_short",
+        "kind": "system",
+        "simulation": {"duration_s": duration},
+        **sections,
+        "units": units,
+        "connections": [
+            {"from": "kite.tether_force.magnitude", "to": "winch.tether_force.magnitude"},
+            {"from": "kite.tether_force.x", "to": "winch.tether_force.x"},
+            {"from": "kite.tether_force.y", "to": "winch.tether_force.y"},
+            {"from": "kite.tether_force.z", "to": "winch.tether_force.z"},
+            {"from": "winch.winch.reel_speed", "to": "kite.tether.reel_speed"},
+            {"from": "winch.winch.depower", "to": "kite.control.depower"},
+        ],
+        "coupling": {"scheme": scheme, "step_s": 0.05, "sequence": ["winch", "kite"]},
+        "output": {
+            "record": [
+                "winch.winch.tether_length",
+                "winch.winch.reel_speed",
+                "winch.winch.phase",
+                "winch.winch.tether_power",
+                "kite.tether_force.magnitude",
+                "kite.kite.theta",
+            ]
+        },
+    }
+    return simulate_system(system_from_data(data))
+
+
+@pytest.mark.parametrize("scheme", ["jacobi", "gauss_seidel", "iterative"])
+def test_short_cycle_in_process_completes_a_cycle(scheme):
+    res = pumping_system(None, scheme=scheme)
+    cols = res["columns"]
+    d = res["data"]
+    phase = d[:, cols.index("winch.winch.phase")]
+    assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
+    force = d[:, cols.index("kite.tether_force.magnitude")]
+    assert np.all(np.isfinite(force)) and force.max() < 490e3
+
+
+def test_short_cycle_fmus_and_in_process_agree(fmu_paths):
+    """The same short cycle through the AWEKite and AWEWinch FMUs and in process."""
+    a = pumping_system(None)
+    b = pumping_system(fmu_paths)
+    assert a["columns"] == b["columns"]
+    np.testing.assert_allclose(b["data"], a["data"], rtol=1e-9, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def fmu_paths(tmp_path_factory):
+    from orchestrator.interop.fmu_build import ensure_fmus
+
+    return ensure_fmus(tmp_path_factory.mktemp("fmus"), names=["AWEKite", "AWEWinch"])
