@@ -199,3 +199,28 @@ def fmu_paths(tmp_path_factory):
     from orchestrator.interop.fmu_build import ensure_fmus
 
     return ensure_fmus(tmp_path_factory.mktemp("fmus"), names=["AWEKite", "AWEWinch"])
+
+
+def test_cycle_metrics_of_a_synthetic_cycle():
+    """Two cycles of known phases: durations, energies and the cycle power add up."""
+    from orchestrator.analysis.cycle import cycle_metrics
+
+    dt = 0.1
+    one = np.concatenate([np.full(100, 0), np.full(10, 1), np.full(50, 2), np.full(10, 3)])
+    phase = np.concatenate([one, one, [0]]).astype(float)
+    t = np.arange(phase.size) * dt
+    power = np.where(phase == 0, 1e6, np.where(phase == 2, -2e5, 0.0))
+    series = {
+        "phase": phase,
+        "length": np.zeros_like(t),
+        "speed": np.where(phase == 0, 4.0, -8.0),
+        "power": power,
+        "force": np.where(phase == 0, 2.5e5, 2.5e4),
+    }
+    m = cycle_metrics(t, series)
+    assert m["n_cycles"] == 2
+    assert m["reel_out_duration_s"] == pytest.approx(10.0)
+    assert m["reel_in_duration_s"] == pytest.approx(5.0)
+    assert m["reel_out_force_mean_kN"] == pytest.approx(250.0)
+    # energy per cycle ~ 1 MW * 10 s - 0.2 MW * 5 s = 9 MJ over 17 s (trapezoid edges aside)
+    assert m["cycle_power_mean_kW"] == pytest.approx(9e3 / 17.0, rel=0.02)

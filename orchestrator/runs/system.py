@@ -7,7 +7,8 @@ declared scale that matches them), the parameter values and the recorder, steps 
 system with :class:`orchestrator.master.execution.Execution`, and writes the time series
 (columns ``unit.variable``, their units in ``columns.json``) and a summary: units,
 connections, coupling statistics, wall time and the mean, std, min and max of every
-recorded variable.
+recorded variable; with a winch unit also the pumping-cycle metrics and plots
+(:mod:`orchestrator.analysis.cycle`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from orchestrator.analysis.cycle import CycleRecorder, cycle_metrics, cycle_plots
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.stream import ColumnStatistics
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
@@ -435,9 +437,11 @@ def run_system(
             out_dir, columns, docs, fmt=out.timeseries, units=units, block_rows=out.block_rows
         )
         opened["writer"] = writer
+        cycles = opened["cycles"] = CycleRecorder(columns)
 
         def sink(block: np.ndarray) -> None:
             writer.append(block)
+            cycles.add(block)
             acc.add(block[:, 1:])
             if span[0] is None:
                 span[0] = float(block[0, 0])
@@ -463,10 +467,17 @@ def run_system(
     stats = res["stats"]
     sim_time = span[1] - span[0] if span[0] is not None else 0.0
     wall = res["wall_time_s"]
+    cycle: dict[str, Any] = {}
+    series = opened["cycles"].series() if "cycles" in opened else None
+    if series is not None:  # a run with a winch: the pumping-cycle metrics and plots
+        cycle = cycle_metrics(*series)
+        if cycle.get("n_cycles", 0) > 0:
+            cycle["plots"] = cycle_plots(out_dir, *series)
     return {
         "status": "ok",
         "name": scenario.name,
         "kind": scenario.kind,
+        **cycle,
         "sim_time_s": sim_time,
         "wall_time_s": wall,
         "realtime_factor": sim_time / wall if wall > 0 else float("inf"),

@@ -1,0 +1,224 @@
+"""Pumping-cycle metrics and plots of a run with a winch unit.
+
+A run records the winch's phase (0 reel-out, 1 transition out-in, 2 reel-in, 3 transition
+in-out), tether length, reel speed and tether power, and the kite's tether force. A
+*complete cycle* runs from one start of reel-out to the next (the run starts at a
+reel-out start, so the first cycle counts from t = 0). The metrics are over the complete
+cycles: the mean cycle power (mechanical, at the drum: the time integral of ``F v`` over
+the cycles divided by their duration), the mean duration and energy of each phase, and
+the tether force statistics per phase; with a platform unit also the platform motion per
+phase.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Phase codes of the winch and their names in the summary keys.
+PHASES: dict[int, str] = {
+    0: "reel_out",
+    1: "transition_out_in",
+    2: "reel_in",
+    3: "transition_in_out",
+}
+
+#: Variable names (after ``<unit>.``) the cycle analysis reads.
+WINCH_VARIABLES = {
+    "phase": "winch.phase",
+    "length": "winch.tether_length",
+    "speed": "winch.reel_speed",
+    "power": "winch.tether_power",
+}
+FORCE_VARIABLE = "tether_force.magnitude"
+PLATFORM_VARIABLES = ("platform.surge", "platform.sway", "platform.heave", "platform.pitch")
+
+
+def cycle_columns(columns: list[str]) -> dict[str, str] | None:
+    """The recorded columns the analysis needs (key -> column), or None if the run has no
+    winch (no ``*.winch.phase`` column) or misses one of them."""
+    found: dict[str, str] = {}
+    for key, var in WINCH_VARIABLES.items():
+        match = [c for c in columns if c.endswith("." + var)]
+        if not match:
+            return None
+        found[key] = match[0]
+    force = [c for c in columns if c.endswith("." + FORCE_VARIABLE)]
+    if not force:
+        return None
+    found["force"] = force[0]
+    for var in PLATFORM_VARIABLES:
+        match = [c for c in columns if c.endswith("." + var)]
+        if match:
+            found[var.split(".")[1]] = match[0]
+    return found
+
+
+def cycle_bounds(phase: np.ndarray) -> np.ndarray:
+    """Sample indices where reel-out starts (the first sample if the run starts in it)."""
+    starts = np.flatnonzero((phase[1:] == 0) & (phase[:-1] != 0)) + 1
+    if phase.size and phase[0] == 0:
+        starts = np.concatenate(([0], starts))
+    return starts
+
+
+def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """Summary keys of the complete cycles (module docstring).
+
+    Parameters
+    ----------
+    t : (n,) array
+        Time [s].
+    series : mapping
+        ``phase``, ``length`` [m], ``speed`` [m/s], ``power`` [W], ``force`` [N] and
+        optionally ``surge``, ``sway``, ``heave`` [m], ``pitch`` [rad], each (n,).
+    """
+    phase = np.rint(series["phase"]).astype(int)
+    bounds = cycle_bounds(phase)
+    n_cycles = max(0, len(bounds) - 1)
+    out: dict[str, Any] = {"n_cycles": n_cycles}
+    if n_cycles == 0:
+        return out
+    i0, i1 = bounds[0], bounds[-1]
+    sl = slice(i0, i1 + 1)
+    tt, power = t[sl], series["power"][sl]
+    duration = float(tt[-1] - tt[0])
+    energy = float(np.trapezoid(power, tt))
+    out["cycle_power_mean_kW"] = energy / duration / 1e3
+    out["cycle_duration_s"] = duration / n_cycles
+    dt = np.diff(t[sl], append=t[sl][-1])
+    ph = phase[sl]
+    force = series["force"][sl]
+    for code, name in PHASES.items():
+        m = ph == code
+        out[f"{name}_duration_s"] = float(dt[m].sum()) / n_cycles
+        out[f"{name}_energy_MJ"] = float((power[m] * dt[m]).sum()) / n_cycles / 1e6
+        if m.any():
+            f = force[m] / 1e3
+            out[f"{name}_force_mean_kN"] = float(f.mean())
+            out[f"{name}_force_std_kN"] = float(f.std())
+            out[f"{name}_force_min_kN"] = float(f.min())
+            out[f"{name}_force_max_kN"] = float(f.max())
+            out[f"{name}_power_mean_kW"] = float(power[m].mean()) / 1e3
+        for key in ("surge", "sway", "heave", "pitch"):
+            if key in series and m.any():
+                x = series[key][sl][m]
+                unit = "rad" if key == "pitch" else "m"
+                out[f"{name}_platform_{key}_std_{unit}"] = float(x.std())
+    out["reel_out_speed_mean_m_s"] = float(series["speed"][sl][ph == 0].mean())
+    out["reel_in_speed_mean_m_s"] = float(series["speed"][sl][ph == 2].mean())
+    out["tether_length_min_m"] = float(series["length"][sl].min())
+    out["tether_length_max_m"] = float(series["length"][sl].max())
+    per = []
+    for a, b in itertools.pairwise(bounds):
+        s = slice(a, b + 1)
+        d = float(t[b] - t[a])
+        per.append(
+            {
+                "start_s": float(t[a]),
+                "duration_s": d,
+                "power_mean_kW": float(np.trapezoid(series["power"][s], t[s])) / d / 1e3,
+            }
+        )
+    out["cycles"] = per
+    return out
+
+
+def cycle_plots(
+    out_dir: Path, t: np.ndarray, series: Mapping[str, np.ndarray], *, fmt: str = "png"
+) -> list[str]:
+    """Plots of the last complete cycle (L, reel speed, power, force over time) and the
+    force-vs-reel-speed diagram of every complete cycle; returns the file names."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    phase = np.rint(series["phase"]).astype(int)
+    bounds = cycle_bounds(phase)
+    if len(bounds) < 2:
+        return []
+    a, b = bounds[-2], bounds[-1]
+    s = slice(a, b + 1)
+    tc = t[s] - t[a]
+    colors = {0: "tab:green", 1: "tab:orange", 2: "tab:blue", 3: "tab:purple"}
+    panels = (
+        ("length", 1.0, "tether length L [m]"),
+        ("speed", 1.0, "reel speed v [m/s]"),
+        ("power", 1e-3, "power F v [kW]"),
+        ("force", 1e-3, "tether force F [kN]"),
+    )
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(8, 8))
+    for ax, (key, scale, label) in zip(axes, panels, strict=True):
+        y = series[key][s] * scale
+        ax.plot(tc, y, color="0.3", lw=0.8)
+        for code, c in colors.items():
+            m = phase[s] == code
+            ax.scatter(tc[m], y[m], s=1.5, color=c, label=PHASES[code].replace("_", " "))
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=7, markerscale=5)
+    axes[-1].set_xlabel(f"time in the cycle [s] (cycle from t = {t[a]:.0f} s)")
+    fig.tight_layout()
+    names = [f"cycle_timeseries.{fmt}"]
+    fig.savefig(out_dir / names[0], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    s = slice(bounds[0], bounds[-1] + 1)
+    for code, c in colors.items():
+        m = phase[s] == code
+        ax.scatter(
+            series["speed"][s][m],
+            series["force"][s][m] / 1e3,
+            s=1.5,
+            color=c,
+            label=PHASES[code].replace("_", " "),
+        )
+    ax.set_xlabel("reel speed v [m/s] (+ = reel-out)")
+    ax.set_ylabel("tether force F [kN]")
+    ax.set_title("force vs reel speed, every complete cycle")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, markerscale=5)
+    fig.tight_layout()
+    names.append(f"cycle_force_speed.{fmt}")
+    fig.savefig(out_dir / names[1], dpi=120)
+    plt.close(fig)
+    return names
+
+
+class CycleRecorder:
+    """Keeps the columns the cycle analysis needs, block by block (a few per sample)."""
+
+    def __init__(self, columns: list[str]):
+        self.map = cycle_columns(columns)
+        self._idx = (
+            None if self.map is None else [0] + [columns.index(c) for c in self.map.values()]
+        )
+        self._blocks: list[np.ndarray] = []
+
+    def add(self, block: np.ndarray) -> None:
+        """One block of records (time first)."""
+        if self._idx is not None:
+            self._blocks.append(np.array(block[:, self._idx]))
+
+    def series(self) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+        """Time and the named series, or None if the run has no winch."""
+        if self.map is None or not self._blocks:
+            return None
+        data = np.concatenate(self._blocks)
+        return data[:, 0], {k: data[:, j + 1] for j, k in enumerate(self.map)}
+
+
+__all__ = [
+    "PHASES",
+    "CycleRecorder",
+    "cycle_bounds",
+    "cycle_columns",
+    "cycle_metrics",
+    "cycle_plots",
+]
