@@ -36,6 +36,14 @@ WINCH_VARIABLES = {
 }
 FORCE_VARIABLE = "tether_force.magnitude"
 PLATFORM_VARIABLES = ("platform.surge", "platform.sway", "platform.heave", "platform.pitch")
+#: Optional kite variables for the fixed-length metrics of a run without cycles.
+KITE_VARIABLES = {"phi": "kite.phi", "force_y": "tether_force.y"}
+#: Start-up transient excluded from the fixed-length metrics of a winch run [s] (the
+#: paper's scenarios' transient).
+FIXED_LENGTH_TRANSIENT_S = 400.0
+#: The wave band of the force variance [Hz]: around the wave B peak (1 / 7.5 s), above
+#: the figure-eight frequency and its first harmonics.
+WAVE_BAND_HZ = (0.1, 0.3)
 
 
 def cycle_columns(columns: list[str]) -> dict[str, str] | None:
@@ -55,7 +63,43 @@ def cycle_columns(columns: list[str]) -> dict[str, str] | None:
         match = [c for c in columns if c.endswith("." + var)]
         if match:
             found[var.split(".")[1]] = match[0]
+    for key, var in KITE_VARIABLES.items():
+        match = [c for c in columns if c.endswith("." + var) and "winch." not in c]
+        if match:
+            found[key] = match[0]
     return found
+
+
+def fixed_length_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """A winch run without cycles (the length held, e.g. with wave compensation): the
+    fixed-length tether-force metrics after :data:`FIXED_LENGTH_TRANSIENT_S`, the force
+    variance in :data:`WAVE_BAND_HZ`, the mean tether power and the sway std."""
+    from scipy import signal
+
+    from orchestrator.analysis.metrics import tether_force_metrics
+
+    if "phi" not in series or "force_y" not in series:
+        return {}
+    out: dict[str, Any] = dict(
+        tether_force_metrics(
+            t,
+            series["force"],
+            series["force_y"],
+            series["phi"],
+            transient_s=FIXED_LENGTH_TRANSIENT_S,
+        )
+    )
+    m = (t >= out["window_start_s"]) & (t <= out["window_end_s"])
+    dt = float(t[1] - t[0])
+    f = series["force"][m] / 1e3
+    freq, psd = signal.welch(f - f.mean(), fs=1.0 / dt, nperseg=min(f.size, round(200.0 / dt)))
+    band = (freq >= WAVE_BAND_HZ[0]) & (freq <= WAVE_BAND_HZ[1])
+    out["wave_band_force_variance_kN2"] = float(np.trapezoid(psd[band], freq[band]))
+    out["tether_power_mean_kW"] = float(series["power"][m].mean()) / 1e3
+    out["reel_speed_std_m_s"] = float(series["speed"][m].std())
+    if "sway" in series:
+        out["platform_sway_std_m"] = float(series["sway"][m].std())
+    return out
 
 
 def cycle_bounds(phase: np.ndarray) -> np.ndarray:
@@ -221,4 +265,5 @@ __all__ = [
     "cycle_columns",
     "cycle_metrics",
     "cycle_plots",
+    "fixed_length_metrics",
 ]

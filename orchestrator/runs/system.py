@@ -22,7 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.analysis.cycle import CycleRecorder, cycle_metrics, cycle_plots
+from orchestrator.analysis.cycle import (
+    FIXED_LENGTH_TRANSIENT_S,
+    CycleRecorder,
+    cycle_metrics,
+    cycle_plots,
+    fixed_length_metrics,
+)
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.stream import ColumnStatistics
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
@@ -473,6 +479,11 @@ def run_system(
         cycle = cycle_metrics(*series)
         if cycle.get("n_cycles", 0) > 0:
             cycle["plots"] = cycle_plots(out_dir, *series)
+        elif series[0][-1] - series[0][0] > FIXED_LENGTH_TRANSIENT_S:
+            try:
+                cycle.update(fixed_length_metrics(*series))
+            except ValueError as exc:  # too short for a figure-eight after the transient
+                log.warning("no fixed-length metrics: %s", exc)
     return {
         "status": "ok",
         "name": scenario.name,
