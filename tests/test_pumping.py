@@ -224,3 +224,48 @@ def test_cycle_metrics_of_a_synthetic_cycle():
     assert m["reel_out_force_mean_kN"] == pytest.approx(250.0)
     # energy per cycle ~ 1 MW * 10 s - 0.2 MW * 5 s = 9 MJ over 17 s (trapezoid edges aside)
     assert m["cycle_power_mean_kW"] == pytest.approx(9e3 / 17.0, rel=0.02)
+
+
+def test_coupled_run_with_a_holding_winch_is_bit_identical_to_the_coupled_scenario():
+    """Wave A at L = 900 m with the winch in the loop holding the length (reel speed and
+    depower exactly 0): the kite and the platform move bit for bit as in the coupled
+    in-process run of the fixed-length model."""
+    from pathlib import Path
+
+    import yaml
+
+    from orchestrator.runs.coupled import simulate_coupled
+    from orchestrator.scenario.model import load_scenario, scenario_from_data
+
+    root = Path(__file__).resolve().parents[1]
+    duration = 20.0
+    coupled = load_scenario(
+        root / "scenarios" / "wave_a_L900.yaml",
+        [f"simulation.duration_s={duration}", "coupling.backend=inprocess"],
+    )
+    a = simulate_coupled(coupled)
+    data = yaml.safe_load(
+        (root / "scenarios" / "examples" / "system_wave_a.yaml").read_text(encoding="utf-8")
+    )
+    data["simulation"]["duration_s"] = duration
+    data["winch"] = {"pumping": False, "initial_length_m": 900.0}
+    data["units"].append({"name": "winch", "builtin": "winch"})
+    data["connections"] += [
+        {"from": "kite.tether_force.magnitude", "to": "winch.tether_force.magnitude"},
+        *({"from": f"kite.tether_force.{c}", "to": f"winch.tether_force.{c}"} for c in "xyz"),
+        {"from": "winch.winch.reel_speed", "to": "kite.tether.reel_speed"},
+        {"from": "winch.winch.depower", "to": "kite.control.depower"},
+    ]
+    data["coupling"]["sequence"] = ["platform", "winch", "kite"]
+    data["output"]["record"] += ["winch.winch.reel_speed"]
+    b = simulate_system(scenario_from_data(data))
+    ca = {c: a["data"][:, i] for i, c in enumerate(a["columns"])}
+    cb = {c: b["data"][:, i] for i, c in enumerate(b["columns"])}
+    assert np.all(cb["winch.winch.reel_speed"] == 0.0)
+    for ours, theirs in (
+        ("kite.tether_force.x", "tether_force_x_N"),
+        ("kite.tether_force.y", "tether_force_y_N"),
+        ("kite.kite.phi", "phi_rad"),
+        ("platform.platform.sway", "sway_m"),
+    ):
+        assert np.array_equal(cb[ours], ca[theirs]), ours

@@ -258,6 +258,64 @@ class CycleRecorder:
         return data[:, 0], {k: data[:, j + 1] for j, k in enumerate(self.map)}
 
 
+def quasi_steady_cycle(
+    kite: Any,
+    winch: Any,
+    *,
+    elevation_out_rad: float,
+    elevation_in_rad: float,
+    azimuth_out_rad: float = 0.0,
+) -> dict[str, float]:
+    """Quasi-steady pumping-cycle estimate with the same kite and winch parameters.
+
+    The tether force law of the quasi-steady literature (massless kite in force
+    equilibrium, straight tether, no gravity): with the reeling factor ``f = v / W``,
+    ``F = 0.5 rho A C_R (1 + G^2) W^2 (cos(beta) cos(phi) - f)^2`` with
+    ``C_R = sqrt(C_L^2 + C_D,eq^2)`` and ``G = C_L / C_D,eq``; the power ``F v``. Reel-out
+    at ``v_out`` with the powered coefficients at the mean length, reel-in at ``-v_in``
+    with the depowered ones, the transitions counted at zero power.
+
+    ``kite`` and ``winch`` are :class:`kite_unit.parameters.KiteParameters` and
+    :class:`kite_unit.parameters.WinchParameters`; the elevations and the azimuth are the
+    mean flight angles of the phases [rad].
+    """
+    import math
+
+    length = 0.5 * (winch.min_length_m + winch.max_length_m)
+    tether = kite.tether_drag_coefficient * kite.tether_diameter_m * length / (4.0 * kite.area_m2)
+    w = kite.wind_speed_m_s
+    q = 0.5 * kite.air_density_kg_m3 * kite.area_m2
+
+    def force(cl: float, cd: float, beta: float, phi: float, v: float) -> float:
+        cd_eq = cd + tether
+        g = cl / cd_eq
+        wind = w * math.cos(beta) * math.cos(phi) - v  # the wind across the reeling
+        return q * math.hypot(cl, cd_eq) * (1.0 + g * g) * wind**2
+
+    span = winch.max_length_m - winch.min_length_m
+    v_out, v_in = winch.reel_out_speed_m_s, winch.reel_in_speed_m_s
+    f_out = force(
+        kite.lift_coefficient, kite.drag_coefficient, elevation_out_rad, azimuth_out_rad, v_out
+    )
+    f_in = force(
+        kite.depowered_lift_coefficient,
+        kite.depowered_drag_coefficient,
+        elevation_in_rad,
+        0.0,
+        -v_in,
+    )
+    t_out, t_in = span / v_out, span / v_in
+    energy = f_out * v_out * t_out - f_in * v_in * t_in
+    duration = t_out + t_in + 2.0 * winch.transition_time_s
+    return {
+        "qs_reel_out_force_kN": f_out / 1e3,
+        "qs_reel_in_force_kN": f_in / 1e3,
+        "qs_reel_out_duration_s": t_out,
+        "qs_reel_in_duration_s": t_in,
+        "qs_cycle_power_mean_kW": energy / duration / 1e3,
+    }
+
+
 __all__ = [
     "PHASES",
     "CycleRecorder",
@@ -266,4 +324,5 @@ __all__ = [
     "cycle_metrics",
     "cycle_plots",
     "fixed_length_metrics",
+    "quasi_steady_cycle",
 ]
