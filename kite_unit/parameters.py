@@ -385,6 +385,19 @@ class WinchParameters:
         min=0,
         max=2.0,
     )
+    compensation_corner_hz: float = param(
+        0.05,
+        "Hz",
+        "wave compensation: corner frequency f_c of the first-order high-pass on the exit "
+        "point's velocity along the tether (0 = the whole velocity, slow drift included)",
+        min=0,
+    )
+    length_hold_gain_1_s: float = param(
+        0.02,
+        "1/s",
+        "pumping false: gain K_L of the slow loop that holds the start length",
+        min=0,
+    )
     internal_step_s: float = param(
         0.01,
         "s",

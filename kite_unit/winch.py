@@ -23,10 +23,12 @@ The controller runs the pumping cycle as a state machine (docs/model.md, winch):
 Speed control: ``F_g = F - b v - m_w K_v (v_ref - v)`` (the measured force fed forward),
 so that without the limit the reel speed follows ``dv/dt = K_v (v_ref - v)``.
 
-With ``pumping: false`` the reference is 0 (a fixed length, for the traction-phase
-studies). The wave-compensating option adds ``-g_c (v_e . e_t)`` to the reference, the
-exit point's velocity along the tether (``e_t`` the tether direction at the exit point,
-from the tether force vector): the drum pays out what the platform's motion would
+With ``pumping: false`` the reference holds the start length, ``K_L (L_0 - L)`` (a slow
+loop; exactly 0 while nothing moves the drum). The wave-compensating option adds
+``-g_c hp(v_e . e_t)`` to the reference: the exit point's velocity along the tether
+(``e_t`` the tether direction at the exit point, from the tether force vector) above a
+first-order corner frequency ``f_c`` (its slow part, the platform's drift and its
+kite-driven surge, is left alone): the drum pays out what the platform's wave motion would
 stretch, so the wave-frequency part of the stretch (and of the force) cancels.
 
 Pure numerics: the kernel is compiled with numba (no FMI, no orchestrator).
@@ -45,11 +47,12 @@ from kite_unit.parameters import WinchParameters
 W_MASS, W_FRICTION, W_FG_MAX, W_KV = 0, 1, 2, 3
 W_PUMPING, W_FORCE_CONTROL, W_V_OUT, W_F_SET, W_V_IN = 4, 5, 6, 7, 8
 W_L_MIN, W_L_MAX, W_T_TR, W_GAIN, W_RADIUS = 9, 10, 11, 12, 13
-N_CONST = 14
+W_CORNER, W_HOLD, W_L_REF = 14, 15, 16
+N_CONST = 17
 
 # State (float64 array).
-S_V, S_L, S_PHASE, S_T_PHASE, S_CYCLES, S_V_START, S_DEPOWER, S_V_REF, S_FG = range(9)
-N_STATE = 9
+S_V, S_L, S_PHASE, S_T_PHASE, S_CYCLES, S_V_START, S_DEPOWER, S_V_REF, S_FG, S_SLOW = range(10)
+N_STATE = 10
 
 # Inputs: tether force magnitude, tether force vector (x, y, z), exit-point velocity.
 N_WIN = 7
@@ -76,6 +79,9 @@ def pack_constants(p: WinchParameters) -> np.ndarray:
     c[W_T_TR] = p.transition_time_s
     c[W_GAIN] = p.compensation_gain
     c[W_RADIUS] = p.drum_radius_m
+    c[W_CORNER] = 2.0 * math.pi * p.compensation_corner_hz
+    c[W_HOLD] = p.length_hold_gain_1_s
+    c[W_L_REF] = p.start_length_m()
     return c
 
 
@@ -98,7 +104,7 @@ def _clip(v, lo, hi):
 def schedule(s, c, dt):
     """Advance the cycle's state machine by ``dt`` [s]; set the reference and depower."""
     if c[W_PUMPING] < 0.5:
-        s[S_V_REF] = 0.0
+        s[S_V_REF] = c[W_HOLD] * (c[W_L_REF] - s[S_L])  # hold the length
         s[S_DEPOWER] = 0.0
         return
     phase = s[S_PHASE]
@@ -143,7 +149,10 @@ def advance(s, c, force, fx, fy, fz, evx, evy, evz, h, n):
     for _ in range(n):
         schedule(s, c, dt)
         v = s[S_V]
-        v_ref = s[S_V_REF] - c[W_GAIN] * along
+        # the wave band of the exit point's motion along the tether: the velocity minus
+        # its first-order low-pass (corner W_CORNER; 0 = the whole velocity)
+        s[S_SLOW] += dt * c[W_CORNER] * (along - s[S_SLOW])
+        v_ref = s[S_V_REF] - c[W_GAIN] * (along - s[S_SLOW])
         if c[W_FORCE_CONTROL] > 0.5 and c[W_PUMPING] > 0.5 and s[S_PHASE] == PHASE_REEL_OUT:
             fg = c[W_F_SET]
         else:

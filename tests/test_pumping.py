@@ -269,3 +269,34 @@ def test_coupled_run_with_a_holding_winch_is_bit_identical_to_the_coupled_scenar
         ("platform.platform.sway", "sway_m"),
     ):
         assert np.array_equal(cb[ours], ca[theirs]), ours
+
+
+def test_wave_compensation_pays_out_the_exit_point_motion_along_the_tether():
+    """Holding the length with full compensation and no high-pass, the reel speed is minus
+    the exit point's velocity along the tether (the stretch stays put); with the high-pass,
+    a steady exit-point velocity is not followed."""
+    u = np.array([math.cos(0.5), 0.0, math.sin(0.5)])
+    f = 2.0e5
+    for corner, expected in ((0.0, -0.3), (0.05, 0.0)):
+        p = WinchParameters(
+            pumping=False,
+            initial_length_m=900.0,
+            compensation_gain=1.0,
+            compensation_corner_hz=corner,
+            length_hold_gain_1_s=0.0,
+        )
+        unit = WinchUnit(p)
+        inputs = np.array([f, *(f * u), *(0.3 * u)])  # the exit point moves at 0.3 m/s
+        for _ in range(2000):  # 100 s
+            out = unit.step(0.05, inputs)
+        assert out[0] == pytest.approx(expected, abs=2e-3)
+
+
+def test_holding_winch_returns_to_its_length():
+    """pumping false: the slow loop brings the length back to the start length."""
+    p = WinchParameters(pumping=False, initial_length_m=900.0, length_hold_gain_1_s=0.05)
+    unit = WinchUnit(p)
+    unit.state[1] = 905.0
+    for _ in range(int(200 / 0.05)):
+        out = unit.step(0.05, _winch_inputs(2.0e5))
+    assert out[1] == pytest.approx(900.0, abs=1e-2)

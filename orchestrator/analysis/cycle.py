@@ -153,6 +153,7 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
                 x = series[key][sl][m]
                 unit = "rad" if key == "pitch" else "m"
                 out[f"{name}_platform_{key}_std_{unit}"] = float(x.std())
+    out["reel_out_wave_band_force_variance_kN2"] = _phase_band_variance(t, series, bounds, 0)
     out["reel_out_speed_mean_m_s"] = float(series["speed"][sl][ph == 0].mean())
     out["reel_in_speed_mean_m_s"] = float(series["speed"][sl][ph == 2].mean())
     out["tether_length_min_m"] = float(series["length"][sl].min())
@@ -170,6 +171,29 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
         )
     out["cycles"] = per
     return out
+
+
+def _phase_band_variance(
+    t: np.ndarray, series: Mapping[str, np.ndarray], bounds: np.ndarray, code: int
+) -> float:
+    """Mean over the complete cycles of the force variance in :data:`WAVE_BAND_HZ` [kN^2]
+    during phase ``code`` (Welch spectra of 50 s segments, linear trend removed)."""
+    from scipy import signal
+
+    phase = np.rint(series["phase"]).astype(int)
+    dt = float(t[1] - t[0])
+    values = []
+    for a, b in itertools.pairwise(bounds):
+        m = np.flatnonzero(phase[a:b] == code) + a
+        if m.size < 16:
+            continue
+        f = series["force"][m] / 1e3
+        freq, psd = signal.welch(
+            f, fs=1.0 / dt, nperseg=min(f.size, round(50.0 / dt)), detrend="linear"
+        )
+        band = (freq >= WAVE_BAND_HZ[0]) & (freq <= WAVE_BAND_HZ[1])
+        values.append(float(np.trapezoid(psd[band], freq[band])))
+    return float(np.mean(values)) if values else float("nan")
 
 
 def cycle_plots(
