@@ -186,6 +186,7 @@ def test_short_cycle_in_process_completes_a_cycle(scheme):
     assert np.all(np.isfinite(force)) and force.max() < 490e3
 
 
+@pytest.mark.fmu
 def test_short_cycle_fmus_and_in_process_agree(fmu_paths):
     """The same short cycle through the AWEKite and AWEWinch FMUs and in process."""
     a = pumping_system(None)
@@ -198,7 +199,8 @@ def test_short_cycle_fmus_and_in_process_agree(fmu_paths):
 def fmu_paths(tmp_path_factory):
     from orchestrator.interop.fmu_build import ensure_fmus
 
-    return ensure_fmus(tmp_path_factory.mktemp("fmus"), names=["AWEKite", "AWEWinch"])
+    names = ["AWEKite", "AWEWinch", "SparPlatform"]
+    return ensure_fmus(tmp_path_factory.mktemp("fmus"), names=names)
 
 
 def test_cycle_metrics_of_a_synthetic_cycle():
@@ -300,3 +302,47 @@ def test_holding_winch_returns_to_its_length():
     for _ in range(int(200 / 0.05)):
         out = unit.step(0.05, _winch_inputs(2.0e5))
     assert out[1] == pytest.approx(900.0, abs=1e-2)
+
+
+def short_offshore(fmus: dict | None, scheme: str) -> dict:
+    """scenarios/pumping_wave_a.yaml shortened (600 -> 630 m, 4 s transitions, 50 s), its
+    three units in process or as the FMUs with the scenario's sections as parameters."""
+    from pathlib import Path
+
+    import yaml
+
+    from orchestrator.scenario.model import scenario_from_data
+
+    root = Path(__file__).resolve().parents[1]
+    data = yaml.safe_load((root / "scenarios" / "pumping_wave_a.yaml").read_text("utf-8"))
+    duration = 50.0
+    data["simulation"]["duration_s"] = duration
+    data["winch"].update({"max_length_m": 630.0, "transition_time_s": 4.0})
+    data["coupling"]["scheme"] = scheme
+    if fmus is not None:
+        from orchestrator.interop.fmu_build import builtin_parameters
+
+        resolved = scenario_from_data(data)
+        names = {"kite": "AWEKite", "winch": "AWEWinch", "platform": "SparPlatform"}
+        data["units"] = [
+            {
+                "name": u["name"],
+                "fmu": str(fmus[names[u["builtin"]]]),
+                "parameters": builtin_parameters(u["builtin"], resolved, duration),
+            }
+            for u in data["units"]
+        ]
+    return simulate_system(scenario_from_data(data))
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("scheme", ["jacobi", "gauss_seidel", "iterative"])
+def test_offshore_short_cycle_fmus_and_in_process_agree(fmu_paths, scheme):
+    """Kite, winch and platform through the master: the FMUs and the builtin units give the
+    same short cycle (reel-out, both transitions, reel-in) in every scheme."""
+    a = short_offshore(None, scheme)
+    b = short_offshore(fmu_paths, scheme)
+    assert a["columns"] == b["columns"]
+    phase = a["data"][:, a["columns"].index("winch.winch.phase")]
+    assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
+    np.testing.assert_allclose(b["data"], a["data"], rtol=1e-7, atol=1e-6)
