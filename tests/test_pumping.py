@@ -320,18 +320,9 @@ def short_offshore(fmus: dict | None, scheme: str) -> dict:
     data["winch"].update({"max_length_m": 630.0, "transition_time_s": 4.0})
     data["coupling"]["scheme"] = scheme
     if fmus is not None:
-        from orchestrator.interop.fmu_build import builtin_parameters
+        from orchestrator.studies.pumping import with_fmus
 
-        resolved = scenario_from_data(data)
-        names = {"kite": "AWEKite", "winch": "AWEWinch", "platform": "SparPlatform"}
-        data["units"] = [
-            {
-                "name": u["name"],
-                "fmu": str(fmus[names[u["builtin"]]]),
-                "parameters": builtin_parameters(u["builtin"], resolved, duration),
-            }
-            for u in data["units"]
-        ]
+        data = with_fmus(data, fmus)
     return simulate_system(scenario_from_data(data))
 
 

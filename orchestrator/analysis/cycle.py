@@ -37,7 +37,7 @@ WINCH_VARIABLES = {
 FORCE_VARIABLE = "tether_force.magnitude"
 PLATFORM_VARIABLES = ("platform.surge", "platform.sway", "platform.heave", "platform.pitch")
 #: Optional kite variables for the fixed-length metrics of a run without cycles.
-KITE_VARIABLES = {"phi": "kite.phi", "force_y": "tether_force.y"}
+KITE_VARIABLES = {"phi": "kite.phi", "theta": "kite.theta", "force_y": "tether_force.y"}
 #: Start-up transient excluded from the fixed-length metrics of a winch run [s] (the
 #: paper's scenarios' transient).
 FIXED_LENGTH_TRANSIENT_S = 400.0
@@ -259,6 +259,16 @@ def cycle_plots(
     return names
 
 
+def cycle_series(
+    columns: list[str], data: np.ndarray
+) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+    """Time and the named series of a run's records (time first), or None without a winch."""
+    found = cycle_columns(columns)
+    if found is None:
+        return None
+    return data[:, 0], {k: data[:, columns.index(c)] for k, c in found.items()}
+
+
 class CycleRecorder:
     """Keeps the columns the cycle analysis needs, block by block (a few per sample)."""
 
@@ -347,6 +357,7 @@ __all__ = [
     "cycle_columns",
     "cycle_metrics",
     "cycle_plots",
+    "cycle_series",
     "fixed_length_metrics",
     "quasi_steady_cycle",
 ]
