@@ -662,7 +662,9 @@ def advance_reeling(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed
     Each internal step uses the constants at the length of its midpoint (mass, stiffness
     and tether drag follow L(t); the momentum the paid-out tether carries away is not
     modelled, as in the fixed-length model); the controller and the planner see the
-    length at their sample. ``a`` ends with the constants of the length at the step end.
+    length at their sample. The depower also moves the planner's targets up to the
+    retraction elevation and together (the retraction path). ``a`` ends with the
+    constants of the length at the step end.
     """
     n = (h_ns + dt_ns - 1) // dt_ns
     t_start = clock[K_TIME]

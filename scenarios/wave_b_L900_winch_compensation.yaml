@@ -3,13 +3,14 @@
 # (winch.pumping: false) and its wave-compensating option on: the reel speed reference is
 # minus the exit point's velocity along the tether, so the drum pays out what the
 # platform's motion would stretch. winch.compensation_gain: 0 is the same system without it.
-# The summary adds the fixed-length metrics (tether_force_peaks_std_kN ...) after 400 s.
+# The summary adds the fixed-length metrics (tether_force_peaks_std_kN ...) over the first
+# 100 figure-eights after 400 s, the window of wave_b_L900.yaml.
 # Run: awe-cosim run scenarios/wave_b_L900_winch_compensation.yaml --out runs/wave_b_comp
 name: wave_b_L900_winch_compensation
 kind: system
 description: wave B, L = 900 m, winch holding the length with wave compensation
 simulation:
-  duration_s: 3700.0
+  duration_s: 4980.7   # = the run length wave_b_L900.yaml estimates: the same wave record
 kite:
   tether_length_m: 900.0
 planner:

@@ -41,6 +41,8 @@ KITE_VARIABLES = {"phi": "kite.phi", "theta": "kite.theta", "force_y": "tether_f
 #: Start-up transient excluded from the fixed-length metrics of a winch run [s] (the
 #: paper's scenarios' transient).
 FIXED_LENGTH_TRANSIENT_S = 400.0
+#: At most this many figure-eights after the transient enter them (the paper's 100).
+FIXED_LENGTH_FIGURE_EIGHTS = 100
 #: The wave band of the force variance [Hz]: around the wave B peak (1 / 7.5 s), above
 #: the figure-eight frequency and its first harmonics.
 WAVE_BAND_HZ = (0.1, 0.3)
@@ -72,7 +74,8 @@ def cycle_columns(columns: list[str]) -> dict[str, str] | None:
 
 def fixed_length_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """A winch run without cycles (the length held, e.g. with wave compensation): the
-    fixed-length tether-force metrics after :data:`FIXED_LENGTH_TRANSIENT_S`, the force
+    fixed-length tether-force metrics after :data:`FIXED_LENGTH_TRANSIENT_S` over at most
+    :data:`FIXED_LENGTH_FIGURE_EIGHTS` figure-eights, the force
     variance in :data:`WAVE_BAND_HZ`, the mean tether power and the sway std."""
     from scipy import signal
 
@@ -87,6 +90,7 @@ def fixed_length_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dic
             series["force_y"],
             series["phi"],
             transient_s=FIXED_LENGTH_TRANSIENT_S,
+            max_cycles=FIXED_LENGTH_FIGURE_EIGHTS,
         )
     )
     m = (t >= out["window_start_s"]) & (t <= out["window_end_s"])
@@ -154,6 +158,9 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
                 unit = "rad" if key == "pitch" else "m"
                 out[f"{name}_platform_{key}_std_{unit}"] = float(x.std())
     out["reel_out_wave_band_force_variance_kN2"] = _phase_band_variance(t, series, bounds, 0)
+    by_length = reel_out_by_length(t, series)
+    if by_length:
+        out["reel_out_by_length"] = by_length
     out["reel_out_speed_mean_m_s"] = float(series["speed"][sl][ph == 0].mean())
     out["reel_in_speed_mean_m_s"] = float(series["speed"][sl][ph == 2].mean())
     out["tether_length_min_m"] = float(series["length"][sl].min())
@@ -171,6 +178,33 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
         )
     out["cycles"] = per
     return out
+
+
+def reel_out_by_length(t: np.ndarray, series: Mapping[str, np.ndarray]) -> list[dict[str, float]]:
+    """Per figure-eight flown entirely in reel-out: the mean tether length, f_traj (one over
+    the time between azimuth zero up-crossings) and, with a platform, eta = y_P,peak [m] /
+    F_y,peak [kN] (the sway's largest deviation from its reel-out mean over the lateral
+    force's largest magnitude in that figure-eight). Needs the kite's azimuth."""
+    if "phi" not in series:
+        return []
+    phi = series["phi"]
+    phase = np.rint(series["phase"]).astype(int)
+    up = np.flatnonzero((phi[:-1] < 0.0) & (phi[1:] >= 0.0)) + 1
+    rows = []
+    sway_mean = float(series["sway"][phase == 0].mean()) if "sway" in series else 0.0
+    for a, b in itertools.pairwise(up):
+        if np.any(phase[a:b] != 0):
+            continue
+        row = {
+            "length_m": float(series["length"][a:b].mean()),
+            "f_traj_hz": 1.0 / float(t[b] - t[a]),
+        }
+        if "sway" in series and "force_y" in series:
+            fy = float(np.abs(series["force_y"][a:b]).max()) / 1e3
+            y = float(np.abs(series["sway"][a:b] - sway_mean).max())
+            row["eta_m_per_kN"] = y / fy if fy > 0 else float("nan")
+        rows.append(row)
+    return rows
 
 
 def _phase_band_variance(
@@ -256,6 +290,24 @@ def cycle_plots(
     names.append(f"cycle_force_speed.{fmt}")
     fig.savefig(out_dir / names[1], dpi=120)
     plt.close(fig)
+
+    rows = reel_out_by_length(t, series)
+    if rows:
+        has_eta = "eta_m_per_kN" in rows[0]
+        fig, axes = plt.subplots(2 if has_eta else 1, 1, sharex=True, figsize=(6, 5), squeeze=False)
+        length = [r["length_m"] for r in rows]
+        axes[0, 0].plot(length, [r["f_traj_hz"] for r in rows], "o", ms=3)
+        axes[0, 0].set_ylabel("f_traj [Hz]")
+        if has_eta:
+            axes[1, 0].plot(length, [r["eta_m_per_kN"] for r in rows], "o", ms=3)
+            axes[1, 0].set_ylabel("eta [m/kN]")
+        axes[-1, 0].set_xlabel("tether length L [m] (figure-eights in reel-out)")
+        for ax in axes[:, 0]:
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        names.append(f"cycle_reel_out_by_length.{fmt}")
+        fig.savefig(out_dir / names[-1], dpi=120)
+        plt.close(fig)
     return names
 
 
@@ -360,4 +412,5 @@ __all__ = [
     "cycle_series",
     "fixed_length_metrics",
     "quasi_steady_cycle",
+    "reel_out_by_length",
 ]
