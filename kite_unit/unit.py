@@ -298,7 +298,7 @@ class KiteUnit:
             float(exit_point_velocity[2]),
         )
         h_ns = self._step_ns(h)
-        if reel_speed == 0.0 and depower == 0.0 and self._packed[3] == self._reel[dyn.R_LIFT]:
+        if not dyn.needs_reeling(self._packed, self._reel, float(reel_speed), float(depower)):
             status = dyn.step_packed(
                 self.x,
                 self.ctrl,

@@ -337,3 +337,18 @@ def test_offshore_short_cycle_fmus_and_in_process_agree(fmu_paths, scheme):
     phase = a["data"][:, a["columns"].index("winch.winch.phase")]
     assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
     np.testing.assert_allclose(b["data"], a["data"], rtol=1e-7, atol=1e-6)
+
+
+def test_winch_and_kite_must_start_at_one_length(tmp_path, run_cli):
+    """A pumping scenario whose kite and winch start at different lengths is refused
+    with the path, the values and exit code 2."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "scenarios" / "pumping_onshore.yaml").read_text(encoding="utf-8")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("tether_length_m: 600.0", "tether_length_m: 900.0"), "utf-8")
+    code, _, err = run_cli("run", str(bad), "--out", str(tmp_path / "out"))
+    assert code == 2
+    assert "winch" in err and "900" in err and "600" in err
+    assert "Traceback" not in err

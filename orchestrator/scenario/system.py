@@ -13,7 +13,8 @@ As for every scenario, the YAML data is validated into immutable records with th
 engine (:mod:`orchestrator.scenario.schema`); every problem is reported at once with its
 YAML path (``units[1].fmu``, ``connections[0].from`` ...). Builtin units take their
 parameters from the same sections a coupled scenario uses (``kite``, ``controller``,
-``planner`` for ``builtin: kite``; ``platform``, ``waves`` for ``builtin: platform``), and a
+``planner`` for ``builtin: kite``; ``platform``, ``waves`` for ``builtin: platform``;
+``winch`` for ``builtin: winch``), and a
 unit entry may override single values with the builtin FMUs' parameter names
 (``parameters: {kite.tether_length_m: 1100, planner.target_plus[0]: 0.6}``).
 """
@@ -347,6 +348,7 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                 f"coupling.step_s = {h} s",
             )
         )
+    _check_winch_length(scenario, problems)
     for i, unit in enumerate(scenario.units):
         where = f"units[{i}]"
         if unit.builtin is None:
@@ -382,6 +384,28 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                     )
                 )
     return problems
+
+
+def _check_winch_length(scenario: SystemScenario, problems: list[Problem]) -> None:
+    """A builtin winch and a builtin kite start with the same tether length."""
+    kites = [u for u in scenario.units if u.builtin == "kite"]
+    winches = [u for u in scenario.units if u.builtin == "winch"]
+    if len(kites) != 1 or len(winches) != 1:
+        return
+    quiet: list[Problem] = []  # the sections' own problems are reported below
+    kite = apply_overrides(scenario, kites[0], "", quiet).get("kite")
+    winch = apply_overrides(scenario, winches[0], "", quiet).get("winch")
+    if kite is None or winch is None or quiet:
+        return
+    if abs(winch.start_length_m() - kite.tether_length_m) > 1e-9:
+        problems.append(
+            Problem(
+                "winch",
+                f"the winch starts at {winch.start_length_m():g} m (initial_length_m, or "
+                f"min_length_m when null) but kite.tether_length_m is "
+                f"{kite.tether_length_m:g} m; expected them equal",
+            )
+        )
 
 
 def system_from_data(data: Mapping[str, Any], source: str = "<scenario>") -> SystemScenario:
