@@ -352,3 +352,20 @@ def test_winch_and_kite_must_start_at_one_length(tmp_path, run_cli):
     assert code == 2
     assert "winch" in err and "900" in err and "600" in err
     assert "Traceback" not in err
+
+
+def test_force_control_holds_the_generator_force_and_lets_the_speed_follow():
+    """Reel-out under force control: F_g = F_set, so a tether force F_set + b v keeps the
+    speed, and an excess accelerates the drum towards excess / b with the time constant
+    m_w / b."""
+    p = WinchParameters(reel_out_control="force", reel_out_force_n=2.0e5, max_length_m=1e6)
+    unit = WinchUnit(p)
+    v0 = unit.state[0]
+    out = unit.step(1.0, _winch_inputs(2.0e5 + p.friction_n_s_m * v0))
+    assert out[0] == pytest.approx(v0, abs=1e-9)
+    assert out[7] == pytest.approx(2.0e5 * p.drum_radius_m)  # torque = F_set r
+    excess = 1.0e4
+    out = unit.step(0.5, _winch_inputs(2.0e5 + p.friction_n_s_m * v0 + excess))
+    tau = p.effective_mass_kg / p.friction_n_s_m
+    expected = excess / p.friction_n_s_m * (1.0 - math.exp(-0.5 / tau))
+    assert out[0] - v0 == pytest.approx(expected, rel=5e-3)
