@@ -145,15 +145,20 @@ def _slaves():
 
 
 def test_builtin_slaves_expose_the_ports():
+    from kite_unit.parameters import WinchParameters
     from orchestrator.units import builtin
 
     kite, platform = _slaves()
-    for slave, inputs, outputs, index in (
-        (kite, kp.INPUTS, kp.OUTPUTS, kp.VALUE_INDEX),
-        (platform, pp.INPUTS, pp.OUTPUTS, pp.VALUE_INDEX),
+    winch = builtin.WinchSlave("winch", WinchParameters())
+    reeling = [(p.name, "input", p.unit) for p in kp.REELING_INPUTS]
+    for slave, inputs, outputs, index, extra in (
+        (kite, kp.INPUTS, kp.OUTPUTS, {**kp.VALUE_INDEX, **kp.REELING_VALUE_INDEX}, reeling),
+        (platform, pp.INPUTS, pp.OUTPUTS, pp.VALUE_INDEX, []),
+        (winch, kp.WINCH_INPUTS, kp.WINCH_OUTPUTS, kp.WINCH_VALUE_INDEX, []),
     ):
         got = [(v.name, v.causality, v.unit) for v in slave.variables.values()]
-        assert got == _expected(inputs, outputs)
+        # the kite's reeling inputs come after its outputs (every other reference unchanged)
+        assert got == _expected(inputs, outputs) + extra
         assert all(v.type == "Real" for v in slave.variables.values())
         # the slaves' values have the ports modules' layout (as the FMUs' value references)
         names = list(slave.variables)
@@ -179,7 +184,9 @@ def test_builtin_parameter_groups_are_the_ports_groups():
     assert BUILTIN_PARAMETER_GROUPS == {
         "kite": ("kite", "controller", "planner"),
         "platform": ("platform", "waves"),
+        "winch": ("winch",),
     }
+    assert [k for k, _ in kp.WINCH_PARAMETER_GROUPS] == list(BUILTIN_PARAMETER_GROUPS["winch"])
     assert [k for k, _ in kp.PARAMETER_GROUPS] == list(BUILTIN_PARAMETER_GROUPS["kite"])
     assert [k for k, _ in pp.PARAMETER_GROUPS] == list(BUILTIN_PARAMETER_GROUPS["platform"])
 
@@ -256,8 +263,17 @@ def _model_description(path):
     return read_model_description(str(path))
 
 
-def _check_fmu_ports(md, inputs, outputs, groups, extra_parameters=()):
+def _check_fmu_ports(md, inputs, outputs, groups, extra_parameters=(), late_inputs=()):
     real = [v for v in md.modelVariables if v.causality in ("input", "output")]
+    # inputs added later (the kite's reeling inputs) come after every other variable, so
+    # the value references of all the others are unchanged
+    late = [v for v in real if v.name in {p.name for p in late_inputs}]
+    real = [v for v in real if v not in late]
+    assert [(v.name, v.causality, v.unit) for v in late] == [
+        (p.name, "input", p.unit) for p in late_inputs
+    ]
+    last = max(v.valueReference for v in md.modelVariables if v not in late)
+    assert all(v.valueReference > last for v in late)
     assert [(v.name, v.causality, v.unit) for v in real] == _expected(inputs, outputs)
     for v, p in zip(real, (*inputs, *outputs), strict=True):
         assert v.type == "Real" and v.description == p.description
@@ -280,11 +296,18 @@ def _check_fmu_ports(md, inputs, outputs, groups, extra_parameters=()):
 @pytest.mark.fmu
 def test_kite_fmu_exposes_exactly_the_kite_ports(fmus):
     md = _model_description(fmus["AWEKite"])
-    _check_fmu_ports(md, kp.INPUTS, kp.OUTPUTS, kp.PARAMETER_GROUPS)
+    _check_fmu_ports(md, kp.INPUTS, kp.OUTPUTS, kp.PARAMETER_GROUPS, late_inputs=kp.REELING_INPUTS)
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
     assert {k: v for k, v in deps.items() if v} == {
         k: set(v) for k, v in kp.OUTPUT_DEPENDENCIES.items()
     }
+
+
+@pytest.mark.fmu
+def test_winch_fmu_exposes_exactly_the_winch_ports(fmus):
+    md = _model_description(fmus["AWEWinch"])
+    _check_fmu_ports(md, kp.WINCH_INPUTS, kp.WINCH_OUTPUTS, kp.WINCH_PARAMETER_GROUPS)
+    assert all(not u.dependencies for u in md.outputs)  # no feedthrough
 
 
 @pytest.mark.fmu
