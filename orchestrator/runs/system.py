@@ -7,7 +7,8 @@ declared scale that matches them), the parameter values and the recorder, steps 
 system with :class:`orchestrator.master.execution.Execution`, and writes the time series
 (columns ``unit.variable``, their units in ``columns.json``) and a summary: units,
 connections, coupling statistics, wall time and the mean, std, min and max of every
-recorded variable.
+recorded variable; with a winch unit also the pumping-cycle metrics and plots
+(:mod:`orchestrator.analysis.cycle`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from orchestrator.analysis.cycle import (
+    FIXED_LENGTH_TRANSIENT_S,
+    CycleRecorder,
+    cycle_metrics,
+    cycle_plots,
+    fixed_length_metrics,
+)
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.stream import ColumnStatistics
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
@@ -77,6 +85,10 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
     s = apply_overrides(scenario, unit, "", problems)
     if problems:  # checked by the loader; a record built in Python may still be wrong
         raise ValueError("; ".join(map(str, problems)))
+    if unit.builtin == "winch":
+        from orchestrator.units.builtin import WinchSlave
+
+        return WinchSlave(unit.name, s["winch"])
     if unit.builtin == "kite":
         return KiteSlave(
             unit.name, s["kite"], s["controller"], s["planner"], scenario.platform.exit_point_m
@@ -431,9 +443,11 @@ def run_system(
             out_dir, columns, docs, fmt=out.timeseries, units=units, block_rows=out.block_rows
         )
         opened["writer"] = writer
+        cycles = opened["cycles"] = CycleRecorder(columns)
 
         def sink(block: np.ndarray) -> None:
             writer.append(block)
+            cycles.add(block)
             acc.add(block[:, 1:])
             if span[0] is None:
                 span[0] = float(block[0, 0])
@@ -459,10 +473,22 @@ def run_system(
     stats = res["stats"]
     sim_time = span[1] - span[0] if span[0] is not None else 0.0
     wall = res["wall_time_s"]
+    cycle: dict[str, Any] = {}
+    series = opened["cycles"].series() if "cycles" in opened else None
+    if series is not None:  # a run with a winch: the pumping-cycle metrics and plots
+        cycle = cycle_metrics(*series)
+        if cycle.get("n_cycles", 0) > 0:
+            cycle["plots"] = cycle_plots(out_dir, *series)
+        elif series[0][-1] - series[0][0] > FIXED_LENGTH_TRANSIENT_S:
+            try:
+                cycle.update(fixed_length_metrics(*series))
+            except ValueError as exc:  # too short for a figure-eight after the transient
+                log.warning("no fixed-length metrics: %s", exc)
     return {
         "status": "ok",
         "name": scenario.name,
         "kind": scenario.kind,
+        **cycle,
         "sim_time_s": sim_time,
         "wall_time_s": wall,
         "realtime_factor": sim_time / wall if wall > 0 else float("inf"),

@@ -13,7 +13,8 @@ As for every scenario, the YAML data is validated into immutable records with th
 engine (:mod:`orchestrator.scenario.schema`); every problem is reported at once with its
 YAML path (``units[1].fmu``, ``connections[0].from`` ...). Builtin units take their
 parameters from the same sections a coupled scenario uses (``kite``, ``controller``,
-``planner`` for ``builtin: kite``; ``platform``, ``waves`` for ``builtin: platform``), and a
+``planner`` for ``builtin: kite``; ``platform``, ``waves`` for ``builtin: platform``;
+``winch`` for ``builtin: winch``), and a
 unit entry may override single values with the builtin FMUs' parameter names
 (``parameters: {kite.tether_length_m: 1100, planner.target_plus[0]: 0.6}``).
 """
@@ -25,7 +26,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters, param
+from kite_unit.parameters import (
+    ControllerParameters,
+    KiteParameters,
+    PlannerParameters,
+    WinchParameters,
+    param,
+)
 from orchestrator.errors import Problem, ScenarioError
 from orchestrator.scenario.model import CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
@@ -39,6 +46,7 @@ BUILTIN_SECTIONS: dict[str, dict[str, type]] = {
         "planner": PlannerParameters,
     },
     "platform": {"platform": PlatformParameters, "waves": WaveParameters},
+    "winch": {"winch": WinchParameters},
 }
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
@@ -60,7 +68,7 @@ class SystemUnit:
     fmu: str | None = param(
         None, "-", "path to an FMI 2.0 co-simulation FMU (relative to the scenario file)"
     )
-    builtin: Literal["kite", "platform"] | None = param(
+    builtin: Literal["kite", "platform", "winch"] | None = param(
         None,
         "-",
         "a builtin unit run in process, with the parameter sections of a coupled scenario",
@@ -182,6 +190,7 @@ class SystemScenario:
     planner: PlannerParameters = field(default_factory=PlannerParameters)
     platform: PlatformParameters = field(default_factory=PlatformParameters)
     waves: WaveParameters = field(default_factory=WaveParameters)
+    winch: WinchParameters = field(default_factory=WinchParameters)
 
     @property
     def unit_names(self) -> list[str]:
@@ -338,6 +347,7 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                 f"coupling.step_s = {h} s",
             )
         )
+    _check_winch_length(scenario, problems)
     for i, unit in enumerate(scenario.units):
         where = f"units[{i}]"
         if unit.builtin is None:
@@ -356,6 +366,8 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                     )
                 )
             steps = {"kite.internal_step_s": dt}
+        elif unit.builtin == "winch":
+            steps = {"winch.internal_step_s": sections["winch"].internal_step_s}
         else:
             steps = {"platform.internal_step_s": sections["platform"].internal_step_s}
             if scenario.simulation.start_s != 0.0:
@@ -371,6 +383,28 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                     )
                 )
     return problems
+
+
+def _check_winch_length(scenario: SystemScenario, problems: list[Problem]) -> None:
+    """A builtin winch and a builtin kite start with the same tether length."""
+    kites = [u for u in scenario.units if u.builtin == "kite"]
+    winches = [u for u in scenario.units if u.builtin == "winch"]
+    if len(kites) != 1 or len(winches) != 1:
+        return
+    quiet: list[Problem] = []  # the sections' own problems are reported below
+    kite = apply_overrides(scenario, kites[0], "", quiet).get("kite")
+    winch = apply_overrides(scenario, winches[0], "", quiet).get("winch")
+    if kite is None or winch is None or quiet:
+        return
+    if abs(winch.start_length_m() - kite.tether_length_m) > 1e-9:
+        problems.append(
+            Problem(
+                "winch",
+                f"the winch starts at {winch.start_length_m():g} m (initial_length_m, or "
+                f"min_length_m when null) but kite.tether_length_m is "
+                f"{kite.tether_length_m:g} m; expected them equal",
+            )
+        )
 
 
 def system_from_data(data: Mapping[str, Any], source: str = "<scenario>") -> SystemScenario:
