@@ -106,9 +106,8 @@ def wave_kinematics(
     geo = hull_geometry(db)
     depth = np.concatenate([strip_heights(db, ns), [geo["keel_z_m"]]]) - geo["swl_z_m"]
     u, w = particle_velocities(record, depth, g=geo["g_m_s2"])
-    out = u.copy()
-    out[:, ns] = w[:, ns]
-    return np.ascontiguousarray(out)
+    u[:, ns] = w[:, ns]  # (u is a fresh C-contiguous array: no copy)
+    return np.ascontiguousarray(u)
 
 
 __all__ = ["KEEL_RINGS", "KEEL_SECTORS", "drag_array", "hull_geometry", "wave_kinematics"]

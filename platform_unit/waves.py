@@ -10,6 +10,11 @@ eta(t) = Re sum_k Z_k e^{-i omega_k t} and F_exc,j(t) = Re sum_k X_j(omega_k) Z_
 e^{-i omega_k t} (Capytaine's convention), each evaluated on the whole record by one
 inverse real FFT. Every realisation has its own m0 (Rayleigh amplitudes); only the
 expectation equals (Hs/4)^2.
+
+The record length T is ``waves.record_length_s`` or, when that is null, the run duration
+capped at :data:`DEFAULT_MAX_RECORD_S` (:func:`record_length`); a longer run sees the
+record repeat (the record is periodic in T). The cap bounds the memory of long runs (the
+record and the arrays built on it grow with T, not with the run).
 """
 
 from __future__ import annotations
@@ -21,6 +26,19 @@ import numpy as np
 
 from platform_unit.database import HydroDatabase
 from platform_unit.parameters import WaveParameters
+
+#: Longest wave record [s] when ``waves.record_length_s`` is null: one hour, the length
+#: of a sea-state realisation in offshore wind design load calculations (a sea state is
+#: taken as stationary for up to about three hours). A longer run repeats the record.
+DEFAULT_MAX_RECORD_S = 3600.0
+
+
+def record_length(params: WaveParameters, duration_s: float) -> float:
+    """Length T [s] of the wave record of a run of ``duration_s``: ``params.record_length_s``
+    when set, else the run duration up to :data:`DEFAULT_MAX_RECORD_S`."""
+    if params.record_length_s is not None:
+        return params.record_length_s
+    return duration_s if duration_s <= DEFAULT_MAX_RECORD_S else DEFAULT_MAX_RECORD_S
 
 
 def jonswap_shape(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
@@ -119,11 +137,12 @@ def realise(
     db : HydroDatabase or None
         Source of X(omega, heading); None gives the elevation only (zero excitation).
     duration_s : float
-        Record length T [s] when ``params.record_length_s`` is None.
+        Run duration [s]: the record length T when ``params.record_length_s`` is None, up
+        to :data:`DEFAULT_MAX_RECORD_S` (:func:`record_length`).
     dt : float
         Sample interval [s] (the platform's internal step).
     """
-    t_rec = params.record_length_s if params.record_length_s is not None else duration_s
+    t_rec = record_length(params, duration_s)
     n = round(t_rec / dt)
     if n < 4:
         raise ValueError(f"wave record of {t_rec} s is too short for dt = {dt} s")
@@ -209,11 +228,17 @@ def particle_velocities(
         return np.zeros((n, z.size)), np.zeros((n, z.size))
     k = np.rint(record.omega / dw).astype(int)
     decay = np.exp(np.outer(record.omega**2 / g, z))  # (K, m)
-    cu = np.zeros((k[-1] + 1, z.size), dtype=complex)
-    cu[k] = (record.omega * record.amplitudes)[:, None] * decay
-    cw = np.zeros_like(cu)
-    cw[k] = (-1j * record.omega * record.amplitudes)[:, None] * decay
-    return _synthesise(cu, n), _synthesise(cw, n)
+    au = record.omega * record.amplitudes
+    aw = -1j * record.omega * record.amplitudes
+    # one point at a time: the same transforms, without (N, m) complex temporaries
+    u, w = np.empty((n, z.size)), np.empty((n, z.size))
+    coeffs = np.zeros(k[-1] + 1, dtype=complex)
+    for j in range(z.size):
+        coeffs[k] = au * decay[:, j]
+        u[:, j] = _synthesise(coeffs, n)
+        coeffs[k] = aw * decay[:, j]
+        w[:, j] = _synthesise(coeffs, n)
+    return u, w
 
 
 def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray) -> np.ndarray:
@@ -234,6 +259,7 @@ def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.nda
 
 
 __all__ = [
+    "DEFAULT_MAX_RECORD_S",
     "WaveRecord",
     "elevation_at",
     "excitation_coefficients",
@@ -241,4 +267,5 @@ __all__ = [
     "jonswap_shape",
     "particle_velocities",
     "realise",
+    "record_length",
 ]

@@ -26,7 +26,6 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 
 @dataclass(frozen=True)
@@ -95,6 +94,8 @@ def spectrum(t: np.ndarray, x: np.ndarray, segment_s: float | None = None):
     dt = float(t[1] - t[0])
     n = len(x)
     nper = max(16, n // 4) if segment_s is None else min(n, max(16, round(segment_s / dt)))
+    from scipy import signal  # (scipy.signal loaded only when used)
+
     f, p = signal.welch(x - np.mean(x), fs=1.0 / dt, nperseg=nper, detrend="constant")
     return f, p
 
@@ -148,6 +149,8 @@ def tether_force_metrics(
     dt = float(t[1] - t[0])
     distance = max(1, int(0.3 / f_traj / dt))
     prominence = peak_prominence * float(fs.max() - fs.min())
+    from scipy import signal
+
     peaks, _ = signal.find_peaks(fs, distance=distance, prominence=max(prominence, 1e-9))
     peak_values = fs[peaks] if len(peaks) else np.array([fs.max()])
     f_mean = float(fs.mean())

@@ -64,6 +64,9 @@ FORMATS = ("parquet", "csv", "npz", "none")
 #: Default samples per block written (``output.block_rows``): 65,536 rows of 30 columns
 #: are 16 MB.
 BLOCK_ROWS = 65536
+#: Rows of a row group of a Parquet part (a part holds one block; the writer's
+#: column-major copy is one row group's).
+ROW_GROUP_ROWS = 8192
 #: How a Parquet part is encoded: float64 bytes split by significance, then zstd.
 PARQUET_OPTIONS: dict[str, Any] = {
     "compression": "zstd",
@@ -274,11 +277,19 @@ class TimeSeriesWriter:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        cols = np.ascontiguousarray(block.T)
-        table = pa.Table.from_arrays([pa.array(x) for x in cols], schema=self._schema)
         name = f"part-{self._parts:06d}.parquet"
         tmp = self.path / f".{name}.tmp"
-        pq.write_table(table, tmp, **PARQUET_OPTIONS)
+        with pq.ParquetWriter(tmp, self._schema, **PARQUET_OPTIONS) as part:
+            # row groups of ROW_GROUP_ROWS: the column-major copy is a row group's, not
+            # the block's; each column a view of its row of that copy (unlike pa.array,
+            # which also imports pandas to check its argument)
+            for i in range(0, len(block), ROW_GROUP_ROWS):
+                cols = np.ascontiguousarray(block[i : i + ROW_GROUP_ROWS].T, dtype=np.float64)
+                arrays = [
+                    pa.Array.from_buffers(pa.float64(), x.size, [None, pa.py_buffer(x)])
+                    for x in cols
+                ]
+                part.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
         os.replace(tmp, self.path / name)  # a part is complete or absent
         self._parts += 1
 

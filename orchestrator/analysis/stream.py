@@ -154,8 +154,10 @@ class RunDigest:
         prev = self.last
         if not self._complete:
             self._head.append(block.copy())
-            ext = block if prev is None else np.vstack([prev, block])
-            tc = up_crossings(ext[:, 0], ext[:, self._i_phi], self.transient_s)
+            te, phi = t, block[:, self._i_phi]
+            if prev is not None:  # (the time and the azimuth only, not the whole block)
+                te, phi = np.r_[prev[0], te], np.r_[prev[self._i_phi], phi]
+            tc = up_crossings(te, phi, self.transient_s)
             self._crossings += len(tc)
             self._complete = self._crossings >= self.figure_eights + 1
         else:

@@ -24,9 +24,9 @@ from orchestrator.errors import Problem, RunError
 VALUE_BYTES = 8
 #: Copies of the recorded table a run holds at once (buffer, stacked chunks, metrics).
 RECORD_COPIES = 3
-#: Bytes per wave-record sample: elevation, six excitation forces and the complex
-#: spectra the record is synthesised from (about 30 float64 values).
-WAVE_SAMPLE_BYTES = 30 * VALUE_BYTES
+#: Values per wave-record sample: the elevation, six excitation forces and the
+#: temporaries of their synthesis (one column at a time).
+WAVE_SAMPLE_VALUES = 10
 #: Fraction of the physical memory a run may use by default.
 DEFAULT_MEMORY_FRACTION = 0.25
 _FALLBACK_MEMORY_MB = 4096.0
@@ -52,14 +52,48 @@ def record_rows(duration_s: float, interval_s: float) -> int:
     return math.floor(duration_s / interval_s) + 1
 
 
+def wave_record_length(scenario: Any, duration_s: float | None) -> float | None:
+    """Length [s] of the wave record of a builtin platform over a run of ``duration_s``
+    (``waves.record_length_s``, else the run up to the default cap,
+    :func:`platform_unit.waves.record_length`); None when neither is known."""
+    if scenario.waves.record_length_s is None and duration_s is None:
+        return None
+    from platform_unit.waves import record_length
+
+    return record_length(scenario.waves, duration_s)
+
+
 def wave_samples(scenario: Any, duration_s: float | None) -> int:
     """Samples of the wave record of a builtin platform (0 without one)."""
-    length = scenario.waves.record_length_s
-    if length is None:
-        length = duration_s
+    length = wave_record_length(scenario, duration_s)
     if length is None:
         return 0
     return math.ceil(length / scenario.platform.internal_step_s)
+
+
+def wave_sample_bytes(scenario: Any) -> int:
+    """Bytes a builtin platform holds per wave-record sample: the record and, with the
+    viscous drag on the wave kinematics, the particle velocities at every strip and the
+    keel (``platform.drag_strips`` + 1) and their vertical counterparts while they are
+    synthesised."""
+    values = WAVE_SAMPLE_VALUES
+    pp = scenario.platform
+    if pp.viscous_drag and pp.drag_wave_kinematics:
+        values += 2 * (pp.drag_strips + 1)
+    return values * VALUE_BYTES
+
+
+def wave_repeat_warning(scenario: Any, duration_s: float) -> str | None:
+    """The warning of a run longer than its wave record (the waves repeat), else None."""
+    length = wave_record_length(scenario, duration_s)
+    if not scenario.waves.enabled or length is None or duration_s <= length:
+        return None
+    why = "waves.record_length_s" if scenario.waves.record_length_s is not None else "default"
+    return (
+        f"the run ({duration_s:g} s) is longer than its wave record ({length:g} s, {why}): "
+        f"the sea state repeats every {length:g} s (set waves.record_length_s for a longer "
+        "record; its memory is counted against simulation.max_memory_mb)"
+    )
 
 
 #: Simulated time per figure-eight assumed for the head a streamed kite run keeps (the
@@ -107,7 +141,7 @@ def size_problems(
         values = rows * columns * RECORD_COPIES
     record_mb = values * VALUE_BYTES / 2**20
     n_wave = wave_samples(scenario, duration_s) if waves else 0
-    wave_mb = n_wave * WAVE_SAMPLE_BYTES / 2**20
+    wave_mb = n_wave * wave_sample_bytes(scenario) / 2**20
     total = record_mb + wave_mb
     if total <= limit:
         return []
@@ -176,6 +210,8 @@ def first_nonfinite(data: np.ndarray) -> tuple[int, int] | None:
     """(row, column) of the first non-finite value of ``data`` (rows, columns), or None."""
     if data.size == 0:
         return None
+    if np.isfinite(np.sum(data)):  # a non-finite value makes the sum non-finite
+        return None
     bad = ~np.isfinite(data)
     rows = np.flatnonzero(bad.any(axis=1))
     if rows.size == 0:
@@ -225,4 +261,7 @@ __all__ = [
     "record_rows",
     "size_problems",
     "wave_band_problems",
+    "wave_record_length",
+    "wave_repeat_warning",
+    "wave_samples",
 ]

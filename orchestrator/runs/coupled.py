@@ -16,6 +16,7 @@ reference for coupling errors (run in a compiled loop: several thousand times re
 from __future__ import annotations
 
 import dataclasses
+import gc
 import logging
 import math
 import time
@@ -27,7 +28,6 @@ import numpy as np
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis import plots
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
@@ -46,6 +46,8 @@ from orchestrator.runs.checks import (
     first_nonfinite,
     nonfinite_message,
     size_problems,
+    wave_record_length,
+    wave_repeat_warning,
 )
 from orchestrator.runs.onshore import (
     digest_metrics,
@@ -690,8 +692,13 @@ def run_coupled(
     """
     out = scenario.output
     opened: dict[str, Any] = {}
+    builtin_waves = scenario.units.platform.fmu == "builtin"
 
     def open_sink(columns: list[str], duration_s: float) -> Callable[[np.ndarray], None]:
+        if builtin_waves:
+            opened["repeat"] = wave_repeat_warning(scenario, duration_s)
+            if opened["repeat"] is not None:
+                log.warning("%s: %s", scenario.name, opened["repeat"])
         writer = TimeSeriesWriter(
             out_dir, columns, _docs(), fmt=out.timeseries, block_rows=out.block_rows
         )
@@ -713,6 +720,9 @@ def run_coupled(
             opened["writer"].close(failed=True)
         raise
     opened["writer"].close()
+    # the units (the platform's wave record and kinematics) sit in reference cycles of
+    # the execution: free them before the analysis and the plots
+    gc.collect()
     digest: RunDigest = opened["digest"]
     columns = res["columns"]
     data = digest.head
@@ -729,6 +739,10 @@ def run_coupled(
     )
     metrics.update(platform_metrics(t, cols, window, metrics["tether_force_y_peak_kN"]))
     metrics.update(coupled_validity(scenario, t, cols, window, res["duration_s"]))
+    if builtin_waves:
+        metrics["wave_record_length_s"] = wave_record_length(scenario, res["duration_s"])
+        if opened.get("repeat") is not None:
+            metrics.setdefault("validity_warnings", []).append(opened["repeat"])
     stats = res["stats"]
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)
@@ -780,6 +794,8 @@ def write_platform_plots(
     motions = {k: cols[k] for k in ("surge_m", "sway_m", "heave_m") if k in cols}
     if not motions:
         return
+    from orchestrator.analysis import plots  # (matplotlib loaded only to plot)
+
     whole = None
     if overview is not None:
         whole = {k: overview.envelope(k) for k in motions}

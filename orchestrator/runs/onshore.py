@@ -25,7 +25,6 @@ from kite_unit.unit import (
     TetherOverloadError,
 )
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis import plots
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.stream import RunDigest, envelope
 from orchestrator.errors import Problem, RunError
@@ -322,6 +321,8 @@ def write_kite_plots(
     ``data``: the kite's records through the steady window (at least); ``overview``: the
     digest whose envelopes show the whole run (default: ``data`` is the whole run).
     """
+    from orchestrator.analysis import plots  # (matplotlib loaded only to plot)
+
     col = {k: data[:, i] for k, i in COLUMN_INDEX.items()}
     t = col["t_s"]
     t0, t1 = metrics["window_start_s"], metrics["window_end_s"]

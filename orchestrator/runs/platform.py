@@ -23,7 +23,13 @@ from kite_unit import ports as kite_ports
 from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.errors import Problem, RunError, UserError
 from orchestrator.runs import interrupt
-from orchestrator.runs.checks import nonfinite_message, size_problems, wave_band_problems
+from orchestrator.runs.checks import (
+    nonfinite_message,
+    size_problems,
+    wave_band_problems,
+    wave_record_length,
+    wave_repeat_warning,
+)
 from orchestrator.scenario.model import Scenario
 from platform_unit import ports as platform_ports
 
@@ -118,12 +124,12 @@ def database_problems(scenario: Scenario) -> list[Problem]:
 
 
 def wave_record_problems(scenario: Scenario, duration_s: float | None) -> list[Problem]:
-    """The wave record (``waves.record_length_s``, else the run) must hold 4 steps and
-    represent the spectral peak (:func:`orchestrator.runs.checks.wave_band_problems`)."""
+    """The wave record (``waves.record_length_s``, else the run up to the default cap)
+    must hold 4 steps and represent the spectral peak
+    (:func:`orchestrator.runs.checks.wave_band_problems`)."""
     waves, dt = scenario.waves, scenario.platform.internal_step_s
-    key, length = "waves.record_length_s", waves.record_length_s
-    if length is None:
-        key, length = "simulation.duration_s", duration_s
+    key = "waves.record_length_s" if waves.record_length_s is not None else "simulation.duration_s"
+    length = wave_record_length(scenario, duration_s)
     if length is not None and round(length / dt) < 4:
         return [
             Problem(
@@ -201,6 +207,9 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     dt = pp.internal_step_s
     n_total = round(sim.duration_s / dt)
     every = round(scenario.output.interval_s / dt)
+    repeat = wave_repeat_warning(scenario, sim.duration_s)
+    if repeat is not None:
+        log.warning("%s: %s", scenario.name, repeat)
     try:
         model = CumminsModel(pp, scenario.waves, duration_s=sim.duration_s)
     except DatabaseError as exc:  # checked before the run; kept for direct callers
@@ -315,7 +324,10 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     }
     cols = {name: data[steady, 1 + j] for j, name in enumerate(DOF_COLUMNS)}
     cols["exit_point_z_m"] = data[steady, _K_EXIT_Z]
+    summary["wave_record_length_s"] = model.waves.duration_s
     summary.update(platform_validity(model.db, scenario.waves, model.waves, t[steady], cols))
+    if repeat is not None:
+        summary["validity_warnings"].append(repeat)
     summary["scenario"] = scenario.to_dict()
     if scenario.output.plots:
         w_target = model.waves.omega
