@@ -9,7 +9,8 @@ for each duration, each in its own process, and prints the process's wall time, 
 resident memory (``ru_maxrss`` of that child), the stepping time (``wall_time_s`` of the
 summary: the master's loop with the recorder) and the ratio of the wall time to the
 stepping time (of the base's run when there is one: its loop records into memory and
-writes nothing, the simulation itself). With ``--base``
+writes nothing, the simulation itself; ``wall/own``: over the run's own stepping time).
+With ``--base``
 the same runs of ``COMMIT`` (checked out into a temporary git worktree, its own packages
 first on ``PYTHONPATH``) alternate with this tree's, so that both see the same machine
 load, and the metrics of the two summaries are compared (every key but timings).
@@ -123,7 +124,7 @@ def main() -> None:
     print("wave_a_L900, in-process units, output every 0.1 s, plots on", *args.set)
     print(
         f"{'tree':10s} {'hours':>5s} {'wall [s]':>9s} {'stepping [s]':>13s} "
-        f"{'wall/stepping':>14s} {'peak [MB]':>10s}  metrics"
+        f"{'wall/stepping':>14s} {'wall/own':>9s} {'peak [MB]':>10s}  metrics"
     )
     for h, b, t, differ in rows:
         for name, r in (("base", b), ("this tree", t)):
@@ -136,9 +137,10 @@ def main() -> None:
             note = ""
             if name == "this tree" and differ is not None:
                 note = "equal to the base" if not differ else f"differ: {', '.join(differ)}"
+            own = r["wall_s"] / r["stepping_s"] if r["stepping_s"] > 0 else math.nan
             print(
                 f"{name:10s} {h:5g} {r['wall_s']:9.1f} {r['stepping_s']:13.1f} "
-                f"{ratio:14.2f} {r['peak_mb']:10.0f}  {note}"
+                f"{ratio:14.2f} {own:9.2f} {r['peak_mb']:10.0f}  {note}"
             )
     if args.base:
         print(f"base: {args.base}")
