@@ -553,3 +553,32 @@ def test_sigint_of_an_fmu_run_is_an_interruption(tmp_path, spar_fmu):
     assert proc.returncode == 130, err
     assert "interrupted by SIGINT" in err and "fmi2Fatal" not in err
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+
+
+@needs_gcc
+@pytest.mark.fmu
+def test_a_crashing_case_fails_alone_in_a_parallel_sweep(tmp_path, spar_fmu):
+    """One case's FMU aborts its worker process: that case is failed (its process died),
+    the cases running beside it and those not started yet complete normally."""
+    path = _thirdparty(tmp_path, spar_fmu)
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(
+        f"base: {path.name}\n"
+        "set: {simulation.duration_s: 420, simulation.figure_eights: 2}\n"
+        "grid:\n  units.platform.parameters.crash_at_time: [-1.0, 5.0, -2.0, -3.0]\n"
+    )
+    out = tmp_path / "out"
+    proc = _cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 1, err  # a case failed
+    assert "Traceback" not in err
+    by_crash = {}
+    for p in out.glob("cases/*/summary.json"):
+        summary = json.loads(p.read_text())
+        by_crash[summary["overrides"]["units.platform.parameters.crash_at_time"]] = summary
+        assert not (p.parent / ".started").exists()
+    assert sorted(by_crash) == [-3.0, -2.0, -1.0, 5.0]
+    assert by_crash[5.0]["status"] == "failed"
+    assert "worker process died" in by_crash[5.0]["error"] and "SIGABRT" in by_crash[5.0]["error"]
+    for crash in (-3.0, -2.0, -1.0):
+        assert by_crash[crash]["status"] == "ok", by_crash[crash].get("error")

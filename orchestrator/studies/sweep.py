@@ -193,6 +193,7 @@ def run_case(payload: dict[str, Any]) -> dict[str, Any]:
         summary.update(status="interrupted", **extra)
         return summary
     _running["case"] = True
+    (case_dir / STARTED_MARKER).touch()  # (see _run_pool)
     try:
         return run_scenario(
             scenario,
@@ -216,6 +217,7 @@ def run_case(payload: dict[str, Any]) -> dict[str, Any]:
         return summary
     finally:
         _running["case"] = False
+        (case_dir / STARTED_MARKER).unlink(missing_ok=True)
 
 
 def _worker_init(parent_pid: int) -> None:
@@ -373,18 +375,64 @@ def run_cases(
     return [results[i] for i in range(len(cases))]
 
 
+#: Marker a case's process writes into the case directory while the case runs: after a
+#: worker process died, the cases that had started are the suspects (run again, each in
+#: a process of its own); the others had not started and are simply run again.
+STARTED_MARKER = ".started"
+
+
 def _run_pool(
     todo: Sequence[tuple[int, dict[str, Any]]],
     workers: int,
     cases: Sequence[Case],
     done: Callable[[int, dict[str, Any]], None],
 ) -> None:
-    """The cases of ``todo`` in a pool of spawned processes that die with this one."""
+    """The cases of ``todo`` in a pool of spawned processes that die with this one.
+
+    A worker process that dies (a unit aborts the process, the system kills it) breaks
+    the pool and every unfinished case with it; those cases are run again: the ones that
+    had started (:data:`STARTED_MARKER`) each in a pool of its own, so that the case that
+    kills its process is the only one marked ``failed`` (its process died), the ones not
+    started together in a new pool.
+    """
+    from orchestrator.runs import interrupt
+
+    queue = list(todo)
+    while queue and interrupt.requested() is None:
+        for _, payload in queue:
+            (Path(payload["dir"]) / STARTED_MARKER).unlink(missing_ok=True)
+        broken = _pool_pass(queue, workers, cases, done, isolated=False)
+        suspects = [c for c in broken if (Path(c[1]["dir"]) / STARTED_MARKER).exists()]
+        queue = [c for c in broken if c not in suspects]
+        for case in suspects:
+            if interrupt.requested() is not None:
+                break
+            _pool_pass([case], 1, cases, done, isolated=True)
+        if suspects == [] and queue:  # nothing had started: no progress can be proven
+            for case in queue:
+                if interrupt.requested() is not None:
+                    break
+                _pool_pass([case], 1, cases, done, isolated=True)
+            queue = []
+
+
+def _pool_pass(
+    todo: Sequence[tuple[int, dict[str, Any]]],
+    workers: int,
+    cases: Sequence[Case],
+    done: Callable[[int, dict[str, Any]], None],
+    *,
+    isolated: bool,
+) -> list[tuple[int, dict[str, Any]]]:
+    """Run ``todo`` in one pool; return the cases lost to a broken pool (a worker died),
+    unless ``isolated`` (a pool for one case): then such a case is reported ``failed``."""
     import multiprocessing as mp
     import os
     import signal
     from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures.process import BrokenProcessPool
 
+    from orchestrator.analysis.results import write_summary
     from orchestrator.runs import interrupt
 
     ex = ProcessPoolExecutor(
@@ -394,6 +442,8 @@ def _run_pool(
         initargs=(os.getpid(),),
     )
     stopping = False
+    lost: list[tuple[int, dict[str, Any]]] = []
+    payloads = dict(todo)
     try:
         futures = {ex.submit(run_case, payload): i for i, payload in todo}
         pending = set(futures)
@@ -405,14 +455,25 @@ def _run_pool(
                     continue
                 try:
                     done(i, fut.result())
-                except Exception as exc:  # a worker died
-                    summary = {
-                        "status": "interrupted" if stopping else "failed",
-                        "error": f"worker failed: {type(exc).__name__}: {exc}",
-                        "sim_time_s": None,
-                        "overrides": cases[i].overrides,
-                    }
-                    done(i, summary)
+                    continue
+                except BrokenProcessPool as exc:
+                    if not (isolated or stopping):
+                        lost.append((i, payloads[i]))
+                        continue
+                    error = f"its worker process died ({_exit_codes(ex) or exc})"
+                except Exception as exc:  # a result that cannot be returned
+                    error = f"worker failed: {type(exc).__name__}: {exc}"
+                summary = {
+                    "status": "interrupted" if stopping else "failed",
+                    "error": error,
+                    "sim_time_s": None,
+                    "overrides": cases[i].overrides,
+                    "case_key": cases[i].key,
+                }
+                case_dir = Path(payloads[i]["dir"])
+                write_summary(case_dir, summary)
+                (case_dir / STARTED_MARKER).unlink(missing_ok=True)
+                done(i, summary)
             if interrupt.requested() is not None and not stopping:
                 stopping = True
                 for fut in pending:
@@ -424,6 +485,26 @@ def _run_pool(
                 pending = {f for f in pending if not f.cancelled()}
     finally:
         ex.shutdown(wait=True, cancel_futures=True)
+    return lost
+
+
+def _exit_codes(ex: ProcessPoolExecutor) -> str:
+    """How the pool's dead worker processes ended ("killed by SIGABRT", "exit code 1")."""
+    import signal
+
+    out = []
+    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+        code = proc.exitcode
+        if code is None or code == 0:
+            continue
+        if code < 0:
+            try:
+                out.append(f"killed by {signal.Signals(-code).name}")
+            except ValueError:
+                out.append(f"killed by signal {-code}")
+        else:
+            out.append(f"exit code {code}")
+    return ", ".join(out)
 
 
 def _run_dask(todo: Iterable[tuple[int, dict[str, Any]]], address: str):
