@@ -582,3 +582,59 @@ def test_a_crashing_case_fails_alone_in_a_parallel_sweep(tmp_path, spar_fmu):
     assert "worker process died" in by_crash[5.0]["error"] and "SIGABRT" in by_crash[5.0]["error"]
     for crash in (-3.0, -2.0, -1.0):
         assert by_crash[crash]["status"] == "ok", by_crash[crash].get("error")
+
+
+# ---------------------------------------------------------------- item: overload stop
+OVERLOAD = ["--set", "kite.tether_breaking_load_n=240000", "--set", "output.plots=false"]
+
+
+def test_onshore_overload_stop_ends_the_run_at_the_overload(run_cli, tmp_path):
+    """``overload_action: stop`` ends the run at the first sample above the breaking load
+    (found in the same run with ``warn``), not at the end of the unit's internal batch,
+    and names the force of that sample."""
+    runs = {}
+    for action in ("warn", "stop"):
+        out = tmp_path / action
+        sets = [*OVERLOAD, "--set", f"kite.overload_action={action}"]
+        code, _, err = run_cli("run", ONSHORE, "--out", out, "--no-progress", *QUICK, *sets)
+        assert code == (0 if action == "warn" else 2), err
+        runs[action] = (load_run(out), err)
+    warn, (stop, err) = runs["warn"][0], runs["stop"]
+    force = warn.data["tether_force_N"].to_numpy()
+    assert force.max() > 240e3
+    first = int(np.argmax(force > 240e3))
+    t_over = float(warn.data["t_s"].iloc[first])
+    assert stop.summary["status"] == "failed"
+    assert stop.summary["sim_time_s"] == pytest.approx(t_over, abs=1e-9)
+    assert stop.data["t_s"].iloc[-1] == pytest.approx(t_over, abs=1e-9)
+    assert f"tether force {force[first] / 1e3:.1f} kN exceeded the breaking load 240.0 kN" in err
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("backend", ["inprocess", "fmu"])
+def test_coupled_overload_stop_ends_within_one_communication_step(backend):
+    """In process and through the FMUs the stop comes within one communication step of
+    the first sample above the breaking load of the same run with ``warn``."""
+    from orchestrator.errors import RunError
+    from orchestrator.runs.coupled import simulate_coupled
+    from orchestrator.scenario.model import load_scenario
+
+    common = [
+        "simulation.duration_s=120",
+        "kite.tether_breaking_load_n=240000",
+        "output.interval_s=0.05",
+        "coupling.step_s=0.05",
+    ]
+    path = ROOT / "scenarios" / "wave_a_L900.yaml"
+    ref = simulate_coupled(
+        load_scenario(path, [*common, "coupling.backend=inprocess", "kite.overload_action=warn"])
+    )
+    force = ref["data"][:, ref["columns"].index("tether_force_N")]
+    assert force.max() > 240e3
+    t_over = float(ref["data"][int(np.argmax(force > 240e3)), 0])
+    stop = load_scenario(
+        path, [*common, f"coupling.backend={backend}", "kite.overload_action=stop"]
+    )
+    with pytest.raises(RunError, match="breaking load") as info:
+        simulate_coupled(stop)
+    assert abs(info.value.time_s - t_over) <= 0.05 + 1e-9, (info.value.time_s, t_over)

@@ -128,6 +128,12 @@ def simulate_onshore(
                     if over.any():
                         records = records[: int(np.argmax(over)) + 1]
                         t_stop = float(records[-1, 0])
+                        # the force at that sample (not the batch's maximum, later)
+                        exc = TetherOverloadError(
+                            t_stop,
+                            float(records[-1, COLUMN_INDEX["tether_force_N"]]),
+                            scenario.kite.tether_breaking_load_n,
+                        )
                 if sink is None:
                     chunks.append(records)
                 else:
