@@ -638,3 +638,64 @@ def test_coupled_overload_stop_ends_within_one_communication_step(backend):
     with pytest.raises(RunError, match="breaking load") as info:
         simulate_coupled(stop)
     assert abs(info.value.time_s - t_over) <= 0.05 + 1e-9, (info.value.time_s, t_over)
+
+
+# ---------------------------------------------------------------- item: concurrency
+_BUILD = (
+    "import logging, sys\n"
+    "logging.basicConfig(level=logging.INFO, format='%(message)s')\n"
+    "from orchestrator.interop import fmu_build as b\n"
+    "if sys.argv[2] == 'ensure':\n"
+    "    b.ensure_fmus(sys.argv[1], names=['SparPlatform'], prepare=False)\n"
+    "else:\n"
+    "    b.build_fmu('SparPlatform', sys.argv[1])\n"
+)
+
+
+@pytest.mark.fmu
+def test_two_processes_with_an_empty_fmu_cache_build_once(tmp_path):
+    """Two processes wanting the same FMU from an empty cache: one builds, the other
+    waits for it; two builds forced at once (no lock) each copy under a name of their
+    own, so the FMU is whole either way and no partial file is left."""
+    from orchestrator.interop.fmu_build import FMU_SPECS, fmu_status
+
+    for mode in ("ensure", "build"):
+        cache = tmp_path / mode
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", _BUILD, str(cache), mode],
+                env=_env(),
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            for _ in range(2)
+        ]
+        logs = [p.communicate(timeout=600)[1] for p in procs]
+        assert [p.returncode for p in procs] == [0, 0], logs
+        builds = sum(log.count("building SparPlatform") for log in logs)
+        if mode == "ensure":
+            assert builds == 1, logs
+        assert fmu_status(FMU_SPECS["SparPlatform"], cache / "SparPlatform.fmu") == "fresh"
+        assert not [p.name for p in cache.iterdir() if "partial" in p.name]
+
+
+def test_two_runs_into_one_directory_never_replace_each_other_silently(tmp_path):
+    """Two runs started together into one --out: one runs, the other is refused (the
+    lock or the directory it finds not empty); the result left is the one that ran."""
+    out = tmp_path / "out"
+    lengths = (800.0, 900.0)
+    procs = [
+        _cli("run", ONSHORE, "--out", out, "--no-progress", *QUICK, "--set",
+             f"kite.tether_length_m={length}", "--set", "output.plots=false")
+        for length in lengths
+    ]  # fmt: skip
+    results = [(p.wait(timeout=300), p.communicate()[1]) for p in procs]
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    refused = next(err for code, err in results if code == 2)
+    assert "another awe-cosim process" in refused or "not empty" in refused, refused
+    assert "Traceback" not in refused
+    winner = lengths[[code for code, _ in results].index(0)]
+    run = load_run(out)
+    assert run.summary["status"] == "ok"
+    assert run.summary["tether_length_m"] == winner
