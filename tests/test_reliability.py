@@ -699,3 +699,38 @@ def test_two_runs_into_one_directory_never_replace_each_other_silently(tmp_path)
     run = load_run(out)
     assert run.summary["status"] == "ok"
     assert run.summary["tether_length_m"] == winner
+
+
+# ---------------------------------------------------------------- item: FMU copies
+def _leftover_fmu_copies(tmp: Path) -> list[Path]:
+    return [p.parent for p in tmp.rglob("modelDescription.xml")]
+
+
+@needs_gcc
+@pytest.mark.fmu
+@pytest.mark.parametrize("case", ["ok", "unit fails", "validate", "builtin FMUs"])
+def test_fmu_loads_leave_no_extracted_copy(tmp_path, spar_fmu, case):
+    """Every FMU a command loads is extracted into the temporary directory and removed
+    again: after a run, after a unit's failure, after ``validate`` (which loads the FMUs
+    to check their interfaces), through the builtin FMUs too."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    if case == "builtin FMUs":
+        args = ["run", ROOT / "scenarios" / "wave_a_L900.yaml", "--set",
+                "coupling.backend=fmu", "--set", "simulation.duration_s=200", "--set",
+                "simulation.transient_s=20", "--set", "simulation.figure_eights=1"]  # fmt: skip
+    else:
+        fail = {"unit fails": 20.0}.get(case, -1.0)
+        path = _thirdparty(tmp_path, spar_fmu, fail_at_time=fail)
+        args = ["validate", path] if case == "validate" else ["run", path]
+    if args[0] == "run":
+        args += ["--out", tmp_path / "o", "--no-progress", "--set", "output.plots=false"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli.main", *map(str, args)],
+        env=dict(_env(), TMPDIR=str(tmp)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == (2 if case == "unit fails" else 0), proc.stderr
+    assert _leftover_fmu_copies(tmp) == []
