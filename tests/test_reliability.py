@@ -26,6 +26,7 @@ from orchestrator.analysis.results import load_run
 ROOT = Path(__file__).resolve().parents[1]
 ONSHORE = ROOT / "scenarios" / "onshore_L900.yaml"
 PLATFORM = ROOT / "scenarios" / "platform_wave_a.yaml"
+COUPLED = ROOT / "scenarios" / "wave_a_L900.yaml"
 QUICK = ["--set", "simulation.figure_eights=3", "--set", "simulation.transient_s=150"]
 
 
@@ -271,13 +272,30 @@ def test_many_problems_are_counted_not_all_printed(run_cli, tmp_path):
         (PLATFORM, "waves.seed=2147483648", "waves.seed", "<= 2147483647"),
         (ONSHORE, "planner.target_plus=[2.0,0.4]", "planner", "elevation theta"),
         (ONSHORE, "planner.target_minus=[0.6,-4]", "planner", "azimuth phi"),
+        # runs that end before the statistics they report can start
+        (ONSHORE, "simulation.duration_s=100", "simulation.duration_s", "transient"),
+        (COUPLED, "simulation.duration_s=300", "simulation.duration_s", "transient"),
+        (PLATFORM, "simulation.duration_s=200", "simulation.duration_s", "after the transient"),
+        (
+            COUPLED,
+            "simulation.duration_s=0.01;simulation.transient_s=0",
+            "simulation.duration_s",
+            "one communication step",
+        ),
     ],
 )
-def test_physically_impossible_inputs_are_refused(run_cli, scenario, override, path, words):
+def test_physically_impossible_inputs_are_refused(
+    run_cli, tmp_path, scenario, override, path, words
+):
+    """Refused by ``validate`` and by ``run`` alike (the same check), before anything
+    is written."""
     sets = [a for o in override.split(";") for a in ("--set", o)]
     code, _, err = run_cli("validate", scenario, *sets)
     assert code == 2
     assert f": {path}" in err and words in err
+    code, _, err_run = run_cli("run", scenario, "--out", tmp_path / "o", *sets)
+    assert code == 2 and err_run == err
+    assert not (tmp_path / "o").exists()
 
 
 def test_relative_database_is_relative_to_the_scenario(run_cli, tmp_path):

@@ -69,6 +69,8 @@ _I_FORCE = 1 + RECORDED.index(platform_ports.TETHER_FORCE_PORTS[0])
 _KEPT = [0, *range(1, 1 + len(platform_ports.DOF)), _I_WAVE, _I_EXIT + 2]
 _K_WAVE = 1 + len(platform_ports.DOF)  # (position in _KEPT)
 _K_EXIT_Z = _K_WAVE + 1
+#: Recorded samples after the transient a run's motion statistics need at least.
+STATISTICS_SAMPLES = 10
 #: Significant digits of the CSV (this runner's precision since its first version).
 CSV_DIGITS = 9
 
@@ -87,6 +89,16 @@ def check_platform(
             Problem(
                 "simulation.duration_s",
                 f"got {sim.duration_s!r} s, expected at least output.interval_s = {interval} s",
+            )
+        )
+    elif sim.duration_s < sim.transient_s + STATISTICS_SAMPLES * interval:
+        problems.append(
+            Problem(
+                "simulation.duration_s",
+                f"got {sim.duration_s!r} s, expected at least simulation.transient_s + "
+                f"{STATISTICS_SAMPLES} output.interval_s = "
+                f"{sim.transient_s + STATISTICS_SAMPLES * interval:g} s (the motion "
+                "statistics are taken after the transient)",
             )
         )
     every = round(interval / dt)
@@ -291,7 +303,10 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
 
     t = data[:, 0]
     steady = t >= sim.transient_s
-    if steady.sum() < 10:
+    if steady.sum() < STATISTICS_SAMPLES:  # (refused by check_platform; direct callers)
+        log.warning(
+            "%s: statistics over the whole run (too short after the transient)", scenario.name
+        )
         steady = np.ones_like(t, dtype=bool)
     stats = {}
     for j, name in enumerate(DOF_COLUMNS):
