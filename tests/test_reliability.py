@@ -752,3 +752,30 @@ def test_fmu_loads_leave_no_extracted_copy(tmp_path, spar_fmu, case):
     )
     assert proc.returncode == (2 if case == "unit fails" else 0), proc.stderr
     assert _leftover_fmu_copies(tmp) == []
+
+
+# ---------------------------------------------------------------- export --force
+@pytest.mark.fmu
+def test_export_force_never_writes_into_a_directory_or_through_a_link(run_cli, tmp_path):
+    """``export --out X.ssp --force``: a directory of that name is a one-line error and
+    kept; a symbolic link of that name is replaced by the package, the file it pointed
+    to is untouched."""
+    folder = tmp_path / "results.ssp"
+    folder.mkdir()
+    (folder / "thesis.tex").write_text("years of work")
+    code, _, err = run_cli("export", COUPLED, "--out", folder, "--force")
+    assert code == 2 and "is a directory" in err and "Traceback" not in err
+    assert (folder / "thesis.tex").read_text() == "years of work"
+    precious = tmp_path / "precious.txt"
+    precious.write_text("user data")
+    link = tmp_path / "link.ssp"
+    link.symlink_to(precious)
+    code, _, err = run_cli("export", COUPLED, "--out", link, "--force")
+    assert code == 0, err
+    assert precious.read_text() == "user data"
+    assert not link.is_symlink()
+    import zipfile
+
+    with zipfile.ZipFile(link) as z:
+        assert "SystemStructure.ssd" in z.namelist()
+    assert not list(tmp_path.glob("*.partial*"))

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
-from orchestrator.errors import Problem, ScenarioError
+from orchestrator.errors import Problem, ScenarioError, UserError
 from orchestrator.master.connections import Connection
 
 log = logging.getLogger(__name__)
@@ -270,9 +270,15 @@ def write_ssp(
     :func:`system_structure`. Returns the path written.
     """
     xml, sources = system_structure(name, components, connections, **experiment)
+    from orchestrator.analysis.results import atomic_path
+
     path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{path}: is a directory (expected the name of the .ssp file to write)")
     path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+    # under a temporary name, renamed at the end: a symbolic link at ``path`` is replaced,
+    # not written through, and a failure leaves the old file
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("SystemStructure.ssd", xml)
         for c in components:
             zf.write(c.fmu, sources[c.name])
