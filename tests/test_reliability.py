@@ -779,3 +779,62 @@ def test_export_force_never_writes_into_a_directory_or_through_a_link(run_cli, t
     with zipfile.ZipFile(link) as z:
         assert "SystemStructure.ssd" in z.namelist()
     assert not list(tmp_path.glob("*.partial*"))
+
+
+# ---------------------------------------------------------------- (f) one clean line
+def _one_line(code: int, err: str) -> None:
+    assert code == 2, err
+    assert "Traceback" not in err and err.count("error:") == 1, err
+
+
+def test_sweep_with_a_corrupt_sweep_json_resumes_and_rewrites_it(run_cli, tmp_path):
+    """``sweep.json`` is the sweep's record, not an input: a corrupt one is written anew
+    (the directory's marker says it is a sweep) and the cached cases are used."""
+    sweep, out = _sweep(tmp_path), tmp_path / "out"
+    code, _, _ = run_cli("sweep", sweep, "--out", out, "--workers", "1", "--no-progress")
+    assert code == 0
+    (out / "sweep.json").write_text('{"kind": "sweep", ')
+    code, _, err = run_cli("sweep", sweep, "--out", out, "--workers", "1", "--no-progress")
+    assert code == 0 and "Traceback" not in err
+    assert json.loads((out / "sweep.json").read_text())["kind"] == "sweep"
+
+
+def test_out_a_link_to_a_foreign_directory_is_refused_and_kept(run_cli, tmp_path):
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "notes.txt").write_text("user data")
+    link = tmp_path / "link"
+    link.symlink_to(user, target_is_directory=True)
+    code, _, err = run_cli("run", ONSHORE, "--out", link, "--force", *QUICK)
+    _one_line(code, err)
+    assert (user / "notes.txt").read_text() == "user data" and link.is_symlink()
+
+
+@pytest.mark.parametrize(
+    ("override", "path"),
+    [
+        ("platform.database={bad}", "platform.database"),
+        ("platform.database=missing.nc", "platform.database"),
+        ("platform.mooring_damping=[1, 2]", "mooring_damping"),
+    ],
+)
+def test_platform_inputs_are_named_by_their_yaml_path(run_cli, tmp_path, override, path):
+    bad = tmp_path / "bad.nc"
+    bad.write_text("not a NetCDF file")
+    code, _, err = run_cli("validate", PLATFORM, "--set", override.format(bad=bad))
+    _one_line(code, err)
+    assert f"platform_wave_a.yaml: {path}" in err or f"platform: {path}" in err
+
+
+@needs_gcc
+@pytest.mark.fmu
+def test_fmu_with_an_absolute_path_entry_is_one_line(run_cli, tmp_path, spar_fmu):
+    import zipfile
+
+    path = _thirdparty(tmp_path, spar_fmu)
+    with zipfile.ZipFile(tmp_path / "Spar3DOF.fmu", "a") as z:
+        z.writestr(zipfile.ZipInfo("/tmp/awe_cosim_evil.txt"), "written outside")
+    code, _, err = run_cli("run", path, "--out", tmp_path / "o", "--no-progress")
+    _one_line(code, err)
+    assert "Spar3DOF.fmu" in err
+    assert not Path("/tmp/awe_cosim_evil.txt").exists()
