@@ -89,6 +89,41 @@ def test_sweep_on_a_dask_cluster(tmp_path):
     assert summaries[0]["tether_length_m"] == 700.0
 
 
+def test_sigint_of_a_dask_sweep_stops_it(tmp_path):
+    """SIGINT during a sweep on a Dask cluster: the sweep returns promptly, the cases
+    not started are reported interrupted ("not run"), none is claimed done."""
+    import os
+    import signal
+    import threading
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    from orchestrator.runs import interrupt
+    from orchestrator.studies.sweep import load_sweep, run_cases
+
+    sweep = write_sweep(
+        tmp_path,
+        "base: base.yaml\nset: {simulation.figure_eights: 100}\n"
+        "grid:\n  kite.tether_length_m: [700, 750, 800, 850, 900, 950]\n",
+    )
+    _, cases = load_sweep(sweep)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        timer = threading.Timer(8.0, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        t0 = time.monotonic()
+        try:
+            summaries = run_cases(cases, tmp_path / "out", scheduler=cluster.scheduler_address)
+        finally:
+            timer.cancel()
+            interrupt._state["signum"] = None
+        elapsed = time.monotonic() - t0
+    statuses = [s["status"] for s in summaries]
+    assert statuses.count("interrupted") >= len(cases) - 1, statuses
+    assert elapsed < 60.0
+
+
 @pytest.fixture(scope="module")
 def quick_study(tmp_path_factory):
     from orchestrator.studies.reproduce import reproduce

@@ -27,6 +27,7 @@ import hashlib
 import itertools
 import json
 import logging
+import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -519,12 +520,27 @@ def _run_dask(todo: Iterable[tuple[int, dict[str, Any]]], address: str):
         client = Client(address, timeout="10s")
     except OSError as exc:
         raise UserError(f"--scheduler {address}: cannot connect ({exc})") from None
+    from orchestrator.runs import interrupt
+
     try:
         items = list(todo)
         futures = client.map(run_case, [p for _, p in items], pure=False)
         index = {f.key: i for f, (i, _) in zip(futures, items, strict=True)}
-        for fut in dask_completed(futures):
-            yield index[fut.key], fut.result()
+        completed = dask_completed(futures)
+        pending = set(futures)
+        while pending:
+            # between completions, look for a stop every half second
+            for fut in completed.next_batch(block=False):
+                pending.discard(fut)
+                yield index[fut.key], fut.result()
+            if interrupt.requested() is not None:
+                # the cases not started are dropped (reported "not run"); a case already
+                # running on a worker cannot be stopped by Dask: it ends there and its
+                # summary is in the cache for the next run of the sweep
+                client.cancel(list(pending))
+                return
+            if pending and not completed.has_ready():
+                time.sleep(0.5)
     finally:
         client.close()
 
