@@ -46,13 +46,20 @@ def _cli(*args: str | Path, cwd: Path | None = None) -> subprocess.Popen:
 
 
 # ---------------------------------------------------------------- (a) output directories
+@pytest.mark.parametrize("command", ["run", "sweep"])
 @pytest.mark.parametrize("out", ["", ".", ".."])
-def test_working_directory_and_its_parents_are_never_output(run_cli, tmp_path, monkeypatch, out):
+def test_working_directory_and_its_parents_are_never_output(
+    run_cli, tmp_path, monkeypatch, out, command
+):
     work = tmp_path / "work"
     work.mkdir()
     (work / "precious.txt").write_text("user data")
     monkeypatch.chdir(work)
-    code, _, err = run_cli("run", ONSHORE, "--out", out, "--force", *QUICK)
+    if command == "run":
+        code, _, err = run_cli("run", ONSHORE, "--out", out, "--force", *QUICK)
+    else:
+        sweep = _sweep(tmp_path)
+        code, _, err = run_cli("sweep", sweep, "--out", out, "--force", "--no-progress")
     assert code == 2
     assert "working directory" in err or "empty path" in err
     assert "Traceback" not in err
@@ -263,6 +270,12 @@ def test_many_problems_are_counted_not_all_printed(run_cli, tmp_path):
     [
         (
             PLATFORM,
+            "waves.peak_period_s=0.2;waves.significant_height_m=0.001",
+            "waves.peak_period_s",
+            "highest represented",
+        ),
+        (
+            COUPLED,
             "waves.peak_period_s=0.2;waves.significant_height_m=0.001",
             "waves.peak_period_s",
             "highest represented",
