@@ -136,7 +136,9 @@ def main() -> None:
             ratio = r["wall_s"] / step if step > 0 else math.nan
             note = ""
             if name == "this tree" and differ is not None:
-                note = "equal to the base" if not differ else f"differ: {', '.join(differ)}"
+                note = "equal to the base"
+                if differ:
+                    note = f"{len(differ)} differ ({', '.join(differ[:3])}, ...)"
             own = r["wall_s"] / r["stepping_s"] if r["stepping_s"] > 0 else math.nan
             print(
                 f"{name:10s} {h:5g} {r['wall_s']:9.1f} {r['stepping_s']:13.1f} "

@@ -228,17 +228,11 @@ def particle_velocities(
         return np.zeros((n, z.size)), np.zeros((n, z.size))
     k = np.rint(record.omega / dw).astype(int)
     decay = np.exp(np.outer(record.omega**2 / g, z))  # (K, m)
-    au = record.omega * record.amplitudes
-    aw = -1j * record.omega * record.amplitudes
-    # one point at a time: the same transforms, without (N, m) complex temporaries
-    u, w = np.empty((n, z.size)), np.empty((n, z.size))
-    coeffs = np.zeros(k[-1] + 1, dtype=complex)
-    for j in range(z.size):
-        coeffs[k] = au * decay[:, j]
-        u[:, j] = _synthesise(coeffs, n)
-        coeffs[k] = aw * decay[:, j]
-        w[:, j] = _synthesise(coeffs, n)
-    return u, w
+    cu = np.zeros((k[-1] + 1, z.size), dtype=complex)
+    cu[k] = (record.omega * record.amplitudes)[:, None] * decay
+    cw = np.zeros_like(cu)
+    cw[k] = (-1j * record.omega * record.amplitudes)[:, None] * decay
+    return _synthesise(cu, n), _synthesise(cw, n)
 
 
 def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray) -> np.ndarray:
