@@ -445,10 +445,12 @@ def _pool_pass(
     stopping = False
     lost: list[tuple[int, dict[str, Any]]] = []
     payloads = dict(todo)
+    workers_seen: dict[int, Any] = {}  # pid -> process (kept: the pool forgets a dead one)
     try:
         futures = {ex.submit(run_case, payload): i for i, payload in todo}
         pending = set(futures)
         while pending:
+            workers_seen.update(getattr(ex, "_processes", None) or {})
             finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             for fut in finished:
                 i = futures[fut]
@@ -461,7 +463,7 @@ def _pool_pass(
                     if not (isolated or stopping):
                         lost.append((i, payloads[i]))
                         continue
-                    error = f"its worker process died ({_exit_codes(ex) or exc})"
+                    error = f"its worker process died ({_exit_codes(workers_seen) or exc})"
                 except Exception as exc:  # a result that cannot be returned
                     error = f"worker failed: {type(exc).__name__}: {exc}"
                 summary = {
@@ -472,6 +474,7 @@ def _pool_pass(
                     "case_key": cases[i].key,
                 }
                 case_dir = Path(payloads[i]["dir"])
+                case_dir.mkdir(parents=True, exist_ok=True)
                 write_summary(case_dir, summary)
                 (case_dir / STARTED_MARKER).unlink(missing_ok=True)
                 done(i, summary)
@@ -489,12 +492,12 @@ def _pool_pass(
     return lost
 
 
-def _exit_codes(ex: ProcessPoolExecutor) -> str:
-    """How the pool's dead worker processes ended ("killed by SIGABRT", "exit code 1")."""
+def _exit_codes(processes: Mapping[int, Any]) -> str:
+    """How the dead ones of a pool's worker processes ended ("killed by SIGABRT")."""
     import signal
 
     out = []
-    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+    for proc in list(processes.values()):
         code = proc.exitcode
         if code is None or code == 0:
             continue
