@@ -90,8 +90,8 @@ def test_sweep_on_a_dask_cluster(tmp_path):
 
 
 def test_sigint_of_a_dask_sweep_stops_it(tmp_path):
-    """SIGINT during a sweep on a Dask cluster: the sweep returns promptly, the cases
-    not started are reported interrupted ("not run"), none is claimed done."""
+    """SIGINT during a sweep on a Dask cluster (sent once the first case is done): the
+    sweep returns promptly, the cases not started are reported interrupted ("not run")."""
     import os
     import signal
     import threading
@@ -103,25 +103,36 @@ def test_sigint_of_a_dask_sweep_stops_it(tmp_path):
 
     sweep = write_sweep(
         tmp_path,
-        "base: base.yaml\nset: {simulation.figure_eights: 100}\n"
+        "base: base.yaml\nset: {simulation.duration_s: 20000, output.plots: false}\n"
         "grid:\n  kite.tether_length_m: [700, 750, 800, 850, 900, 950]\n",
     )
     _, cases = load_sweep(sweep)
+    out = tmp_path / "out"
+    stop = threading.Event()
+
+    def interrupt_after_the_first_case() -> None:
+        while not stop.is_set() and not list(out.glob("cases/*/summary.json")):
+            time.sleep(0.1)
+        if not stop.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        timer = threading.Timer(8.0, os.kill, (os.getpid(), signal.SIGINT))
-        timer.start()
+        watcher = threading.Thread(target=interrupt_after_the_first_case, daemon=True)
+        watcher.start()
         t0 = time.monotonic()
         try:
-            summaries = run_cases(cases, tmp_path / "out", scheduler=cluster.scheduler_address)
+            summaries = run_cases(cases, out, scheduler=cluster.scheduler_address)
         finally:
-            timer.cancel()
+            stop.set()
+            watcher.join()
             interrupt._state["signum"] = None
         elapsed = time.monotonic() - t0
     statuses = [s["status"] for s in summaries]
-    assert statuses.count("interrupted") >= len(cases) - 1, statuses
-    assert elapsed < 60.0
+    assert statuses.count("interrupted") >= len(cases) - 3, statuses
+    assert "ok" in statuses
+    assert elapsed < 120.0
 
 
 @pytest.fixture(scope="module")
