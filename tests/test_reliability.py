@@ -26,6 +26,7 @@ from orchestrator.analysis.results import load_run
 ROOT = Path(__file__).resolve().parents[1]
 ONSHORE = ROOT / "scenarios" / "onshore_L900.yaml"
 PLATFORM = ROOT / "scenarios" / "platform_wave_a.yaml"
+COUPLED = ROOT / "scenarios" / "wave_a_L900.yaml"
 QUICK = ["--set", "simulation.figure_eights=3", "--set", "simulation.transient_s=150"]
 
 
@@ -45,13 +46,20 @@ def _cli(*args: str | Path, cwd: Path | None = None) -> subprocess.Popen:
 
 
 # ---------------------------------------------------------------- (a) output directories
+@pytest.mark.parametrize("command", ["run", "sweep"])
 @pytest.mark.parametrize("out", ["", ".", ".."])
-def test_working_directory_and_its_parents_are_never_output(run_cli, tmp_path, monkeypatch, out):
+def test_working_directory_and_its_parents_are_never_output(
+    run_cli, tmp_path, monkeypatch, out, command
+):
     work = tmp_path / "work"
     work.mkdir()
     (work / "precious.txt").write_text("user data")
     monkeypatch.chdir(work)
-    code, _, err = run_cli("run", ONSHORE, "--out", out, "--force", *QUICK)
+    if command == "run":
+        code, _, err = run_cli("run", ONSHORE, "--out", out, "--force", *QUICK)
+    else:
+        sweep = _sweep(tmp_path)
+        code, _, err = run_cli("sweep", sweep, "--out", out, "--force", "--no-progress")
     assert code == 2
     assert "working directory" in err or "empty path" in err
     assert "Traceback" not in err
@@ -266,18 +274,41 @@ def test_many_problems_are_counted_not_all_printed(run_cli, tmp_path):
             "waves.peak_period_s",
             "highest represented",
         ),
+        (
+            COUPLED,
+            "waves.peak_period_s=0.2;waves.significant_height_m=0.001",
+            "waves.peak_period_s",
+            "highest represented",
+        ),
         (PLATFORM, "waves.record_length_s=2", "waves.record_length_s", "resolves no frequency"),
         (PLATFORM, "waves.significant_height_m=30", "waves", "breaking limit"),
         (PLATFORM, "waves.seed=2147483648", "waves.seed", "<= 2147483647"),
         (ONSHORE, "planner.target_plus=[2.0,0.4]", "planner", "elevation theta"),
         (ONSHORE, "planner.target_minus=[0.6,-4]", "planner", "azimuth phi"),
+        # runs that end before the statistics they report can start
+        (ONSHORE, "simulation.duration_s=100", "simulation.duration_s", "transient"),
+        (COUPLED, "simulation.duration_s=300", "simulation.duration_s", "transient"),
+        (PLATFORM, "simulation.duration_s=200", "simulation.duration_s", "after the transient"),
+        (
+            COUPLED,
+            "simulation.duration_s=0.01;simulation.transient_s=0",
+            "simulation.duration_s",
+            "one communication step",
+        ),
     ],
 )
-def test_physically_impossible_inputs_are_refused(run_cli, scenario, override, path, words):
+def test_physically_impossible_inputs_are_refused(
+    run_cli, tmp_path, scenario, override, path, words
+):
+    """Refused by ``validate`` and by ``run`` alike (the same check), before anything
+    is written."""
     sets = [a for o in override.split(";") for a in ("--set", o)]
     code, _, err = run_cli("validate", scenario, *sets)
     assert code == 2
     assert f": {path}" in err and words in err
+    code, _, err_run = run_cli("run", scenario, "--out", tmp_path / "o", *sets)
+    assert code == 2 and err_run == err
+    assert not (tmp_path / "o").exists()
 
 
 def test_relative_database_is_relative_to_the_scenario(run_cli, tmp_path):
@@ -553,3 +584,271 @@ def test_sigint_of_an_fmu_run_is_an_interruption(tmp_path, spar_fmu):
     assert proc.returncode == 130, err
     assert "interrupted by SIGINT" in err and "fmi2Fatal" not in err
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+
+
+@needs_gcc
+@pytest.mark.fmu
+def test_a_crashing_case_fails_alone_in_a_parallel_sweep(tmp_path, spar_fmu):
+    """One case's FMU aborts its worker process: that case is failed (its process died),
+    the cases running beside it and those not started yet complete normally."""
+    path = _thirdparty(tmp_path, spar_fmu)
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(
+        f"base: {path.name}\n"
+        "set: {simulation.duration_s: 420, simulation.figure_eights: 2}\n"
+        "grid:\n  units.platform.parameters.crash_at_time: [-1.0, 5.0, -2.0, -3.0]\n"
+    )
+    out = tmp_path / "out"
+    proc = _cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 1, err  # a case failed
+    assert "Traceback" not in err
+    by_crash = {}
+    for p in out.glob("cases/*/summary.json"):
+        summary = json.loads(p.read_text())
+        by_crash[summary["overrides"]["units.platform.parameters.crash_at_time"]] = summary
+        assert not (p.parent / ".started").exists()
+    assert sorted(by_crash) == [-3.0, -2.0, -1.0, 5.0]
+    assert by_crash[5.0]["status"] == "failed"
+    # (how it died, "killed by SIGABRT", is added when the pool still knows the process)
+    assert "worker process died" in by_crash[5.0]["error"]
+    for crash in (-3.0, -2.0, -1.0):
+        assert by_crash[crash]["status"] == "ok", by_crash[crash].get("error")
+
+
+# ---------------------------------------------------------------- item: overload stop
+OVERLOAD = ["--set", "kite.tether_breaking_load_n=240000", "--set", "output.plots=false"]
+
+
+def test_onshore_overload_stop_ends_the_run_at_the_overload(run_cli, tmp_path):
+    """``overload_action: stop`` ends the run at the first sample above the breaking load
+    (found in the same run with ``warn``), not at the end of the unit's internal batch,
+    and names the force of that sample."""
+    runs = {}
+    for action in ("warn", "stop"):
+        out = tmp_path / action
+        sets = [*OVERLOAD, "--set", f"kite.overload_action={action}"]
+        code, _, err = run_cli("run", ONSHORE, "--out", out, "--no-progress", *QUICK, *sets)
+        assert code == (0 if action == "warn" else 2), err
+        runs[action] = (load_run(out), err)
+    warn, (stop, err) = runs["warn"][0], runs["stop"]
+    force = warn.data["tether_force_N"].to_numpy()
+    assert force.max() > 240e3
+    first = int(np.argmax(force > 240e3))
+    t_over = float(warn.data["t_s"].iloc[first])
+    assert stop.summary["status"] == "failed"
+    assert stop.summary["sim_time_s"] == pytest.approx(t_over, abs=1e-9)
+    assert stop.data["t_s"].iloc[-1] == pytest.approx(t_over, abs=1e-9)
+    assert f"tether force {force[first] / 1e3:.1f} kN exceeded the breaking load 240.0 kN" in err
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("backend", ["inprocess", "fmu"])
+def test_coupled_overload_stop_ends_within_one_communication_step(backend):
+    """In process and through the FMUs the stop comes within one communication step of
+    the first sample above the breaking load of the same run with ``warn``."""
+    from orchestrator.errors import RunError
+    from orchestrator.runs.coupled import simulate_coupled
+    from orchestrator.scenario.model import load_scenario
+
+    common = [
+        "simulation.duration_s=120",
+        "kite.tether_breaking_load_n=240000",
+        "output.interval_s=0.05",
+        "coupling.step_s=0.05",
+    ]
+    path = ROOT / "scenarios" / "wave_a_L900.yaml"
+    ref = simulate_coupled(
+        load_scenario(path, [*common, "coupling.backend=inprocess", "kite.overload_action=warn"])
+    )
+    force = ref["data"][:, ref["columns"].index("tether_force_N")]
+    assert force.max() > 240e3
+    t_over = float(ref["data"][int(np.argmax(force > 240e3)), 0])
+    stop = load_scenario(
+        path, [*common, f"coupling.backend={backend}", "kite.overload_action=stop"]
+    )
+    with pytest.raises(RunError, match="breaking load") as info:
+        simulate_coupled(stop)
+    assert abs(info.value.time_s - t_over) <= 0.05 + 1e-9, (info.value.time_s, t_over)
+
+
+# ---------------------------------------------------------------- item: concurrency
+_BUILD = (
+    "import logging, sys\n"
+    "logging.basicConfig(level=logging.INFO, format='%(message)s')\n"
+    "from orchestrator.interop import fmu_build as b\n"
+    "if sys.argv[2] == 'ensure':\n"
+    "    b.ensure_fmus(sys.argv[1], names=['SparPlatform'], prepare=False)\n"
+    "else:\n"
+    "    b.build_fmu('SparPlatform', sys.argv[1])\n"
+)
+
+
+@pytest.mark.fmu
+def test_two_processes_with_an_empty_fmu_cache_build_once(tmp_path):
+    """Two processes wanting the same FMU from an empty cache: one builds, the other
+    waits for it; two builds forced at once (no lock) each copy under a name of their
+    own, so the FMU is whole either way and no partial file is left."""
+    from orchestrator.interop.fmu_build import FMU_SPECS, fmu_status
+
+    for mode in ("ensure", "build"):
+        cache = tmp_path / mode
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", _BUILD, str(cache), mode],
+                env=_env(),
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            for _ in range(2)
+        ]
+        logs = [p.communicate(timeout=600)[1] for p in procs]
+        assert [p.returncode for p in procs] == [0, 0], logs
+        builds = sum(log.count("building SparPlatform") for log in logs)
+        if mode == "ensure":
+            assert builds == 1, logs
+        assert fmu_status(FMU_SPECS["SparPlatform"], cache / "SparPlatform.fmu") == "fresh"
+        assert not [p.name for p in cache.iterdir() if "partial" in p.name]
+
+
+def test_two_runs_into_one_directory_never_replace_each_other_silently(tmp_path):
+    """Two runs started together into one --out: one runs, the other is refused (the
+    lock or the directory it finds not empty); the result left is the one that ran."""
+    out = tmp_path / "out"
+    lengths = (800.0, 900.0)
+    procs = [
+        _cli("run", ONSHORE, "--out", out, "--no-progress", *QUICK, "--set",
+             f"kite.tether_length_m={length}", "--set", "output.plots=false")
+        for length in lengths
+    ]  # fmt: skip
+    results = [(p.wait(timeout=300), p.communicate()[1]) for p in procs]
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    refused = next(err for code, err in results if code == 2)
+    assert "another awe-cosim process" in refused or "not empty" in refused, refused
+    assert "Traceback" not in refused
+    winner = lengths[[code for code, _ in results].index(0)]
+    run = load_run(out)
+    assert run.summary["status"] == "ok"
+    assert run.summary["tether_length_m"] == winner
+
+
+# ---------------------------------------------------------------- item: FMU copies
+def _leftover_fmu_copies(tmp: Path) -> list[Path]:
+    return [p.parent for p in tmp.rglob("modelDescription.xml")]
+
+
+@needs_gcc
+@pytest.mark.fmu
+@pytest.mark.parametrize("case", ["ok", "unit fails", "validate", "builtin FMUs"])
+def test_fmu_loads_leave_no_extracted_copy(tmp_path, spar_fmu, case):
+    """Every FMU a command loads is extracted into the temporary directory and removed
+    again: after a run, after a unit's failure, after ``validate`` (which loads the FMUs
+    to check their interfaces), through the builtin FMUs too."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    if case == "builtin FMUs":
+        args = ["run", ROOT / "scenarios" / "wave_a_L900.yaml", "--set",
+                "coupling.backend=fmu", "--set", "simulation.duration_s=200", "--set",
+                "simulation.transient_s=20", "--set", "simulation.figure_eights=1"]  # fmt: skip
+    else:
+        fail = {"unit fails": 20.0}.get(case, -1.0)
+        path = _thirdparty(tmp_path, spar_fmu, fail_at_time=fail)
+        args = ["validate", path] if case == "validate" else ["run", path]
+    if args[0] == "run":
+        args += ["--out", tmp_path / "o", "--no-progress", "--set", "output.plots=false"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli.main", *map(str, args)],
+        env=dict(_env(), TMPDIR=str(tmp)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == (2 if case == "unit fails" else 0), proc.stderr
+    assert _leftover_fmu_copies(tmp) == []
+
+
+# ---------------------------------------------------------------- export --force
+@pytest.mark.fmu
+def test_export_force_never_writes_into_a_directory_or_through_a_link(run_cli, tmp_path):
+    """``export --out X.ssp --force``: a directory of that name is a one-line error and
+    kept; a symbolic link of that name is replaced by the package, the file it pointed
+    to is untouched."""
+    folder = tmp_path / "results.ssp"
+    folder.mkdir()
+    (folder / "thesis.tex").write_text("years of work")
+    code, _, err = run_cli("export", COUPLED, "--out", folder, "--force")
+    assert code == 2 and "is a directory" in err and "Traceback" not in err
+    assert (folder / "thesis.tex").read_text() == "years of work"
+    precious = tmp_path / "precious.txt"
+    precious.write_text("user data")
+    link = tmp_path / "link.ssp"
+    link.symlink_to(precious)
+    code, _, err = run_cli("export", COUPLED, "--out", link, "--force")
+    assert code == 0, err
+    assert precious.read_text() == "user data"
+    assert not link.is_symlink()
+    import zipfile
+
+    with zipfile.ZipFile(link) as z:
+        assert "SystemStructure.ssd" in z.namelist()
+    assert not list(tmp_path.glob("*.partial*"))
+
+
+# ---------------------------------------------------------------- (f) one clean line
+def _one_line(code: int, err: str) -> None:
+    assert code == 2, err
+    assert "Traceback" not in err and err.count("error:") == 1, err
+
+
+def test_sweep_with_a_corrupt_sweep_json_resumes_and_rewrites_it(run_cli, tmp_path):
+    """``sweep.json`` is the sweep's record, not an input: a corrupt one is written anew
+    (the directory's marker says it is a sweep) and the cached cases are used."""
+    sweep, out = _sweep(tmp_path), tmp_path / "out"
+    code, _, _ = run_cli("sweep", sweep, "--out", out, "--workers", "1", "--no-progress")
+    assert code == 0
+    (out / "sweep.json").write_text('{"kind": "sweep", ')
+    code, _, err = run_cli("sweep", sweep, "--out", out, "--workers", "1", "--no-progress")
+    assert code == 0 and "Traceback" not in err
+    assert json.loads((out / "sweep.json").read_text())["kind"] == "sweep"
+
+
+def test_out_a_link_to_a_foreign_directory_is_refused_and_kept(run_cli, tmp_path):
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "notes.txt").write_text("user data")
+    link = tmp_path / "link"
+    link.symlink_to(user, target_is_directory=True)
+    code, _, err = run_cli("run", ONSHORE, "--out", link, "--force", *QUICK)
+    _one_line(code, err)
+    assert (user / "notes.txt").read_text() == "user data" and link.is_symlink()
+
+
+@pytest.mark.parametrize(
+    ("override", "path"),
+    [
+        ("platform.database={bad}", "platform.database"),
+        ("platform.database=missing.nc", "platform.database"),
+        ("platform.mooring_damping=[1, 2]", "mooring_damping"),
+    ],
+)
+def test_platform_inputs_are_named_by_their_yaml_path(run_cli, tmp_path, override, path):
+    bad = tmp_path / "bad.nc"
+    bad.write_text("not a NetCDF file")
+    code, _, err = run_cli("validate", PLATFORM, "--set", override.format(bad=bad))
+    _one_line(code, err)
+    assert f"platform_wave_a.yaml: {path}" in err or f"platform: {path}" in err
+
+
+@needs_gcc
+@pytest.mark.fmu
+def test_fmu_with_an_absolute_path_entry_is_one_line(run_cli, tmp_path, spar_fmu):
+    import zipfile
+
+    path = _thirdparty(tmp_path, spar_fmu)
+    with zipfile.ZipFile(tmp_path / "Spar3DOF.fmu", "a") as z:
+        z.writestr(zipfile.ZipInfo("/tmp/awe_cosim_evil.txt"), "written outside")
+    code, _, err = run_cli("run", path, "--out", tmp_path / "o", "--no-progress")
+    _one_line(code, err)
+    assert "Spar3DOF.fmu" in err
+    assert not Path("/tmp/awe_cosim_evil.txt").exists()

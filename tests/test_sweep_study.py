@@ -89,6 +89,52 @@ def test_sweep_on_a_dask_cluster(tmp_path):
     assert summaries[0]["tether_length_m"] == 700.0
 
 
+def test_sigint_of_a_dask_sweep_stops_it(tmp_path):
+    """SIGINT during a sweep on a Dask cluster (sent once the first case is done): the
+    sweep returns promptly, the cases not started are reported interrupted ("not run")."""
+    import os
+    import signal
+    import threading
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    from orchestrator.runs import interrupt
+    from orchestrator.studies.sweep import load_sweep, run_cases
+
+    sweep = write_sweep(
+        tmp_path,
+        "base: base.yaml\nset: {simulation.duration_s: 20000, output.plots: false}\n"
+        "grid:\n  kite.tether_length_m: [700, 750, 800, 850, 900, 950]\n",
+    )
+    _, cases = load_sweep(sweep)
+    out = tmp_path / "out"
+    stop = threading.Event()
+
+    def interrupt_after_the_first_case() -> None:
+        while not stop.is_set() and not list(out.glob("cases/*/summary.json")):
+            time.sleep(0.1)
+        if not stop.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        watcher = threading.Thread(target=interrupt_after_the_first_case, daemon=True)
+        watcher.start()
+        t0 = time.monotonic()
+        try:
+            summaries = run_cases(cases, out, scheduler=cluster.scheduler_address)
+        finally:
+            stop.set()
+            watcher.join()
+            interrupt._state["signum"] = None
+        elapsed = time.monotonic() - t0
+    statuses = [s["status"] for s in summaries]
+    assert statuses.count("interrupted") >= len(cases) - 3, statuses
+    assert "ok" in statuses
+    assert elapsed < 120.0
+
+
 @pytest.fixture(scope="module")
 def quick_study(tmp_path_factory):
     from orchestrator.studies.reproduce import reproduce

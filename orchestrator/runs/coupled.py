@@ -16,6 +16,7 @@ reference for coupling errors (run in a compiled loop: several thousand times re
 from __future__ import annotations
 
 import dataclasses
+import gc
 import logging
 import math
 import time
@@ -45,6 +46,8 @@ from orchestrator.runs.checks import (
     first_nonfinite,
     nonfinite_message,
     size_problems,
+    wave_record_length,
+    wave_repeat_warning,
 )
 from orchestrator.runs.events import recorder
 from orchestrator.runs.onshore import (
@@ -689,8 +692,13 @@ def run_coupled(
     """
     out = scenario.output
     opened: dict[str, Any] = {}
+    builtin_waves = scenario.units.platform.fmu == "builtin"
 
     def open_sink(columns: list[str], duration_s: float) -> Callable[[np.ndarray], None]:
+        if builtin_waves:
+            opened["repeat"] = wave_repeat_warning(scenario, duration_s)
+            if opened["repeat"] is not None:
+                log.warning("%s: %s", scenario.name, opened["repeat"])
         writer = TimeSeriesWriter(
             out_dir, columns, _docs(), fmt=out.timeseries, block_rows=out.block_rows
         )
@@ -714,6 +722,9 @@ def run_coupled(
             opened["writer"].close(failed=True)
         raise
     opened["writer"].close()
+    # the units (the platform's wave record and kinematics) sit in reference cycles of
+    # the execution: free them before the analysis and the plots
+    gc.collect()
     digest: RunDigest = opened["digest"]
     columns = res["columns"]
     data = digest.head
@@ -732,6 +743,10 @@ def run_coupled(
     if "wave_hs_measured_m" in metrics:
         waves = scenario.waves
         metrics["wave_hs_target_m"] = waves.significant_height_m if waves.enabled else 0.0
+    if builtin_waves:
+        metrics["wave_record_length_s"] = wave_record_length(scenario, res["duration_s"])
+        if opened.get("repeat") is not None:
+            metrics.setdefault("validity_warnings", []).append(opened["repeat"])
     stats = res["stats"]
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)

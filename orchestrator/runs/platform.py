@@ -25,7 +25,13 @@ from orchestrator.analysis.results import TimeSeriesWriter
 from orchestrator.analysis.vocabulary import stat_key
 from orchestrator.errors import Problem, RunError, UserError
 from orchestrator.runs import interrupt
-from orchestrator.runs.checks import nonfinite_message, size_problems, wave_band_problems
+from orchestrator.runs.checks import (
+    nonfinite_message,
+    size_problems,
+    wave_band_problems,
+    wave_record_length,
+    wave_repeat_warning,
+)
 from orchestrator.scenario.model import Scenario
 from platform_unit import ports as platform_ports
 
@@ -65,6 +71,8 @@ _I_FORCE = 1 + RECORDED.index(platform_ports.TETHER_FORCE_PORTS[0])
 _KEPT = [0, *range(1, 1 + len(platform_ports.DOF)), _I_WAVE, _I_EXIT + 2]
 _K_WAVE = 1 + len(platform_ports.DOF)  # (position in _KEPT)
 _K_EXIT_Z = _K_WAVE + 1
+#: Recorded samples after the transient a run's motion statistics need at least.
+STATISTICS_SAMPLES = 10
 #: Significant digits of the CSV (this runner's precision since its first version).
 CSV_DIGITS = 9
 
@@ -83,6 +91,16 @@ def check_platform(
             Problem(
                 "simulation.duration_s",
                 f"got {sim.duration_s!r} s, expected at least output.interval_s = {interval} s",
+            )
+        )
+    elif sim.duration_s < sim.transient_s + STATISTICS_SAMPLES * interval:
+        problems.append(
+            Problem(
+                "simulation.duration_s",
+                f"got {sim.duration_s!r} s, expected at least simulation.transient_s + "
+                f"{STATISTICS_SAMPLES} output.interval_s = "
+                f"{sim.transient_s + STATISTICS_SAMPLES * interval:g} s (the motion "
+                "statistics are taken after the transient)",
             )
         )
     every = round(interval / dt)
@@ -120,12 +138,12 @@ def database_problems(scenario: Scenario) -> list[Problem]:
 
 
 def wave_record_problems(scenario: Scenario, duration_s: float | None) -> list[Problem]:
-    """The wave record (``waves.record_length_s``, else the run) must hold 4 steps and
-    represent the spectral peak (:func:`orchestrator.runs.checks.wave_band_problems`)."""
+    """The wave record (``waves.record_length_s``, else the run up to the default cap)
+    must hold 4 steps and represent the spectral peak
+    (:func:`orchestrator.runs.checks.wave_band_problems`)."""
     waves, dt = scenario.waves, scenario.platform.internal_step_s
-    key, length = "waves.record_length_s", waves.record_length_s
-    if length is None:
-        key, length = "simulation.duration_s", duration_s
+    key = "waves.record_length_s" if waves.record_length_s is not None else "simulation.duration_s"
+    length = wave_record_length(scenario, duration_s)
     if length is not None and round(length / dt) < 4:
         return [
             Problem(
@@ -193,6 +211,9 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     dt = pp.internal_step_s
     n_total = round(sim.duration_s / dt)
     every = round(scenario.output.interval_s / dt)
+    repeat = wave_repeat_warning(scenario, sim.duration_s)
+    if repeat is not None:
+        log.warning("%s: %s", scenario.name, repeat)
     try:
         model = CumminsModel(pp, scenario.waves, duration_s=sim.duration_s)
     except DatabaseError as exc:  # checked before the run; kept for direct callers
@@ -274,7 +295,10 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
 
     t = data[:, 0]
     steady = t >= sim.transient_s
-    if steady.sum() < 10:
+    if steady.sum() < STATISTICS_SAMPLES:  # (refused by check_platform; direct callers)
+        log.warning(
+            "%s: statistics over the whole run (too short after the transient)", scenario.name
+        )
         steady = np.ones_like(t, dtype=bool)
     stats: dict[str, float] = {}
     for j, name in enumerate(DOF_COLUMNS):
@@ -308,7 +332,10 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     }
     cols = {name: data[steady, 1 + j] for j, name in enumerate(DOF_COLUMNS)}
     cols["exit_point_z_m"] = data[steady, _K_EXIT_Z]
+    summary["wave_record_length_s"] = model.waves.duration_s
     summary.update(platform_validity(model.db, scenario.waves, model.waves, t[steady], cols))
+    if repeat is not None:
+        summary["validity_warnings"].append(repeat)
     from orchestrator.runs.figures import TIME, WAVE, run_figures
 
     rec = {TIME: t, WAVE: data[:, _K_WAVE]}
