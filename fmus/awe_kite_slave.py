@@ -32,6 +32,16 @@ import awe_kite_fmi_support as support
 
 _BUNDLE_DIR = Path(__file__).resolve().parent / "awe_kite_bundle"
 
+#: What the kite package needs at run time: import name -> what to install (numba is
+#: optional: without it the kernels run as interpreted Python, with one warning).
+REQUIREMENTS = {"numpy": "numpy>=1.24"}
+
+#: The warning of an instance when numba is not installed.
+NO_NUMBA_WARNING = (
+    "numba is not installed: the kite's kernels run as interpreted Python (about 100 times "
+    "slower, same results); for full speed: python -m pip install 'numba>=0.59'"
+)
+
 
 class Package(NamedTuple):
     """The physics package this slave runs on (see :func:`package`)."""
@@ -40,6 +50,10 @@ class Package(NamedTuple):
     name: str
     #: ``"installed"`` or ``"bundled"``.
     origin: str
+    #: Whether numba is installed (else the kernels run as interpreted Python).
+    have_numba: bool
+    #: Routes the package's log records to the FMI logger of the slave in a call.
+    log_handler: Any
     #: Whether the numba kernels were already compiled by the host (else: in-memory compile).
     numba_warm: bool
     #: Its ``unit`` module (:class:`KiteUnit`).
@@ -59,12 +73,20 @@ def package() -> Package:
     (``support.guard_numba_cache``). Called when a slave is instantiated and when a
     module attribute below is read.
     """
+    missing = support.missing_requirements(REQUIREMENTS)
+    if missing:
+        raise ImportError(support.missing_message("AWEKite", missing))
     force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
     name, origin = support.choose_package(_BUNDLE_DIR, "kite_unit", force_bundled=force)
-    unit = importlib.import_module(f"{name}.unit")
+    try:
+        unit = importlib.import_module(f"{name}.unit")
+    except ModuleNotFoundError as exc:  # a dependency REQUIREMENTS does not list
+        raise ImportError(support.missing_message("AWEKite", [exc.name or str(exc)])) from None
+    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
     warm = support.guard_numba_cache(importlib.import_module(f"{name}.dynamics"))
     ports = importlib.import_module(f"{name}.ports")
-    return Package(name, origin, warm, unit, ports)
+    handler = support.route_package_logs(name)
+    return Package(name, origin, have_numba, handler, warm, unit, ports)
 
 
 def output_dependencies() -> dict[str, tuple[str, ...]]:
@@ -130,6 +152,9 @@ class AWEKite(support.UnitSlave):
         self._unit = None
         self._t0 = 0.0
         self.package_origin = pkg.origin
+        self._log_handler = pkg.log_handler
+        if not pkg.have_numba:
+            self.log(f"{self.LABEL}: {NO_NUMBA_WARNING}", support.Fmi2Status.warning)
 
     # ------------------------------------------------------------------ life cycle
     # (no method may raise into pythonfmu: see support.UnitSlave)
@@ -164,13 +189,14 @@ class AWEKite(support.UnitSlave):
                 self._stale = False
                 return
             if self._unit is None or self._params_changed:
-                self._build_unit()
+                with self._logs_to_fmi():
+                    self._build_unit()
             r[self._outputs_vrs] = self._unit.outputs((r[0], r[1], r[2])).tolist()
             self._stale = False
         except Exception as exc:  # invalid parameters: reported, never raised (see above)
             self._fail(f"invalid parameters: {exc}")
 
-    def _advance(self, step_size: float) -> None:
+    def _advance(self, current_time: float, step_size: float) -> None:
         r = self._real
         row = self._unit.step(step_size, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
         r[self._outputs_vrs] = row.tolist()

@@ -17,15 +17,17 @@ number for non-negative reals, the empty string for strings), stated in the desc
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import importlib.util
 import json
+import logging
 import math
 import struct
 import sys
 import types
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
@@ -142,6 +144,65 @@ def guard_numba_cache(module: types.ModuleType) -> bool:
             if not d.signatures:
                 d._cache = NullCache()
     return warm
+
+
+# ---------------------------------------------------------------------- requirements
+def _importable(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def missing_requirements(requirements: Mapping[str, str]) -> list[str]:
+    """The requirements (``{"scipy": "scipy>=1.10"}``: import name -> what to install)
+    whose module the running Python cannot import."""
+    return [req for module, req in requirements.items() if not _importable(module)]
+
+
+def missing_message(label: str, missing: Sequence[str]) -> str:
+    """The error an FMU reports when packages it needs are not installed."""
+    names = ", ".join(r.split(">")[0].split("=")[0] for r in missing)
+    quoted = " ".join(f"'{r}'" for r in missing)
+    return (
+        f"{label}: cannot start: the Python running this FMU ({sys.prefix}) lacks {names}; "
+        f"install with: python -m pip install {quoted}"
+    )
+
+
+class SlaveLogHandler(logging.Handler):
+    """Routes a physics package's log records to the FMI logger of the slave in a call.
+
+    The packages log with :mod:`logging` (e.g. a step that is not a multiple of the
+    internal step). Inside an FMU call those records become FMI log messages of the
+    slave set in :attr:`slave` (status warning or error), instead of lines on the host's
+    stderr; outside one they go where Python's last-resort handler would send them.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        #: The slave whose call is running, or None.
+        self.slave: Any = None
+
+    def emit(self, record: logging.LogRecord) -> None:
+        slave = self.slave
+        if slave is None:
+            if not logging.getLogger().handlers and logging.lastResort is not None:
+                logging.lastResort.handle(record)
+            return
+        status = Fmi2Status.warning if record.levelno < logging.ERROR else Fmi2Status.error
+        slave.log(f"{slave.LABEL}: {record.getMessage()}", status)
+
+
+def route_package_logs(package: str) -> SlaveLogHandler:
+    """The :class:`SlaveLogHandler` of the logger ``package`` (attached on first use)."""
+    logger = logging.getLogger(package)
+    for handler in logger.handlers:
+        if isinstance(handler, SlaveLogHandler):
+            return handler
+    handler = SlaveLogHandler()
+    logger.addHandler(handler)
+    return handler
 
 
 # ---------------------------------------------------------------------- parameters
@@ -490,6 +551,23 @@ class UnitSlave(Fmi2Slave):
         self._initialized = False
         self._params_changed = True
         self._failed: str | None = None
+        self._last_step = math.nan  # the step size of the previous do_step [s]
+        self._log_handler: SlaveLogHandler | None = None
+
+    @contextlib.contextmanager
+    def _logs_to_fmi(self) -> Iterator[None]:
+        """Route the physics package's log records to this slave's FMI logger meanwhile
+        (``_log_handler``, set by the subclass); used where the package may warn: when
+        the unit is built and at the first step of each new step size, never per step."""
+        handler = self._log_handler
+        if handler is None:
+            yield
+            return
+        previous, handler.slave = handler.slave, self
+        try:
+            yield
+        finally:
+            handler.slave = previous
 
     # ------------------------------------------------------------------ errors
     def _fail(self, message: str) -> None:
@@ -510,20 +588,27 @@ class UnitSlave(Fmi2Slave):
         """Build the unit if needed and compute the outputs for the current inputs."""
         raise NotImplementedError
 
-    def _advance(self, step_size: float) -> None:
-        """Advance the unit by ``step_size`` [s] and update the outputs (may raise)."""
+    def _advance(self, current_time: float, step_size: float) -> None:
+        """Advance the unit from ``current_time`` by ``step_size`` [s] and update the
+        outputs (may raise)."""
         raise NotImplementedError
 
     def exit_initialization_mode(self) -> None:
         self._params_changed = True
-        self._refresh()
+        with self._logs_to_fmi():
+            self._refresh()
         self._initialized = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._failed is not None:
             return False
         try:
-            self._advance(step_size)
+            if step_size == self._last_step:
+                self._advance(current_time, step_size)
+            else:  # a new step size: the unit may warn about it (once)
+                self._last_step = step_size
+                with self._logs_to_fmi():
+                    self._advance(current_time, step_size)
         except Exception as exc:  # crash, overload with 'stop', bad step: report the time
             self._fail(f"step from t = {current_time:.9g} s failed: {exc}")
             return False
@@ -737,6 +822,7 @@ __all__ = [
     "K_PARAM",
     "MANIFEST_NAME",
     "ParamSlot",
+    "SlaveLogHandler",
     "UnitReal",
     "UnitSlave",
     "ValueTable",
@@ -745,7 +831,10 @@ __all__ = [
     "file_digest",
     "guard_numba_cache",
     "installed_package_matches",
+    "missing_message",
+    "missing_requirements",
     "parameter_slots",
+    "route_package_logs",
     "state_from_bytes",
     "state_to_bytes",
 ]

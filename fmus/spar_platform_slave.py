@@ -26,15 +26,29 @@ from __future__ import annotations
 
 import functools
 import importlib
+import math
 import os
 import types
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import numpy as np
 import spar_platform_fmi_support as support
 
 _BUNDLE_DIR = Path(__file__).resolve().parent / "spar_platform_bundle"
+
+#: What the platform package needs at run time: import name -> what to install (numba is
+#: optional: without it the kernel runs as interpreted Python, with one warning).
+REQUIREMENTS = {"numpy": "numpy>=1.24", "scipy": "scipy>=1.10"}
+
+#: The warning of an instance when numba is not installed.
+NO_NUMBA_WARNING = (
+    "numba is not installed: the platform's kernel runs as interpreted Python (slower, "
+    "same results to round-off); for full speed: python -m pip install 'numba>=0.59'"
+)
+
+#: Largest distance of a communication point from the internal-step grid still taken as
+#: on it, in internal steps (host clocks accumulate round-off).
+GRID_TOLERANCE = 1e-6
 
 #: The records check these for >= 0 themselves; the bound makes the null sentinel safe.
 EXTRA_META = {"platform.mooring_damping": {"min": 0.0}, "platform.mooring_mass": {"min": 0.0}}
@@ -47,6 +61,10 @@ class Package(NamedTuple):
     name: str
     #: ``"installed"`` or ``"bundled"``.
     origin: str
+    #: Whether numba is installed (else the kernels run as interpreted Python).
+    have_numba: bool
+    #: Routes the package's log records to the FMI logger of the slave in a call.
+    log_handler: Any
     #: Whether the numba kernel was already compiled by the host (else: in-memory compile).
     numba_warm: bool
     #: Its ``cummins`` module (:class:`CumminsModel`).
@@ -70,14 +88,23 @@ def package() -> Package:
     (``support.guard_numba_cache``). Called when a slave is instantiated and when a
     module attribute below is read.
     """
+    missing = support.missing_requirements(REQUIREMENTS)
+    if missing:
+        raise ImportError(support.missing_message("SparPlatform", missing))
     force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
     name, origin = support.choose_package(_BUNDLE_DIR, "platform_unit", force_bundled=force)
-    cummins = importlib.import_module(f"{name}.cummins")
+    try:
+        cummins = importlib.import_module(f"{name}.cummins")
+        database = importlib.import_module(f"{name}.database")
+    except ModuleNotFoundError as exc:  # a dependency REQUIREMENTS does not list
+        message = support.missing_message("SparPlatform", [exc.name or str(exc)])
+        raise ImportError(message) from None
+    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
     warm = support.guard_numba_cache(importlib.import_module(f"{name}.kernel"))
     parameters = importlib.import_module(f"{name}.parameters")
-    database = importlib.import_module(f"{name}.database")
     ports = importlib.import_module(f"{name}.ports")
-    return Package(name, origin, warm, cummins, parameters, database, ports)
+    handler = support.route_package_logs(name)
+    return Package(name, origin, have_numba, handler, warm, cummins, parameters, database, ports)
 
 
 def output_dependencies() -> dict[str, tuple[str, ...]]:
@@ -172,7 +199,12 @@ class SparPlatform(support.UnitSlave):
             duration.name, support.K_PARAM, duration.start, duration.unit, duration.description
         )
         self._model = None
+        self._k = 0  # internal steps done since t = 0
+        self._off_grid_reported = False
         self.package_origin = pkg.origin
+        self._log_handler = pkg.log_handler
+        if not pkg.have_numba:
+            self.log(f"{self.LABEL}: {NO_NUMBA_WARNING}", support.Fmi2Status.warning)
 
     # (no method may raise into pythonfmu: see support.UnitSlave)
 
@@ -198,7 +230,10 @@ class SparPlatform(support.UnitSlave):
         duration = float(self._real[self._vr_duration])
         if not duration > 0.0:
             raise ValueError(f"simulation.duration_s = {duration}: expected a value > 0 s")
-        self._model = self._pkg.cummins.CumminsModel(params, records["waves"], duration_s=duration)
+        with self._logs_to_fmi():
+            model = self._pkg.cummins.CumminsModel(params, records["waves"], duration_s=duration)
+        self._model = model
+        self._k = 0
         self._params_changed = False
 
     def _write(self, out: Any) -> None:
@@ -224,9 +259,34 @@ class SparPlatform(support.UnitSlave):
         except Exception as exc:  # invalid parameters or database: reported, never raised
             self._fail(f"invalid parameters: {exc}")
 
-    def _advance(self, step_size: float) -> None:
+    def _advance(self, current_time: float, step_size: float) -> None:
+        """Advance to the communication point ``current_time + step_size`` in whole
+        internal steps: on the internal-step grid exactly (the step is passed on as
+        given); off it (a step that is not a multiple of the internal step), to the last
+        internal step at or before the point, with one warning: no drift, the outputs lag
+        the point by less than an internal step."""
+        model = self._model
+        ahead = (current_time + step_size) / model.dt - self._k
+        n = round(ahead)
+        h = step_size
+        if abs(ahead - n) > GRID_TOLERANCE:
+            n = math.floor(ahead)
+            h = n * model.dt
+            if not self._off_grid_reported:
+                self._off_grid_reported = True
+                self.log(
+                    f"{self.LABEL}: communication step {step_size:.6g} s at t = "
+                    f"{current_time:.6g} s is not a multiple of the internal step "
+                    f"{model.dt:.6g} s (platform.internal_step_s): the platform advances in "
+                    "whole internal steps and its outputs are those of the last internal step "
+                    "at or before each communication point",
+                    support.Fmi2Status.warning,
+                )
+        if n < 1:
+            return  # the point is before the next internal step: the outputs hold
         r = self._real
-        self._write(self._model.step(step_size, (r[0], r[1], r[2])))
+        self._k += n
+        self._write(model.step(h, (r[0], r[1], r[2])))
 
     # ------------------------------------------------------------------ values
     def get_real(self, vrs: list[int]) -> list[float]:
@@ -246,7 +306,11 @@ class SparPlatform(support.UnitSlave):
     def _unit_state(self) -> dict[str, Any]:
         if self._pending is not None:
             self._write_rest()
-        return {"model": None if self._model is None else self._model.get_state()}
+        return {
+            "model": None if self._model is None else self._model.get_state(),
+            "k": self._k,
+            "off_grid_reported": self._off_grid_reported,
+        }
 
     def _restore_unit(self, state: dict[str, Any]) -> None:
         self._pending = None
@@ -254,6 +318,5 @@ class SparPlatform(support.UnitSlave):
             if self._model is None:
                 self._build_model()
             self._model.set_state(state["model"])
-
-
-_ = np  # numpy is the platform unit's runtime dependency; imported here to fail early
+        self._k = int(state["k"])
+        self._off_grid_reported = bool(state["off_grid_reported"])

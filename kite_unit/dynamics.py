@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from numba import njit
+from kite_unit._jit import njit
 
 #: Packed constants of the kernel (all floats; built by ``KiteUnit`` from the parameters).
 KiteConstants = namedtuple(

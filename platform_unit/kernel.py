@@ -17,7 +17,8 @@ F_d(s_k, t_k)] + the excitation term of step k, the quadratic drag F_d evaluated
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from platform_unit._jit import njit
 
 #: Layout of the work vector ``ws`` of :func:`advance` (all float64).
 WS_FORCE = 0  # tether force on the platform at the exit point, held over the step [N] (3)
