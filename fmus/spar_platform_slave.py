@@ -268,10 +268,13 @@ class SparPlatform(support.UnitSlave):
         model = self._model
         ahead = (current_time + step_size) / model.dt - self._k
         n = round(ahead)
-        h = step_size
-        if abs(ahead - n) > GRID_TOLERANCE:
+        on_grid = abs(ahead - n) <= GRID_TOLERANCE
+        if not on_grid:
             n = math.floor(ahead)
-            h = n * model.dt
+        # the step as given when it is n internal steps (the master's case: bit for bit as
+        # in process), else exactly n internal steps
+        h = step_size if abs(step_size / model.dt - n) <= GRID_TOLERANCE else n * model.dt
+        if not on_grid or h != step_size:
             if not self._off_grid_reported:
                 self._off_grid_reported = True
                 self.log(

@@ -1,14 +1,15 @@
 """A non-Python host: ``tests/host/host.c`` loads an FMU's shared library with dlopen,
 instantiates it, sets inputs, steps it and reads its outputs.
 
-First on the C platform FMU (no Python anywhere), then on the pythonfmu
-``SparPlatform.fmu``, which needs libpython preloaded, PYTHONHOME / PYTHONPATH and
-``OPENBLAS_NUM_THREADS=1`` (docs/model.md, FMU pitfalls;
-``docs/interoperability.md``).
+First on the C platform FMU (no Python anywhere); then on a plain pythonfmu FMU, which
+needs libpython preloaded, PYTHONHOME / PYTHONPATH and ``OPENBLAS_NUM_THREADS=1``; then on
+the builtin ``AWEKite.fmu`` and ``SparPlatform.fmu``, whose loader library needs none of
+that: they run with an empty environment (``docs/interoperability.md``).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -141,12 +142,19 @@ def builtin_fmu(tmp_path_factory, name: str) -> Path:
     return Path(fmus[name])
 
 
+#: The environment of the builtin FMUs in the C host: none (the loader in the FMU's
+#: binary finds libpython, the standard library and the site-packages itself).
+NO_ENVIRONMENT: dict[str, str] = {}
+
+
 def test_c_host_runs_the_kite_fmu(tmp_path_factory, host):
     from fmpy import simulate_fmu
 
     fmu = builtin_fmu(tmp_path_factory, "AWEKite")
     names = ["tether_force.x", "tether_force.z", "kite.theta"]
-    rows = run_host(host, fmu, 0.05, 200, {}, names, env=python_fmu_environment(), fast_exit=True)
+    # fast-exit: pythonfmu's interpreter shutdown at exit may still corrupt the heap after
+    # all results are written (docs/interoperability.md)
+    rows = run_host(host, fmu, 0.05, 200, {}, names, env=NO_ENVIRONMENT, fast_exit=True)
     ref = simulate_fmu(str(fmu), stop_time=10.0, step_size=0.05, output_interval=0.05, output=names)
     assert rows[-1, 0] == pytest.approx(10.0)
     assert len(ref) == len(rows)
@@ -164,10 +172,41 @@ def test_c_host_runs_the_pythonfmu_platform(tmp_path_factory, host):
         200,
         {"tether_force.x": 1.0e5},
         ["exit_point.x", "exit_point.z", "platform.surge"],
-        env=python_fmu_environment(),
+        env=NO_ENVIRONMENT,
         fast_exit=True,
     )
     assert rows[-1, 0] == pytest.approx(10.0)
     assert np.all(np.isfinite(rows[:, 1:]))
     assert rows[0, 2] == pytest.approx(7.8475, abs=0.05)
     assert rows[-1, 3] > rows[0, 3]  # pushed downwind by the force
+
+
+def test_the_builtin_fmus_report_a_missing_python_library(tmp_path_factory, host, tmp_path):
+    """Without the shared libpython the loader says what is missing (through the FMI
+    logger, which the host prints) instead of failing to load."""
+    import zipfile
+
+    fmu = builtin_fmu(tmp_path_factory, "AWEKite")
+    with zipfile.ZipFile(fmu) as z:
+        info = json.loads(z.read("resources/build_info.json"))
+    if "loader" not in info:
+        pytest.skip("the FMU was built without the loader")
+    # the loader of a libpython that does not exist: rename it in a copy of the library
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(str(fmu))
+    unzip = Path(extract(str(fmu)))
+    lib = unzip / "binaries" / "linux64" / "AWEKite.so"
+    data = lib.read_bytes()
+    real = info["loader"]["libpython"].encode()
+    fake = real.replace(b"libpython", b"libpythXn")
+    soname = info["loader"]["soname"].encode()
+    data = data.replace(real, fake).replace(
+        b"\0" + soname + b"\0", b"\0" + soname.replace(b"libpython", b"libpythXn") + b"\0"
+    )
+    lib.write_bytes(data)
+    args = [str(host), str(lib), md.guid, (unzip / "resources").as_uri(), "0.05", "1"]
+    proc = subprocess.run(args, capture_output=True, text=True, env={}, check=False, timeout=60)
+    shutil.rmtree(unzip, ignore_errors=True)
+    assert proc.returncode != 0
+    assert "cannot load the Python library" in proc.stderr, proc.stderr

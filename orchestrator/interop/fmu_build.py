@@ -13,7 +13,13 @@ The pipeline (``docs/fmus.md``):
    base-unit exponents), output dependencies (declared by the slave module's
    ``output_dependencies()``), and ``<InitialUnknowns>``, so that
    :func:`fmpy.validation.validate_fmu` finds no problem.
-4. Store the *content hash* of everything the FMU is made from (slave script, support
+4. On Linux with a C compiler and a shared libpython, replace pythonfmu's library in
+   ``binaries/linux64`` by a small *loader* (``fmus/pythonfmu_loader.c``, compiled here)
+   that loads libpython (and sets the interpreter's paths) when the host has no Python,
+   then forwards every FMI call to pythonfmu's library, kept beside it: a C host needs no
+   ``LD_PRELOAD`` or environment variables. Without a compiler the FMU keeps pythonfmu's
+   library as is (logged).
+5. Store the *content hash* of everything the FMU is made from (slave script, support
    module, package files, this module, the pythonfmu version) in
    ``resources/build_info.json`` and a vendor annotation. :func:`ensure_fmus` rebuilds
    an FMU exactly when that hash differs from the current sources; it never returns a
@@ -46,7 +52,7 @@ from platform_unit import ports as platform_ports
 log = logging.getLogger(__name__)
 
 #: Version of the staging and post-processing format; part of the content hash.
-BUILD_FORMAT = 1
+BUILD_FORMAT = 2
 
 
 def _tree_fmu_dir() -> Path:
@@ -64,6 +70,10 @@ def fmu_source_dir() -> Path:
 
 
 SUPPORT_MODULE = "fmi_support.py"
+#: C source of the loader of pythonfmu's library (in :func:`fmu_source_dir`).
+LOADER_SOURCE = "pythonfmu_loader.c"
+#: File name of pythonfmu's own library beside the loader in ``binaries/linux64``.
+PYTHONFMU_LIBRARY = "libpythonfmu-export.so"
 BUILD_INFO = "build_info.json"
 TOOL_NAME = "offshore-awe-cosim"
 
@@ -177,6 +187,7 @@ def source_hash(spec: FmuSpec) -> str:
     parts: list[tuple[str, Path]] = [
         ("script", fmu_source_dir() / spec.script),
         ("support", fmu_source_dir() / SUPPORT_MODULE),
+        ("loader", fmu_source_dir() / LOADER_SOURCE),
         ("builder", Path(__file__).resolve()),
     ]
     parts += [
@@ -389,13 +400,83 @@ def postprocess_model_description(
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _rewrite_zip(path: Path, replacements: Mapping[str, bytes]) -> None:
+def _rewrite_zip(
+    path: Path, replacements: Mapping[str, bytes], additions: Mapping[str, bytes] | None = None
+) -> None:
     tmp = path.with_suffix(".tmp")
     with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = replacements.get(item.filename)
             dst.writestr(item, data if data is not None else src.read(item.filename))
+        for name, data in (additions or {}).items():
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.external_attr = 0o755 << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            dst.writestr(info, data)
     os.replace(tmp, path)
+
+
+# ---------------------------------------------------------------------- the loader
+def _c_string(text: str) -> str:
+    """A C string literal of ``text`` (for a ``-D`` definition)."""
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def python_runtime() -> dict[str, str] | None:
+    """What the loader gives a host without Python: this interpreter's shared libpython
+    (absolute path and soname), ``PYTHONHOME`` and ``PYTHONPATH`` (its site-packages), or
+    None without a shared libpython."""
+    import site
+    import sysconfig
+
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        return None
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    soname = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    if not soname or not (Path(libdir) / soname).is_file():
+        return None
+    paths = [sysconfig.get_path("purelib"), sysconfig.get_path("platlib"), *site.getsitepackages()]
+    unique = [p for i, p in enumerate(paths) if p and p not in paths[:i] and Path(p).is_dir()]
+    return {
+        "libpython": str(Path(libdir) / soname),
+        "soname": soname,
+        "pythonhome": sys.base_prefix,
+        "pythonpath": os.pathsep.join(unique),
+    }
+
+
+def compile_loader(out: Path) -> dict[str, str] | None:
+    """Compile the loader (``fmus/pythonfmu_loader.c``) into ``out``.
+
+    Returns the Python runtime it was built for (:func:`python_runtime`), or None when it
+    cannot be built here (not Linux, no ``gcc``, no shared libpython): the FMU then keeps
+    pythonfmu's library, which a C host must run with libpython preloaded.
+    """
+    if not sys.platform.startswith("linux") or shutil.which("gcc") is None:
+        return None
+    runtime = python_runtime()
+    if runtime is None:
+        return None
+    import fmpy
+
+    headers = Path(fmpy.__file__).resolve().parent / "c-code"
+    cmd = ["gcc", "-std=c99", "-O2", "-fPIC", "-shared", f"-I{headers}"]
+    cmd += [
+        f"-DAWE_LIBPYTHON={_c_string(runtime['libpython'])}",
+        f"-DAWE_LIBPYTHON_SONAME={_c_string(runtime['soname'])}",
+        f"-DAWE_PYTHONHOME={_c_string(runtime['pythonhome'])}",
+        f"-DAWE_PYTHONPATH={_c_string(runtime['pythonpath'])}",
+        f"-DPYTHONFMU_LIBRARY={_c_string(PYTHONFMU_LIBRARY)}",
+        str(fmu_source_dir() / LOADER_SOURCE),
+        "-o",
+        str(out),
+        "-ldl",
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        log.warning("the FMU loader did not compile; keeping pythonfmu's library:\n%s", proc.stderr)
+        return None
+    return runtime
 
 
 # ---------------------------------------------------------------------- public API
@@ -452,7 +533,21 @@ def build_fmu(spec: FmuSpec | str, out_dir: str | Path) -> Path:
         new_xml = postprocess_model_description(
             xml, result["dependencies"], source_hash_value=digest
         )
-        _rewrite_zip(fmu, {"modelDescription.xml": new_xml})
+        replacements = {"modelDescription.xml": new_xml}
+        additions = {}
+        binary = f"binaries/linux64/{spec.name}.so"
+        loader = Path(tmp) / "loader.so"
+        runtime = compile_loader(loader)
+        if runtime is not None:
+            with zipfile.ZipFile(fmu) as z:
+                additions[f"binaries/linux64/{PYTHONFMU_LIBRARY}"] = z.read(binary)
+            replacements[binary] = loader.read_bytes()
+            info = json.loads((stage / BUILD_INFO).read_text(encoding="utf-8"))
+            info["loader"] = runtime
+            replacements[f"resources/{BUILD_INFO}"] = json.dumps(info, indent=1).encode()
+        else:
+            log.info("%s: no loader (Linux, gcc and a shared libpython needed)", spec.name)
+        _rewrite_zip(fmu, replacements, additions)
         final = out / f"{spec.name}.fmu"
         # a name of this build's own: concurrent builds never write the same file
         fd, partial_name = tempfile.mkstemp(prefix=f".{spec.name}.", suffix=".fmu.partial", dir=out)
