@@ -11,12 +11,20 @@
  *    host set them, PYTHONHOME, PYTHONPATH (the Python and site-packages the FMU was built
  *    with) and OPENBLAS_NUM_THREADS=1 for the interpreter pythonfmu starts;
  * 2. loads pythonfmu's library from its own folder and forwards every FMI call to it;
- * 3. instantiates with logging on, so that an error starting the slave (a missing
- *    package, with what to install) reaches the host's logger whatever its logging
- *    setting, then sets the host's logging setting.
+ * 3. keeps pythonfmu's logging on and filters its messages itself: warnings and errors
+ *    (a missing package, with what to install; numba missing) always reach the host's
+ *    logger, other messages only with the host's logging on (fmi2Instantiate's loggingOn,
+ *    fmi2SetDebugLogging; categories are not filtered). pythonfmu passes each message
+ *    as a format string; it is forwarded as text.
+ * 4. answers reads of fixed parameters after initialisation from values it keeps (they
+ *    cannot change then): every Integer, Boolean and String variable of these FMUs (the
+ *    build checks it) and the Real ones listed in AWE_FIXED_REALS. A master that reads
+ *    every variable at every step (libcosim's observers) would otherwise pay three more
+ *    calls into Python per step and per FMU, and read every Real parameter through Python.
  *
  * The build defines AWE_LIBPYTHON (absolute path), AWE_LIBPYTHON_SONAME, AWE_PYTHONHOME,
- * AWE_PYTHONPATH and PYTHONFMU_LIBRARY (file name).
+ * AWE_PYTHONPATH, PYTHONFMU_LIBRARY (file name), AWE_N_VR (number of value references)
+ * and AWE_FIXED_REALS (the fixed Real value references, after a first entry that is none).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -27,7 +35,57 @@
 #include "fmi2Functions.h"
 
 static void *lib = NULL;
-static char error[2048];
+static char error[8192];
+
+/* One instance: pythonfmu's, the host's callbacks, the logging switch, the kept values. */
+typedef struct {
+    fmi2Component real;
+    const fmi2CallbackFunctions *host;
+    fmi2CallbackFunctions callbacks; /* given to pythonfmu: logger below, env = this */
+    int logging_on;
+    int initialized;
+    char kept[AWE_N_VR];   /* 1: value of this value reference kept */
+    fmi2Integer ints[AWE_N_VR]; /* Integer and Boolean values */
+    fmi2Real reals[AWE_N_VR];   /* fixed Real values */
+    char *strings[AWE_N_VR];
+} Instance;
+
+/* fixed_real[vr]: the Real variable vr is a fixed parameter. */
+static const fmi2ValueReference fixed_reals[] = {AWE_FIXED_REALS};
+static char fixed_real[AWE_N_VR];
+
+static void forget(Instance *in)
+{
+    memset(in->kept, 0, sizeof in->kept);
+    for (int i = 0; i < AWE_N_VR; i++) {
+        free(in->strings[i]);
+        in->strings[i] = NULL;
+    }
+}
+
+static const char *status_category(fmi2Status s)
+{
+    switch (s) {
+    case fmi2Warning: return "logStatusWarning";
+    case fmi2Discard: return "logStatusDiscard";
+    case fmi2Error: return "logStatusError";
+    case fmi2Fatal: return "logStatusFatal";
+    default: return "logAll";
+    }
+}
+
+static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                       fmi2String category, fmi2String message, ...)
+{
+    Instance *in = (Instance *)env;
+    if (in->host == NULL || in->host->logger == NULL) {
+        return;
+    }
+    if (in->logging_on || status != fmi2OK) {
+        in->host->logger(in->host->componentEnvironment, name, status,
+                         category ? category : status_category(status), "%s", message);
+    }
+}
 
 #define POINTER(name) static name##TYPE *p_##name = NULL;
 POINTER(fmi2SetDebugLogging)
@@ -111,6 +169,11 @@ static int load(void)
         snprintf(error, sizeof error, "cannot load %s: %s", path, dlerror());
         return 0;
     }
+    for (size_t i = 1; i < sizeof fixed_reals / sizeof fixed_reals[0]; i++) {
+        if (fixed_reals[i] < AWE_N_VR) {
+            fixed_real[fixed_reals[i]] = 1;
+        }
+    }
     RESOLVE(fmi2SetDebugLogging)
     RESOLVE(fmi2Instantiate)
     RESOLVE(fmi2FreeInstance)
@@ -162,26 +225,48 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         }
         return NULL;
     }
-    fmi2Component c = p_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation,
-                                        functions, visible, fmi2True);
-    if (c != NULL && !loggingOn) {
-        p_fmi2SetDebugLogging(c, fmi2False, 0, NULL);
+    Instance *in = calloc(1, sizeof *in);
+    if (in == NULL) {
+        return NULL;
     }
-    return c;
+    in->host = functions;
+    if (functions != NULL) {
+        in->callbacks = *functions;
+    }
+    in->callbacks.logger = filter_log;
+    in->callbacks.componentEnvironment = in;
+    in->logging_on = loggingOn;
+    in->real = p_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation,
+                                 &in->callbacks, visible, fmi2True);
+    if (in->real == NULL) {
+        free(in);
+        return NULL;
+    }
+    return in;
 }
 
 /* The other functions need an instance, hence the library. */
-#define CALL(name, ...) return lib ? p_##name(__VA_ARGS__) : fmi2Error
+#define REAL(c) (((Instance *)(c))->real)
+#define CALL(name, c, ...) return c ? p_##name(REAL(c), __VA_ARGS__) : fmi2Error
+#define CALL0(name, c) return c ? p_##name(REAL(c)) : fmi2Error
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
 {
-    CALL(fmi2SetDebugLogging, c, on, n, cat);
+    (void)n;
+    (void)cat;
+    if (c == NULL) {
+        return fmi2Error;
+    }
+    ((Instance *)c)->logging_on = on;
+    return fmi2OK;
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    if (lib) {
-        p_fmi2FreeInstance(c);
+    if (c != NULL) {
+        p_fmi2FreeInstance(REAL(c));
+        forget((Instance *)c);
+        free(c);
     }
 }
 
@@ -191,35 +276,164 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
     CALL(fmi2SetupExperiment, c, tolDefined, tol, start, stopDefined, stop);
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALL(fmi2EnterInitializationMode, c); }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALL0(fmi2EnterInitializationMode, c); }
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { CALL(fmi2ExitInitializationMode, c); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    if (c == NULL) {
+        return fmi2Error;
+    }
+    fmi2Status status = p_fmi2ExitInitializationMode(REAL(c));
+    ((Instance *)c)->initialized = status == fmi2OK || status == fmi2Warning;
+    return status;
+}
 
-fmi2Status fmi2Terminate(fmi2Component c) { CALL(fmi2Terminate, c); }
+fmi2Status fmi2Terminate(fmi2Component c) { CALL0(fmi2Terminate, c); }
 
-fmi2Status fmi2Reset(fmi2Component c) { CALL(fmi2Reset, c); }
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    if (c == NULL) {
+        return fmi2Error;
+    }
+    ((Instance *)c)->initialized = 0;
+    forget((Instance *)c);
+    return p_fmi2Reset(REAL(c));
+}
+
+/* Largest request split into kept and asked values without allocating. */
+#define SPLIT_MAX 1024
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
-    CALL(fmi2GetReal, c, vr, n, v);
+    if (c == NULL) {
+        return fmi2Error;
+    }
+    Instance *in = (Instance *)c;
+    if (!in->initialized || n > SPLIT_MAX) {
+        return p_fmi2GetReal(in->real, vr, n, v);
+    }
+    size_t n_fixed = 0, n_new = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] < AWE_N_VR && fixed_real[vr[i]]) {
+            n_fixed++;
+            n_new += !in->kept[vr[i]];
+        }
+    }
+    if (n_fixed == 0 || n_new > 0) { /* nothing kept to use: ask, and keep the fixed ones */
+        fmi2Status status = p_fmi2GetReal(in->real, vr, n, v);
+        if (status == fmi2OK && n_fixed > 0) {
+            for (size_t i = 0; i < n; i++) {
+                if (vr[i] < AWE_N_VR && fixed_real[vr[i]]) {
+                    in->reals[vr[i]] = v[i];
+                    in->kept[vr[i]] = 1;
+                }
+            }
+        }
+        return status;
+    }
+    fmi2ValueReference ask[SPLIT_MAX];
+    fmi2Real got[SPLIT_MAX];
+    size_t m = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] < AWE_N_VR && fixed_real[vr[i]]) {
+            v[i] = in->reals[vr[i]];
+        } else {
+            ask[m++] = vr[i];
+        }
+    }
+    if (m == 0) {
+        return fmi2OK;
+    }
+    fmi2Status status = p_fmi2GetReal(in->real, ask, m, got);
+    for (size_t i = 0, j = 0; i < n; i++) {
+        if (!(vr[i] < AWE_N_VR && fixed_real[vr[i]])) {
+            v[i] = got[j++];
+        }
+    }
+    return status;
+}
+
+/* Whether every value reference of the request is kept (after initialisation). */
+static int all_kept(const Instance *in, const fmi2ValueReference vr[], size_t n)
+{
+    if (!in->initialized) {
+        return 0;
+    }
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= AWE_N_VR || !in->kept[vr[i]]) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static fmi2Status get_ints(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                           fmi2Integer v[], int boolean)
+{
+    if (c == NULL) {
+        return fmi2Error;
+    }
+    Instance *in = (Instance *)c;
+    if (all_kept(in, vr, n)) {
+        for (size_t i = 0; i < n; i++) {
+            v[i] = in->ints[vr[i]];
+        }
+        return fmi2OK;
+    }
+    fmi2Status status = boolean ? p_fmi2GetBoolean(in->real, vr, n, (fmi2Boolean *)v)
+                                : p_fmi2GetInteger(in->real, vr, n, v);
+    if (status == fmi2OK && in->initialized) {
+        for (size_t i = 0; i < n; i++) {
+            if (vr[i] < AWE_N_VR) {
+                in->ints[vr[i]] = v[i];
+                in->kept[vr[i]] = 1;
+            }
+        }
+    }
+    return status;
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           fmi2Integer v[])
 {
-    CALL(fmi2GetInteger, c, vr, n, v);
+    return get_ints(c, vr, n, v, 0);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           fmi2Boolean v[])
 {
-    CALL(fmi2GetBoolean, c, vr, n, v);
+    return get_ints(c, vr, n, (fmi2Integer *)v, 1);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          fmi2String v[])
 {
-    CALL(fmi2GetString, c, vr, n, v);
+    if (c == NULL) {
+        return fmi2Error;
+    }
+    Instance *in = (Instance *)c;
+    if (all_kept(in, vr, n)) {
+        for (size_t i = 0; i < n; i++) {
+            v[i] = in->strings[vr[i]];
+        }
+        return fmi2OK;
+    }
+    fmi2Status status = p_fmi2GetString(in->real, vr, n, v);
+    if (status == fmi2OK && in->initialized) {
+        for (size_t i = 0; i < n; i++) {
+            if (vr[i] < AWE_N_VR && v[i] != NULL) {
+                char *copy = strdup(v[i]);
+                if (copy == NULL) {
+                    continue;
+                }
+                free(in->strings[vr[i]]);
+                in->strings[vr[i]] = copy;
+                in->kept[vr[i]] = 1;
+                v[i] = copy;
+            }
+        }
+    }
+    return status;
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -248,7 +462,13 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { CALL(fmi2GetFMUstate, c, s); }
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { CALL(fmi2SetFMUstate, c, s); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    if (c != NULL) {
+        forget((Instance *)c); /* the kept values are read again */
+    }
+    CALL(fmi2SetFMUstate, c, s);
+}
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { CALL(fmi2FreeFMUstate, c, s); }
 
@@ -292,7 +512,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     CALL(fmi2DoStep, c, t, h, noSetPrior);
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) { CALL(fmi2CancelStep, c); }
+fmi2Status fmi2CancelStep(fmi2Component c) { CALL0(fmi2CancelStep, c); }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v)
 {

@@ -553,8 +553,10 @@ def test_installed_layout_builds_fmus_from_the_packaged_slave_scripts(tmp_path):
         )
     scripts = site / "orchestrator" / "fmu_sources"
     scripts.mkdir()
-    for script in (ROOT / "fmus").glob("*.py"):
-        shutil.copy2(script, scripts / script.name)
+    data = config["setuptools"]["package-data"]["orchestrator.fmu_sources"]  # the C loader
+    for pattern in ("*.py", *data):
+        for script in (ROOT / "fmus").glob(pattern):
+            shutil.copy2(script, scripts / script.name)
     code = (
         "import json\n"
         "import orchestrator.interop.fmu_build as fb\n"
@@ -570,3 +572,156 @@ def test_installed_layout_builds_fmus_from_the_packaged_slave_scripts(tmp_path):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(fmu)) == []
+
+
+# ---------------------------------------------------------------------- robustness
+@needs_platform
+def test_platform_off_grid_steps_warn_once_and_do_not_drift(platform_fmu, capfd):
+    """fmpy's default communication step (stop time / 500) is not a multiple of the
+    platform's internal step: one FMI warning, nothing per step on stderr, and the outputs
+    at the points on the internal grid are those of the in-process model."""
+    from fmpy import simulate_fmu
+
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    t_end = 2.0  # communication step 0.004 s; internal step 0.05 s
+    res = simulate_fmu(
+        str(platform_fmu),
+        stop_time=t_end,
+        step_size=0.05,
+        start_values={"simulation.duration_s": 300.0},
+        output=["exit_point.x", "exit_point.z"],
+        logger=logger,
+        debug_logging=True,
+    )
+    err = capfd.readouterr().err
+    assert "not a multiple" not in err
+    warnings = [m for m in messages if "not a multiple" in m]
+    assert len(warnings) == 1 and "whole internal steps" in warnings[0]
+    from platform_unit.cummins import CumminsModel
+    from platform_unit.parameters import PlatformParameters, WaveParameters
+
+    model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=300.0)
+    dt = model.dt
+    ref = {0: model.outputs().exit_point.copy()}
+    for k in range(1, round(t_end / dt) + 1):
+        ref[k] = model.step(dt, (0.0, 0.0, 0.0)).exit_point.copy()
+    # the output at each communication point is that of the last internal step before it
+    for t, x, z in zip(res["time"], res["exit_point.x"], res["exit_point.z"], strict=True):
+        k = int(np.floor(t / dt + 1e-6))
+        np.testing.assert_allclose([x, z], ref[k][[0, 2]], rtol=1e-12, atol=1e-15)
+
+
+def relative_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per column: max |a - b| over max |b|, the latter at least 1e-6 of the largest value
+    of all columns (a column that is round-off, like the sway without a side force, is
+    compared at the scale of the others)."""
+    peak = np.abs(b).max(axis=0)
+    return np.abs(a - b).max(axis=0) / np.maximum(peak, 1e-6 * peak.max())
+
+
+#: A blocker of numba for a fresh interpreter (the kernels then run as plain Python).
+NO_NUMBA = """
+import importlib.abc, sys
+class NoNumba(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "numba" or name.startswith("numba."):
+            raise ModuleNotFoundError(f"No module named {name!r} (hidden)", name=name)
+        return None
+sys.meta_path.insert(0, NoNumba())
+"""
+
+UNITS_RUN = """
+import json
+import numpy as np
+from kite_unit import _jit as kjit
+from platform_unit import _jit as pjit
+from kite_unit.unit import KiteUnit
+from platform_unit.cummins import CumminsModel
+from platform_unit.parameters import PlatformParameters, WaveParameters
+e = (0.0, 0.0, 7.8475)
+unit = KiteUnit()
+unit.reset(e)
+kite = [unit.step(0.05, e).tolist() for _ in range(200)]
+model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=60.0)
+platform = [model.step(0.05, (1.0e5, 0.0, 5.0e4)).exit_point.tolist() for _ in range(200)]
+print(json.dumps({"numba": [kjit.HAVE_NUMBA, pjit.HAVE_NUMBA], "kite": kite,
+                  "platform": platform}))
+"""
+
+
+def test_units_run_without_numba(tmp_path):
+    """With numba hidden both units run their kernels as plain Python and give the compiled
+    kernels' outputs to round-off (10 s of kite flight, 10 s of platform motion)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
+    plain = _run_python(["-c", NO_NUMBA + UNITS_RUN], env, tmp_path)
+    compiled = _run_python(["-c", UNITS_RUN], env, tmp_path)
+    assert plain["numba"] == [False, False] and compiled["numba"] == [True, True]
+    for key in ("kite", "platform"):
+        a, b = np.array(plain[key]), np.array(compiled[key])
+        assert np.all(relative_difference(a, b) < 1e-9), key
+
+
+FMU_RUN = """
+import json, sys
+from fmpy import simulate_fmu
+messages = []
+def logger(component, instance, status, category, message):
+    messages.append(message.decode())
+try:
+    res = simulate_fmu(sys.argv[1], stop_time=5.0, output_interval=0.05, output=sys.argv[2:],
+                       logger=logger)
+    rows = [list(map(float, r)) for r in res]
+except Exception as exc:
+    rows = None
+    messages.append(f"exception: {exc}")
+print(json.dumps({"rows": rows, "messages": messages}))
+"""
+
+
+@pytest.mark.slow
+def test_the_fmus_in_a_fresh_environment_without_numba(fmus, tmp_path):
+    """A virtual environment with only fmpy, pythonfmu and numpy (then scipy), not this
+    project: the platform first names the missing scipy and what to install; then both
+    FMUs run (interpreted kernels, one warning each) and give the outputs they give here."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    pip = [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    subprocess.run([*pip, "fmpy", "pythonfmu", "numpy"], check=True, timeout=900)
+    env = {"PATH": os.environ.get("PATH", ""), "OPENBLAS_NUM_THREADS": "1"}
+    script = tmp_path / "run.py"
+    script.write_text(FMU_RUN)
+    outputs = {
+        "AWEKite": ["tether_force.x", "tether_force.z", "kite.theta"],
+        "SparPlatform": ["exit_point.x", "exit_point.z", "platform.surge"],
+    }
+
+    def run(python_exe: Path, name: str) -> dict:
+        proc = subprocess.run(
+            [str(python_exe), str(script), str(fmus[name]), *outputs[name]],
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=tmp_path,
+            timeout=900,
+            check=True,
+        )
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+
+    missing = run(python, "SparPlatform")
+    assert missing["rows"] is None
+    text = "\n".join(missing["messages"])
+    assert "lacks scipy" in text and "pip install 'scipy" in text, text
+    subprocess.run([*pip, "scipy"], check=True, timeout=900)
+    for name in outputs:
+        fresh = run(python, name)
+        here = run(Path(sys.executable), name)
+        assert fresh["rows"] is not None, fresh["messages"]
+        assert sum("numba is not installed" in m for m in fresh["messages"]) == 1
+        a, b = np.array(fresh["rows"]), np.array(here["rows"])
+        assert a.shape == b.shape
+        assert np.all(relative_difference(a, b) < 1e-9), name

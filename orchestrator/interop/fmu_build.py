@@ -445,8 +445,23 @@ def python_runtime() -> dict[str, str] | None:
     }
 
 
-def compile_loader(out: Path) -> dict[str, str] | None:
-    """Compile the loader (``fmus/pythonfmu_loader.c``) into ``out``.
+def fixed_variables(xml: bytes) -> tuple[int, list[int], bool]:
+    """From a model description: the number of variables, the value references of the
+    fixed (or constant) Real variables, and whether every Integer, Boolean and String
+    variable is fixed or constant. The loader keeps their values after initialisation."""
+    svs = list(ET.fromstring(xml).find("ModelVariables"))
+    fixed = [sv.get("variability") in ("fixed", "constant") for sv in svs]
+    real = [sv.find("Real") is not None for sv in svs]
+    vrs = [int(sv.get("valueReference")) for sv in svs]
+    reals = [vr for vr, f, r in zip(vrs, fixed, real, strict=True) if f and r]
+    others = all(f or r for f, r in zip(fixed, real, strict=True))
+    return len(svs), reals, others
+
+
+def compile_loader(out: Path, n_vr: int, fixed_reals: Sequence[int]) -> dict[str, str] | None:
+    """Compile the loader (``fmus/pythonfmu_loader.c``) into ``out``, for an FMU of
+    ``n_vr`` value references (0 .. n_vr - 1) whose Real variables ``fixed_reals`` are
+    fixed parameters.
 
     Returns the Python runtime it was built for (:func:`python_runtime`), or None when it
     cannot be built here (not Linux, no ``gcc``, no shared libpython): the FMU then keeps
@@ -467,6 +482,8 @@ def compile_loader(out: Path) -> dict[str, str] | None:
         f"-DAWE_PYTHONHOME={_c_string(runtime['pythonhome'])}",
         f"-DAWE_PYTHONPATH={_c_string(runtime['pythonpath'])}",
         f"-DPYTHONFMU_LIBRARY={_c_string(PYTHONFMU_LIBRARY)}",
+        f"-DAWE_N_VR={max(int(n_vr), 1)}",
+        "-DAWE_FIXED_REALS=" + ",".join(map(str, [2**32 - 1, *fixed_reals])),
         str(fmu_source_dir() / LOADER_SOURCE),
         "-o",
         str(out),
@@ -537,7 +554,10 @@ def build_fmu(spec: FmuSpec | str, out_dir: str | Path) -> Path:
         additions = {}
         binary = f"binaries/linux64/{spec.name}.so"
         loader = Path(tmp) / "loader.so"
-        runtime = compile_loader(loader)
+        n_vr, fixed_reals, fixed = fixed_variables(new_xml)
+        if not fixed:  # the loader keeps non-Real values after initialisation
+            raise FmuBuildError(spec.name, "an Integer, Boolean or String that is not fixed")
+        runtime = compile_loader(loader, n_vr, fixed_reals)
         if runtime is not None:
             with zipfile.ZipFile(fmu) as z:
                 additions[f"binaries/linux64/{PYTHONFMU_LIBRARY}"] = z.read(binary)
