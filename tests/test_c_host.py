@@ -179,6 +179,20 @@ def test_c_host_runs_the_pythonfmu_platform(tmp_path_factory, host):
     assert np.all(np.isfinite(rows[:, 1:]))
     assert rows[0, 2] == pytest.approx(7.8475, abs=0.05)
     assert rows[-1, 3] > rows[0, 3]  # pushed downwind by the force
+    # the in-process model under the same held force (the FMU's default parameters)
+    from platform_unit.cummins import CumminsModel
+    from platform_unit.parameters import PlatformParameters, WaveParameters
+    from platform_unit.ports import DURATION_PARAMETER
+
+    model = CumminsModel(
+        PlatformParameters(), WaveParameters(), duration_s=DURATION_PARAMETER.start
+    )
+    out = model.outputs()
+    ref = [[out.exit_point[0], out.exit_point[2], out.nu[0]]]
+    for _ in range(200):
+        out = model.step(0.05, (1.0e5, 0.0, 0.0))
+        ref.append([out.exit_point[0], out.exit_point[2], out.nu[0]])
+    np.testing.assert_allclose(rows[:, 1:], np.array(ref), rtol=1e-9, atol=1e-12)
 
 
 def test_the_builtin_fmus_report_a_missing_python_library(tmp_path_factory, host, tmp_path):
