@@ -22,6 +22,14 @@
  *    every variable at every step (libcosim's observers) would otherwise pay three more
  *    calls into Python per step and per FMU, and read every Real parameter through Python.
  *
+ * 5. keeps a Python thread state for every host thread that calls it. pythonfmu wraps each
+ *    call in PyGILState_Ensure/Release; from a thread without a Python thread state (the
+ *    worker threads of libcosim's fixed-step algorithm) that creates and destroys one per
+ *    call, with an mmap/munmap of its frame stack each time (measured: about a third of
+ *    libcosim's time per step). The first call of such a thread creates one and releases
+ *    the GIL at once (PyGILState_Ensure, PyEval_SaveThread); pythonfmu's calls then reuse
+ *    it. (One thread state per thread stays until the interpreter ends.)
+ *
  * The build defines AWE_LIBPYTHON (absolute path), AWE_LIBPYTHON_SONAME, AWE_PYTHONHOME,
  * AWE_PYTHONPATH, PYTHONFMU_LIBRARY (file name), AWE_N_VR (number of value references)
  * and AWE_FIXED_REALS (the fixed Real value references, after a first entry that is none).
@@ -53,6 +61,39 @@ typedef struct {
 /* fixed_real[vr]: the Real variable vr is a fixed parameter. */
 static const fmi2ValueReference fixed_reals[] = {AWE_FIXED_REALS};
 static char fixed_real[AWE_N_VR];
+
+/* Python's thread-state functions (resolved once Python is in the process). */
+typedef int PyInt0(void);
+typedef int PyEnsure(void);
+typedef void *PySave(void);
+static PyInt0 *py_is_initialized = NULL, *py_gil_check = NULL;
+static PyEnsure *py_gil_ensure = NULL;
+static PySave *py_save_thread = NULL;
+static __thread int pinned = 0;
+
+/* Give the calling thread a Python thread state that outlives pythonfmu's calls. */
+static void pin_thread_state(void)
+{
+    if (pinned) {
+        return;
+    }
+    if (py_is_initialized == NULL) {
+        py_is_initialized = (PyInt0 *)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+        py_gil_check = (PyInt0 *)dlsym(RTLD_DEFAULT, "PyGILState_Check");
+        py_gil_ensure = (PyEnsure *)dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+        py_save_thread = (PySave *)dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    }
+    if (py_is_initialized == NULL || py_gil_check == NULL || py_gil_ensure == NULL ||
+        py_save_thread == NULL || !py_is_initialized()) {
+        return;
+    }
+    pinned = 1;
+    if (py_gil_check()) {
+        return; /* the caller holds the GIL (its own thread state): leave it so */
+    }
+    py_gil_ensure(); /* a thread state for this thread, and the GIL */
+    py_save_thread(); /* the GIL released, the thread state kept */
+}
 
 static void forget(Instance *in)
 {
@@ -247,8 +288,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 /* The other functions need an instance, hence the library. */
 #define REAL(c) (((Instance *)(c))->real)
-#define CALL(name, c, ...) return c ? p_##name(REAL(c), __VA_ARGS__) : fmi2Error
-#define CALL0(name, c) return c ? p_##name(REAL(c)) : fmi2Error
+#define CALL(name, c, ...)                                 \
+    pin_thread_state();                                    \
+    return c ? p_##name(REAL(c), __VA_ARGS__) : fmi2Error
+#define CALL0(name, c)                  \
+    pin_thread_state();                 \
+    return c ? p_##name(REAL(c)) : fmi2Error
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
 {
@@ -280,6 +325,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALL0(fmi2EnterInitial
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
+    pin_thread_state();
     if (c == NULL) {
         return fmi2Error;
     }
@@ -305,6 +351,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
+    pin_thread_state();
     if (c == NULL) {
         return fmi2Error;
     }
@@ -370,6 +417,7 @@ static int all_kept(const Instance *in, const fmi2ValueReference vr[], size_t n)
 static fmi2Status get_ints(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                            fmi2Integer v[], int boolean)
 {
+    pin_thread_state();
     if (c == NULL) {
         return fmi2Error;
     }
@@ -408,6 +456,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          fmi2String v[])
 {
+    pin_thread_state();
     if (c == NULL) {
         return fmi2Error;
     }
