@@ -38,8 +38,8 @@ REQUIREMENTS = {"numpy": "numpy>=1.24"}
 
 #: The warning of an instance when numba is not installed.
 NO_NUMBA_WARNING = (
-    "numba is not installed: the kite's kernels run as interpreted Python (about 100 times "
-    "slower, same results); for full speed: python -m pip install 'numba>=0.59'"
+    "numba is not installed: the kite's kernels run as interpreted Python (much slower, "
+    "same results); for full speed: python -m pip install 'numba>=0.59'"
 )
 
 

@@ -17,7 +17,9 @@ same duration). ``platform.database`` null (empty string) = the database carried
 FMU's resources. The physics is that of the in-process unit, viscous drag included
 (``platform.viscous_drag``, ``platform.hull_drag_coefficient``, ... are parameters too).
 State get/set copies the full internal state (integrator, wave-series position, inputs,
-outputs).
+outputs). The platform advances in whole internal steps (``platform.internal_step_s``): a
+communication step that is not a multiple of it gives one warning, and the outputs are
+those of the last internal step at or before each communication point (no drift).
 
 No physics here, no orchestrator import; see ``docs/fmus.md``.
 """

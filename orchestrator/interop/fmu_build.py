@@ -446,16 +446,17 @@ def python_runtime() -> dict[str, str] | None:
 
 
 def fixed_variables(xml: bytes) -> tuple[int, list[int], bool]:
-    """From a model description: the number of variables, the value references of the
-    fixed (or constant) Real variables, and whether every Integer, Boolean and String
-    variable is fixed or constant. The loader keeps their values after initialisation."""
+    """From a model description: the number of value references (the largest + 1), the
+    value references of the fixed (or constant) Real variables, and whether every
+    Integer, Boolean and String variable is fixed or constant. The loader keeps their
+    values after initialisation."""
     svs = list(ET.fromstring(xml).find("ModelVariables"))
     fixed = [sv.get("variability") in ("fixed", "constant") for sv in svs]
     real = [sv.find("Real") is not None for sv in svs]
     vrs = [int(sv.get("valueReference")) for sv in svs]
     reals = [vr for vr, f, r in zip(vrs, fixed, real, strict=True) if f and r]
     others = all(f or r for f, r in zip(fixed, real, strict=True))
-    return len(svs), reals, others
+    return max(vrs, default=-1) + 1, reals, others
 
 
 def compile_loader(out: Path, n_vr: int, fixed_reals: Sequence[int]) -> dict[str, str] | None:
