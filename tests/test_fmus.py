@@ -725,3 +725,30 @@ def test_the_fmus_in_a_fresh_environment_without_numba(fmus, tmp_path):
         a, b = np.array(fresh["rows"]), np.array(here["rows"])
         assert a.shape == b.shape
         assert np.all(relative_difference(a, b) < 1e-9), name
+
+
+def test_kept_parameter_values_follow_a_reset(kite_fmu):
+    """The FMU's library answers reads of fixed parameters after initialisation itself;
+    they are the values Python holds, mixed reads put every value in its place, and
+    after fmi2Reset new parameter values are read, not the kept ones."""
+    start = {"kite.tether_length_m": 800.0, "planner.name": "frequency_targeting"}
+    with open_slave(kite_fmu, start_values=start) as (fmu, vr):
+        names = ["tether_force.x", "kite.tether_length_m", "tether_force.z", "exit_point.z"]
+        refs = [vr[n] for n in names]
+        first = fmu.getReal(refs)  # asks Python, keeps the parameter
+        again = fmu.getReal(refs)  # the parameter from the kept value
+        assert first == again and first[1] == 800.0 and first[3] == EXIT_POINT[2]
+        assert fmu.getReal([vr["kite.tether_length_m"]]) == [800.0]
+        for _ in range(2):
+            assert fmu.getString([vr["planner.name"]]) == [b"frequency_targeting"]
+        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.05)
+        stepped = fmu.getReal(refs)
+        assert stepped[1] == 800.0 and stepped[0] != first[0]  # the force moved on
+        fmu.reset()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["kite.tether_length_m"]], [900.0])
+        fmu.setString([vr["planner.name"]], ["baseline"])
+        fmu.exitInitializationMode()
+        assert fmu.getReal([vr["kite.tether_length_m"]]) == [900.0]
+        assert fmu.getString([vr["planner.name"]]) == [b"baseline"]
