@@ -158,7 +158,7 @@ def c_host(fmus_of: Callable[[dict], dict[str, Path]], name: str):
         unzip = Path(extract(str(fmu)))
         lib = unzip / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
         args = [str(exe), str(lib), md.guid, (unzip / "resources").as_uri(), repr(H)]
-        args += [str(round(duration / H)), "fast-exit"]
+        args += [str(round(duration / H))]
         t0 = time.perf_counter()
         subprocess.run(args, check=True, env={}, stdout=subprocess.DEVNULL)
         elapsed = time.perf_counter() - t0

@@ -9,7 +9,8 @@
  * 1. loads libpython with RTLD_GLOBAL (so that the extension modules numpy and scipy load
  *    later also find its symbols) if no Python is in the process yet, and then, unless the
  *    host set them, PYTHONHOME, PYTHONPATH (the Python and site-packages the FMU was built
- *    with) and OPENBLAS_NUM_THREADS=1 for the interpreter pythonfmu starts;
+ *    with), OPENBLAS_NUM_THREADS=1 and PYTHONMALLOC=malloc for the interpreter pythonfmu
+ *    starts;
  * 2. loads pythonfmu's library from its own folder and forwards every FMI call to it;
  * 3. keeps pythonfmu's logging on and filters its messages itself: warnings and errors
  *    (a missing package, with what to install; numba missing) always reach the host's
@@ -190,6 +191,10 @@ static int load(void)
         setenv("PYTHONHOME", AWE_PYTHONHOME, 0);
         setenv("PYTHONPATH", AWE_PYTHONPATH, 0);
         setenv("OPENBLAS_NUM_THREADS", "1", 0);
+        /* Python's small-object allocator off: with it, the shutdown of the interpreter
+           pythonfmu starts (Py_FinalizeEx at exit) crashed a C host after the platform
+           FMU, every time; with the system allocator it never did (measured). */
+        setenv("PYTHONMALLOC", "malloc", 0);
     }
     Dl_info info;
     char path[4096];

@@ -152,9 +152,9 @@ def test_c_host_runs_the_kite_fmu(tmp_path_factory, host):
 
     fmu = builtin_fmu(tmp_path_factory, "AWEKite")
     names = ["tether_force.x", "tether_force.z", "kite.theta"]
-    # fast-exit: pythonfmu's interpreter shutdown at exit may still corrupt the heap after
-    # all results are written (docs/interoperability.md)
-    rows = run_host(host, fmu, 0.05, 200, {}, names, env=NO_ENVIRONMENT, fast_exit=True)
+    # a normal exit (the host returns from main): the loader keeps the interpreter's
+    # shutdown from crashing (docs/interoperability.md)
+    rows = run_host(host, fmu, 0.05, 200, {}, names, env=NO_ENVIRONMENT)
     ref = simulate_fmu(str(fmu), stop_time=10.0, step_size=0.05, output_interval=0.05, output=names)
     assert rows[-1, 0] == pytest.approx(10.0)
     assert len(ref) == len(rows)
@@ -173,7 +173,6 @@ def test_c_host_runs_the_pythonfmu_platform(tmp_path_factory, host):
         {"tether_force.x": 1.0e5},
         ["exit_point.x", "exit_point.z", "platform.surge"],
         env=NO_ENVIRONMENT,
-        fast_exit=True,
     )
     assert rows[-1, 0] == pytest.approx(10.0)
     assert np.all(np.isfinite(rows[:, 1:]))
