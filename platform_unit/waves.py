@@ -98,6 +98,36 @@ class WaveRecord:
         return self.n_samples * self.dt
 
 
+#: Increment and output-mixing constants of the splitmix64 generator (docs/model.md, waves).
+_SPLITMIX_GAMMA = 0x9E3779B97F4A7C15
+_SPLITMIX_MUL1 = 0xBF58476D1CE4E5B9
+_SPLITMIX_MUL2 = 0x94D049BB133111EB
+
+
+def standard_normals(seed: int, count: int) -> np.ndarray:
+    """``count`` standard normal numbers from ``seed``, portable (docs/model.md, waves).
+
+    splitmix64 (the i-th raw output, i = 1, 2, ..., mixes the state seed + i * gamma
+    mod 2^64) gives uniforms u = (floor(x / 2^11) + 1) 2^-53 in (0, 1]; Box-Muller turns
+    each pair (u_1, u_2) into r cos(2 pi u_2), r sin(2 pi u_2) with r = sqrt(-2 ln u_1).
+    Simple enough to be written in any language (the native FMUs draw the same numbers).
+    """
+    n_pairs = (count + 1) // 2
+    with np.errstate(over="ignore"):
+        i = np.arange(1, 2 * n_pairs + 1, dtype=np.uint64)
+        z = np.uint64(seed) + i * np.uint64(_SPLITMIX_GAMMA)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(_SPLITMIX_MUL1)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(_SPLITMIX_MUL2)
+        z = z ^ (z >> np.uint64(31))
+    u = ((z >> np.uint64(11)) + np.uint64(1)).astype(np.float64) * 2.0**-53
+    r = np.sqrt(-2.0 * np.log(u[0::2]))
+    angle = (2.0 * math.pi) * u[1::2]
+    out = np.empty(2 * n_pairs)
+    out[0::2] = r * np.cos(angle)
+    out[1::2] = r * np.sin(angle)
+    return out[:count]
+
+
 def _synthesise(coeffs: np.ndarray, n: int) -> np.ndarray:
     """Re sum_k c_k e^{-i omega_k t_n} for omega_k = k 2pi/(n dt), k = 0..n/2, by irfft."""
     spec = np.zeros((n // 2 + 1, *coeffs.shape[1:]), dtype=complex)
@@ -142,9 +172,9 @@ def realise(
         params.gamma,
         band=(dw * 0.5, w_max + dw * 0.5),
     )
-    rng = np.random.default_rng(params.seed)
     std = np.sqrt(s * dw)
-    z = rng.standard_normal(omega.size) * std + 1j * rng.standard_normal(omega.size) * std
+    normals = standard_normals(params.seed, 2 * omega.size)
+    z = normals[: omega.size] * std + 1j * normals[omega.size :] * std
     if not params.enabled:
         z = np.zeros_like(z)
     coeffs = np.zeros(k[-1] + 1 if k.size else 1, dtype=complex)
@@ -241,4 +271,5 @@ __all__ = [
     "jonswap_shape",
     "particle_velocities",
     "realise",
+    "standard_normals",
 ]
