@@ -10,12 +10,7 @@ both planners. The 600 s coupled runs (summary metrics within 1e-6) are slow-mar
 
 from __future__ import annotations
 
-import math
-import os
 import shutil
-import subprocess
-import sys
-import venv
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +25,10 @@ from platform_unit import ports as pp
 from platform_unit.cummins import CumminsModel
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = {"wave_a": ROOT / "scenarios/wave_a_L900.yaml", "wave_b": ROOT / "scenarios/wave_b_L900.yaml"}
+SCENARIOS = {
+    "wave_a": ROOT / "scenarios/wave_a_L900.yaml",
+    "wave_b": ROOT / "scenarios/wave_b_L900.yaml",
+}
 PLANNERS = ("baseline", "frequency_targeting")
 RTOL_60S = 1e-9
 
@@ -175,3 +173,148 @@ def test_native_fmus_equal_python_units_60s(native_fmus, wave, planner):
     within_scale(got, rec["kite_out"], RTOL_60S, names, [p.unit for p in kp.OUTPUTS])
     # the kite flew figure-eights (the comparison covers switching targets)
     assert np.ptp(rec["kite_out"][:, kp.COLUMN_INDEX["active_target"]]) == 2.0
+
+
+# ---------------------------------------------------------------------- the FMUs as FMUs
+@pytest.fixture(scope="module")
+def default_fmus(tmp_path_factory):
+    """Native FMUs with the default build-fixed parameters."""
+    d = tmp_path_factory.mktemp("native_default")
+    return {n: build_native_fmu(n, d) for n in ("AWEKite", "SparPlatform")}
+
+
+@pytest.mark.parametrize("name", ["AWEKite", "SparPlatform"])
+def test_native_fmus_validate(default_fmus, name):
+    """fmpy's validation finds no problem in either model description."""
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(default_fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", ["AWEKite", "SparPlatform"])
+def test_native_fmu_has_sources_and_no_python(default_fmus, name):
+    """A source FMU (C files, the generated port header, buildDescription.xml) whose
+    binary links no Python."""
+    import zipfile
+
+    with zipfile.ZipFile(default_fmus[name]) as z:
+        files = set(z.namelist())
+        lib = z.read(f"binaries/linux64/{name}.so")
+    assert {"sources/fmi2_glue.c", "sources/awe_model.h", "sources/buildDescription.xml"} <= files
+    assert b"libpython" not in lib and b"Py_Initialize" not in lib
+
+
+def test_native_fmu_state_round_trip(default_fmus):
+    """fmi2GetFMUstate/SetFMUstate and the serialized state restore the kite exactly; a
+    corrupted serialized state is refused."""
+    kite = Fmu(default_fmus["AWEKite"], {})
+    names = [p.name for p in kp.OUTPUTS]
+    vrs = [kite.vr[n] for n in names]
+    h = 0.05
+    for k in range(100):
+        kite.fmu.doStep(k * h, h)
+    state = kite.fmu.getFMUstate()
+    blob = kite.fmu.serializeFMUstate(state)
+    for k in range(100, 160):
+        kite.fmu.doStep(k * h, h)
+    after = np.array(kite.fmu.getReal(vrs))
+    kite.fmu.setFMUstate(state)
+    for k in range(100, 160):
+        kite.fmu.doStep(k * h, h)
+    assert np.array_equal(np.array(kite.fmu.getReal(vrs)), after)
+    restored = kite.fmu.deSerializeFMUstate(blob)
+    kite.fmu.setFMUstate(restored)
+    for k in range(100, 160):
+        kite.fmu.doStep(k * h, h)
+    assert np.array_equal(np.array(kite.fmu.getReal(vrs)), after)
+    from fmpy.fmi1 import FMICallException
+
+    bad = bytearray(blob)
+    bad[0:8] = b"XXXXXXXX"
+    with pytest.raises(FMICallException):
+        kite.fmu.deSerializeFMUstate(bytes(bad))
+    kite.fmu.freeFMUstate(state)
+    kite.close()
+
+
+def test_native_platform_refuses_other_build_fixed_parameters(default_fmus, capfd):
+    """A build-fixed parameter set to another value fails the initialization with a
+    message naming it (through the FMI logger)."""
+    from fmpy.fmi1 import FMICallException
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = str(default_fmus["SparPlatform"])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = extract(path)
+    fmu = FMU2Slave(
+        guid=md.guid, unzipDirectory=d, modelIdentifier="SparPlatform", instanceName="p"
+    )
+    fmu.instantiate(loggingOn=True)  # fmpy's default logger prints the messages
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["platform.internal_step_s"]], [0.02])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    text = capfd.readouterr().out
+    assert "platform.internal_step_s = 0.02" in text and "built for 0.05" in text
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def _python_kite_fixed_exit(n_steps: int, h: float) -> np.ndarray:
+    unit = KiteUnit()
+    e = tuple(p.start for p in kp.INPUTS[:3])
+    unit.reset(e)
+    return np.array([unit.step(h, e).copy() for _ in range(n_steps)])
+
+
+@pytest.mark.slow
+def test_fresh_venv_with_only_fmpy_runs_the_native_fmus(default_fmus, tmp_path):
+    """A new virtual environment with fmpy alone (no numpy of this project's choosing, no
+    numba, not this project) simulates both native FMUs; the kite's result equals the
+    Python unit's."""
+    env_dir = tmp_path / "venv"
+    venv.EnvBuilder(with_pip=True).create(env_dir)
+    py = env_dir / "bin" / "python"
+    pip = subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", "fmpy"], capture_output=True, text=True
+    )
+    if pip.returncode != 0:
+        pytest.skip(f"pip install fmpy failed (no package index?): {pip.stderr[-500:]}")
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, numpy as np\n"
+        "from fmpy import simulate_fmu\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=10.0, step_size=0.05, output_interval=0.05,"
+        " output=['kite.theta', 'tether_force.magnitude'])\n"
+        "np.savetxt(sys.argv[3], np.column_stack([r['kite.theta'], r['tether_force.magnitude']]))\n"
+        "p = simulate_fmu(sys.argv[2], stop_time=10.0, step_size=0.05, output_interval=0.05,"
+        " start_values={'simulation.duration_s': 60.0}, output=['platform.heave'])\n"
+        "print(len(p), float(np.abs(p['platform.heave']).max()))\n"
+    )
+    out = tmp_path / "kite.txt"
+    env = {"PATH": os.environ.get("PATH", ""), "HOME": str(tmp_path)}
+    proc = subprocess.run(
+        [
+            str(py),
+            str(script),
+            str(default_fmus["AWEKite"]),
+            str(default_fmus["SparPlatform"]),
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    n, heave = proc.stdout.split()
+    assert int(n) == 201 and float(heave) > 0.0
+    got = np.loadtxt(out)[1:]
+    want = _python_kite_fixed_exit(200, 0.05)
+    cols = [kp.COLUMN_INDEX["theta_rad"], kp.COLUMN_INDEX["tether_force_N"]]
+    np.testing.assert_allclose(got, want[:, cols], rtol=1e-9, atol=0)

@@ -290,8 +290,10 @@ def _start_text(v: Variable) -> str:
         return str(v.start)
     if v.type == "Integer":
         return str(int(v.start))
-    return repr(float(v.start)).removesuffix(".0") if float(v.start).is_integer() else repr(
-        float(v.start)
+    return (
+        repr(float(v.start)).removesuffix(".0")
+        if float(v.start).is_integer()
+        else repr(float(v.start))
     )
 
 
@@ -403,9 +405,7 @@ def platform_resource(scenario: Any | None) -> bytes:
 
     params = scenario.platform if scenario is not None else PlatformParameters()
     waves = scenario.waves if scenario is not None else WaveParameters()
-    model = CumminsModel(
-        params, waves, duration_s=max(1.0, 8 * params.internal_step_s), db=None
-    )
+    model = CumminsModel(params, waves, duration_s=max(1.0, 8 * params.internal_step_s), db=None)
     db = model.db
     n = model.n_states
     x = db.excitation_at(waves.heading_rad)
@@ -527,9 +527,7 @@ def build_native_fmu(
         so = stage / f"{name}.so"
         _compile(stage, all_sources, so, name)
         xml = model_description(name, guid, variables, all_sources)
-        xml = postprocess_model_description(
-            xml, _dependencies(name), source_hash_value=source_hash
-        )
+        xml = postprocess_model_description(xml, _dependencies(name), source_hash_value=source_hash)
         info = {
             "flavour": "native",
             "source_hash": source_hash,
