@@ -19,19 +19,19 @@ def fmus(tmp_path_factory):
     return {n: build_native_fmu(n, d) for n in ("AWEKite", "SparPlatform")}
 
 
-def test_c_host_runs_the_native_kite_without_environment(fmus, host):
+def test_c_host_runs_the_native_kite_without_environment(fmus, host):  # noqa: F811
     names = ["kite.theta", "kite.phi", "tether_force.magnitude", "kite.figure_eights"]
-    rows = run_host(host, fmus["AWEKite"], 0.05, 400, {}, names, env={})
+    rows = run_host(host, fmus["AWEKite"], 0.05, 1200, {}, names, env={})
     unit = KiteUnit()
     e = tuple(p.start for p in kp.INPUTS[:3])
     unit.reset(e)
-    want = np.array([unit.step(0.05, e).copy() for _ in range(400)])
+    want = np.array([unit.step(0.05, e).copy() for _ in range(1200)])
     cols = [kp.OUTPUT_INDEX[n] for n in names]
     np.testing.assert_allclose(rows[1:, 1:], want[:, cols], rtol=1e-9, atol=1e-12)
     assert rows[:, 2].min() < 0.0 < rows[:, 2].max()  # it crossed the wind window
 
 
-def test_c_host_runs_the_native_platform_without_environment(fmus, host):
+def test_c_host_runs_the_native_platform_without_environment(fmus, host):  # noqa: F811
     force = (1e5, 2e4, 5e4)
     sets = {"tether_force.x": force[0], "tether_force.y": force[1], "tether_force.z": force[2]}
     sets["simulation.duration_s"] = 60.0

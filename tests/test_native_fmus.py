@@ -10,7 +10,10 @@ both planners. The 600 s coupled runs (summary metrics within 1e-6) are slow-mar
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import venv
 from pathlib import Path
 
 import numpy as np
@@ -240,9 +243,8 @@ def test_native_fmu_state_round_trip(default_fmus):
 def test_native_platform_refuses_other_build_fixed_parameters(default_fmus, capfd):
     """A build-fixed parameter set to another value fails the initialization with a
     message naming it (through the FMI logger)."""
-    from fmpy.fmi1 import FMICallException
-
     from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
 
     path = str(default_fmus["SparPlatform"])
