@@ -1,8 +1,16 @@
-"""Per-step cost of the FMUs through fmpy with preallocated ctypes arguments.
+"""Per-step cost of the FMUs through fmpy with preallocated ctypes arguments, and the
+speed of the native FMUs in this master and in libcosim.
 
 Run: ``python benchmarks/bench_fmus.py [--steps N] [--h H]``. Builds (or reuses) the FMUs
 with :func:`orchestrator.interop.fmu_build.ensure_fmus`, then times set inputs + doStep + get
 outputs per communication step, the loop a master runs.
+
+``python benchmarks/bench_fmus.py --native [--duration 600] [--repeat 3]``: the native FMUs
+(built for wave A, L = 900 m) coupled at H = 0.05 s, side by side in one run: the
+in-process loop (builtin units), this master on the native FMUs, and libcosim on the
+exported native SSP (``CosimExecution.from_ssp_file``, fixed step). Real-time factors of
+the stepping only (set-up, instantiation and initialisation excluded; libcosim's first
+step, which initialises, is excluded too); median and best of ``--repeat`` runs.
 """
 
 from __future__ import annotations
@@ -65,13 +73,85 @@ def bench_kite(path, n_steps: int, h: float) -> dict[str, float]:
     }
 
 
+def _wave_a(duration: float, overrides: tuple[str, ...] = ()):
+    from pathlib import Path
+
+    from orchestrator.scenario.model import load_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    return load_scenario(
+        root / "scenarios" / "wave_a_L900.yaml",
+        [f"simulation.duration_s={duration}", "coupling.step_s=0.05", *overrides],
+    )
+
+
+def _master_rtf(scenario, fmu_paths=None) -> float:
+    from orchestrator.runs.coupled import simulate_coupled
+
+    r = simulate_coupled(scenario, fmu_paths=fmu_paths)
+    stepping = r["wall_time_s"] - r["stats"].init_time_s
+    return scenario.simulation.duration_s / stepping
+
+
+def _libcosim_rtf(ssp, duration: float, h: float) -> float:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=round(h * 1e9))
+    ex.step(1)  # initialisation (the wave realisation) and the first step
+    n = round(duration / h) - 1
+    t0 = time.perf_counter()
+    if not ex.step(n):
+        raise RuntimeError("libcosim: a step failed")
+    return n * h / (time.perf_counter() - t0)
+
+
+def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float]]:
+    """Median and best real-time factors: in process, this master on the native FMUs,
+    libcosim on the native SSP (wave A, L = 900 m, H = 0.05 s)."""
+    import statistics
+    import tempfile
+    from pathlib import Path
+
+    from orchestrator.interop.native_build import build_native_fmus
+    from orchestrator.interop.ssp import export_scenario
+
+    inproc = _wave_a(duration, ("coupling.backend=inprocess",))
+    fmu = _wave_a(duration, ("coupling.backend=fmu",))
+    out: dict[str, list[float]] = {"in process": [], "master, native FMUs": [], "libcosim": []}
+    with tempfile.TemporaryDirectory(prefix="awe_bench_native_") as tmp:
+        paths = build_native_fmus(tmp, scenario=fmu)
+        ssp = export_scenario(fmu, Path(tmp) / "wave_a.ssp", flavour="native")
+        for _ in range(max(1, repeat)):
+            out["in process"].append(_master_rtf(inproc))
+            out["master, native FMUs"].append(_master_rtf(fmu, paths))
+            out["libcosim"].append(_libcosim_rtf(ssp, duration, 0.05))
+    return {k: (statistics.median(v), max(v)) for k, v in out.items()}
+
+
 def main() -> None:
     """Print the per-step costs."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--h", type=float, default=0.05)
+    parser.add_argument("--native", action="store_true", help="the native FMUs' speeds")
+    parser.add_argument("--duration", type=float, default=600.0, help="--native: run [s]")
+    parser.add_argument("--repeat", type=int, default=3, help="--native: runs per case")
     args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
+    logging.basicConfig(level=logging.WARNING if args.native else logging.INFO)
+    if args.native:
+        res = bench_native(args.duration, args.repeat)
+        print(
+            f"wave A, L = 900 m, H = 0.05 s, {args.duration:g} s, stepping only; real-time "
+            f"factor median / best of {max(1, args.repeat)}"
+        )
+        for name, (med, best) in res.items():
+            print(f"  {name:22s} {med:8.0f}x / {best:8.0f}x")
+        ratio = res["in process"][0] / res["master, native FMUs"][0]
+        print(f"  in process / master on native FMUs: {ratio:.2f} (target <= 1.5)")
+        print(f"  libcosim target >= 5000x: {'met' if res['libcosim'][0] >= 5000 else 'not met'}")
+        return
     from orchestrator.interop.fmu_build import ensure_fmus
 
     fmus = ensure_fmus()

@@ -164,10 +164,20 @@ def test_native_unit_carries_the_drag_exactly():
     assert abs(out.nu[2]) > 0.0
 
 
-def test_drag_off_is_the_previous_linear_model_bit_for_bit():
+def _legacy_normals(seed: int, count: int) -> np.ndarray:
+    """The standard normals of the release that wrote linear_reference.npz: numpy's
+    default_rng(seed), the real parts then the imaginary parts."""
+    return np.random.default_rng(seed).standard_normal(count)
+
+
+def test_drag_off_is_the_previous_linear_model_bit_for_bit(monkeypatch):
     """With viscous_drag false the unit is the linear model of the previous release: the
     same states, bit for bit, as that code produced on the same database
-    (tests/data/linear_reference.npz, written by it for this test)."""
+    (tests/data/linear_reference.npz, written by it for this test; that release drew the
+    wave amplitudes with numpy's generator, which the test puts back)."""
+    from platform_unit import waves
+
+    monkeypatch.setattr(waves, "standard_normals", _legacy_normals)
     db = load_database(DATA / "spar_lid5_unsymmetrised.nc")
     ref = np.load(DATA / "linear_reference.npz")
     for h, key in ((0.05, "h50"), (0.2, "h200")):

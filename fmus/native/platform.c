@@ -36,6 +36,7 @@ typedef struct {
     int64_t n, nw, n_drag, n_depth, viscous, kinematics;
     double dt, g;
     double *phi, *g_a, *g0, *g_b; /* n x n, n x 6 (row-major) */
+    double *phi_t, *in_t;          /* Phi transposed (n x n), [G_0 | G_b | G_a] transposed (18 x n) */
     double *omega_db, *x_re, *x_im; /* nw, nw x 6 */
     double *drag, *depth;
     /* realised at initialisation */
@@ -114,19 +115,30 @@ static void fft_pow2(double *re, double *im, int64_t m, int sign) {
             t = im[i]; im[i] = im[j]; im[j] = t;
         }
     }
+    /* twiddles exp(sign 2 pi i j / m), j < m / 2, each from cos and sin directly */
+    double *wr = malloc((size_t)(m / 2 + 1) * sizeof(double));
+    double *wi = malloc((size_t)(m / 2 + 1) * sizeof(double));
+    if (!wr || !wi) {
+        free(wr), free(wi);
+        return;
+    }
+    for (int64_t j = 0; j < m / 2; j++) {
+        double a = sign * 2.0 * PI * (double)j / (double)m;
+        wr[j] = cos(a), wi[j] = sin(a);
+    }
     for (int64_t len = 2; len <= m; len <<= 1) {
-        int64_t half = len >> 1;
+        int64_t half = len >> 1, stride = m / len;
         for (int64_t j = 0; j < half; j++) {
-            double a = sign * 2.0 * PI * (double)j / (double)len;
-            double wr = cos(a), wi = sin(a);
+            double cr = wr[j * stride], ci = wi[j * stride];
             for (int64_t i = j; i < m; i += len) {
                 int64_t q = i + half;
-                double tr = re[q] * wr - im[q] * wi, ti = re[q] * wi + im[q] * wr;
+                double tr = re[q] * cr - im[q] * ci, ti = re[q] * ci + im[q] * cr;
                 re[q] = re[i] - tr, im[q] = im[i] - ti;
                 re[i] += tr, im[i] += ti;
             }
         }
     }
+    free(wr), free(wi);
 }
 
 /* Forward DFT of any length n (Bluestein's chirp-z transform through power-of-two FFTs):
@@ -428,7 +440,7 @@ static void write_outputs(const platform *p, double *r) {
 void unit_free(void *u) {
     platform *p = u;
     if (!p) return;
-    free(p->phi), free(p->g_a), free(p->g0), free(p->g_b);
+    free(p->phi), free(p->g_a), free(p->g0), free(p->g_b), free(p->phi_t), free(p->in_t);
     free(p->omega_db), free(p->x_re), free(p->x_im), free(p->drag), free(p->depth);
     free_record(p);
     free(p->x), free(p->work), free(p->fd), free(p->params);
@@ -441,6 +453,21 @@ void *unit_new(awe_instance *c) {
     if (read_resources(c, p) != 0) {
         unit_free(p);
         return NULL;
+    }
+    int64_t n = p->n;
+    p->phi_t = malloc((size_t)(n * n) * sizeof(double));
+    p->in_t = malloc((size_t)(18 * n) * sizeof(double));
+    if (!p->phi_t || !p->in_t) {
+        unit_free(p);
+        return NULL;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        for (int64_t j = 0; j < n; j++) p->phi_t[j * n + i] = p->phi[i * n + j];
+        for (int j = 0; j < 6; j++) {
+            p->in_t[j * n + i] = p->g0[i * 6 + j];
+            p->in_t[(6 + j) * n + i] = p->g_b[i * 6 + j];
+            p->in_t[(12 + j) * n + i] = p->g_a[i * 6 + j];
+        }
     }
     p->x = calloc((size_t)p->n, sizeof(double));
     p->work = calloc((size_t)p->n, sizeof(double));
@@ -527,14 +554,17 @@ fmi2Status unit_step(awe_instance *c, double t, double h) {
         } else {
             for (int j = 0; j < 6; j++) fd[j] = u[j];
         }
-        for (int64_t i = 0; i < n; i++) {
-            const double *g0 = p->g0 + 6 * i, *gb = p->g_b + 6 * i, *ga = p->g_a + 6 * i;
-            double acc = 0.0;
-            for (int j = 0; j < 6; j++) acc += g0[j] * f0[j] + gb[j] * f1[j];
-            const double *row = p->phi + n * i;
-            for (int64_t j = 0; j < n; j++) acc += row[j] * cur[j];
-            for (int j = 0; j < 6; j++) acc += ga[j] * fd[j];
-            nxt[i] = acc;
+        /* column by column (independent sums per state: vectorisable, no reassociation) */
+        double in[18];
+        for (int j = 0; j < 6; j++) in[j] = f0[j], in[6 + j] = f1[j], in[12 + j] = fd[j];
+        for (int64_t i = 0; i < n; i++) nxt[i] = 0.0;
+        for (int j = 0; j < 18; j++) {
+            const double *col = p->in_t + j * n, v = in[j];
+            for (int64_t i = 0; i < n; i++) nxt[i] += col[i] * v;
+        }
+        for (int64_t j = 0; j < n; j++) {
+            const double *col = p->phi_t + j * n, v = cur[j];
+            for (int64_t i = 0; i < n; i++) nxt[i] += col[i] * v;
         }
         double *tmp = cur;
         cur = nxt, nxt = tmp;

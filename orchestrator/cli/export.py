@@ -23,7 +23,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if out.exists() and not args.force:
         raise UserError(f"{out}: exists (use --force to overwrite)")
     path = export_scenario(
-        scenario, out, source=str(args.scenario), base_dir=Path(args.scenario).parent
+        scenario,
+        out,
+        source=str(args.scenario),
+        base_dir=Path(args.scenario).parent,
+        flavour=args.flavour,
     )
     print(f"wrote {path}")
     return 0
@@ -37,5 +41,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", help="coupled scenario YAML file")
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument(
+        "--flavour",
+        choices=("python", "native"),
+        default="python",
+        help="the FMUs to package: python (pythonfmu, every parameter settable) or native "
+        "(C, no Python needed; the platform built for this scenario)",
+    )
     add_overrides(p)
     p.set_defaults(func=cmd_export)

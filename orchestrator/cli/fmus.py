@@ -10,8 +10,35 @@ from orchestrator.errors import UserError
 log = logging.getLogger(__name__)
 
 
+def cmd_build_native(args: argparse.Namespace) -> int:
+    """``build-fmus --native``: build the native (C) FMUs."""
+    from orchestrator.interop.fmu_build import FmuBuildError
+    from orchestrator.interop.native_build import build_native_fmus, read_fixed_parameters
+
+    scenario = None
+    if args.scenario:
+        from orchestrator.scenario.model import load_scenario
+
+        scenario = load_scenario(args.scenario)
+    try:
+        paths = build_native_fmus(args.out, names=args.names or None, scenario=scenario)
+    except FmuBuildError as exc:
+        raise UserError(str(exc)) from None
+    for name, path in paths.items():
+        fixed = read_fixed_parameters(path)
+        note = f", {len(fixed)} build-fixed parameters" if fixed else ""
+        print(f"{name}: {path} (native{note})")
+    return 0
+
+
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     """Build the FMUs that are missing or stale (all of them with ``--force``)."""
+    if args.native:
+        return cmd_build_native(args)
+    if args.scenario:
+        raise UserError(
+            "--scenario: only with --native (the pythonfmu FMUs take every parameter at run time)"
+        )
     from orchestrator.interop.fmu_build import (
         FMU_SPECS,
         FmuBuildError,
@@ -42,6 +69,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", help="output folder (default: fmus/ or $AWE_COSIM_FMU_DIR)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.add_argument(
+        "--native",
+        action="store_true",
+        help="build the native C FMUs (no Python at run time) into fmus/native/build/ "
+        "(or --out); always rebuilt",
+    )
+    p.add_argument(
+        "--scenario",
+        help="with --native: scenario whose platform parameters the native SparPlatform "
+        "is built for (its build-fixed parameters; default: the defaults)",
+    )
     p.add_argument(
         "names",
         nargs="*",

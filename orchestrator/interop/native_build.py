@@ -454,10 +454,11 @@ def _compile(stage: Path, sources: Sequence[str], out: Path, model: str) -> None
     cmd = [
         cc,
         "-std=c99",
-        "-O2",
+        "-O3",
         "-fPIC",
         "-shared",
         "-Wall",
+        *os.environ.get("AWE_NATIVE_CFLAGS", "").split(),
         "-I",
         str(stage),
         "-I",
@@ -556,6 +557,17 @@ def build_native_fmu(
     return final
 
 
+def read_fixed_parameters(fmu: str | Path) -> dict[str, Any]:
+    """The build-fixed parameters a native FMU was built with (empty for the kite or a
+    pythonfmu FMU)."""
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            info = json.loads(z.read("resources/build_info.json").decode("utf-8"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return {}
+    return dict(info.get("fixed_parameters") or {})
+
+
 def _dependencies(name: str) -> dict[str, tuple[str, ...]]:
     ports = kite_ports if name == "AWEKite" else platform_ports
     return dict(ports.OUTPUT_DEPENDENCIES)
@@ -595,4 +607,5 @@ __all__ = [
     "platform_fixed_values",
     "platform_resource",
     "platform_variables",
+    "read_fixed_parameters",
 ]

@@ -286,19 +286,22 @@ def export_scenario(
     *,
     source: str = "<scenario>",
     base_dir: Path | None = None,
+    flavour: str = "python",
 ) -> Path:
     """Export a coupled scenario as an SSP 1.0 package.
 
     The components are the scenario's FMUs (the builtin ones built on demand, or the
     third-party FMU of ``units.platform.fmu``) with the parameter values the master
     would set; the connections are the master's, with the port map's unit scales.
+    ``flavour``: ``"python"`` (the pythonfmu FMUs) or ``"native"`` (the C FMUs, built
+    for the scenario's platform, :mod:`orchestrator.interop.native_build`).
 
     Raises
     ------
     ScenarioError
         If the scenario is not coupled, or a connection or port map is wrong.
     """
-    from orchestrator.runs.coupled import build_system, communication_step, estimate_duration
+    from orchestrator.runs.coupled import estimate_duration
 
     if scenario.kind != "coupled":
         raise ScenarioError(source, [Problem("kind", "only coupled scenarios can be exported")])
@@ -308,7 +311,34 @@ def export_scenario(
         scenario, coupling=dataclasses.replace(coupling, backend="fmu", scheme=scheme)
     )
     duration = scenario.simulation.duration_s or estimate_duration(scenario)
-    system = build_system(fmu_scenario, duration, source=source, base_dir=base_dir)
+    if flavour not in ("python", "native"):
+        raise ValueError(f"flavour {flavour!r}: expected 'python' or 'native'")
+    if flavour == "native":
+        import tempfile
+
+        from orchestrator.interop.native_build import build_native_fmus
+
+        with tempfile.TemporaryDirectory(prefix="awe_native_export_") as tmp:
+            paths = build_native_fmus(tmp, scenario=scenario)
+            return _export(fmu_scenario, out, duration, source, base_dir, scheme, paths)
+    return _export(fmu_scenario, out, duration, source, base_dir, scheme, None)
+
+
+def _export(
+    fmu_scenario: Any,
+    out: str | Path,
+    duration: float,
+    source: str,
+    base_dir: Path | None,
+    scheme: str,
+    fmu_paths: Any,
+) -> Path:
+    from orchestrator.runs.coupled import build_system, communication_step
+
+    coupling = fmu_scenario.coupling
+    system = build_system(
+        fmu_scenario, duration, source=source, base_dir=base_dir, fmu_paths=fmu_paths
+    )
     try:
         components = [
             SspComponent(name, Path(slave.path), system["parameters"].get(name, {}))
@@ -316,7 +346,7 @@ def export_scenario(
         ]
         return write_ssp(
             out,
-            scenario.name,
+            fmu_scenario.name,
             components,
             system["connections"],
             stop_s=duration,

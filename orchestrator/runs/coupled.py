@@ -19,7 +19,7 @@ import dataclasses
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -123,8 +123,13 @@ def build_system(
     *,
     source: str = "<scenario>",
     base_dir: Path | None = None,
+    fmu_paths: Mapping[str, Path] | None = None,
 ) -> dict[str, Any]:
     """Slaves, connections, parameters and recorder variables of a coupled scenario.
+
+    ``fmu_paths`` (``{"AWEKite": path, "SparPlatform": path}``) replaces the builtin
+    pythonfmu FMUs of the ``fmu`` backend, e.g. by the native ones
+    (:mod:`orchestrator.interop.native_build`), which have the same variables.
 
     Raises
     ------
@@ -176,7 +181,7 @@ def build_system(
                         )
                     ],
                 ) from None
-            paths = ensure_fmus()
+            paths = dict(fmu_paths) if fmu_paths else ensure_fmus()
         for name, spec, builtin in (
             ("kite", spec_k, "AWEKite"),
             ("platform", spec_p, "SparPlatform"),
@@ -507,8 +512,11 @@ def simulate_coupled(
     source: str = "<scenario>",
     base_dir: Path | None = None,
     open_sink: Callable[[list[str], float], Callable[[np.ndarray], None]] | None = None,
+    fmu_paths: Mapping[str, Path] | None = None,
 ) -> dict[str, Any]:
     """Run a coupled scenario; return records, column names, stats and timing.
+
+    ``fmu_paths``: FMUs to use instead of the builtin pythonfmu ones (``build_system``).
 
     ``open_sink(columns, duration_s)``, called once the system is built, returns the
     callable that receives the records block by block (in the columns' units); the
@@ -520,7 +528,7 @@ def simulate_coupled(
         A unit failed; ``partial`` holds the records up to the failure.
     """
     duration = scenario.simulation.duration_s or estimate_duration(scenario)
-    system = build_system(scenario, duration, source=source, base_dir=base_dir)
+    system = build_system(scenario, duration, source=source, base_dir=base_dir, fmu_paths=fmu_paths)
     columns = ["t_s"] + [c for c in OUTPUT_COLUMNS if c != "t_s"] + list(system["platform_columns"])
     # a third-party platform's outputs are recorded in its own units: convert to the
     # builtin units of the columns with the port map's scales
