@@ -10,6 +10,7 @@ both planners. The 600 s coupled runs (summary metrics within 1e-6) are slow-mar
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -320,3 +321,30 @@ def test_fresh_venv_with_only_fmpy_runs_the_native_fmus(default_fmus, tmp_path):
     want = _python_kite_fixed_exit(200, 0.05)
     cols = [kp.COLUMN_INDEX["theta_rad"], kp.COLUMN_INDEX["tether_force_N"]]
     np.testing.assert_allclose(got, want[:, cols], rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("record_s", [60.0, 60.01, 64 * 0.01 * 16])
+def test_native_platform_wave_record_lengths(native_fmus, record_s):
+    """The native platform's wave record equals the Python realisation for a record
+    length with small prime factors (mixed-radix transform), one with a large prime
+    factor (6002 = 2 x 3001 samples: Bluestein) and a power of two (1024 samples)."""
+    sc = scenario("wave_b")
+    params = {**builtin_parameters("platform", sc, 60.0), "waves.record_length_s": record_s}
+    fmu = Fmu(native_fmus["wave_b"]["SparPlatform"], params)
+    ref = CumminsModel(
+        sc.platform,
+        dataclasses.replace(sc.waves, record_length_s=record_s),
+        duration_s=60.0,
+    )
+    names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
+    vrs = [fmu.vr[n] for n in names]
+    h = 0.05
+    got, want = [], []
+    for k in range(400):
+        fmu.fmu.doStep(k * h, h)
+        got.append(fmu.fmu.getReal(vrs))
+        out = ref.step(h, (0.0, 0.0, 0.0))
+        want.append([out.wave_elevation, *out.excitation])
+    fmu.close()
+    units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
+    within_scale(np.array(got), np.array(want), RTOL_60S, names, units)

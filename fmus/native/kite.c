@@ -87,14 +87,18 @@ static v3 aerodynamic_force(v3 v, v3 u, double delta, const consts *c) {
     if (wt_norm < 1e-9) return scale(c->half_rho_area * we_norm * c->drag_coefficient_eq, we);
     v3 e_w = scale(1.0 / wt_norm, wt);
     v3 e_o = cross(u, e_w);
-    double psi;
+    /* psi = asin(sp), eta = asin(se): sin, cos and tan of them algebraically (sin(asin(x))
+     * = x, cos(asin(x)) = sqrt(1 - x^2)), where the kernel calls the functions: the same
+     * values to rounding, without six transcendental calls per evaluation */
+    double sp;
     if (c->turn_rate_law > 0.5)
-        psi = asin(clip(turn_rate_roll_sine(v, u, we_norm, delta, c), -1.0, 1.0));
+        sp = clip(turn_rate_roll_sine(v, u, we_norm, delta, c), -1.0, 1.0);
     else
-        psi = asin(clip(delta / c->steering_span, -1.0, 1.0));
-    double eta = asin(clip(a * tan(psi) / wt_norm, -1.0, 1.0));
-    double cp = cos(psi);
-    v3 e_t = add(add(scale(-cp * sin(eta), e_w), scale(cp * cos(eta), e_o)), scale(sin(psi), u));
+        sp = clip(delta / c->steering_span, -1.0, 1.0);
+    double cp = sqrt(1.0 - sp * sp);
+    double se = clip(a * (sp / cp) / wt_norm, -1.0, 1.0);
+    double ce = sqrt(1.0 - se * se);
+    v3 e_t = add(add(scale(-cp * se, e_w), scale(cp * ce, e_o)), scale(sp, u));
     v3 e_d = scale(1.0 / we_norm, we);
     v3 e_l = cross(e_d, e_t);
     double q = c->half_rho_area * we_norm * we_norm;

@@ -36,7 +36,6 @@ typedef struct {
     int64_t n, nw, n_drag, n_depth, viscous, kinematics;
     double dt, g;
     double *phi, *g_a, *g0, *g_b; /* n x n, n x 6 (row-major) */
-    double *phi_t, *in_t;          /* Phi transposed (n x n), [G_0 | G_b | G_a] transposed (18 x n) */
     double *omega_db, *x_re, *x_im; /* nw, nw x 6 */
     double *drag, *depth;
     /* realised at initialisation */
@@ -103,87 +102,150 @@ static int read_resources(awe_instance *c, platform *p) {
 }
 
 /* ------------------------------------------------------------------ FFT */
-/* In-place iterative radix-2 complex FFT (re, im of length m, a power of two), sign -1:
- * X_t = sum_k x_k exp(-2 pi i k t / m); sign +1 the inverse without the 1/m. */
-static void fft_pow2(double *re, double *im, int64_t m, int sign) {
+/* X_t = sum_k x_k exp(-2 pi i k t / n) for any n: a recursive mixed-radix Cooley-Tukey
+ * transform (decimation in time over the prime factors of n, a direct DFT of each
+ * factor) when the prime factors of n are small (record lengths of whole seconds are),
+ * else Bluestein's chirp-z transform through a power-of-two transform. */
+typedef struct {
+    double re, im;
+} cplx;
+
+#define MAX_RADIX 101
+
+typedef struct {
+    int64_t n;
+    int64_t factors[64];
+    int n_factors;
+    cplx *w; /* w[j] = exp(-2 pi i j / n) */
+} fft_plan;
+
+static int plan_fft(fft_plan *pl, int64_t n) {
+    pl->n = n;
+    pl->n_factors = 0;
+    int64_t r = n;
+    for (int64_t f = 2; r > 1 && pl->n_factors < 64;) {
+        if (r % f == 0) {
+            if (f > MAX_RADIX) return 1; /* a large prime factor */
+            pl->factors[pl->n_factors++] = f;
+            r /= f;
+        } else {
+            f = f == 2 ? 3 : f + 2;
+            if (f > MAX_RADIX && r > 1) return 1;
+        }
+    }
+    pl->w = malloc((size_t)n * sizeof(cplx));
+    if (!pl->w) return -1;
+    for (int64_t j = 0; j < n; j++) {
+        double a = -2.0 * PI * (double)j / (double)n;
+        pl->w[j].re = cos(a), pl->w[j].im = sin(a);
+    }
+    return 0;
+}
+
+static void fft_rec(const fft_plan *pl, const cplx *x, cplx *y, int64_t n, int64_t stride,
+                    int level) {
+    if (n == 1) {
+        y[0] = x[0];
+        return;
+    }
+    int64_t p = pl->factors[level], m = n / p, scale = pl->n / n;
+    for (int64_t r = 0; r < p; r++) fft_rec(pl, x + r * stride, y + r * m, m, stride * p, level + 1);
+    cplx t[MAX_RADIX];
+    for (int64_t k = 0; k < m; k++) {
+        for (int64_t r = 0; r < p; r++) t[r] = y[r * m + k];
+        for (int64_t q = 0; q < p; q++) {
+            double ar = 0.0, ai = 0.0;
+            int64_t e = 0, de = k + q * m; /* exponent r (k + q m) mod n */
+            for (int64_t r = 0; r < p; r++) {
+                cplx w = pl->w[e * scale];
+                ar += t[r].re * w.re - t[r].im * w.im;
+                ai += t[r].re * w.im + t[r].im * w.re;
+                e += de;
+                if (e >= n) e %= n;
+            }
+            y[q * m + k].re = ar, y[q * m + k].im = ai;
+        }
+    }
+}
+
+/* In-place iterative radix-2 transform of length m (a power of two) with the twiddles of
+ * pl (planned for m): X_t = sum_k x_k exp(-2 pi i k t / m). */
+static void fft_pow2(const fft_plan *pl, cplx *x, int64_t m) {
     for (int64_t i = 1, j = 0; i < m; i++) {
         int64_t bit = m >> 1;
         for (; j & bit; bit >>= 1) j ^= bit;
         j ^= bit;
         if (i < j) {
-            double t = re[i]; re[i] = re[j]; re[j] = t;
-            t = im[i]; im[i] = im[j]; im[j] = t;
+            cplx t = x[i];
+            x[i] = x[j], x[j] = t;
         }
-    }
-    /* twiddles exp(sign 2 pi i j / m), j < m / 2, each from cos and sin directly */
-    double *wr = malloc((size_t)(m / 2 + 1) * sizeof(double));
-    double *wi = malloc((size_t)(m / 2 + 1) * sizeof(double));
-    if (!wr || !wi) {
-        free(wr), free(wi);
-        return;
-    }
-    for (int64_t j = 0; j < m / 2; j++) {
-        double a = sign * 2.0 * PI * (double)j / (double)m;
-        wr[j] = cos(a), wi[j] = sin(a);
     }
     for (int64_t len = 2; len <= m; len <<= 1) {
         int64_t half = len >> 1, stride = m / len;
-        for (int64_t j = 0; j < half; j++) {
-            double cr = wr[j * stride], ci = wi[j * stride];
-            for (int64_t i = j; i < m; i += len) {
-                int64_t q = i + half;
-                double tr = re[q] * cr - im[q] * ci, ti = re[q] * ci + im[q] * cr;
-                re[q] = re[i] - tr, im[q] = im[i] - ti;
-                re[i] += tr, im[i] += ti;
+        for (int64_t i0 = 0; i0 < m; i0 += len) /* block by block: contiguous memory */
+            for (int64_t j = 0; j < half; j++) {
+                cplx w = pl->w[j * stride], *a = x + i0 + j, *b = a + half;
+                double tr = b->re * w.re - b->im * w.im, ti = b->re * w.im + b->im * w.re;
+                b->re = a->re - tr, b->im = a->im - ti;
+                a->re += tr, a->im += ti;
             }
-        }
     }
-    free(wr), free(wi);
 }
 
-/* Forward DFT of any length n (Bluestein's chirp-z transform through power-of-two FFTs):
- * X_t = sum_k x_k exp(-2 pi i k t / n), in place. */
-static int dft(double *re, double *im, int64_t n) {
-    if ((n & (n - 1)) == 0) {
-        fft_pow2(re, im, n, -1);
+/* In place, length n; 0 = ok. */
+static int dft(cplx *x, int64_t n) {
+    fft_plan pl;
+    int st = plan_fft(&pl, n);
+    if (st < 0) return -1;
+    if (st == 0) {
+        cplx *y = malloc((size_t)n * sizeof(cplx));
+        if (!y) {
+            free(pl.w);
+            return -1;
+        }
+        fft_rec(&pl, x, y, n, 1, 0);
+        memcpy(x, y, (size_t)n * sizeof(cplx));
+        free(y), free(pl.w);
         return 0;
     }
+    /* Bluestein: X_t = c_t sum_k (x_k c_k) conj(c_{t-k}), c_j = exp(-i pi j^2 / n) */
     int64_t m = 1;
     while (m < 2 * n - 1) m <<= 1;
-    double *ar = calloc((size_t)m, sizeof(double)), *ai = calloc((size_t)m, sizeof(double));
-    double *hr = calloc((size_t)m, sizeof(double)), *hi = calloc((size_t)m, sizeof(double));
-    double *cr = malloc((size_t)n * sizeof(double)), *ci = malloc((size_t)n * sizeof(double));
-    if (!ar || !ai || !hr || !hi || !cr || !ci) {
-        free(ar), free(ai), free(hr), free(hi), free(cr), free(ci);
+    cplx *a = calloc((size_t)m, sizeof(cplx)), *h = calloc((size_t)m, sizeof(cplx));
+    cplx *c = malloc((size_t)n * sizeof(cplx));
+    fft_plan pm;
+    if (!a || !h || !c || plan_fft(&pm, m) != 0) {
+        free(a), free(h), free(c);
         return -1;
     }
-    for (int64_t j = 0; j < n; j++) { /* chirp c_j = exp(-i pi j^2 / n), j^2 reduced mod 2n */
+    for (int64_t j = 0; j < n; j++) { /* j^2 reduced mod 2n before the angle */
         int64_t q = (j * j) % (2 * n);
-        double a = PI * (double)q / (double)n;
-        cr[j] = cos(a), ci[j] = -sin(a);
+        double ang = PI * (double)q / (double)n;
+        c[j].re = cos(ang), c[j].im = -sin(ang);
     }
-    for (int64_t k = 0; k < n; k++) { /* a_k = x_k c_k */
-        ar[k] = re[k] * cr[k] - im[k] * ci[k];
-        ai[k] = re[k] * ci[k] + im[k] * cr[k];
+    for (int64_t k = 0; k < n; k++) {
+        a[k].re = x[k].re * c[k].re - x[k].im * c[k].im;
+        a[k].im = x[k].re * c[k].im + x[k].im * c[k].re;
     }
-    hr[0] = cr[0], hi[0] = -ci[0]; /* h_j = conj(c_j), j = -(n-1) .. n-1 */
+    h[0].re = c[0].re, h[0].im = -c[0].im;
     for (int64_t j = 1; j < n; j++) {
-        hr[j] = hr[m - j] = cr[j];
-        hi[j] = hi[m - j] = -ci[j];
+        h[j].re = h[m - j].re = c[j].re;
+        h[j].im = h[m - j].im = -c[j].im;
     }
-    fft_pow2(ar, ai, m, -1);
-    fft_pow2(hr, hi, m, -1);
-    for (int64_t i = 0; i < m; i++) {
-        double r = ar[i] * hr[i] - ai[i] * hi[i], s = ar[i] * hi[i] + ai[i] * hr[i];
-        ar[i] = r, ai[i] = s;
+    fft_pow2(&pm, a, m);
+    fft_pow2(&pm, h, m);
+    for (int64_t i = 0; i < m; i++) { /* the product, conjugated: the inverse by the forward */
+        double r = a[i].re * h[i].re - a[i].im * h[i].im;
+        double s = a[i].re * h[i].im + a[i].im * h[i].re;
+        a[i].re = r, a[i].im = -s;
     }
-    fft_pow2(ar, ai, m, +1);
-    for (int64_t t = 0; t < n; t++) { /* X_t = c_t conv_t / m */
-        double r = ar[t] / (double)m, s = ai[t] / (double)m;
-        re[t] = r * cr[t] - s * ci[t];
-        im[t] = r * ci[t] + s * cr[t];
+    fft_pow2(&pm, a, m);
+    for (int64_t t = 0; t < n; t++) { /* conv_t = conj(a_t) / m; X_t = c_t conv_t */
+        double r = a[t].re / (double)m, s = -a[t].im / (double)m;
+        x[t].re = r * c[t].re - s * c[t].im;
+        x[t].im = r * c[t].im + s * c[t].re;
     }
-    free(ar), free(ai), free(hr), free(hi), free(cr), free(ci);
+    free(a), free(h), free(c), free(pm.w);
     return 0;
 }
 
@@ -193,25 +255,22 @@ static int dft(double *re, double *im, int64_t n) {
 static int synthesise2(const double *a_re, const double *a_im, const double *b_re,
                        const double *b_im, int64_t K, int64_t n, double *out_a, double *out_b,
                        int64_t stride) {
-    double *re = calloc((size_t)n, sizeof(double)), *im = calloc((size_t)n, sizeof(double));
-    if (!re || !im) {
-        free(re), free(im);
-        return -1;
-    }
+    cplx *d = calloc((size_t)n, sizeof(cplx));
+    if (!d) return -1;
     for (int64_t k = 1; k <= K; k++) {
         double ar = 0.5 * a_re[k - 1], ai = 0.5 * a_im[k - 1];
         double br = b_re ? 0.5 * b_re[k - 1] : 0.0, bi = b_re ? 0.5 * b_im[k - 1] : 0.0;
         /* D_k = A_k + i B_k with A_k = a_k / 2, A_{n-k} = conj(a_k) / 2 (the same for B) */
-        re[k] += ar - bi, im[k] += ai + br;
-        re[n - k] += ar + bi, im[n - k] += -ai + br;
+        d[k].re += ar - bi, d[k].im += ai + br;
+        d[n - k].re += ar + bi, d[n - k].im += -ai + br;
     }
-    int bad = dft(re, im, n);
+    int bad = dft(d, n);
     if (!bad)
         for (int64_t t = 0; t < n; t++) {
-            out_a[t * stride] = re[t];
-            if (out_b) out_b[t * stride] = im[t];
+            out_a[t * stride] = d[t].re;
+            if (out_b) out_b[t * stride] = d[t].im;
         }
-    free(re), free(im);
+    free(d);
     return bad;
 }
 
@@ -440,7 +499,7 @@ static void write_outputs(const platform *p, double *r) {
 void unit_free(void *u) {
     platform *p = u;
     if (!p) return;
-    free(p->phi), free(p->g_a), free(p->g0), free(p->g_b), free(p->phi_t), free(p->in_t);
+    free(p->phi), free(p->g_a), free(p->g0), free(p->g_b);
     free(p->omega_db), free(p->x_re), free(p->x_im), free(p->drag), free(p->depth);
     free_record(p);
     free(p->x), free(p->work), free(p->fd), free(p->params);
@@ -453,21 +512,6 @@ void *unit_new(awe_instance *c) {
     if (read_resources(c, p) != 0) {
         unit_free(p);
         return NULL;
-    }
-    int64_t n = p->n;
-    p->phi_t = malloc((size_t)(n * n) * sizeof(double));
-    p->in_t = malloc((size_t)(18 * n) * sizeof(double));
-    if (!p->phi_t || !p->in_t) {
-        unit_free(p);
-        return NULL;
-    }
-    for (int64_t i = 0; i < n; i++) {
-        for (int64_t j = 0; j < n; j++) p->phi_t[j * n + i] = p->phi[i * n + j];
-        for (int j = 0; j < 6; j++) {
-            p->in_t[j * n + i] = p->g0[i * 6 + j];
-            p->in_t[(6 + j) * n + i] = p->g_b[i * 6 + j];
-            p->in_t[(12 + j) * n + i] = p->g_a[i * 6 + j];
-        }
     }
     p->x = calloc((size_t)p->n, sizeof(double));
     p->work = calloc((size_t)p->n, sizeof(double));
@@ -519,6 +563,30 @@ int unit_setup(awe_instance *c) {
 
 void unit_refresh(awe_instance *c) { (void)c; /* no direct feedthrough */ }
 
+/* One internal step s' = Phi s + G_0 f_0 + G_b f_1 + G_a fd, row by row, each sum in eight
+ * interleaved partial sums (a fixed order, vectorisable; it rounds differently from the
+ * kernel's single sum by a few units in the last place). Compiled for AVX2 and for plain
+ * x86-64, chosen when the library is loaded. */
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+static void step_states(const platform *p, const double *cur, const double *f0, const double *f1,
+                        const double *fd, double *nxt) {
+    const int64_t n = p->n;
+    for (int64_t i = 0; i < n; i++) {
+        const double *row = p->phi + n * i;
+        double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        int64_t j = 0;
+        for (; j + 8 <= n; j += 8)
+            for (int q = 0; q < 8; q++) acc[q] += row[j + q] * cur[j + q];
+        for (; j < n; j++) acc[j % 8] += row[j] * cur[j];
+        const double *g0 = p->g0 + 6 * i, *gb = p->g_b + 6 * i, *ga = p->g_a + 6 * i;
+        double s = 0.0;
+        for (int q = 0; q < 6; q++) s += g0[q] * f0[q] + gb[q] * f1[q] + ga[q] * fd[q];
+        nxt[i] = s + (((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])));
+    }
+}
+
 /* cummins.CumminsModel.step: n internal steps s_{k+1} = Phi s_k + G_a (u + F_d(s_k)) +
  * G_0 f_k + G_b f_{k+1} (kernel.advance_viscous; without drag the same sum as
  * kernel.advance's [Phi^n | Gamma_n] in one product) */
@@ -538,7 +606,6 @@ fmi2Status unit_step(awe_instance *c, double t, double h) {
         }
     }
     (void)t;
-    const int64_t n = p->n;
     double u[6], fd[6];
     double force[3] = {c->r[VR_tether_force_x], c->r[VR_tether_force_y], c->r[VR_tether_force_z]};
     generalised_force(p, p->x, force, u);
@@ -554,18 +621,7 @@ fmi2Status unit_step(awe_instance *c, double t, double h) {
         } else {
             for (int j = 0; j < 6; j++) fd[j] = u[j];
         }
-        /* column by column (independent sums per state: vectorisable, no reassociation) */
-        double in[18];
-        for (int j = 0; j < 6; j++) in[j] = f0[j], in[6 + j] = f1[j], in[12 + j] = fd[j];
-        for (int64_t i = 0; i < n; i++) nxt[i] = 0.0;
-        for (int j = 0; j < 18; j++) {
-            const double *col = p->in_t + j * n, v = in[j];
-            for (int64_t i = 0; i < n; i++) nxt[i] += col[i] * v;
-        }
-        for (int64_t j = 0; j < n; j++) {
-            const double *col = p->phi_t + j * n, v = cur[j];
-            for (int64_t i = 0; i < n; i++) nxt[i] += col[i] * v;
-        }
+        step_states(p, cur, f0, f1, fd, nxt);
         double *tmp = cur;
         cur = nxt, nxt = tmp;
     }

@@ -455,6 +455,7 @@ def _compile(stage: Path, sources: Sequence[str], out: Path, model: str) -> None
         cc,
         "-std=c99",
         "-O3",
+        "-fno-math-errno",  # sqrt inline (no errno); results unchanged
         "-fPIC",
         "-shared",
         "-Wall",
