@@ -5,7 +5,8 @@ gamma^exp(-(omega - omega_p)^2 / (2 sigma^2 omega_p^2)), sigma = 0.07 below omeg
 above; C is computed numerically so that 4 sqrt(m0) = Hs over the represented band.
 
 Random amplitudes (Merigaud and Ringwood): omega_k = k Delta_omega, Delta_omega = 2 pi / T,
-Z_k = a_k + i b_k with a_k, b_k ~ N(0, S(omega_k) Delta_omega). Then
+Z_k = a_k + i b_k with a_k, b_k ~ N(0, S(omega_k) Delta_omega) (the standard normals of
+:func:`standard_normals`: first all a_k, then all b_k). Then
 eta(t) = Re sum_k Z_k e^{-i omega_k t} and F_exc,j(t) = Re sum_k X_j(omega_k) Z_k
 e^{-i omega_k t} (Capytaine's convention), each evaluated on the whole record by one
 inverse real FFT. Every realisation has its own m0 (Rayleigh amplitudes); only the

@@ -5,7 +5,8 @@ coupled run of the Python units (kite_unit.KiteUnit and platform_unit.CumminsMod
 Gauss-Seidel at the scenario's step, platform first); every output of the FMU must equal
 the unit's within 1e-9 of that output's scale (its largest magnitude over the run, so
 that a value crossing zero is compared with the size of its swing). Wave A and wave B,
-both planners. The 600 s coupled runs (summary metrics within 1e-6) are slow-marked.
+both planners. Then 600 s coupled runs of this master on the native FMUs against the
+in-process units: every summary metric within 1e-6 (a few seconds each).
 """
 
 from __future__ import annotations
@@ -348,3 +349,42 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
     fmu.close()
     units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
     within_scale(np.array(got), np.array(want), RTOL_60S, names, units)
+
+
+def _summary_metrics(result, transient_s: float) -> dict[str, float]:
+    from orchestrator.analysis import metrics as analysis
+    from orchestrator.runs.coupled import platform_metrics
+
+    cols = {c: result["data"][:, i] for i, c in enumerate(result["columns"])}
+    t = cols["t_s"]
+    out = analysis.tether_force_metrics(
+        t,
+        cols["tether_force_N"],
+        cols["tether_force_y_N"],
+        cols["phi_rad"],
+        transient_s=transient_s,
+    )
+    window = analysis.steady_window(t, cols["phi_rad"], transient_s)
+    out.update(platform_metrics(t, cols, window, out["tether_force_y_peak_kN"]))
+    return {k: float(v) for k, v in out.items() if isinstance(v, float | int)}
+
+
+@pytest.mark.parametrize("wave", list(SCENARIOS))
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_fmus_in_the_master_600s_metrics(native_fmus, wave, planner):
+    """600 s coupled runs: this master on the native FMUs against the in-process units
+    (the numba kernels); every summary metric within 1e-6 relative (the yaw metrics, zero
+    by the hull's symmetry, are rounding noise of 1e-16 rad in both: compared with an
+    absolute 1e-12)."""
+    from orchestrator.runs.coupled import simulate_coupled
+
+    base = [f"planner.name={planner}", "simulation.duration_s=600"]
+    ref = simulate_coupled(load_scenario(SCENARIOS[wave], [*base, "coupling.backend=inprocess"]))
+    got = simulate_coupled(
+        load_scenario(SCENARIOS[wave], [*base, "coupling.backend=fmu"]),
+        fmu_paths=native_fmus[wave],
+    )
+    m_ref, m_got = _summary_metrics(ref, 200.0), _summary_metrics(got, 200.0)
+    assert m_ref.keys() == m_got.keys() and len(m_ref) > 10
+    for key, want in m_ref.items():
+        assert m_got[key] == pytest.approx(want, rel=1e-6, abs=1e-12), key
