@@ -36,6 +36,8 @@ typedef struct {
     int64_t n, nw, n_drag, n_depth, viscous, kinematics;
     double dt, g;
     double *phi, *g_a, *g0, *g_b; /* n x n, n x 6 (row-major) */
+    double *m;                     /* [Phi | G_0 | G_b | G_a], n x (n + 18), and its input */
+    double *in;
     double *omega_db, *x_re, *x_im; /* nw, nw x 6 */
     double *drag, *depth;
     /* realised at initialisation */
@@ -499,7 +501,7 @@ static void write_outputs(const platform *p, double *r) {
 void unit_free(void *u) {
     platform *p = u;
     if (!p) return;
-    free(p->phi), free(p->g_a), free(p->g0), free(p->g_b);
+    free(p->phi), free(p->g_a), free(p->g0), free(p->g_b), free(p->m), free(p->in);
     free(p->omega_db), free(p->x_re), free(p->x_im), free(p->drag), free(p->depth);
     free_record(p);
     free(p->x), free(p->work), free(p->fd), free(p->params);
@@ -512,6 +514,21 @@ void *unit_new(awe_instance *c) {
     if (read_resources(c, p) != 0) {
         unit_free(p);
         return NULL;
+    }
+    int64_t n = p->n, w = n + 18;
+    p->m = malloc((size_t)(n * w) * sizeof(double));
+    p->in = malloc((size_t)w * sizeof(double));
+    if (!p->m || !p->in) {
+        unit_free(p);
+        return NULL;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        memcpy(p->m + w * i, p->phi + n * i, (size_t)n * sizeof(double));
+        for (int j = 0; j < 6; j++) {
+            p->m[w * i + n + j] = p->g0[6 * i + j];
+            p->m[w * i + n + 6 + j] = p->g_b[6 * i + j];
+            p->m[w * i + n + 12 + j] = p->g_a[6 * i + j];
+        }
     }
     p->x = calloc((size_t)p->n, sizeof(double));
     p->work = calloc((size_t)p->n, sizeof(double));
@@ -563,27 +580,53 @@ int unit_setup(awe_instance *c) {
 
 void unit_refresh(awe_instance *c) { (void)c; /* no direct feedthrough */ }
 
-/* One internal step s' = Phi s + G_0 f_0 + G_b f_1 + G_a fd, row by row, each sum in eight
- * interleaved partial sums (a fixed order, vectorisable; it rounds differently from the
- * kernel's single sum by a few units in the last place). Compiled for AVX2 and for plain
- * x86-64, chosen when the library is loaded. */
+/* One internal step s' = [Phi | G_0 | G_b | G_a] [s; f_0; f_1; fd] (the matrix `m`, rows
+ * of n + 18, built at instantiation), four rows at a time, each sum in four interleaved
+ * partial sums (a fixed order, vectorisable; it rounds differently from the kernel's single
+ * sum by a few units in the last place). Compiled for AVX2 and for plain x86-64, chosen
+ * when the library is loaded. */
+#if defined(__GNUC__)
+typedef double v4d __attribute__((vector_size(32)));
+static inline v4d load4(const double *x) {
+    v4d v;
+    memcpy(&v, x, sizeof v);
+    return v;
+}
+#endif
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
 __attribute__((target_clones("avx2", "default")))
 #endif
-static void step_states(const platform *p, const double *cur, const double *f0, const double *f1,
-                        const double *fd, double *nxt) {
-    const int64_t n = p->n;
-    for (int64_t i = 0; i < n; i++) {
-        const double *row = p->phi + n * i;
-        double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        int64_t j = 0;
-        for (; j + 8 <= n; j += 8)
-            for (int q = 0; q < 8; q++) acc[q] += row[j + q] * cur[j + q];
-        for (; j < n; j++) acc[j % 8] += row[j] * cur[j];
-        const double *g0 = p->g0 + 6 * i, *gb = p->g_b + 6 * i, *ga = p->g_a + 6 * i;
-        double s = 0.0;
-        for (int q = 0; q < 6; q++) s += g0[q] * f0[q] + gb[q] * f1[q] + ga[q] * fd[q];
-        nxt[i] = s + (((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])));
+static void step_states(const platform *p, const double *in, double *nxt) {
+    const int64_t n = p->n, w = n + 18, w4 = w - w % 4;
+    int64_t i = 0;
+#if defined(__GNUC__)
+    for (; i + 4 <= n; i += 4) {
+        const double *r0 = p->m + w * i, *r1 = r0 + w, *r2 = r1 + w, *r3 = r2 + w;
+        v4d a0 = {0, 0, 0, 0}, a1 = a0, a2 = a0, a3 = a0;
+        for (int64_t j = 0; j < w4; j += 4) {
+            v4d x = load4(in + j);
+            a0 += load4(r0 + j) * x;
+            a1 += load4(r1 + j) * x;
+            a2 += load4(r2 + j) * x;
+            a3 += load4(r3 + j) * x;
+        }
+        double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
+        for (int64_t j = w4; j < w; j++) {
+            t0 += r0[j] * in[j], t1 += r1[j] * in[j], t2 += r2[j] * in[j], t3 += r3[j] * in[j];
+        }
+        nxt[i] = ((a0[0] + a0[2]) + (a0[1] + a0[3])) + t0;
+        nxt[i + 1] = ((a1[0] + a1[2]) + (a1[1] + a1[3])) + t1;
+        nxt[i + 2] = ((a2[0] + a2[2]) + (a2[1] + a2[3])) + t2;
+        nxt[i + 3] = ((a3[0] + a3[2]) + (a3[1] + a3[3])) + t3;
+    }
+#else
+    (void)w4;
+#endif
+    for (; i < n; i++) {
+        const double *r = p->m + w * i;
+        double t = 0.0;
+        for (int64_t j = 0; j < w; j++) t += r[j] * in[j];
+        nxt[i] = t;
     }
 }
 
@@ -621,7 +664,11 @@ fmi2Status unit_step(awe_instance *c, double t, double h) {
         } else {
             for (int j = 0; j < 6; j++) fd[j] = u[j];
         }
-        step_states(p, cur, f0, f1, fd, nxt);
+        double *in = p->in;
+        memcpy(in, cur, (size_t)p->n * sizeof(double));
+        for (int j = 0; j < 6; j++) in[p->n + j] = f0[j], in[p->n + 6 + j] = f1[j];
+        for (int j = 0; j < 6; j++) in[p->n + 12 + j] = fd[j];
+        step_states(p, in, nxt);
         double *tmp = cur;
         cur = nxt, nxt = tmp;
     }

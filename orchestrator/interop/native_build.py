@@ -459,6 +459,7 @@ def _compile(stage: Path, sources: Sequence[str], out: Path, model: str) -> None
         "-fPIC",
         "-shared",
         "-Wall",
+        "-Wno-psabi",  # (the AVX2 clone of the step passes vectors between inline functions)
         *os.environ.get("AWE_NATIVE_CFLAGS", "").split(),
         "-I",
         str(stage),
