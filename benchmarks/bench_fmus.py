@@ -85,15 +85,21 @@ def _wave_a(duration: float, overrides: tuple[str, ...] = ()):
     )
 
 
-def _master_rtf(scenario, fmu_paths=None) -> float:
+def _master_rtf(scenario, fmu_paths=None) -> tuple[float, float]:
+    """Real-time factors of the stepping: by the wall clock, and by the CPU time (the
+    stepping's wall time times the process's CPU share over the run: on a shared machine
+    the process is not always running)."""
     from orchestrator.runs.coupled import simulate_coupled
 
+    c0, w0 = time.process_time(), time.perf_counter()
     r = simulate_coupled(scenario, fmu_paths=fmu_paths)
+    share = (time.process_time() - c0) / (time.perf_counter() - w0)
     stepping = r["wall_time_s"] - r["stats"].init_time_s
-    return scenario.simulation.duration_s / stepping
+    rtf = scenario.simulation.duration_s / stepping
+    return rtf, rtf / min(1.0, share)
 
 
-def _libcosim_rtf(ssp, duration: float, h: float) -> float:
+def _libcosim_rtf(ssp, duration: float, h: float) -> tuple[float, float]:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
@@ -101,15 +107,18 @@ def _libcosim_rtf(ssp, duration: float, h: float) -> float:
     ex = CosimExecution.from_ssp_file(str(ssp), step_size=round(h * 1e9))
     ex.step(1)  # initialisation (the wave realisation) and the first step
     n = round(duration / h) - 1
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     if not ex.step(n):
         raise RuntimeError("libcosim: a step failed")
-    return n * h / (time.perf_counter() - t0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    # CPU time of all its threads (the worker threads' waiting included)
+    return n * h / wall, n * h / max(cpu, 1e-9)
 
 
-def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float]]:
-    """Median and best real-time factors: in process, this master on the native FMUs,
-    libcosim on the native SSP (wave A, L = 900 m, H = 0.05 s)."""
+def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, float]]:
+    """Median and best wall-clock real-time factors and the median CPU-time one: in
+    process, this master on the native FMUs, libcosim on the native SSP (wave A,
+    L = 900 m, H = 0.05 s)."""
     import statistics
     import tempfile
     from pathlib import Path
@@ -119,7 +128,11 @@ def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float]]
 
     inproc = _wave_a(duration, ("coupling.backend=inprocess",))
     fmu = _wave_a(duration, ("coupling.backend=fmu",))
-    out: dict[str, list[float]] = {"in process": [], "master, native FMUs": [], "libcosim": []}
+    out: dict[str, list[tuple[float, float]]] = {
+        "in process": [],
+        "master, native FMUs": [],
+        "libcosim": [],
+    }
     with tempfile.TemporaryDirectory(prefix="awe_bench_native_") as tmp:
         paths = build_native_fmus(tmp, scenario=fmu)
         ssp = export_scenario(fmu, Path(tmp) / "wave_a.ssp", flavour="native")
@@ -127,7 +140,14 @@ def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float]]
             out["in process"].append(_master_rtf(inproc))
             out["master, native FMUs"].append(_master_rtf(fmu, paths))
             out["libcosim"].append(_libcosim_rtf(ssp, duration, 0.05))
-    return {k: (statistics.median(v), max(v)) for k, v in out.items()}
+    return {
+        k: (
+            statistics.median(w for w, _ in v),
+            max(w for w, _ in v),
+            statistics.median(c for _, c in v),
+        )
+        for k, v in out.items()
+    }
 
 
 def main() -> None:
@@ -144,13 +164,18 @@ def main() -> None:
         res = bench_native(args.duration, args.repeat)
         print(
             f"wave A, L = 900 m, H = 0.05 s, {args.duration:g} s, stepping only; real-time "
-            f"factor median / best of {max(1, args.repeat)}"
+            f"factor by the wall clock (median / best of {max(1, args.repeat)}) and by the "
+            "CPU time (median)"
         )
-        for name, (med, best) in res.items():
-            print(f"  {name:22s} {med:8.0f}x / {best:8.0f}x")
-        ratio = res["in process"][0] / res["master, native FMUs"][0]
-        print(f"  in process / master on native FMUs: {ratio:.2f} (target <= 1.5)")
-        print(f"  libcosim target >= 5000x: {'met' if res['libcosim'][0] >= 5000 else 'not met'}")
+        for name, (med, best, cpu) in res.items():
+            print(f"  {name:22s} {med:8.0f}x / {best:8.0f}x   CPU {cpu:8.0f}x")
+        for i, what in ((0, "wall"), (2, "CPU")):
+            ratio = res["in process"][i] / res["master, native FMUs"][i]
+            print(f"  in process / master on native FMUs ({what}): {ratio:.2f} (target <= 1.5)")
+        print(
+            f"  libcosim (target >= 5000x): wall {res['libcosim'][0]:.0f}x, CPU "
+            f"{res['libcosim'][2]:.0f}x"
+        )
         return
     from orchestrator.interop.fmu_build import ensure_fmus
 

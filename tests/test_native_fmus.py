@@ -388,3 +388,83 @@ def test_native_fmus_in_the_master_600s_metrics(native_fmus, wave, planner):
     assert m_ref.keys() == m_got.keys() and len(m_ref) > 10
     for key, want in m_ref.items():
         assert m_got[key] == pytest.approx(want, rel=1e-6, abs=1e-12), key
+
+
+# ---------------------------------------------------------------------- export, CLI
+@pytest.mark.parametrize("tool", ["libcosim", "fmpy"])
+def test_native_ssp_in_other_tools_matches_our_jacobi_run(tmp_path, native_fmus, tool):
+    """``export --flavour native``: libcosim and fmpy's SSP simulator run the package with
+    the native FMUs and agree with this master on the same FMUs (their conventions as in
+    orchestrator.interop.hosts)."""
+    import zipfile
+
+    from orchestrator.interop.hosts import (
+        relative_difference,
+        run_fmpy_ssp,
+        run_libcosim,
+        run_master,
+    )
+    from orchestrator.interop.native_build import read_fixed_parameters
+    from orchestrator.interop.ssp import export_scenario
+    from orchestrator.runs.coupled import build_system
+
+    if tool == "libcosim":
+        pytest.importorskip("libcosimpy")
+    sc = load_scenario(
+        SCENARIOS["wave_a"],
+        ["coupling.scheme=jacobi", "coupling.backend=fmu", "simulation.duration_s=30"],
+    )
+    ssp = export_scenario(sc, tmp_path / "wave_a.ssp", flavour="native")
+    with zipfile.ZipFile(ssp) as z:
+        z.extract("resources/SparPlatform.fmu", tmp_path)
+    fixed = read_fixed_parameters(tmp_path / "resources" / "SparPlatform.fmu")
+    assert fixed["platform.internal_step_s"] == 0.01  # built for the scenario
+    h, n = 0.05, 600
+    var = {
+        "kite": ["kite.theta", "kite.phi", "tether_force.magnitude"],
+        "platform": ["exit_point.x", "exit_point.y", "exit_point.z", "platform.pitch"],
+    }
+    system = build_system(sc, 30.0, fmu_paths=native_fmus["wave_a"])
+    if tool == "libcosim":
+        theirs = run_libcosim(ssp, h, n, var)
+        ours = run_master(system, h, n, var)
+    else:
+        theirs = run_fmpy_ssp(ssp, h, n, var)
+        ours = run_master(system, h, n, var, initial_inputs="zero")
+    assert relative_difference(theirs, ours).max() < 1e-9
+
+
+def test_cli_build_fmus_native(tmp_path, run_cli):
+    """``build-fmus --native --scenario``: both FMUs, the platform built for the scenario;
+    ``--scenario`` without ``--native`` is a usage error (exit 2)."""
+    from orchestrator.interop.native_build import read_fixed_parameters
+
+    code, out, _ = run_cli(
+        "build-fmus", "--native", "--scenario", str(SCENARIOS["wave_b"]), "--out", str(tmp_path)
+    )
+    assert code == 0 and "SparPlatform" in out and "AWEKite" in out
+    assert read_fixed_parameters(tmp_path / "SparPlatform.fmu")["platform.internal_step_s"] == 0.01
+    code, _, err = run_cli("build-fmus", "--scenario", str(SCENARIOS["wave_b"]))
+    assert code == 2 and "--native" in err
+
+
+def test_cli_export_flavour(tmp_path, run_cli):
+    """``export --flavour native`` packages FMUs that carry C sources and no Python."""
+    import zipfile
+
+    out = tmp_path / "a.ssp"
+    code, _, _ = run_cli(
+        "export",
+        str(SCENARIOS["wave_a"]),
+        "--out",
+        str(out),
+        "--flavour",
+        "native",
+        "--set",
+        "simulation.duration_s=30",
+    )
+    assert code == 0
+    with zipfile.ZipFile(out) as z:
+        z.extract("resources/AWEKite.fmu", tmp_path)
+    with zipfile.ZipFile(tmp_path / "resources" / "AWEKite.fmu") as z:
+        assert "sources/kite.c" in z.namelist()
