@@ -568,7 +568,13 @@ int unit_setup(awe_instance *c) {
     p->p_ok[1] = r[VR_platform_exit_point_m_1];
     p->p_ok[2] = r[VR_platform_exit_point_m_2];
     p->follows = r[VR_platform_exit_point_follows_rotation] != 0.0;
-    if (realise(c, p) != 0) return -1;
+    /* the wave record is realised again only if a parameter changed since the last time
+     * (the initialisation may set up the unit more than once) */
+    int same = p->built;
+    for (int i = 0; i < AWE_NV && same; i++)
+        if (AWE_VARS[i].kind == AWE_PARAM && memcmp(&r[i], &p->params[i], sizeof(double)))
+            same = 0;
+    if (!same && realise(c, p) != 0) return -1;
     memset(p->x, 0, (size_t)p->n * sizeof(double));
     p->k = 0;
     p->warned_h_ns = 0;
