@@ -242,7 +242,7 @@ def test_native_fmu_state_round_trip(default_fmus):
     kite.close()
 
 
-def test_native_platform_refuses_other_build_fixed_parameters(default_fmus, capfd):
+def test_native_platform_refuses_other_build_fixed_parameters(default_fmus):
     """A build-fixed parameter set to another value fails the initialization with a
     message naming it (through the FMI logger)."""
     from fmpy import extract, read_model_description
@@ -256,13 +256,29 @@ def test_native_platform_refuses_other_build_fixed_parameters(default_fmus, capf
     fmu = FMU2Slave(
         guid=md.guid, unzipDirectory=d, modelIdentifier="SparPlatform", instanceName="p"
     )
-    fmu.instantiate(loggingOn=True)  # fmpy's default logger prints the messages
+    from ctypes import byref
+
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    messages = []
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, size: None)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
+    addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)
+    fmu.instantiate(callbacks=callbacks)
     fmu.setupExperiment(startTime=0.0)
     fmu.setReal([vr["platform.internal_step_s"]], [0.02])
     fmu.enterInitializationMode()
     with pytest.raises(FMICallException):
         fmu.exitInitializationMode()
-    text = capfd.readouterr().out
+    text = "\n".join(messages)
     assert "platform.internal_step_s = 0.02" in text and "built for 0.05" in text
     fmu.freeInstance()
     shutil.rmtree(d, ignore_errors=True)

@@ -9,7 +9,7 @@ import pytest
 from platform_helpers import default_db
 
 from platform_unit.parameters import WaveParameters
-from platform_unit.waves import jonswap, jonswap_shape, realise
+from platform_unit.waves import jonswap, jonswap_shape, realise, standard_normals
 
 WAVE_A = dict(significant_height_m=0.5, peak_period_s=3.7, gamma=3.1)
 WAVE_B = dict(significant_height_m=2.0, peak_period_s=7.5, gamma=3.1)
@@ -134,3 +134,34 @@ def test_parameter_checks():
         WaveParameters(peak_period_s=-1.0)
     with pytest.raises(ValueError, match="gamma"):
         WaveParameters(gamma=0.5)
+
+
+def _splitmix64_normals(seed: int, count: int) -> list[float]:
+    """The generator of docs/model.md (waves) in plain Python integers, one number at a
+    time (an independent reading of the definition)."""
+    mask = 2**64 - 1
+    uniforms = []
+    for i in range(1, 2 * ((count + 1) // 2) + 1):
+        z = (seed + i * 0x9E3779B97F4A7C15) & mask
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+        z ^= z >> 31
+        uniforms.append(((z >> 11) + 1) * 2.0**-53)
+    out = []
+    for u1, u2 in zip(uniforms[0::2], uniforms[1::2], strict=True):
+        r = math.sqrt(-2.0 * math.log(u1))
+        out += [r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)]
+    return out[:count]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2**31 - 1])
+def test_standard_normals_follow_their_definition(seed):
+    """The vectorised generator equals the definition evaluated number by number (odd
+    counts drop the last of a pair), and its numbers are standard normal."""
+    got = standard_normals(seed, 1001)
+    want = np.array(_splitmix64_normals(seed, 1001))
+    np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-15)
+    x = standard_normals(seed, 200_000)
+    assert abs(x.mean()) < 0.01 and abs(x.std() - 1.0) < 0.01
+    # fourth moment of a normal is 3; the tails are there
+    assert abs(np.mean(x**4) - 3.0) < 0.1 and np.abs(x).max() > 4.0

@@ -375,7 +375,7 @@ int unit_setup(awe_instance *c) {
     s->version = UNIT_STATE_VERSION;
     s->dt_ns = dt_ns;
     s->ts_ns = ts_ns;
-    s->overload_stop = awe_choice(c, VR_kite_overload_action) == 1; /* "warn", "stop" */
+    s->overload_stop = awe_choice(c, VR_kite_overload_action) == AWE_CHOICE_kite_overload_action_stop;
     /* parameters.KiteParameters properties */
     double L = r[VR_kite_tether_length_m];
     double stiffness = r[VR_kite_tether_breaking_load_n] / (r[VR_kite_tether_breaking_strain] * L);
@@ -399,7 +399,7 @@ int unit_setup(awe_instance *c) {
     k->breaking_load = r[VR_kite_tether_breaking_load_n];
     k->gain = r[VR_controller_gain_m_per_rad];
     k->steering_limit = r[VR_controller_steering_limit_m];
-    k->frequency_targeting = awe_choice(c, VR_planner_name) == 1 ? 1.0 : 0.0;
+    k->frequency_targeting = awe_choice(c, VR_planner_name) == AWE_CHOICE_planner_name_frequency_targeting ? 1.0 : 0.0;
     k->theta_minus = r[VR_planner_target_minus_0];
     k->phi_minus = r[VR_planner_target_minus_1];
     k->theta_plus = r[VR_planner_target_plus_0];
@@ -408,9 +408,11 @@ int unit_setup(awe_instance *c) {
     k->turning_radius = r[VR_planner_turning_radius_m];
     k->span_min = r[VR_planner_span_min_rad];
     k->span_max = r[VR_planner_span_max_rad];
-    k->up_loop_turns = awe_choice(c, VR_controller_turn_direction) == 0 ? 1.0 : 0.0;
+    k->up_loop_turns = awe_choice(c, VR_controller_turn_direction) == AWE_CHOICE_controller_turn_direction_up_loop
+                           ? 1.0
+                           : 0.0;
     k->frequency_feedback_gain = r[VR_planner_frequency_feedback_gain];
-    k->turn_rate_law = awe_choice(c, VR_kite_turn_law) == 0 ? 1.0 : 0.0;
+    k->turn_rate_law = awe_choice(c, VR_kite_turn_law) == AWE_CHOICE_kite_turn_law_turn_rate ? 1.0 : 0.0;
     k->turn_rate_gain = r[VR_kite_turn_rate_gain_rad_m2];
     k->stretch_in_apparent_wind = r[VR_kite_apparent_wind_includes_stretch] != 0.0 ? 1.0 : 0.0;
 

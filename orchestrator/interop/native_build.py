@@ -7,9 +7,10 @@ The pipeline (``docs/native_fmus.md``):
    as the pythonfmu FMUs flatten them, by the same ``parameter_slots`` of
    ``fmus/fmi_support.py``): the same names, value references, types, causalities,
    variabilities, units, descriptions and start values.
-2. A C header ``awe_model.h`` is generated from them: the variable table and one
-   ``VR_<name>`` macro per variable (``kite.tether_length_m`` -> ``VR_kite_tether_length_m``),
-   so the C sources (``fmus/native/``) never number a port themselves.
+2. A C header ``awe_model.h`` is generated from them: the variable table, one
+   ``VR_<name>`` macro per variable (``kite.tether_length_m`` -> ``VR_kite_tether_length_m``)
+   and one ``AWE_CHOICE_<name>_<choice>`` per choice of a string parameter, so the C
+   sources (``fmus/native/``) never number a port or a choice themselves.
 3. For the platform, everything computed with scipy or from the hydrodynamic database
    (the matrices of the exact discretisation, X(omega) at the wave heading, the drag
    description and strip depths) is written to ``resources/platform.bin``. The platform
@@ -243,6 +244,8 @@ def generate_header(model: str, guid: str, variables: Sequence[Variable]) -> str
     ]
     for i, v in enumerate(variables):
         lines.append(f"#define VR_{c_identifier(v.name)} {i}")
+        for k, choice in enumerate(v.choices):  # AWE_CHOICE_<variable>_<choice>: its index
+            lines.append(f"#define AWE_CHOICE_{c_identifier(v.name)}_{c_identifier(choice)} {k}")
     choices: list[str] = []
     rows = []
     slot = 0
