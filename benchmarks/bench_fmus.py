@@ -8,7 +8,8 @@ outputs per communication step, the loop a master runs.
 ``python benchmarks/bench_fmus.py --native [--duration 600] [--repeat 3]``: the native FMUs
 (built for wave A, L = 900 m) coupled at H = 0.05 s, side by side in one run: the
 in-process loop (builtin units), this master on the native FMUs, and libcosim on the
-exported native SSP (``CosimExecution.from_ssp_file``, fixed step). Real-time factors of
+exported native SSP (``CosimExecution.from_ssp_file``, fixed step; also in a process
+confined to one CPU, ``os.sched_setaffinity``). Real-time factors of
 the stepping only (set-up, instantiation and initialisation excluded; libcosim's first
 step, which initialises, is excluded too); median and best of ``--repeat`` runs.
 """
@@ -115,6 +116,28 @@ def _libcosim_rtf(ssp, duration: float, h: float) -> tuple[float, float]:
     return n * h / wall, n * h / max(cpu, 1e-9)
 
 
+_PINNED = """
+import os, sys
+os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+sys.path.insert(0, sys.argv[4])
+from bench_fmus import _libcosim_rtf
+print(*_libcosim_rtf(sys.argv[1], float(sys.argv[2]), float(sys.argv[3])))
+"""
+
+
+def _libcosim_pinned_rtf(ssp, duration: float, h: float) -> tuple[float, float]:
+    """:func:`_libcosim_rtf` in a child process confined to one CPU (its worker threads
+    then hand each step over on one core instead of waking another)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    args = [sys.executable, "-c", _PINNED, str(ssp), str(duration), str(h), here]
+    out = subprocess.run(args, capture_output=True, text=True, check=True).stdout.split()
+    return float(out[-2]), float(out[-1])
+
+
 def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, float]]:
     """Median and best wall-clock real-time factors and the median CPU-time one: in
     process, this master on the native FMUs, libcosim on the native SSP (wave A,
@@ -132,6 +155,7 @@ def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, 
         "in process": [],
         "master, native FMUs": [],
         "libcosim": [],
+        "libcosim, one CPU": [],
     }
     with tempfile.TemporaryDirectory(prefix="awe_bench_native_") as tmp:
         paths = build_native_fmus(tmp, scenario=fmu)
@@ -140,6 +164,7 @@ def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, 
             out["in process"].append(_master_rtf(inproc))
             out["master, native FMUs"].append(_master_rtf(fmu, paths))
             out["libcosim"].append(_libcosim_rtf(ssp, duration, 0.05))
+            out["libcosim, one CPU"].append(_libcosim_pinned_rtf(ssp, duration, 0.05))
     return {
         k: (
             statistics.median(w for w, _ in v),
@@ -174,7 +199,7 @@ def main() -> None:
             print(f"  in process / master on native FMUs ({what}): {ratio:.2f} (target <= 1.5)")
         print(
             f"  libcosim (target >= 5000x): wall {res['libcosim'][0]:.0f}x, CPU "
-            f"{res['libcosim'][2]:.0f}x"
+            f"{res['libcosim'][2]:.0f}x; confined to one CPU {res['libcosim, one CPU'][0]:.0f}x"
         )
         return
     from orchestrator.interop.fmu_build import ensure_fmus
