@@ -12,7 +12,8 @@ was timed:
   that do not expose their loop (``fmpy.simulate_fmu``, ``simulate_ssp``, the C host).
 
 Rows are :class:`Row` records in :data:`ROWS` (a flavour, a host, a function returning
-the seconds timed); another FMU flavour adds its own rows to the list.
+the seconds timed); another FMU flavour adds its own rows to the list. The native FMUs'
+speeds in this master and in libcosim: ``bench_native_fmus.py``.
 """
 
 from __future__ import annotations

@@ -1,0 +1,148 @@
+"""Speed of the native FMUs in this master and in libcosim (the pythonfmu FMUs' matrix of
+hosts: ``bench_fmus.py``).
+
+``python benchmarks/bench_native_fmus.py [--duration 600] [--repeat 3]``: the native FMUs
+(built for wave A, L = 900 m) coupled at H = 0.05 s, side by side in one run: the
+in-process loop (builtin units), this master on the native FMUs, and libcosim on the
+exported native SSP (``CosimExecution.from_ssp_file``, fixed step; also in a process
+confined to one CPU, ``os.sched_setaffinity``). Real-time factors of
+the stepping only (set-up, instantiation and initialisation excluded; libcosim's first
+step, which initialises, is excluded too); median and best of ``--repeat`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+
+log = logging.getLogger(__name__)
+
+
+def _wave_a(duration: float, overrides: tuple[str, ...] = ()):
+    from pathlib import Path
+
+    from orchestrator.scenario.model import load_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    return load_scenario(
+        root / "scenarios" / "wave_a_L900.yaml",
+        [f"simulation.duration_s={duration}", "coupling.step_s=0.05", *overrides],
+    )
+
+
+def _master_rtf(scenario, fmu_paths=None) -> tuple[float, float]:
+    """Real-time factors of the stepping: by the wall clock, and by the CPU time (the
+    stepping's wall time times the process's CPU share over the run: on a shared machine
+    the process is not always running)."""
+    from orchestrator.runs.coupled import simulate_coupled
+
+    c0, w0 = time.process_time(), time.perf_counter()
+    r = simulate_coupled(scenario, fmu_paths=fmu_paths)
+    share = (time.process_time() - c0) / (time.perf_counter() - w0)
+    stepping = r["wall_time_s"] - r["stats"].init_time_s
+    rtf = scenario.simulation.duration_s / stepping
+    return rtf, rtf / min(1.0, share)
+
+
+def _libcosim_rtf(ssp, duration: float, h: float) -> tuple[float, float]:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=round(h * 1e9))
+    ex.step(1)  # initialisation (the wave realisation) and the first step
+    n = round(duration / h) - 1
+    c0, t0 = time.process_time(), time.perf_counter()
+    if not ex.step(n):
+        raise RuntimeError("libcosim: a step failed")
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    # CPU time of all its threads (the worker threads' waiting included)
+    return n * h / wall, n * h / max(cpu, 1e-9)
+
+
+_PINNED = """
+import os, sys
+os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+sys.path.insert(0, sys.argv[4])
+from bench_fmus import _libcosim_rtf
+print(*_libcosim_rtf(sys.argv[1], float(sys.argv[2]), float(sys.argv[3])))
+"""
+
+
+def _libcosim_pinned_rtf(ssp, duration: float, h: float) -> tuple[float, float]:
+    """:func:`_libcosim_rtf` in a child process confined to one CPU (its worker threads
+    then hand each step over on one core instead of waking another)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    args = [sys.executable, "-c", _PINNED, str(ssp), str(duration), str(h), here]
+    out = subprocess.run(args, capture_output=True, text=True, check=True).stdout.split()
+    return float(out[-2]), float(out[-1])
+
+
+def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, float]]:
+    """Median and best wall-clock real-time factors and the median CPU-time one: in
+    process, this master on the native FMUs, libcosim on the native SSP (wave A,
+    L = 900 m, H = 0.05 s)."""
+    import statistics
+    import tempfile
+    from pathlib import Path
+
+    from orchestrator.interop.native_build import build_native_fmus
+    from orchestrator.interop.ssp import export_scenario
+
+    inproc = _wave_a(duration, ("coupling.backend=inprocess",))
+    fmu = _wave_a(duration, ("coupling.backend=fmu",))
+    out: dict[str, list[tuple[float, float]]] = {
+        "in process": [],
+        "master, native FMUs": [],
+        "libcosim": [],
+        "libcosim, one CPU": [],
+    }
+    with tempfile.TemporaryDirectory(prefix="awe_bench_native_") as tmp:
+        paths = build_native_fmus(tmp, scenario=fmu)
+        ssp = export_scenario(fmu, Path(tmp) / "wave_a.ssp", flavour="native")
+        for _ in range(max(1, repeat)):
+            out["in process"].append(_master_rtf(inproc))
+            out["master, native FMUs"].append(_master_rtf(fmu, paths))
+            out["libcosim"].append(_libcosim_rtf(ssp, duration, 0.05))
+            out["libcosim, one CPU"].append(_libcosim_pinned_rtf(ssp, duration, 0.05))
+    return {
+        k: (
+            statistics.median(w for w, _ in v),
+            max(w for w, _ in v),
+            statistics.median(c for _, c in v),
+        )
+        for k, v in out.items()
+    }
+
+
+def main() -> None:
+    """Print the native FMUs' real-time factors."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration", type=float, default=600.0, help="simulated run [s]")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    res = bench_native(args.duration, args.repeat)
+    print(
+        f"wave A, L = 900 m, H = 0.05 s, {args.duration:g} s, stepping only; real-time "
+        f"factor by the wall clock (median / best of {max(1, args.repeat)}) and by the "
+        "CPU time (median)"
+    )
+    for name, (med, best, cpu) in res.items():
+        print(f"  {name:22s} {med:8.0f}x / {best:8.0f}x   CPU {cpu:8.0f}x")
+    for i, what in ((0, "wall"), (2, "CPU")):
+        ratio = res["in process"][i] / res["master, native FMUs"][i]
+        print(f"  in process / master on native FMUs ({what}): {ratio:.2f} (target <= 1.5)")
+    print(
+        f"  libcosim (target >= 5000x): wall {res['libcosim'][0]:.0f}x, CPU "
+        f"{res['libcosim'][2]:.0f}x; confined to one CPU {res['libcosim, one CPU'][0]:.0f}x"
+    )
+
+
+if __name__ == "__main__":
+    main()

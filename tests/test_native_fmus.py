@@ -1,0 +1,486 @@
+"""The native (C) FMUs against the reference implementation, the Python units.
+
+Each native FMU is driven through fmpy with the inputs its Python unit received in a
+coupled run of the Python units (kite_unit.KiteUnit and platform_unit.CumminsModel,
+Gauss-Seidel at the scenario's step, platform first); every output of the FMU must equal
+the unit's within 1e-9 of that output's scale (its largest magnitude over the run, so
+that a value crossing zero is compared with the size of its swing). Wave A and wave B,
+both planners. Then 600 s coupled runs of this master on the native FMUs against the
+in-process units: every summary metric within 1e-6 (a few seconds each).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import subprocess
+import venv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kite_unit import ports as kp
+from kite_unit.unit import KiteUnit
+from orchestrator.interop.fmu_build import builtin_parameters
+from orchestrator.interop.native_build import build_native_fmu
+from orchestrator.scenario.model import load_scenario
+from platform_unit import ports as pp
+from platform_unit.cummins import CumminsModel
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = {
+    "wave_a": ROOT / "scenarios/wave_a_L900.yaml",
+    "wave_b": ROOT / "scenarios/wave_b_L900.yaml",
+}
+PLANNERS = ("baseline", "frequency_targeting")
+RTOL_60S = 1e-9
+
+
+def scenario(wave: str, planner: str = "baseline"):
+    return load_scenario(SCENARIOS[wave], [f"planner.name={planner}"])
+
+
+@pytest.fixture(scope="module")
+def native_fmus(tmp_path_factory):
+    """Native FMUs for each wave scenario (the platform's build-fixed parameters differ
+    from the defaults: internal step 0.01 s)."""
+    out = {}
+    for wave in SCENARIOS:
+        d = tmp_path_factory.mktemp(f"native_{wave}")
+        sc = scenario(wave)
+        out[wave] = {
+            "AWEKite": build_native_fmu("AWEKite", d),
+            "SparPlatform": build_native_fmu("SparPlatform", d, scenario=sc),
+        }
+    return out
+
+
+class Fmu:
+    """A native FMU stepped through fmpy's FMU2Slave."""
+
+    def __init__(self, path: Path, parameters: dict, start_inputs: dict | None = None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.dir = extract(str(path))
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=self.dir,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName="native",
+        )
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        for name, value in {**parameters, **(start_inputs or {})}.items():
+            self.set(name, value)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def set(self, name, value):
+        t, vr = self.types[name], [self.vr[name]]
+        if t == "Real":
+            self.fmu.setReal(vr, [float(value)])
+        elif t == "Integer":
+            self.fmu.setInteger(vr, [int(value)])
+        elif t == "Boolean":
+            self.fmu.setBoolean(vr, [bool(value)])
+        else:
+            self.fmu.setString(vr, [str(value)])
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def python_coupled_run(sc, duration_s: float):
+    """The Python units coupled (Gauss-Seidel, platform first) at the scenario's step:
+    the inputs and outputs of each unit at every step."""
+    h = sc.coupling.step_s
+    kite = KiteUnit(sc.kite, sc.controller, sc.planner)
+    plat = CumminsModel(sc.platform, sc.waves, duration_s=duration_s)
+    exit_state = plat.exit_state.copy()
+    kite.reset(exit_state[:3], exit_state[3:])
+    force = np.array(kite.tether_force(exit_state[:3])[1:])
+    rec = {"kite_in": [], "kite_out": [], "plat_in": [], "plat_out": []}
+    for _ in range(round(duration_s / h)):
+        rec["plat_in"].append(force.copy())
+        out = plat.step(h, force)
+        row = [*plat.exit_state, *out.nu, *out.nu_dot, out.wave_elevation, *out.excitation]
+        rec["plat_out"].append(row)
+        exit_state = plat.exit_state.copy()
+        rec["kite_in"].append(exit_state.copy())
+        # the exit point at the step start and its velocity over the step
+        e0 = exit_state[:3] - exit_state[3:] * h
+        krow = kite.step(h, e0, exit_state[3:]).copy()
+        rec["kite_out"].append(krow)
+        force = np.array(kite.tether_force(exit_state[:3])[1:])
+    return {k: np.array(v) for k, v in rec.items()}, h
+
+
+def within_scale(got: np.ndarray, want: np.ndarray, rtol: float, names, units) -> None:
+    """Every column of ``got`` equals ``want`` within ``rtol`` of that column's scale: its
+    largest magnitude, at least 1e-3 of the largest of the columns with its unit (a
+    quantity that is zero by symmetry, the yaw excitation of an axisymmetric hull, is
+    rounding noise of the size of its siblings' rounding)."""
+    scale = np.max(np.abs(want), axis=0)
+    for u in set(units):
+        cols = [i for i, v in enumerate(units) if v == u]
+        scale[cols] = np.maximum(scale[cols], 1e-3 * scale[cols].max())
+    scale = np.where(scale > 0, scale, 1.0)
+    err = np.abs(got - want) / scale
+    worst = np.unravel_index(np.argmax(err), err.shape)
+    assert err.max() <= rtol, (
+        f"{names[worst[1]]} differs by {err.max():.3g} of its scale at step {worst[0]}"
+    )
+
+
+@pytest.mark.parametrize("wave", list(SCENARIOS))
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_fmus_equal_python_units_60s(native_fmus, wave, planner):
+    """60 s: every output of both native FMUs within 1e-9 of the Python units'."""
+    sc = scenario(wave, planner)
+    duration = 60.0
+    rec, h = python_coupled_run(sc, duration)
+    n = rec["kite_in"].shape[0]
+
+    plat = Fmu(native_fmus[wave]["SparPlatform"], builtin_parameters("platform", sc, duration))
+    vr_force = [plat.vr[p] for p in pp.TETHER_FORCE_PORTS]
+    out_names = [p.name for p in pp.FMU_OUTPUTS]
+    vr_out = [plat.vr[p] for p in out_names]
+    got = np.empty((n, len(vr_out)))
+    for k in range(n):
+        plat.fmu.setReal(vr_force, list(rec["plat_in"][k]))
+        plat.fmu.doStep(k * h, h)
+        got[k] = plat.fmu.getReal(vr_out)
+    plat.close()
+    within_scale(got, rec["plat_out"], RTOL_60S, out_names, [p.unit for p in pp.FMU_OUTPUTS])
+
+    ref0 = CumminsModel(sc.platform, sc.waves, duration_s=duration).exit_state
+    e_start = {name: ref0[i] for i, name in enumerate(kp.EXIT_POINT_PORTS)}
+    kite = Fmu(native_fmus[wave]["AWEKite"], builtin_parameters("kite", sc, duration), e_start)
+    vr_in = [kite.vr[p] for p in kp.EXIT_POINT_PORTS]
+    names = [p.name for p in kp.OUTPUTS]
+    vr_kout = [kite.vr[p] for p in names]
+    got = np.empty((n, len(names)))
+    for k in range(n):
+        e = rec["kite_in"][k]
+        kite.fmu.setReal(vr_in, [*(e[:3] - e[3:] * h), *e[3:]])
+        kite.fmu.doStep(k * h, h)
+        got[k] = kite.fmu.getReal(vr_kout)
+    kite.close()
+    # the step's outputs are those at the exit point at the step end, as the unit's row
+    within_scale(got, rec["kite_out"], RTOL_60S, names, [p.unit for p in kp.OUTPUTS])
+    # the kite flew figure-eights (the comparison covers switching targets)
+    assert np.ptp(rec["kite_out"][:, kp.COLUMN_INDEX["active_target"]]) == 2.0
+
+
+# ---------------------------------------------------------------------- the FMUs as FMUs
+@pytest.fixture(scope="module")
+def default_fmus(tmp_path_factory):
+    """Native FMUs with the default build-fixed parameters."""
+    d = tmp_path_factory.mktemp("native_default")
+    return {n: build_native_fmu(n, d) for n in ("AWEKite", "SparPlatform")}
+
+
+@pytest.mark.parametrize("name", ["AWEKite", "SparPlatform"])
+def test_native_fmus_validate(default_fmus, name):
+    """fmpy's validation finds no problem in either model description."""
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(default_fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", ["AWEKite", "SparPlatform"])
+def test_native_fmu_has_sources_and_no_python(default_fmus, name):
+    """A source FMU (C files, the generated port header, buildDescription.xml) whose
+    binary links no Python."""
+    import zipfile
+
+    with zipfile.ZipFile(default_fmus[name]) as z:
+        files = set(z.namelist())
+        lib = z.read(f"binaries/linux64/{name}.so")
+    assert {"sources/fmi2_glue.c", "sources/awe_model.h", "sources/buildDescription.xml"} <= files
+    assert b"libpython" not in lib and b"Py_Initialize" not in lib
+
+
+def test_native_fmu_state_round_trip(default_fmus):
+    """fmi2GetFMUstate/SetFMUstate and the serialized state restore the kite exactly; a
+    corrupted serialized state is refused."""
+    kite = Fmu(default_fmus["AWEKite"], {})
+    names = [p.name for p in kp.OUTPUTS]
+    vrs = [kite.vr[n] for n in names]
+    h = 0.05
+    for k in range(100):
+        kite.fmu.doStep(k * h, h)
+    state = kite.fmu.getFMUstate()
+    blob = kite.fmu.serializeFMUstate(state)
+    for k in range(100, 160):
+        kite.fmu.doStep(k * h, h)
+    after = np.array(kite.fmu.getReal(vrs))
+    kite.fmu.setFMUstate(state)
+    for k in range(100, 160):
+        kite.fmu.doStep(k * h, h)
+    assert np.array_equal(np.array(kite.fmu.getReal(vrs)), after)
+    restored = kite.fmu.deSerializeFMUstate(blob)
+    kite.fmu.setFMUstate(restored)
+    for k in range(100, 160):
+        kite.fmu.doStep(k * h, h)
+    assert np.array_equal(np.array(kite.fmu.getReal(vrs)), after)
+    from fmpy.fmi1 import FMICallException
+
+    bad = bytearray(blob)
+    bad[0:8] = b"XXXXXXXX"
+    with pytest.raises(FMICallException):
+        kite.fmu.deSerializeFMUstate(bytes(bad))
+    kite.fmu.freeFMUstate(state)
+    kite.close()
+
+
+def test_native_platform_refuses_other_build_fixed_parameters(default_fmus):
+    """A build-fixed parameter set to another value fails the initialization with a
+    message naming it (through the FMI logger)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    path = str(default_fmus["SparPlatform"])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = extract(path)
+    fmu = FMU2Slave(
+        guid=md.guid, unzipDirectory=d, modelIdentifier="SparPlatform", instanceName="p"
+    )
+    from ctypes import byref
+
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    messages = []
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, size: None)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
+    addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)
+    fmu.instantiate(callbacks=callbacks)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["platform.internal_step_s"]], [0.02])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    text = "\n".join(messages)
+    assert "platform.internal_step_s = 0.02" in text and "built for 0.05" in text
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def _python_kite_fixed_exit(n_steps: int, h: float) -> np.ndarray:
+    unit = KiteUnit()
+    e = tuple(p.start for p in kp.INPUTS[:3])
+    unit.reset(e)
+    return np.array([unit.step(h, e).copy() for _ in range(n_steps)])
+
+
+@pytest.mark.slow
+def test_fresh_venv_with_only_fmpy_runs_the_native_fmus(default_fmus, tmp_path):
+    """A new virtual environment with fmpy alone (no numpy of this project's choosing, no
+    numba, not this project) simulates both native FMUs; the kite's result equals the
+    Python unit's."""
+    env_dir = tmp_path / "venv"
+    venv.EnvBuilder(with_pip=True).create(env_dir)
+    py = env_dir / "bin" / "python"
+    pip = subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", "fmpy"], capture_output=True, text=True
+    )
+    if pip.returncode != 0:
+        pytest.skip(f"pip install fmpy failed (no package index?): {pip.stderr[-500:]}")
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, numpy as np\n"
+        "from fmpy import simulate_fmu\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=10.0, step_size=0.05, output_interval=0.05,"
+        " output=['kite.theta', 'tether_force.magnitude'])\n"
+        "np.savetxt(sys.argv[3], np.column_stack([r['kite.theta'], r['tether_force.magnitude']]))\n"
+        "p = simulate_fmu(sys.argv[2], stop_time=10.0, step_size=0.05, output_interval=0.05,"
+        " start_values={'simulation.duration_s': 60.0}, output=['platform.heave'])\n"
+        "print(len(p), float(np.abs(p['platform.heave']).max()))\n"
+    )
+    out = tmp_path / "kite.txt"
+    env = {"PATH": os.environ.get("PATH", ""), "HOME": str(tmp_path)}
+    proc = subprocess.run(
+        [
+            str(py),
+            str(script),
+            str(default_fmus["AWEKite"]),
+            str(default_fmus["SparPlatform"]),
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    n, heave = proc.stdout.split()
+    assert int(n) == 201 and float(heave) > 0.0
+    got = np.loadtxt(out)[1:]
+    want = _python_kite_fixed_exit(200, 0.05)
+    cols = [kp.COLUMN_INDEX["theta_rad"], kp.COLUMN_INDEX["tether_force_N"]]
+    np.testing.assert_allclose(got, want[:, cols], rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("record_s", [60.0, 60.01, 64 * 0.01 * 16])
+def test_native_platform_wave_record_lengths(native_fmus, record_s):
+    """The native platform's wave record equals the Python realisation for a record
+    length with small prime factors (mixed-radix transform), one with a large prime
+    factor (6002 = 2 x 3001 samples: Bluestein) and a power of two (1024 samples)."""
+    sc = scenario("wave_b")
+    params = {**builtin_parameters("platform", sc, 60.0), "waves.record_length_s": record_s}
+    fmu = Fmu(native_fmus["wave_b"]["SparPlatform"], params)
+    ref = CumminsModel(
+        sc.platform,
+        dataclasses.replace(sc.waves, record_length_s=record_s),
+        duration_s=60.0,
+    )
+    names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
+    vrs = [fmu.vr[n] for n in names]
+    h = 0.05
+    got, want = [], []
+    for k in range(400):
+        fmu.fmu.doStep(k * h, h)
+        got.append(fmu.fmu.getReal(vrs))
+        out = ref.step(h, (0.0, 0.0, 0.0))
+        want.append([out.wave_elevation, *out.excitation])
+    fmu.close()
+    units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
+    within_scale(np.array(got), np.array(want), RTOL_60S, names, units)
+
+
+def _summary_metrics(result, transient_s: float) -> dict[str, float]:
+    from orchestrator.analysis import metrics as analysis
+    from orchestrator.runs.coupled import platform_metrics
+
+    cols = {c: result["data"][:, i] for i, c in enumerate(result["columns"])}
+    t = cols["t_s"]
+    out = analysis.tether_force_metrics(
+        t,
+        cols["tether_force_N"],
+        cols["tether_force_y_N"],
+        cols["phi_rad"],
+        transient_s=transient_s,
+    )
+    window = analysis.steady_window(t, cols["phi_rad"], transient_s)
+    out.update(platform_metrics(t, cols, window, out["tether_force_y_peak_kN"]))
+    return {k: float(v) for k, v in out.items() if isinstance(v, float | int)}
+
+
+@pytest.mark.parametrize("wave", list(SCENARIOS))
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_fmus_in_the_master_600s_metrics(native_fmus, wave, planner):
+    """600 s coupled runs: this master on the native FMUs against the in-process units
+    (the numba kernels); every summary metric within 1e-6 relative (the yaw metrics, zero
+    by the hull's symmetry, are rounding noise of 1e-16 rad in both: compared with an
+    absolute 1e-12)."""
+    from orchestrator.runs.coupled import simulate_coupled
+
+    base = [f"planner.name={planner}", "simulation.duration_s=600"]
+    ref = simulate_coupled(load_scenario(SCENARIOS[wave], [*base, "coupling.backend=inprocess"]))
+    got = simulate_coupled(
+        load_scenario(SCENARIOS[wave], [*base, "coupling.backend=fmu"]),
+        fmu_paths=native_fmus[wave],
+    )
+    m_ref, m_got = _summary_metrics(ref, 200.0), _summary_metrics(got, 200.0)
+    assert m_ref.keys() == m_got.keys() and len(m_ref) > 10
+    for key, want in m_ref.items():
+        assert m_got[key] == pytest.approx(want, rel=1e-6, abs=1e-12), key
+
+
+# ---------------------------------------------------------------------- export, CLI
+@pytest.mark.parametrize("tool", ["libcosim", "fmpy"])
+def test_native_ssp_in_other_tools_matches_our_jacobi_run(tmp_path, native_fmus, tool):
+    """``export --flavour native``: libcosim and fmpy's SSP simulator run the package with
+    the native FMUs and agree with this master on the same FMUs (their conventions as in
+    orchestrator.interop.hosts)."""
+    import zipfile
+
+    from orchestrator.interop.hosts import (
+        relative_difference,
+        run_fmpy_ssp,
+        run_libcosim,
+        run_master,
+    )
+    from orchestrator.interop.native_build import read_fixed_parameters
+    from orchestrator.interop.ssp import export_scenario
+    from orchestrator.runs.coupled import build_system
+
+    if tool == "libcosim":
+        pytest.importorskip("libcosimpy")
+    sc = load_scenario(
+        SCENARIOS["wave_a"],
+        ["coupling.scheme=jacobi", "coupling.backend=fmu", "simulation.duration_s=30"],
+    )
+    ssp = export_scenario(sc, tmp_path / "wave_a.ssp", flavour="native")
+    with zipfile.ZipFile(ssp) as z:
+        z.extract("resources/SparPlatform.fmu", tmp_path)
+    fixed = read_fixed_parameters(tmp_path / "resources" / "SparPlatform.fmu")
+    assert fixed["platform.internal_step_s"] == 0.01  # built for the scenario
+    h, n = 0.05, 600
+    var = {
+        "kite": ["kite.theta", "kite.phi", "tether_force.magnitude"],
+        "platform": ["exit_point.x", "exit_point.y", "exit_point.z", "platform.pitch"],
+    }
+    system = build_system(sc, 30.0, fmu_paths=native_fmus["wave_a"])
+    if tool == "libcosim":
+        theirs = run_libcosim(ssp, h, n, var)
+        ours = run_master(system, h, n, var)
+    else:
+        theirs = run_fmpy_ssp(ssp, h, n, var)
+        ours = run_master(system, h, n, var, initial_inputs="zero")
+    assert relative_difference(theirs, ours).max() < 1e-9
+
+
+def test_cli_build_fmus_native(tmp_path, run_cli):
+    """``build-fmus --native --scenario``: both FMUs, the platform built for the scenario;
+    ``--scenario`` without ``--native`` is a usage error (exit 2)."""
+    from orchestrator.interop.native_build import read_fixed_parameters
+
+    code, out, _ = run_cli(
+        "build-fmus", "--native", "--scenario", str(SCENARIOS["wave_b"]), "--out", str(tmp_path)
+    )
+    assert code == 0 and "SparPlatform" in out and "AWEKite" in out
+    assert read_fixed_parameters(tmp_path / "SparPlatform.fmu")["platform.internal_step_s"] == 0.01
+    code, _, err = run_cli("build-fmus", "--scenario", str(SCENARIOS["wave_b"]))
+    assert code == 2 and "--native" in err
+
+
+def test_cli_export_flavour(tmp_path, run_cli):
+    """``export --flavour native`` packages FMUs that carry C sources and no Python."""
+    import zipfile
+
+    out = tmp_path / "a.ssp"
+    code, _, _ = run_cli(
+        "export",
+        str(SCENARIOS["wave_a"]),
+        "--out",
+        str(out),
+        "--flavour",
+        "native",
+        "--set",
+        "simulation.duration_s=30",
+    )
+    assert code == 0
+    with zipfile.ZipFile(out) as z:
+        z.extract("resources/AWEKite.fmu", tmp_path)
+    with zipfile.ZipFile(tmp_path / "resources" / "AWEKite.fmu") as z:
+        assert "sources/kite.c" in z.namelist()
