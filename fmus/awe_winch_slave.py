@@ -26,12 +26,24 @@ import awe_winch_fmi_support as support
 
 _BUNDLE_DIR = Path(__file__).resolve().parent / "awe_winch_bundle"
 
+#: Import name -> what to install, checked when the FMU starts (the physics package is
+#: carried by the FMU; numba is optional: without it the kernels run interpreted).
+REQUIREMENTS = {"numpy": "numpy>=1.24"}
+
+#: The warning of an instance when numba is not installed.
+NO_NUMBA_WARNING = (
+    "numba is not installed: the winch's kernels run as interpreted Python (much slower, "
+    "same results); for full speed: python -m pip install 'numba>=0.59'"
+)
+
 
 class Package(NamedTuple):
     """The physics package this slave runs on (see :func:`package`)."""
 
     name: str
     origin: str
+    have_numba: bool
+    log_handler: Any
     numba_warm: bool
     winch: types.ModuleType
     ports: types.ModuleType
@@ -40,12 +52,20 @@ class Package(NamedTuple):
 @functools.cache
 def package() -> Package:
     """Choose, import and guard the kite package (its winch module), once per process."""
+    missing = support.missing_requirements(REQUIREMENTS)
+    if missing:
+        raise ImportError(support.missing_message("AWEWinch", missing))
     force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
     name, origin = support.choose_package(_BUNDLE_DIR, "kite_unit", force_bundled=force)
-    winch = importlib.import_module(f"{name}.winch")
+    try:
+        winch = importlib.import_module(f"{name}.winch")
+    except ModuleNotFoundError as exc:  # a dependency REQUIREMENTS does not list
+        raise ImportError(support.missing_message("AWEWinch", [exc.name or str(exc)])) from None
+    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
     warm = support.guard_numba_cache(winch)
     ports = importlib.import_module(f"{name}.ports")
-    return Package(name, origin, warm, winch, ports)
+    handler = support.route_package_logs(name)
+    return Package(name, origin, have_numba, handler, warm, winch, ports)
 
 
 def output_dependencies() -> dict[str, tuple[str, ...]]:
@@ -81,6 +101,9 @@ class AWEWinch(support.UnitSlave):
         self._unit = None
         self._t0 = 0.0
         self.package_origin = pkg.origin
+        self._log_handler = pkg.log_handler
+        if not pkg.have_numba:
+            self.log(f"{self.LABEL}: {NO_NUMBA_WARNING}", support.Fmi2Status.warning)
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
         self._t0 = float(start_time)
@@ -105,7 +128,7 @@ class AWEWinch(support.UnitSlave):
         except Exception as exc:  # invalid parameters: reported, never raised
             self._fail(f"invalid parameters: {exc}")
 
-    def _advance(self, step_size: float) -> None:
+    def _advance(self, current_time: float, step_size: float) -> None:
         r = self._real
         row = self._unit.step(step_size, r[0 : self.N_INPUTS])
         r[self.OUTPUTS_START : self.OUTPUTS_END] = row.tolist()

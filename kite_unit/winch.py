@@ -39,8 +39,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from kite_unit._jit import njit
 from kite_unit.parameters import WinchParameters
 
 # Packed constants (float64 array).

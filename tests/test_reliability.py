@@ -601,7 +601,7 @@ def test_a_crashing_case_fails_alone_in_a_parallel_sweep(tmp_path, spar_fmu):
     out = tmp_path / "out"
     proc = _cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress")
     _, err = proc.communicate(timeout=600)
-    assert proc.returncode == 1, err  # a case failed
+    assert proc.returncode == 3, err  # a case failed (exit code 3: a run that failed)
     assert "Traceback" not in err
     by_crash = {}
     for p in out.glob("cases/*/summary.json"):
@@ -629,7 +629,7 @@ def test_onshore_overload_stop_ends_the_run_at_the_overload(run_cli, tmp_path):
         out = tmp_path / action
         sets = [*OVERLOAD, "--set", f"kite.overload_action={action}"]
         code, _, err = run_cli("run", ONSHORE, "--out", out, "--no-progress", *QUICK, *sets)
-        assert code == (0 if action == "warn" else 2), err
+        assert code == (0 if action == "warn" else 3), err  # 3: a run that failed
         runs[action] = (load_run(out), err)
     warn, (stop, err) = runs["warn"][0], runs["stop"]
     force = warn.data["tether_force_N"].to_numpy()
@@ -764,7 +764,7 @@ def test_fmu_loads_leave_no_extracted_copy(tmp_path, spar_fmu, case):
         text=True,
         timeout=600,
     )
-    assert proc.returncode == (2 if case == "unit fails" else 0), proc.stderr
+    assert proc.returncode == (3 if case == "unit fails" else 0), proc.stderr
     assert _leftover_fmu_copies(tmp) == []
 
 
