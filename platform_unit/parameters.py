@@ -182,7 +182,7 @@ class WaveParameters:
         None,
         "s",
         "length T of the wave record (Delta_omega = 2 pi / T); null = the run "
-        "duration, at most 3600 s. The record repeats after T (a run longer than its "
+        "duration, at most 7200 s. The record repeats after T (a run longer than its "
         "record is warned about in its summary).",
         min=0,
         exclusive_min=True,

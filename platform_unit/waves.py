@@ -28,10 +28,11 @@ import numpy as np
 from platform_unit.database import HydroDatabase
 from platform_unit.parameters import WaveParameters
 
-#: Longest wave record [s] when ``waves.record_length_s`` is null: one hour, the length
-#: of a sea-state realisation in offshore wind design load calculations (a sea state is
-#: taken as stationary for up to about three hours). A longer run repeats the record.
-DEFAULT_MAX_RECORD_S = 3600.0
+#: Longest wave record [s] when ``waves.record_length_s`` is null: two hours, longer than
+#: every run of the paper's study (the longest, L = 1300 m, lasts about 7000 s), within
+#: the up to about three hours a sea state is taken as stationary. A longer run repeats
+#: the record.
+DEFAULT_MAX_RECORD_S = 7200.0
 
 
 def record_length(params: WaveParameters, duration_s: float) -> float:

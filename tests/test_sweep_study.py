@@ -59,6 +59,35 @@ def test_sweep_cache_key_is_the_resolved_scenario():
     assert case_key(a) == case_key(b) != case_key(c)
 
 
+def test_an_ignored_key_does_not_change_the_case(run_cli, tmp_path):
+    """Two onshore cases that differ only in the (ignored) wave height are one run: one
+    key, one case folder, the same numbers under both rows; each case's provenance lists
+    the overrides that made it."""
+    from orchestrator.scenario.model import scenario_from_data
+    from orchestrator.studies.sweep import case_key
+
+    a = scenario_from_data({"waves": {"significant_height_m": 1.0}})
+    b = scenario_from_data({"waves": {"significant_height_m": 2.0}})
+    c = scenario_from_data({"kind": "platform", "waves": {"significant_height_m": 2.0}})
+    d = scenario_from_data({"kind": "platform", "waves": {"significant_height_m": 1.0}})
+    assert case_key(a) == case_key(b)
+    assert case_key(c) != case_key(d)  # a platform run uses the waves
+    sweep = write_sweep(
+        tmp_path,
+        "base: base.yaml\ngrid:\n  waves.significant_height_m: [1.0, 2.0]\n"
+        "  kite.tether_length_m: [600]\n",
+    )
+    out = tmp_path / "out"
+    code, stdout, _ = run_cli("sweep", sweep, "--out", out, "--no-progress")
+    assert code == 0, stdout
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert len(rows) == 2 and rows[0]["case"] == rows[1]["case"]
+    assert rows[0]["tether_force_mean_kN"] == rows[1]["tether_force_mean_kN"]
+    assert len(list((out / "cases").iterdir())) == 1
+    summary = json.loads(next((out / "cases").glob("*/summary.json")).read_text())
+    assert "kite.tether_length_m=600" in summary["provenance"]["overrides"]
+
+
 def test_sweep_errors_name_the_case_and_key(run_cli, tmp_path):
     sweep = write_sweep(tmp_path, "base: base.yaml\ngrid:\n  kite.tether_length_m: [600, -1]\n")
     code, _, err = run_cli("sweep", sweep, "--out", tmp_path / "o")

@@ -105,7 +105,8 @@ def plot_kite_path(
     targets: Sequence[tuple[str, np.ndarray]] = (),
     title: str = "",
 ) -> Figure:
-    """Kite path(s) in the (phi, theta) plane with target points.
+    """Kite path(s) in the (phi, theta) plane with target points, in radians (the unit of
+    the scenario's angles, so that target points can be read off the figure).
 
     ``series``: (label, phi [rad], theta [rad]); ``targets``: (label, (n, 2) array of
     (theta, phi) target points [rad]).
@@ -113,21 +114,21 @@ def plot_kite_path(
     fig = new_figure(figsize=(7, 4.5))
     ax = fig.subplots()
     for i, (label, phi, theta) in enumerate(series):
-        ax.plot(np.degrees(phi), np.degrees(theta), lw=0.8, color=f"C{i}", label=label)
+        ax.plot(phi, theta, lw=0.8, color=f"C{i}", label=label)
     markers = "*o^s"
     for i, (label, pts) in enumerate(targets):
         pts = np.atleast_2d(pts)
         ax.plot(
-            np.degrees(pts[:, 1]),
-            np.degrees(pts[:, 0]),
+            pts[:, 1],
+            pts[:, 0],
             markers[i % 4],
             ms=10,
             color=f"C{i}",
             mec="k",
             label=label,
         )
-    ax.set_xlabel("azimuth phi [deg]")
-    ax.set_ylabel("elevation theta [deg]")
+    ax.set_xlabel("azimuth phi [rad]")
+    ax.set_ylabel("elevation theta [rad]")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")

@@ -9,6 +9,7 @@ to the YAML data before validation, so they are checked exactly like the file.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 from collections.abc import Mapping
@@ -396,6 +397,24 @@ def _leaves(path: str, value: Any, default: Any) -> list[tuple[str, Any, Any]]:
             out += _leaves(f"{path}.{k}", v, default.get(k, _UNSET))
         return out
     return [(path, value, default)]
+
+
+def without_ignored(data: Mapping[str, Any], kind: str) -> dict[str, Any]:
+    """Plain scenario ``data`` with every section a run of ``kind`` ignores
+    (:data:`IGNORED_BY_KIND`) put back to its default: two scenarios that differ only there
+    run the same (a sweep's cache key)."""
+    out = json.loads(json.dumps(to_plain(data), default=str))
+    defaults = _defaults()
+    for dotted in IGNORED_BY_KIND.get(kind, {}):
+        parts = dotted.split(".")
+        node, default = out, defaults
+        for k in parts[:-1]:
+            node = node.get(k) if isinstance(node, dict) else None
+            default = default.get(k) if isinstance(default, Mapping) else None
+        if isinstance(node, dict) and parts[-1] in node:
+            dflt = default.get(parts[-1]) if isinstance(default, Mapping) else None
+            node[parts[-1]] = json.loads(json.dumps(dflt, default=str))
+    return out
 
 
 def _defaults() -> dict[str, Any]:

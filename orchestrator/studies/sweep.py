@@ -44,6 +44,7 @@ from orchestrator.scenario.model import (
     read_yaml,
     resolve_paths,
     scenario_from_data,
+    without_ignored,
 )
 from orchestrator.scenario.schema import set_dotted
 
@@ -66,10 +67,11 @@ class Case:
 
 
 def case_key(scenario: Scenario) -> str:
-    """Hash of the fully resolved scenario and the package version (cache key)."""
-    text = json.dumps(
-        {"version": __version__, "scenario": scenario.to_dict()}, sort_keys=True, default=str
-    )
+    """Hash of the fully resolved scenario and the package version (cache key); the
+    sections the scenario's kind ignores are hashed at their defaults, so cases that
+    differ only there (waves in an onshore sweep) share one key and run once."""
+    data = without_ignored(scenario.to_dict(), scenario.kind)
+    text = json.dumps({"version": __version__, "scenario": data}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -195,14 +197,19 @@ def run_case(payload: dict[str, Any]) -> dict[str, Any]:
         return summary
     _running["case"] = True
     (case_dir / STARTED_MARKER).touch()  # (see _run_pool)
+    from orchestrator.analysis.provenance import provenance
+
+    overrides = [f"{k}={json.dumps(v)}" for k, v in payload["overrides"].items()]
+    source = payload.get("source", "<sweep>")
     try:
         return run_scenario(
             scenario,
             case_dir,
             progress=False,
-            source=payload.get("source", "<sweep>"),
+            source=source,
             base_dir=Path(payload.get("base_dir", ".")),
             extra=extra,
+            provenance=provenance(scenario_name=scenario.name, overrides=overrides, source=source),
         )
     except Exception as exc:  # recorded per case by design (a run's own failure is not here)
         summary = failed_summary(
@@ -332,7 +339,13 @@ def run_cases(
 
     results: dict[int, dict[str, Any]] = {}
     todo: list[tuple[int, dict[str, Any]]] = []
+    first: dict[str, int] = {}  # case key -> the case that runs it
+    same: dict[int, list[int]] = {}  # that case -> the later cases with its key
     for i, c in enumerate(cases):
+        if c.key in first:  # the same run (differs only in keys its kind ignores)
+            same.setdefault(first[c.key], []).append(i)
+            continue
+        first[c.key] = i
         d = out_dir / "cases" / c.key
         cached = _cached(d, c)
         if cached is not None:
@@ -371,8 +384,13 @@ def run_cases(
         else:
             _run_pool(todo, workers, cases, done)
     for i, c in enumerate(cases):
-        if i not in results:
+        if i not in results and i not in itertools.chain(*same.values()):
             results[i] = _not_run(c)
+    for i, later in same.items():
+        for j in later:
+            results[j] = {**results[i], "overrides": cases[j].overrides}
+            if on_done:
+                on_done(cases[j], results[j], True)
     return [results[i] for i in range(len(cases))]
 
 
