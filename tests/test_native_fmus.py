@@ -484,3 +484,138 @@ def test_cli_export_flavour(tmp_path, run_cli):
         z.extract("resources/AWEKite.fmu", tmp_path)
     with zipfile.ZipFile(tmp_path / "resources" / "AWEKite.fmu") as z:
         assert "sources/kite.c" in z.namelist()
+
+
+# ---------------------------------------------------------------------- reeling (pumping)
+#: A short pumping cycle (as tests/test_pumping.py shortens it): 600 -> 630 m at 4 m/s, 4 s
+#: transitions (depower over their halves), reel-in at 8 m/s, then reel-out again.
+REEL_KITE = {"tether_length_m": 600.0, "wind_speed_m_s": 12.5}
+REEL_WINCH = {"min_length_m": 600.0, "max_length_m": 630.0, "transition_time_s": 4.0}
+REEL_DURATION_S = 28.0
+
+
+def python_pumping_run(planner: str, duration_s: float = REEL_DURATION_S):
+    """The Python kite and winch units coupled in process (winch first, at 0.05 s), the
+    exit point fixed on the ground station: the kite's inputs (reel speed, depower) and
+    outputs at every step, and the winch's phase."""
+    from kite_unit.parameters import KiteParameters, PlannerParameters, WinchParameters
+    from kite_unit.winch import WinchUnit
+
+    h = 0.05
+    kite = KiteUnit(KiteParameters(**REEL_KITE), planner=PlannerParameters(name=planner))
+    winch = WinchUnit(WinchParameters(**REEL_WINCH))
+    e = tuple(p.start for p in kp.INPUTS[:3])
+    kite.reset(e)
+    force = np.array(kite.tether_force(e))
+    rec = {"reel": [], "kite_out": [], "phase": []}
+    for _ in range(round(duration_s / h)):
+        w = winch.step(h, np.array([*force, 0.0, 0.0, 0.0]))
+        reel = (float(w[0]), float(w[2]))  # reel speed, depower
+        row = kite.step(h, e, (0.0, 0.0, 0.0), *reel).copy()
+        rec["reel"].append(reel)
+        rec["kite_out"].append(row)
+        rec["phase"].append(w[3])
+        force = row[21:25]
+    return {k: np.array(v) for k, v in rec.items()}, h
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_kite_equals_python_kite_over_a_pumping_cycle(default_fmus, planner):
+    """The native AWEKite fed the reel speed and depower history of a short pumping cycle
+    of the Python kite and winch (reel-out, transition with depower, reel-in, transition,
+    reel-out again): every output within 1e-9 of its scale. The FMU state saved while
+    reeling restores the rest of the run exactly, also through serialization."""
+    from kite_unit.parameters import KiteParameters
+
+    rec, h = python_pumping_run(planner)
+    assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(rec["phase"]))
+    assert rec["reel"][:, 0].min() < -7.0 and rec["reel"][:, 1].max() == 1.0
+    from orchestrator.interop.fmu_build import flatten_parameters
+
+    params = {**flatten_parameters("kite", KiteParameters(**REEL_KITE)), "planner.name": planner}
+    kite = Fmu(default_fmus["AWEKite"], params)
+    vr_reel = [kite.vr[p] for p in kp.REELING_PORTS]
+    names = [p.name for p in kp.OUTPUTS]
+    vrs = [kite.vr[n] for n in names]
+    n = rec["reel"].shape[0]
+    got = np.empty((n, len(names)))
+    middle = int(np.flatnonzero(rec["phase"] == 2.0)[0]) + 5  # reeling in, depowered
+    for k in range(n):
+        if k == middle:
+            state = kite.fmu.getFMUstate()
+            blob = kite.fmu.serializeFMUstate(state)
+        kite.fmu.setReal(vr_reel, list(rec["reel"][k]))
+        kite.fmu.doStep(k * h, h)
+        got[k] = kite.fmu.getReal(vrs)
+    within_scale(got, rec["kite_out"], RTOL_60S, names, [p.unit for p in kp.OUTPUTS])
+    for restored in (state, kite.fmu.deSerializeFMUstate(blob)):
+        kite.fmu.setFMUstate(restored)
+        for k in range(middle, n):
+            kite.fmu.setReal(vr_reel, list(rec["reel"][k]))
+            kite.fmu.doStep(k * h, h)
+        assert np.array_equal(np.array(kite.fmu.getReal(vrs)), got[-1])
+    kite.fmu.freeFMUstate(state)
+    kite.close()
+    # the run covered both planners' retraction: the depowered kite pulls far less
+    force = rec["kite_out"][:, kp.COLUMN_INDEX["tether_force_N"]]
+    assert force[rec["phase"] == 2.0].mean() < 0.5 * force[rec["phase"] == 0.0].mean()
+
+
+def test_native_kite_with_zero_reeling_inputs_is_the_fixed_length_kite(default_fmus):
+    """Reel speed and depower set to 0 explicitly: bit for bit the native kite left alone."""
+    a, b = Fmu(default_fmus["AWEKite"], {}), Fmu(default_fmus["AWEKite"], {})
+    vr_reel = [b.vr[p] for p in kp.REELING_PORTS]
+    vrs = [a.vr[p.name] for p in kp.OUTPUTS]
+    for k in range(200):
+        b.fmu.setReal(vr_reel, [0.0, 0.0])
+        a.fmu.doStep(k * 0.05, 0.05)
+        b.fmu.doStep(k * 0.05, 0.05)
+    assert np.array_equal(np.array(a.fmu.getReal(vrs)), np.array(b.fmu.getReal(vrs)))
+    a.close()
+    b.close()
+
+
+def test_native_kite_reeled_in_to_nothing_fails_the_step(default_fmus):
+    """Reeling in past the drum (L <= 1 m) discards the step with the Python unit's message
+    (through the FMI logger)."""
+    from ctypes import byref
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (
+        FMU2Slave,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    from kite_unit.parameters import KiteParameters
+
+    unit = KiteUnit(KiteParameters(tether_length_m=5.0))
+    unit.reset(tuple(p.start for p in kp.INPUTS[:3]))
+    with pytest.raises(RuntimeError) as python_error:
+        unit.step(0.05, tuple(p.start for p in kp.INPUTS[:3]), (0.0, 0.0, 0.0), -100.0, 0.0)
+    path = str(default_fmus["AWEKite"])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = extract(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="AWEKite", instanceName="k")
+    messages = []
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, size: None)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
+    addLoggerProxy(byref(callbacks))
+    fmu.instantiate(callbacks=callbacks)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["kite.tether_length_m"]], [5.0])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.setReal([vr["tether.reel_speed"]], [-100.0])
+    with pytest.raises(FMICallException):
+        fmu.doStep(0.0, 0.05)
+    assert str(python_error.value) in "\n".join(messages)  # "tether reeled in to 1.00 m ..."
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)

@@ -23,9 +23,16 @@ enum {
     C_V_BAR, C_SPAN, C_N_EIGHTS, C_TH_MINUS, C_PH_MINUS, C_TH_PLUS, C_PH_PLUS, C_F_LAST,
     C_F_MAX, C_OVERLOAD, C_TURN, C_SPAN_CORR, N_CTRL
 };
-enum { STATUS_OK = 0, STATUS_NOT_FINITE = 1, STATUS_CRASH = 2 };
+enum { STATUS_OK = 0, STATUS_NOT_FINITE = 1, STATUS_CRASH = 2, STATUS_TETHER_LENGTH = 3 };
+/* reeling constants indices (dynamics.R_*, built as unit.KiteUnit.reeling_constants) */
+enum {
+    R_KITE_MASS, R_TETHER_MASS, R_STIFFNESS_LENGTH, R_KITE_DRAG, R_TETHER_DRAG, R_LIFT,
+    R_LIFT_DEPOWERED, R_DRAG_DEPOWERED, R_TH_MINUS, R_PH_MINUS, R_TH_PLUS, R_PH_PLUS,
+    R_TH_RETRACT, R_SPAN_RETRACT, N_REEL
+};
 
-/* dynamics.KiteConstants */
+/* dynamics.KiteConstants (those of the tether length and the depower follow them while
+ * reeling: set_length below, as the kernel's packed constants) */
 typedef struct {
     double mass, gravity, half_rho_area, lift_coefficient, drag_coefficient_eq;
     double wind_x, wind_y, wind_z, stiffness, length, steering_span, breaking_load;
@@ -34,11 +41,12 @@ typedef struct {
     double frequency_feedback_gain, turn_rate_law, turn_rate_gain, stretch_in_apparent_wind;
 } consts;
 
-#define UNIT_STATE_VERSION 1
+#define UNIT_STATE_VERSION 2
 typedef struct {
     int32_t version, built;
     int32_t overload_reported, overload_stop;
     double x[6], ctrl[N_CTRL];
+    double reel[N_REEL];
     int64_t clock[2]; /* time, next controller sample [ns] */
     int64_t dt_ns, ts_ns, warned_h_ns;
     consts k;
@@ -259,6 +267,79 @@ static int advance(kite_state *s, int64_t h_ns, v3 e0, v3 ev) {
     return STATUS_OK;
 }
 
+/* dynamics.set_length: L, m(L), k(L), C_D,eq(L) and the depowered C_L, C_D and planner
+ * targets into the constants */
+static void set_length(consts *k, const double *r, double length, double depower) {
+    k->length = length;
+    k->mass = r[R_KITE_MASS] + r[R_TETHER_MASS] * length;
+    k->stiffness = r[R_STIFFNESS_LENGTH] / length;
+    double cd = r[R_KITE_DRAG] + depower * (r[R_DRAG_DEPOWERED] - r[R_KITE_DRAG]);
+    k->drag_coefficient_eq = cd + r[R_TETHER_DRAG] * length;
+    k->lift_coefficient = r[R_LIFT] + depower * (r[R_LIFT_DEPOWERED] - r[R_LIFT]);
+    double span = 1.0 - depower * (1.0 - r[R_SPAN_RETRACT]);
+    k->theta_minus = r[R_TH_MINUS] + depower * (r[R_TH_RETRACT] - r[R_TH_MINUS]);
+    k->phi_minus = r[R_PH_MINUS] * span;
+    k->theta_plus = r[R_TH_PLUS] + depower * (r[R_TH_RETRACT] - r[R_TH_PLUS]);
+    k->phi_plus = r[R_PH_PLUS] * span;
+}
+
+/* dynamics.set_baseline_targets */
+static void set_baseline_targets(double *ctrl, const consts *k) {
+    if (k->frequency_targeting < 0.5) {
+        ctrl[C_TH_MINUS] = k->theta_minus;
+        ctrl[C_PH_MINUS] = k->phi_minus;
+        ctrl[C_TH_PLUS] = k->theta_plus;
+        ctrl[C_PH_PLUS] = k->phi_plus;
+    }
+}
+
+/* dynamics.needs_reeling */
+static int needs_reeling(const kite_state *s, double reel_speed, double depower) {
+    return reel_speed != 0.0 || depower != 0.0 || s->k.lift_coefficient != s->reel[R_LIFT];
+}
+
+/* dynamics.advance_reeling */
+static int advance_reeling(kite_state *s, int64_t h_ns, v3 e0, v3 ev, double reel_speed,
+                           double depower) {
+    consts *c = &s->k;
+    const double *r = s->reel;
+    int64_t n = (h_ns + s->dt_ns - 1) / s->dt_ns;
+    int64_t t_start = s->clock[0];
+    double length = c->length;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t t_i = t_start + (i * h_ns) / n;
+        int64_t t_next = t_start + ((i + 1) * h_ns) / n;
+        double dt = (t_next - t_i) * 1e-9;
+        set_length(c, r, length, depower);
+        while (t_i >= s->clock[1]) {
+            set_baseline_targets(s->ctrl, c);
+            controller_sample(s->x, s->ctrl, t_i * 1e-9, c);
+            s->clock[1] += s->ts_ns;
+        }
+        set_length(c, r, length + 0.5 * dt * reel_speed, depower);
+        double tau = (t_i - t_start) * 1e-9;
+        v3 e_i = {e0.x + ev.x * tau, e0.y + ev.y * tau, e0.z + ev.z * tau};
+        double ft = rk4_step(s->x, dt, e_i, ev, s->ctrl[C_DELTA], c);
+        if (ft > s->ctrl[C_F_MAX]) {
+            s->ctrl[C_F_MAX] = ft;
+            if (ft > c->breaking_load) s->ctrl[C_OVERLOAD] = 1.0;
+        }
+        length += dt * reel_speed;
+        if (!(length > 1.0)) {
+            set_length(c, r, 1.0, depower);
+            s->clock[0] = t_next;
+            return STATUS_TETHER_LENGTH;
+        }
+    }
+    set_length(c, r, length, depower);
+    s->clock[0] = t_start + h_ns;
+    double tau = h_ns * 1e-9;
+    double *x = s->x;
+    if (!isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])) return STATUS_NOT_FINITE;
+    if (x[2] < e0.z + ev.z * tau) return STATUS_CRASH;
+    return STATUS_OK;
+}
+
 /* dynamics.write_outputs, with the value references of the ports */
 static void write_outputs(const kite_state *s, v3 e, double *r) {
     const double *x = s->x, *ctrl = s->ctrl;
@@ -415,6 +496,23 @@ int unit_setup(awe_instance *c) {
     k->turn_rate_law = awe_choice(c, VR_kite_turn_law) == AWE_CHOICE_kite_turn_law_turn_rate ? 1.0 : 0.0;
     k->turn_rate_gain = r[VR_kite_turn_rate_gain_rad_m2];
     k->stretch_in_apparent_wind = r[VR_kite_apparent_wind_includes_stretch] != 0.0 ? 1.0 : 0.0;
+    /* unit.KiteUnit.reeling_constants */
+    double *rc = s->reel;
+    rc[R_KITE_MASS] = r[VR_kite_mass_kg];
+    rc[R_TETHER_MASS] = r[VR_kite_tether_density_kg_m3] * PI * pow(r[VR_kite_tether_diameter_m], 2) / 8.0;
+    rc[R_STIFFNESS_LENGTH] = r[VR_kite_tether_breaking_load_n] / r[VR_kite_tether_breaking_strain];
+    rc[R_KITE_DRAG] = r[VR_kite_drag_coefficient];
+    rc[R_TETHER_DRAG] = r[VR_kite_tether_drag_coefficient] * r[VR_kite_tether_diameter_m] /
+                        (4.0 * r[VR_kite_area_m2]);
+    rc[R_LIFT] = r[VR_kite_lift_coefficient];
+    rc[R_LIFT_DEPOWERED] = r[VR_kite_depowered_lift_coefficient];
+    rc[R_DRAG_DEPOWERED] = r[VR_kite_depowered_drag_coefficient];
+    rc[R_TH_MINUS] = r[VR_planner_target_minus_0];
+    rc[R_PH_MINUS] = r[VR_planner_target_minus_1];
+    rc[R_TH_PLUS] = r[VR_planner_target_plus_0];
+    rc[R_PH_PLUS] = r[VR_planner_target_plus_1];
+    rc[R_TH_RETRACT] = r[VR_planner_retraction_elevation_rad];
+    rc[R_SPAN_RETRACT] = r[VR_planner_retraction_span_factor];
 
     /* unit.KiteUnit.reset */
     v3 e = exit_point(r), ev = exit_velocity(r);
@@ -488,11 +586,22 @@ fmi2Status unit_step(awe_instance *c, double t, double h) {
                 (long long)((h_ns + s->dt_ns - 1) / s->dt_ns));
     }
     v3 e0 = exit_point(r), ev = exit_velocity(r);
-    int status = advance(s, h_ns, e0, ev);
+    /* unit.KiteUnit.step: the fixed-length kernel unless reeling or depowered */
+    double reel_speed = r[VR_tether_reel_speed], depower = r[VR_control_depower];
+    int status = needs_reeling(s, reel_speed, depower)
+                     ? advance_reeling(s, h_ns, e0, ev, reel_speed, depower)
+                     : advance(s, h_ns, e0, ev);
     double tau = h_ns * 1e-9;
     v3 e_end = {e0.x + ev.x * tau, e0.y + ev.y * tau, e0.z + ev.z * tau};
     write_outputs(s, e_end, r);
     double time_s = s->clock[0] * 1e-9;
+    /* unit.KiteUnit._check_health, in its order */
+    if ((status != STATUS_OK || (s->ctrl[C_OVERLOAD] != 0.0 && !s->overload_reported)) &&
+        s->k.length <= 1.0) {
+        awe_fail(c, "step from t = %.9g s failed: tether reeled in to %.2f m at t = %.3f s", t,
+                 s->k.length, time_s);
+        return fmi2Discard;
+    }
     if (status == STATUS_NOT_FINITE) {
         awe_fail(c, "step from t = %.9g s failed: kite state is not finite at t = %.3f s", t, time_s);
         return fmi2Discard;

@@ -185,9 +185,14 @@ def _port_variables(inputs: Sequence[Any], outputs: Sequence[Any]) -> list[Varia
 
 
 def kite_variables() -> list[Variable]:
-    """The variables of ``AWEKite``, in value-reference order (those of the pythonfmu FMU)."""
+    """The variables of ``AWEKite``, in value-reference order (those of the pythonfmu FMU:
+    the reeling inputs, reel speed and depower, after every other variable)."""
     slots = _support().parameter_slots(kite_ports.PARAMETER_GROUPS)
-    return [*_port_variables(kite_ports.INPUTS, kite_ports.OUTPUTS), *_param_variables(slots, ())]
+    return [
+        *_port_variables(kite_ports.INPUTS, kite_ports.OUTPUTS),
+        *_param_variables(slots, ()),
+        *_port_variables(kite_ports.REELING_INPUTS, ()),
+    ]
 
 
 def platform_variables(fixed_values: Mapping[str, Any] | None = None) -> list[Variable]:
