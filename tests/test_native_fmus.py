@@ -6,7 +6,9 @@ Gauss-Seidel at the scenario's step, platform first); every output of the FMU mu
 the unit's within 1e-9 of that output's scale (its largest magnitude over the run, so
 that a value crossing zero is compared with the size of its swing). Wave A and wave B,
 both planners. Then 600 s coupled runs of this master on the native FMUs against the
-in-process units: every summary metric within 1e-6 (a few seconds each).
+in-process units: every summary metric within 1e-6 (a few seconds each). The reeling
+kite: the native AWEKite against the Python unit over the inputs of a short pumping cycle,
+and in this master with the builtin winch.
 """
 
 from __future__ import annotations
@@ -619,3 +621,66 @@ def test_native_kite_reeled_in_to_nothing_fails_the_step(default_fmus):
     assert str(python_error.value) in "\n".join(messages)  # "tether reeled in to 1.00 m ..."
     fmu.freeInstance()
     shutil.rmtree(d, ignore_errors=True)
+
+
+def pumping_system_run(kite_fmu: Path | None, planner: str, duration_s: float = 60.0):
+    """The short pumping cycle in this master (Gauss-Seidel, winch first): the builtin
+    winch with the builtin kite (``kite_fmu`` None) or with the native AWEKite."""
+    from kite_unit.parameters import KiteParameters
+    from orchestrator.interop.fmu_build import flatten_parameters
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.system import system_from_data
+
+    if kite_fmu is None:
+        kite = {"name": "kite", "builtin": "kite"}
+    else:
+        params = flatten_parameters("kite", KiteParameters(**REEL_KITE))
+        kite = {
+            "name": "kite",
+            "fmu": str(kite_fmu),
+            "parameters": {**params, "planner.name": planner},
+        }
+    data = {
+        "name": "pumping_native_kite",
+        "kind": "system",
+        "simulation": {"duration_s": duration_s},
+        "kite": REEL_KITE,
+        "planner": {"name": planner},
+        "winch": REEL_WINCH,
+        "units": [{"name": "winch", "builtin": "winch"}, kite],
+        "connections": [
+            {"from": "kite.tether_force.magnitude", "to": "winch.tether_force.magnitude"},
+            *({"from": f"kite.tether_force.{c}", "to": f"winch.tether_force.{c}"} for c in "xyz"),
+            {"from": "winch.winch.reel_speed", "to": "kite.tether.reel_speed"},
+            {"from": "winch.winch.depower", "to": "kite.control.depower"},
+        ],
+        "coupling": {"scheme": "gauss_seidel", "step_s": 0.05, "sequence": ["winch", "kite"]},
+        "output": {
+            "record": [
+                "winch.winch.tether_length",
+                "winch.winch.reel_speed",
+                "winch.winch.phase",
+                "winch.winch.tether_power",
+                "kite.tether_force.magnitude",
+                "kite.kite.theta",
+                "kite.kite.phi",
+                "kite.kite.span",
+            ]
+        },
+    }
+    return simulate_system(system_from_data(data))
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_kite_with_the_builtin_winch_in_the_master(default_fmus, planner):
+    """60 s of the short pumping cycle (every phase, then reel-out again), the native kite
+    with the builtin winch against both builtin units: every recorded series within 1e-9
+    of its scale. The kernels differ only in rounding (the C kite replaces sin(asin(x)) by
+    x and the like), which the closed loop carries over a minute to about 1e-13 of the
+    scale; a physics difference (a missing term, the length not followed) is 1e-3 or more."""
+    a = pumping_system_run(None, planner)
+    b = pumping_system_run(default_fmus["AWEKite"], planner)
+    assert a["columns"] == b["columns"]
+    phase = a["data"][:, a["columns"].index("winch.winch.phase")]
+    assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
+    within_scale(b["data"], a["data"], 1e-9, a["columns"], a["columns"])
