@@ -59,8 +59,38 @@ def native_fmus(tmp_path_factory):
     return out
 
 
+#: FMI callbacks handed to FMUs here, kept for the life of the process: fmpy's native
+#: logger proxy keeps one global logger, the one registered last, so a freed callback
+#: (a test's, or fmpy's simulate_fmu's) would crash the next FMU message of any instance.
+_KEPT_CALLBACKS: list = []
+
+
+def kept_callbacks(messages: list):
+    """FMI 2.0 callbacks whose logger appends each message to ``messages`` (formatted by
+    fmpy's proxy), registered as the proxy's logger and never freed."""
+    from ctypes import byref
+
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)
+    _KEPT_CALLBACKS.append(callbacks)
+    return callbacks
+
+
 class Fmu:
-    """A native FMU stepped through fmpy's FMU2Slave."""
+    """A native FMU stepped through fmpy's FMU2Slave; its messages in :attr:`messages`."""
 
     def __init__(self, path: Path, parameters: dict, start_inputs: dict | None = None):
         from fmpy import extract, read_model_description
@@ -76,7 +106,8 @@ class Fmu:
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName="native",
         )
-        self.fmu.instantiate()
+        self.messages: list[str] = []
+        self.fmu.instantiate(callbacks=kept_callbacks(self.messages))
         self.fmu.setupExperiment(startTime=0.0)
         for name, value in {**parameters, **(start_inputs or {})}.items():
             self.set(name, value)
@@ -258,23 +289,8 @@ def test_native_platform_refuses_other_build_fixed_parameters(default_fmus):
     fmu = FMU2Slave(
         guid=md.guid, unzipDirectory=d, modelIdentifier="SparPlatform", instanceName="p"
     )
-    from ctypes import byref
-
-    from fmpy.fmi2 import (
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-    from fmpy.logging import addLoggerProxy
-
     messages = []
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, size: None)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
-    addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)
-    fmu.instantiate(callbacks=callbacks)
+    fmu.instantiate(callbacks=kept_callbacks(messages))
     fmu.setupExperiment(startTime=0.0)
     fmu.setReal([vr["platform.internal_step_s"]], [0.02])
     fmu.enterInitializationMode()
@@ -580,47 +596,21 @@ def test_native_kite_with_zero_reeling_inputs_is_the_fixed_length_kite(default_f
 def test_native_kite_reeled_in_to_nothing_fails_the_step(default_fmus):
     """Reeling in past the drum (L <= 1 m) discards the step with the Python unit's message
     (through the FMI logger)."""
-    from ctypes import byref
-
-    from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import (
-        FMU2Slave,
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-    from fmpy.logging import addLoggerProxy
 
     from kite_unit.parameters import KiteParameters
 
+    e = tuple(p.start for p in kp.INPUTS[:3])
     unit = KiteUnit(KiteParameters(tether_length_m=5.0))
-    unit.reset(tuple(p.start for p in kp.INPUTS[:3]))
+    unit.reset(e)
     with pytest.raises(RuntimeError) as python_error:
-        unit.step(0.05, tuple(p.start for p in kp.INPUTS[:3]), (0.0, 0.0, 0.0), -100.0, 0.0)
-    path = str(default_fmus["AWEKite"])
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    d = extract(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="AWEKite", instanceName="k")
-    messages = []
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, size: None)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
-    addLoggerProxy(byref(callbacks))
-    fmu.instantiate(callbacks=callbacks)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.setReal([vr["kite.tether_length_m"]], [5.0])
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    fmu.setReal([vr["tether.reel_speed"]], [-100.0])
+        unit.step(0.05, e, (0.0, 0.0, 0.0), -100.0, 0.0)
+    kite = Fmu(default_fmus["AWEKite"], {"kite.tether_length_m": 5.0})
+    kite.set("tether.reel_speed", -100.0)
     with pytest.raises(FMICallException):
-        fmu.doStep(0.0, 0.05)
-    assert str(python_error.value) in "\n".join(messages)  # "tether reeled in to 1.00 m ..."
-    fmu.freeInstance()
-    shutil.rmtree(d, ignore_errors=True)
+        kite.fmu.doStep(0.0, 0.05)
+    assert str(python_error.value) in "\n".join(kite.messages)  # "tether reeled in to 1.00 m"
+    kite.close()
 
 
 def pumping_system_run(kite_fmu: Path | None, planner: str, duration_s: float = 60.0):
