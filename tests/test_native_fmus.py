@@ -574,7 +574,7 @@ def test_native_kite_equals_python_kite_over_a_pumping_cycle(default_fmus, plann
         assert np.array_equal(np.array(kite.fmu.getReal(vrs)), got[-1])
     kite.fmu.freeFMUstate(state)
     kite.close()
-    # the run covered both planners' retraction: the depowered kite pulls far less
+    # the retraction was flown: reeling in depowered, the kite pulls far less
     force = rec["kite_out"][:, kp.COLUMN_INDEX["tether_force_N"]]
     assert force[rec["phase"] == 2.0].mean() < 0.5 * force[rec["phase"] == 0.0].mean()
 
@@ -667,7 +667,7 @@ def test_native_kite_with_the_builtin_winch_in_the_master(default_fmus, planner)
     with the builtin winch against both builtin units: every recorded series within 1e-9
     of its scale. The kernels differ only in rounding (the C kite replaces sin(asin(x)) by
     x and the like), which the closed loop carries over a minute to about 1e-13 of the
-    scale; a physics difference (a missing term, the length not followed) is 1e-3 or more."""
+    scale (measured); the tolerance leaves four orders of magnitude above that."""
     a = pumping_system_run(None, planner)
     b = pumping_system_run(default_fmus["AWEKite"], planner)
     assert a["columns"] == b["columns"]
