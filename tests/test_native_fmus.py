@@ -6,7 +6,9 @@ Gauss-Seidel at the scenario's step, platform first); every output of the FMU mu
 the unit's within 1e-9 of that output's scale (its largest magnitude over the run, so
 that a value crossing zero is compared with the size of its swing). Wave A and wave B,
 both planners. Then 600 s coupled runs of this master on the native FMUs against the
-in-process units: every summary metric within 1e-6 (a few seconds each).
+in-process units: every summary metric within 1e-6 (a few seconds each). The reeling
+kite: the native AWEKite against the Python unit over the inputs of a short pumping cycle,
+and in this master with the builtin winch.
 """
 
 from __future__ import annotations
@@ -57,8 +59,38 @@ def native_fmus(tmp_path_factory):
     return out
 
 
+#: FMI callbacks handed to FMUs here, kept for the life of the process: fmpy's native
+#: logger proxy keeps one global logger, the one registered last, so a freed callback
+#: (a test's, or fmpy's simulate_fmu's) would crash the next FMU message of any instance.
+_KEPT_CALLBACKS: list = []
+
+
+def kept_callbacks(messages: list):
+    """FMI 2.0 callbacks whose logger appends each message to ``messages`` (formatted by
+    fmpy's proxy), registered as the proxy's logger and never freed."""
+    from ctypes import byref
+
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)
+    _KEPT_CALLBACKS.append(callbacks)
+    return callbacks
+
+
 class Fmu:
-    """A native FMU stepped through fmpy's FMU2Slave."""
+    """A native FMU stepped through fmpy's FMU2Slave; its messages in :attr:`messages`."""
 
     def __init__(self, path: Path, parameters: dict, start_inputs: dict | None = None):
         from fmpy import extract, read_model_description
@@ -74,7 +106,8 @@ class Fmu:
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName="native",
         )
-        self.fmu.instantiate()
+        self.messages: list[str] = []
+        self.fmu.instantiate(callbacks=kept_callbacks(self.messages))
         self.fmu.setupExperiment(startTime=0.0)
         for name, value in {**parameters, **(start_inputs or {})}.items():
             self.set(name, value)
@@ -256,23 +289,8 @@ def test_native_platform_refuses_other_build_fixed_parameters(default_fmus):
     fmu = FMU2Slave(
         guid=md.guid, unzipDirectory=d, modelIdentifier="SparPlatform", instanceName="p"
     )
-    from ctypes import byref
-
-    from fmpy.fmi2 import (
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-    from fmpy.logging import addLoggerProxy
-
     messages = []
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, size: None)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
-    addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)
-    fmu.instantiate(callbacks=callbacks)
+    fmu.instantiate(callbacks=kept_callbacks(messages))
     fmu.setupExperiment(startTime=0.0)
     fmu.setReal([vr["platform.internal_step_s"]], [0.02])
     fmu.enterInitializationMode()
@@ -484,3 +502,175 @@ def test_cli_export_flavour(tmp_path, run_cli):
         z.extract("resources/AWEKite.fmu", tmp_path)
     with zipfile.ZipFile(tmp_path / "resources" / "AWEKite.fmu") as z:
         assert "sources/kite.c" in z.namelist()
+
+
+# ---------------------------------------------------------------------- reeling (pumping)
+#: A short pumping cycle (as tests/test_pumping.py shortens it): 600 -> 630 m at 4 m/s, 4 s
+#: transitions (depower over their halves), reel-in at 8 m/s, then reel-out again.
+REEL_KITE = {"tether_length_m": 600.0, "wind_speed_m_s": 12.5}
+REEL_WINCH = {"min_length_m": 600.0, "max_length_m": 630.0, "transition_time_s": 4.0}
+REEL_DURATION_S = 28.0
+
+
+def python_pumping_run(planner: str, duration_s: float = REEL_DURATION_S):
+    """The Python kite and winch units coupled in process (winch first, at 0.05 s), the
+    exit point fixed on the ground station: the kite's inputs (reel speed, depower) and
+    outputs at every step, and the winch's phase."""
+    from kite_unit.parameters import KiteParameters, PlannerParameters, WinchParameters
+    from kite_unit.winch import WinchUnit
+
+    h = 0.05
+    kite = KiteUnit(KiteParameters(**REEL_KITE), planner=PlannerParameters(name=planner))
+    winch = WinchUnit(WinchParameters(**REEL_WINCH))
+    e = tuple(p.start for p in kp.INPUTS[:3])
+    kite.reset(e)
+    force = np.array(kite.tether_force(e))
+    rec = {"reel": [], "kite_out": [], "phase": []}
+    for _ in range(round(duration_s / h)):
+        w = winch.step(h, np.array([*force, 0.0, 0.0, 0.0]))
+        reel = (float(w[0]), float(w[2]))  # reel speed, depower
+        row = kite.step(h, e, (0.0, 0.0, 0.0), *reel).copy()
+        rec["reel"].append(reel)
+        rec["kite_out"].append(row)
+        rec["phase"].append(w[3])
+        force = row[21:25]
+    return {k: np.array(v) for k, v in rec.items()}, h
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_kite_equals_python_kite_over_a_pumping_cycle(default_fmus, planner):
+    """The native AWEKite fed the reel speed and depower history of a short pumping cycle
+    of the Python kite and winch (reel-out, transition with depower, reel-in, transition,
+    reel-out again): every output within 1e-9 of its scale. The FMU state saved while
+    reeling restores the rest of the run exactly, also through serialization."""
+    from kite_unit.parameters import KiteParameters
+
+    rec, h = python_pumping_run(planner)
+    assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(rec["phase"]))
+    assert rec["reel"][:, 0].min() < -7.0 and rec["reel"][:, 1].max() == 1.0
+    from orchestrator.interop.fmu_build import flatten_parameters
+
+    params = {**flatten_parameters("kite", KiteParameters(**REEL_KITE)), "planner.name": planner}
+    kite = Fmu(default_fmus["AWEKite"], params)
+    vr_reel = [kite.vr[p] for p in kp.REELING_PORTS]
+    names = [p.name for p in kp.OUTPUTS]
+    vrs = [kite.vr[n] for n in names]
+    n = rec["reel"].shape[0]
+    got = np.empty((n, len(names)))
+    middle = int(np.flatnonzero(rec["phase"] == 2.0)[0]) + 5  # reeling in, depowered
+    for k in range(n):
+        if k == middle:
+            state = kite.fmu.getFMUstate()
+            blob = kite.fmu.serializeFMUstate(state)
+        kite.fmu.setReal(vr_reel, list(rec["reel"][k]))
+        kite.fmu.doStep(k * h, h)
+        got[k] = kite.fmu.getReal(vrs)
+    within_scale(got, rec["kite_out"], RTOL_60S, names, [p.unit for p in kp.OUTPUTS])
+    for restored in (state, kite.fmu.deSerializeFMUstate(blob)):
+        kite.fmu.setFMUstate(restored)
+        for k in range(middle, n):
+            kite.fmu.setReal(vr_reel, list(rec["reel"][k]))
+            kite.fmu.doStep(k * h, h)
+        assert np.array_equal(np.array(kite.fmu.getReal(vrs)), got[-1])
+    kite.fmu.freeFMUstate(state)
+    kite.close()
+    # the retraction was flown: reeling in depowered, the kite pulls far less
+    force = rec["kite_out"][:, kp.COLUMN_INDEX["tether_force_N"]]
+    assert force[rec["phase"] == 2.0].mean() < 0.5 * force[rec["phase"] == 0.0].mean()
+
+
+def test_native_kite_with_zero_reeling_inputs_is_the_fixed_length_kite(default_fmus):
+    """Reel speed and depower set to 0 explicitly: bit for bit the native kite left alone."""
+    a, b = Fmu(default_fmus["AWEKite"], {}), Fmu(default_fmus["AWEKite"], {})
+    vr_reel = [b.vr[p] for p in kp.REELING_PORTS]
+    vrs = [a.vr[p.name] for p in kp.OUTPUTS]
+    for k in range(200):
+        b.fmu.setReal(vr_reel, [0.0, 0.0])
+        a.fmu.doStep(k * 0.05, 0.05)
+        b.fmu.doStep(k * 0.05, 0.05)
+    assert np.array_equal(np.array(a.fmu.getReal(vrs)), np.array(b.fmu.getReal(vrs)))
+    a.close()
+    b.close()
+
+
+def test_native_kite_reeled_in_to_nothing_fails_the_step(default_fmus):
+    """Reeling in past the drum (L <= 1 m) discards the step with the Python unit's message
+    (through the FMI logger)."""
+    from fmpy.fmi1 import FMICallException
+
+    from kite_unit.parameters import KiteParameters
+
+    e = tuple(p.start for p in kp.INPUTS[:3])
+    unit = KiteUnit(KiteParameters(tether_length_m=5.0))
+    unit.reset(e)
+    with pytest.raises(RuntimeError) as python_error:
+        unit.step(0.05, e, (0.0, 0.0, 0.0), -100.0, 0.0)
+    kite = Fmu(default_fmus["AWEKite"], {"kite.tether_length_m": 5.0})
+    kite.set("tether.reel_speed", -100.0)
+    with pytest.raises(FMICallException):
+        kite.fmu.doStep(0.0, 0.05)
+    assert str(python_error.value) in "\n".join(kite.messages)  # "tether reeled in to 1.00 m"
+    kite.close()
+
+
+def pumping_system_run(kite_fmu: Path | None, planner: str, duration_s: float = 60.0):
+    """The short pumping cycle in this master (Gauss-Seidel, winch first): the builtin
+    winch with the builtin kite (``kite_fmu`` None) or with the native AWEKite."""
+    from kite_unit.parameters import KiteParameters
+    from orchestrator.interop.fmu_build import flatten_parameters
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.system import system_from_data
+
+    if kite_fmu is None:
+        kite = {"name": "kite", "builtin": "kite"}
+    else:
+        params = flatten_parameters("kite", KiteParameters(**REEL_KITE))
+        kite = {
+            "name": "kite",
+            "fmu": str(kite_fmu),
+            "parameters": {**params, "planner.name": planner},
+        }
+    data = {
+        "name": "pumping_native_kite",
+        "kind": "system",
+        "simulation": {"duration_s": duration_s},
+        "kite": REEL_KITE,
+        "planner": {"name": planner},
+        "winch": REEL_WINCH,
+        "units": [{"name": "winch", "builtin": "winch"}, kite],
+        "connections": [
+            {"from": "kite.tether_force.magnitude", "to": "winch.tether_force.magnitude"},
+            *({"from": f"kite.tether_force.{c}", "to": f"winch.tether_force.{c}"} for c in "xyz"),
+            {"from": "winch.winch.reel_speed", "to": "kite.tether.reel_speed"},
+            {"from": "winch.winch.depower", "to": "kite.control.depower"},
+        ],
+        "coupling": {"scheme": "gauss_seidel", "step_s": 0.05, "sequence": ["winch", "kite"]},
+        "output": {
+            "record": [
+                "winch.winch.tether_length",
+                "winch.winch.reel_speed",
+                "winch.winch.phase",
+                "winch.winch.tether_power",
+                "kite.tether_force.magnitude",
+                "kite.kite.theta",
+                "kite.kite.phi",
+                "kite.kite.span",
+            ]
+        },
+    }
+    return simulate_system(system_from_data(data))
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_native_kite_with_the_builtin_winch_in_the_master(default_fmus, planner):
+    """60 s of the short pumping cycle (every phase, then reel-out again), the native kite
+    with the builtin winch against both builtin units: every recorded series within 1e-9
+    of its scale. The kernels differ only in rounding (the C kite replaces sin(asin(x)) by
+    x and the like), which the closed loop carries over a minute to about 1e-13 of the
+    scale (measured); the tolerance leaves four orders of magnitude above that."""
+    a = pumping_system_run(None, planner)
+    b = pumping_system_run(default_fmus["AWEKite"], planner)
+    assert a["columns"] == b["columns"]
+    phase = a["data"][:, a["columns"].index("winch.winch.phase")]
+    assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
+    within_scale(b["data"], a["data"], 1e-9, a["columns"], a["columns"])
