@@ -22,6 +22,8 @@ No physics here and no orchestrator import: the FMU carries this file, its suppo
 from __future__ import annotations
 
 import functools
+import importlib
+import os
 import types
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -35,7 +37,10 @@ _BUNDLE_DIR = Path(__file__).resolve().parent / "awe_kite_bundle"
 REQUIREMENTS = {"numpy": "numpy>=1.24"}
 
 #: The warning of an instance when numba is not installed.
-NO_NUMBA_WARNING = support.no_numba_warning("the kite's kernels")
+NO_NUMBA_WARNING = (
+    "numba is not installed: the kite's kernels run as interpreted Python (much slower, "
+    "same results); for full speed: python -m pip install 'numba>=0.59'"
+)
 
 
 class Package(NamedTuple):
@@ -68,13 +73,20 @@ def package() -> Package:
     (``support.guard_numba_cache``). Called when a slave is instantiated and when a
     module attribute below is read.
     """
-    p = support.load_package(
-        "AWEKite", REQUIREMENTS, _BUNDLE_DIR, "kite_unit", ("unit", "ports"), "dynamics"
-    )
-    m = p.modules
-    return Package(
-        p.name, p.origin, p.have_numba, p.log_handler, p.numba_warm, m["unit"], m["ports"]
-    )
+    missing = support.missing_requirements(REQUIREMENTS)
+    if missing:
+        raise ImportError(support.missing_message("AWEKite", missing))
+    force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
+    name, origin = support.choose_package(_BUNDLE_DIR, "kite_unit", force_bundled=force)
+    try:
+        unit = importlib.import_module(f"{name}.unit")
+    except ModuleNotFoundError as exc:  # a dependency REQUIREMENTS does not list
+        raise ImportError(support.missing_message("AWEKite", [exc.name or str(exc)])) from None
+    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
+    warm = support.guard_numba_cache(importlib.import_module(f"{name}.dynamics"))
+    ports = importlib.import_module(f"{name}.ports")
+    handler = support.route_package_logs(name)
+    return Package(name, origin, have_numba, handler, warm, unit, ports)
 
 
 def output_dependencies() -> dict[str, tuple[str, ...]]:

@@ -16,6 +16,8 @@ No physics here and no orchestrator import: the FMU carries this file, its suppo
 from __future__ import annotations
 
 import functools
+import importlib
+import os
 import types
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -29,7 +31,10 @@ _BUNDLE_DIR = Path(__file__).resolve().parent / "awe_winch_bundle"
 REQUIREMENTS = {"numpy": "numpy>=1.24"}
 
 #: The warning of an instance when numba is not installed.
-NO_NUMBA_WARNING = support.no_numba_warning("the winch's kernels")
+NO_NUMBA_WARNING = (
+    "numba is not installed: the winch's kernels run as interpreted Python (much slower, "
+    "same results); for full speed: python -m pip install 'numba>=0.59'"
+)
 
 
 class Package(NamedTuple):
@@ -47,13 +52,20 @@ class Package(NamedTuple):
 @functools.cache
 def package() -> Package:
     """Choose, import and guard the kite package (its winch module), once per process."""
-    p = support.load_package(
-        "AWEWinch", REQUIREMENTS, _BUNDLE_DIR, "kite_unit", ("winch", "ports"), "winch"
-    )
-    m = p.modules
-    return Package(
-        p.name, p.origin, p.have_numba, p.log_handler, p.numba_warm, m["winch"], m["ports"]
-    )
+    missing = support.missing_requirements(REQUIREMENTS)
+    if missing:
+        raise ImportError(support.missing_message("AWEWinch", missing))
+    force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
+    name, origin = support.choose_package(_BUNDLE_DIR, "kite_unit", force_bundled=force)
+    try:
+        winch = importlib.import_module(f"{name}.winch")
+    except ModuleNotFoundError as exc:  # a dependency REQUIREMENTS does not list
+        raise ImportError(support.missing_message("AWEWinch", [exc.name or str(exc)])) from None
+    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
+    warm = support.guard_numba_cache(winch)
+    ports = importlib.import_module(f"{name}.ports")
+    handler = support.route_package_logs(name)
+    return Package(name, origin, have_numba, handler, warm, winch, ports)
 
 
 def output_dependencies() -> dict[str, tuple[str, ...]]:

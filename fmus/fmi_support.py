@@ -24,13 +24,12 @@ import importlib.util
 import json
 import logging
 import math
-import os
 import struct
 import sys
 import types
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal, NamedTuple, Union, get_args, get_origin, get_type_hints
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from pythonfmu import (
     Boolean,
@@ -168,65 +167,6 @@ def missing_message(label: str, missing: Sequence[str]) -> str:
     return (
         f"{label}: cannot start: the Python running this FMU ({sys.prefix}) lacks {names}; "
         f"install with: python -m pip install {quoted}"
-    )
-
-
-class LoadedPackage(NamedTuple):
-    """A physics package as :func:`load_package` imported it."""
-
-    #: Module name it was imported under: the installed package or the bundled alias.
-    name: str
-    #: ``"installed"`` or ``"bundled"``.
-    origin: str
-    #: Whether numba is installed (else the kernels run as interpreted Python).
-    have_numba: bool
-    #: Routes the package's log records to the FMI logger of the slave in a call.
-    log_handler: SlaveLogHandler
-    #: Whether the numba kernel was already compiled by the host (else: in-memory compile).
-    numba_warm: bool
-    #: The imported submodules, by their name in ``modules``.
-    modules: dict[str, types.ModuleType]
-
-
-def load_package(
-    label: str,
-    requirements: Mapping[str, str],
-    bundle_dir: Path,
-    package: str,
-    modules: Sequence[str],
-    kernel: str,
-) -> LoadedPackage:
-    """Import a slave's physics package, once per process (the slaves cache it).
-
-    Checks ``requirements`` first (a missing one is an ImportError naming it and what to
-    install: :func:`missing_message`); prefers the installed ``package`` when it is
-    identical to the FMU's bundled copy, else the bundled copy under its alias
-    (:func:`choose_package`; ``AWE_COSIM_FMU_FORCE_BUNDLED=1``, read here, forces the
-    bundled copy); imports ``modules`` (a dependency ``requirements`` does not list is
-    reported the same way); keeps numba's on-disk cache of the ``kernel`` module out of
-    the FMU calls (:func:`guard_numba_cache`) and routes the package's log records to the
-    FMI logger (:func:`route_package_logs`).
-    """
-    missing = missing_requirements(requirements)
-    if missing:
-        raise ImportError(missing_message(label, missing))
-    force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
-    name, origin = choose_package(bundle_dir, package, force_bundled=force)
-    try:
-        loaded = {m: importlib.import_module(f"{name}.{m}") for m in modules}
-    except ModuleNotFoundError as exc:  # a dependency ``requirements`` does not list
-        raise ImportError(missing_message(label, [exc.name or str(exc)])) from None
-    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
-    warm = guard_numba_cache(importlib.import_module(f"{name}.{kernel}"))
-    return LoadedPackage(name, origin, have_numba, route_package_logs(name), warm, loaded)
-
-
-def no_numba_warning(what: str) -> str:
-    """The one warning of an instance whose ``what`` (e.g. "the kite's kernels") run
-    interpreted because numba is not installed."""
-    return (
-        f"numba is not installed: {what} run as interpreted Python (much slower, same "
-        "results); for full speed: python -m pip install 'numba>=0.59'"
     )
 
 

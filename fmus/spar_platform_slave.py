@@ -27,7 +27,9 @@ No physics here, no orchestrator import; see ``docs/fmus.md``.
 from __future__ import annotations
 
 import functools
+import importlib
 import math
+import os
 import types
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -41,7 +43,10 @@ _BUNDLE_DIR = Path(__file__).resolve().parent / "spar_platform_bundle"
 REQUIREMENTS = {"numpy": "numpy>=1.24", "scipy": "scipy>=1.10"}
 
 #: The warning of an instance when numba is not installed.
-NO_NUMBA_WARNING = support.no_numba_warning("the platform's kernels")
+NO_NUMBA_WARNING = (
+    "numba is not installed: the platform's kernel runs as interpreted Python (slower, "
+    "same results to round-off); for full speed: python -m pip install 'numba>=0.59'"
+)
 
 #: Largest distance of a communication point from the internal-step grid still taken as
 #: on it, in internal steps (host clocks accumulate round-off).
@@ -85,14 +90,23 @@ def package() -> Package:
     (``support.guard_numba_cache``). Called when a slave is instantiated and when a
     module attribute below is read.
     """
-    modules = ("cummins", "parameters", "database", "ports")  # the order of Package
-    p = support.load_package(
-        "SparPlatform", REQUIREMENTS, _BUNDLE_DIR, "platform_unit", modules, "kernel"
-    )
-    m = p.modules
-    return Package(
-        p.name, p.origin, p.have_numba, p.log_handler, p.numba_warm, *(m[k] for k in modules)
-    )
+    missing = support.missing_requirements(REQUIREMENTS)
+    if missing:
+        raise ImportError(support.missing_message("SparPlatform", missing))
+    force = os.environ.get("AWE_COSIM_FMU_FORCE_BUNDLED", "") == "1"
+    name, origin = support.choose_package(_BUNDLE_DIR, "platform_unit", force_bundled=force)
+    try:
+        cummins = importlib.import_module(f"{name}.cummins")
+        database = importlib.import_module(f"{name}.database")
+    except ModuleNotFoundError as exc:  # a dependency REQUIREMENTS does not list
+        message = support.missing_message("SparPlatform", [exc.name or str(exc)])
+        raise ImportError(message) from None
+    have_numba = importlib.import_module(f"{name}._jit").HAVE_NUMBA
+    warm = support.guard_numba_cache(importlib.import_module(f"{name}.kernel"))
+    parameters = importlib.import_module(f"{name}.parameters")
+    ports = importlib.import_module(f"{name}.ports")
+    handler = support.route_package_logs(name)
+    return Package(name, origin, have_numba, handler, warm, cummins, parameters, database, ports)
 
 
 def output_dependencies() -> dict[str, tuple[str, ...]]:
