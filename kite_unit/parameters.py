@@ -321,7 +321,7 @@ class WinchParameters:
         exclusive_min=True,
     )
     friction_n_s_m: float = param(
-        2000.0,
+        1000.0,
         "N s/m",
         "viscous loss b of drum, bearings and gearbox at the drum surface",
         min=0,
@@ -340,19 +340,24 @@ class WinchParameters:
         True, "-", "run the pumping cycle; false holds the length (reference speed 0)"
     )
     reel_out_control: Literal["speed", "force"] = param(
-        "speed",
+        "force",
         "-",
-        "reel-out: 'speed' tracks reel_out_speed_m_s; 'force' holds the generator force at "
-        "reel_out_force_n and lets the reel speed follow",
+        "reel-out: 'force' holds the generator force at reel_out_force_n and lets the reel "
+        "speed follow the kite (operation above rated wind); 'speed' tracks "
+        "reel_out_speed_m_s",
     )
     reel_out_speed_m_s: float = param(
-        4.0, "m/s", "reel-out speed v_out (about W / 3, the quasi-steady optimum)", min=0
+        6.5,
+        "m/s",
+        "reel-out speed v_out: the 'speed' reference, and with 'force' the start speed and "
+        "the target of the in-out transition (absolute wind 15 m/s minus 8.5 m/s)",
+        min=0,
     )
     reel_out_force_n: float = param(
-        2.6e5, "N", "reel-out generator force F_set of 'force' control", min=0
+        1.8e5, "N", "reel-out generator force F_set of 'force' control (rated force)", min=0
     )
     reel_in_speed_m_s: float = param(
-        8.0,
+        10.0,
         "m/s",
         "reel-in speed v_in (positive; the drum reels in at -v_in)",
         min=0,

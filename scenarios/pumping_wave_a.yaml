@@ -1,27 +1,30 @@
 # The whole pumping cycle offshore, wave A (Hs 0.5 m, Tp 3.7 s, gamma 3.1): kite, winch
 # (ground station on the deck, with its pumping-cycle controller) and spar platform.
-# Absolute wind 12.5 m/s: with the reel-out speed 4 m/s the reel-out relative wind
-# (absolute wind minus the reel-out speed) is 8.5 m/s, the traction-phase wind of the
-# fixed-length study. Reel-out from 600 to 1300 m, reel-in at 8 m/s with the kite
-# depowered; 900 s fly three complete cycles.
+# Absolute wind 15 m/s, above rated: the reel-out holds the rated generator force
+# 180 kN (winch.reel_out_control: force) and the reel speed follows the kite, about
+# 6.2-6.5 m/s, so the reel-out relative wind (absolute wind minus the reel-out speed)
+# is 8.5-8.8 m/s, the traction-phase wind of the fixed-length study. Reel-out from 600
+# to 1300 m, reel-in at 10 m/s with the kite depowered; 900 s fly four complete cycles.
 # Run: awe-cosim run scenarios/pumping_wave_a.yaml --out runs/pumping_wave_a
 # (the same units as FMUs: fmu: AWEKite.fmu, AWEWinch.fmu, SparPlatform.fmu with these
 # sections as parameters, see tests/test_pumping.py).
 name: pumping_wave_a
 kind: system
-description: pumping cycle offshore, kite, winch and platform, wave A, absolute wind 12.5 m/s
+description: pumping cycle offshore, kite, winch and platform, wave A, absolute wind 15 m/s
 simulation:
   duration_s: 900.0
 kite:
   tether_length_m: 600.0        # = winch.min_length_m: the cycle starts at reel-out
-  wind_speed_m_s: 12.5          # absolute wind; reel-out relative wind 12.5 - 4.0 = 8.5 m/s
+  wind_speed_m_s: 15.0          # absolute wind; reel-out relative wind 15 - 6.2..6.5 m/s
 planner:
   name: baseline
 winch:
   min_length_m: 600.0
   max_length_m: 1300.0
-  reel_out_speed_m_s: 4.0
-  reel_in_speed_m_s: 8.0
+  reel_out_control: force       # hold the rated generator force; the reel speed follows
+  reel_out_force_n: 180000.0      # N
+  reel_out_speed_m_s: 6.5       # start speed and in-out transition target (15 - 8.5 m/s)
+  reel_in_speed_m_s: 10.0
 platform:
   internal_step_s: 0.01
   exit_point_follows_rotation: false   # the paper keeps P_OK fixed

@@ -47,6 +47,24 @@ def test_every_problem_is_reported_with_its_path():
     assert len(info.value.problems) == 4
 
 
+def test_a_number_yaml_reads_as_text_gets_the_literal_to_write(tmp_path):
+    """YAML 1.1 reads 1.8e5 (no dot, unsigned exponent) as a string: the message says so
+    and gives a literal that loads as a number; that literal then validates."""
+    import yaml
+
+    path = tmp_path / "s.yaml"
+    path.write_text("kind: onshore\nkite:\n  area_m2: 3.6e2\n", encoding="utf-8")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    text = str(info.value)
+    expected = "(YAML read '3.6e2' as text; write 360.0)"
+    assert f"kite.area_m2: got '3.6e2', expected a number {expected}" in text
+    for literal, value in (("360.0", 360.0), ("1.0e-20", 1e-20), ("2.5e+5", 2.5e5)):
+        assert yaml.safe_load(f"x: {literal}")["x"] == value
+    path.write_text("kind: onshore\nkite:\n  area_m2: 360.0\n", encoding="utf-8")
+    assert load_scenario(path).kite.area_m2 == 360.0
+
+
 def test_range_and_cross_field_checks():
     with pytest.raises(ScenarioError, match=r"kite.tether_length_m: got -5.0, expected a value >"):
         scenario_from_data({"kite": {"tether_length_m": -5}})

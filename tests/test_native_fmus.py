@@ -508,7 +508,15 @@ def test_cli_export_flavour(tmp_path, run_cli):
 #: A short pumping cycle (as tests/test_pumping.py shortens it): 600 -> 630 m at 4 m/s, 4 s
 #: transitions (depower over their halves), reel-in at 8 m/s, then reel-out again.
 REEL_KITE = {"tether_length_m": 600.0, "wind_speed_m_s": 12.5}
-REEL_WINCH = {"min_length_m": 600.0, "max_length_m": 630.0, "transition_time_s": 4.0}
+# a speed-controlled short cycle (every phase in 28 s), the reel speeds given
+REEL_WINCH = {
+    "min_length_m": 600.0,
+    "max_length_m": 630.0,
+    "transition_time_s": 4.0,
+    "reel_out_control": "speed",
+    "reel_out_speed_m_s": 4.0,
+    "reel_in_speed_m_s": 8.0,
+}
 REEL_DURATION_S = 28.0
 
 

@@ -25,7 +25,9 @@ def _winch_inputs(force: float) -> np.ndarray:
 
 def test_winch_speed_control_follows_the_first_order_law():
     """Without the torque limit the reel speed follows dv/dt = K_v (v_ref - v)."""
-    p = WinchParameters(pumping=True, max_length_m=1e6, reel_out_speed_m_s=4.0)
+    p = WinchParameters(
+        pumping=True, reel_out_control="speed", max_length_m=1e6, reel_out_speed_m_s=4.0
+    )
     unit = WinchUnit(p)
     unit.state[0] = 1.0  # start below the reference
     f = _winch_inputs(2.0e5)
@@ -42,7 +44,7 @@ def test_winch_speed_control_follows_the_first_order_law():
 def test_winch_torque_limit_lets_the_drum_run_away_under_overload():
     """Above tau_max / r the generator cannot hold the force: the drum accelerates with
     (F - F_g,max - b v) / m_w."""
-    p = WinchParameters(max_length_m=1e6, friction_n_s_m=0.0)
+    p = WinchParameters(reel_out_control="speed", max_length_m=1e6, friction_n_s_m=0.0)
     unit = WinchUnit(p)
     excess = 1.0e5
     f = _winch_inputs(p.max_generator_force_n + excess)
@@ -60,15 +62,18 @@ def _first_run(mask: np.ndarray) -> np.ndarray:
 
 def test_winch_cycle_phases_and_limits():
     """Reel-out to L_max, transition (depower first), reel-in to L_min, transition, cycle."""
-    p = WinchParameters(min_length_m=600.0, max_length_m=620.0, transition_time_s=4.0)
+    p = WinchParameters(
+        reel_out_control="speed", min_length_m=600.0, max_length_m=620.0, transition_time_s=4.0
+    )
     unit = WinchUnit(p)
     f = _winch_inputs(1.0e5)
     rows = np.array([unit.step(0.05, f) for _ in range(int(40 / 0.05))])
     v, length, depower, phase, cycles = rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], rows[:, 4]
     assert set(np.unique(phase)) == {0.0, 1.0, 2.0, 3.0}
     assert cycles[-1] >= 1
-    assert length.max() < 620.0 + 4.0 * 4.0  # reel-out ends at L_max (plus the transition)
-    assert length.min() > 600.0 - 8.0 * 4.0
+    # reel-out ends at L_max, reel-in at L_min (plus what the transition reels)
+    assert length.max() < 620.0 + p.reel_out_speed_m_s * p.transition_time_s
+    assert length.min() > 600.0 - p.reel_in_speed_m_s * p.transition_time_s
     assert np.all(depower[phase == 0] == 0.0) and np.all(depower[phase == 2] == 1.0)
     # the speed loop settles on -v_in within a second of reel-in (K_v = 10/s)
     assert v[_first_run(phase == 2)[20:]] == pytest.approx(-p.reel_in_speed_m_s, abs=1e-3)

@@ -44,6 +44,32 @@ def show(value: Any) -> str:
     return text if len(text) <= MAX_VALUE_CHARS else text[: MAX_VALUE_CHARS - 3] + "..."
 
 
+def _yaml_hint(value: Any) -> str:
+    """A hint for a number that YAML read as text: YAML 1.1 (PyYAML) reads ``1.8e5`` and
+    ``2e5`` as strings; a float literal needs a dot and a signed exponent (``1.8e+5``)."""
+    if not isinstance(value, str):
+        return ""
+    try:
+        number = float(value)
+    except ValueError:
+        return ""
+    if number != number or number in (float("inf"), float("-inf")):
+        return ""
+    return f" (YAML read {value!r} as text; write {_yaml_float(number)})"
+
+
+def _yaml_float(x: float) -> str:
+    """``x`` as a float literal YAML 1.1 reads as a number (``1.8e+05`` -> ``1.8e+5``)."""
+    text = repr(x)
+    if "e" in text:
+        mant, exp = text.split("e")
+        if "." not in mant:
+            mant += ".0"
+        sign = "-" if exp.startswith("-") else "+"
+        text = f"{mant}e{sign}{int(exp.lstrip('+-'))}"
+    return text
+
+
 def _join(path: str, key: str | int) -> str:
     if isinstance(key, int):
         return f"{path}[{key}]"
@@ -181,7 +207,8 @@ def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], proble
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            problems.append(Problem(path, f"got {show(value)}, expected a number"))
+            hint = _yaml_hint(value)
+            problems.append(Problem(path, f"got {show(value)}, expected a number{hint}"))
             return _MISSING
         value = float(value)
         if value != value or value in (float("inf"), float("-inf")):
