@@ -233,6 +233,44 @@ def test_cycle_metrics_of_a_synthetic_cycle():
     assert m["cycle_power_mean_kW"] == pytest.approx(9e3 / 17.0, rel=0.02)
 
 
+def test_quasi_steady_power_peaks_at_a_third_of_the_wind_and_force_control_agrees():
+    """The quasi-steady law of the cycle cross-check: the reel-out power F(v) v of a
+    speed-controlled reel-out peaks at v = W cos(beta) cos(phi) / 3 (Loyd's optimum of
+    the (c - v)^2 v law); force control at the force F(v*) + b v* of that speed finds the
+    same speed, force and cycle power (an independent path: a root of F(v) = F_set + b v)."""
+    from kite_unit.parameters import KiteParameters, WinchParameters
+    from orchestrator.analysis.cycle import quasi_steady_cycle
+
+    kite = KiteParameters(wind_speed_m_s=15.0)
+    beta, phi = 0.5, 0.3
+    angles = {"elevation_out_rad": beta, "elevation_in_rad": 0.6, "azimuth_out_rad": phi}
+
+    def out_power(v: float) -> float:
+        w = WinchParameters(reel_out_control="speed", reel_out_speed_m_s=v)
+        qs = quasi_steady_cycle(kite, w, **angles)
+        return qs["qs_reel_out_force_kN"] * v
+
+    speeds = np.linspace(2.0, 8.0, 601)
+    best = speeds[np.argmax([out_power(v) for v in speeds])]
+    assert best == pytest.approx(15.0 * math.cos(beta) * math.cos(phi) / 3.0, abs=0.011)
+
+    v_star = 5.5
+    speed = quasi_steady_cycle(
+        kite, WinchParameters(reel_out_control="speed", reel_out_speed_m_s=v_star), **angles
+    )
+    set_point = speed["qs_reel_out_force_kN"] * 1e3 - WinchParameters().friction_n_s_m * v_star
+    forced = quasi_steady_cycle(
+        kite, WinchParameters(reel_out_control="force", reel_out_force_n=set_point), **angles
+    )
+    assert forced["qs_reel_out_speed_m_s"] == pytest.approx(v_star, rel=1e-9)
+    for key in ("qs_reel_out_force_kN", "qs_cycle_power_mean_kW", "qs_reel_out_duration_s"):
+        assert forced[key] == pytest.approx(speed[key], rel=1e-8)
+    with pytest.raises(ValueError, match="less than the reel-out force"):
+        quasi_steady_cycle(
+            kite, WinchParameters(reel_out_control="force", reel_out_force_n=1e7), **angles
+        )
+
+
 def test_coupled_run_with_a_holding_winch_is_bit_identical_to_the_coupled_scenario():
     """Wave A at L = 900 m with the winch in the loop holding the length (reel speed and
     depower exactly 0): the kite and the platform move bit for bit as in the coupled

@@ -361,11 +361,18 @@ def quasi_steady_cycle(
     at ``v_out`` with the powered coefficients at the mean length, reel-in at ``-v_in``
     with the depowered ones, the transitions counted at zero power.
 
+    With force-controlled reel-out (``winch.reel_out_control`` ``force``) the reel-out
+    speed is the one at which that force equals the generator force plus the drum's loss,
+    ``F(v) = F_set + b v`` (steady: no drum acceleration); ``qs_reel_out_speed_m_s`` says
+    which speed was used.
+
     ``kite`` and ``winch`` are :class:`kite_unit.parameters.KiteParameters` and
     :class:`kite_unit.parameters.WinchParameters`; the elevations and the azimuth are the
     mean flight angles of the phases [rad].
     """
     import math
+
+    from scipy.optimize import brentq
 
     length = 0.5 * (winch.min_length_m + winch.max_length_m)
     tether = kite.tether_drag_coefficient * kite.tether_diameter_m * length / (4.0 * kite.area_m2)
@@ -380,9 +387,27 @@ def quasi_steady_cycle(
 
     span = winch.max_length_m - winch.min_length_m
     v_out, v_in = winch.reel_out_speed_m_s, winch.reel_in_speed_m_s
-    f_out = force(
-        kite.lift_coefficient, kite.drag_coefficient, elevation_out_rad, azimuth_out_rad, v_out
-    )
+
+    def f_out_at(v: float) -> float:
+        return force(
+            kite.lift_coefficient, kite.drag_coefficient, elevation_out_rad, azimuth_out_rad, v
+        )
+
+    if winch.reel_out_control == "force":
+        # F(v) falls from F(0) to 0 at the wind across the reeling; the drum's load rises
+        held = winch.reel_out_force_n
+
+        def excess(v: float) -> float:
+            return f_out_at(v) - (held + winch.friction_n_s_m * v)
+
+        top = w * math.cos(elevation_out_rad) * math.cos(azimuth_out_rad)
+        if excess(0.0) <= 0.0:
+            raise ValueError(
+                f"quasi-steady: the kite pulls {f_out_at(0.0) / 1e3:.1f} kN at zero reel "
+                f"speed, less than the reel-out force {held / 1e3:.1f} kN: no reel-out"
+            )
+        v_out = brentq(excess, 0.0, top, xtol=1e-10)
+    f_out = f_out_at(v_out)
     f_in = force(
         kite.depowered_lift_coefficient,
         kite.depowered_drag_coefficient,
@@ -394,6 +419,7 @@ def quasi_steady_cycle(
     energy = f_out * v_out * t_out - f_in * v_in * t_in
     duration = t_out + t_in + 2.0 * winch.transition_time_s
     return {
+        "qs_reel_out_speed_m_s": v_out,
         "qs_reel_out_force_kN": f_out / 1e3,
         "qs_reel_in_force_kN": f_in / 1e3,
         "qs_reel_out_duration_s": t_out,
