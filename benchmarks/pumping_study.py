@@ -6,8 +6,11 @@ Usage: ``python benchmarks/pumping_study.py [--skip-fmu]``
    in process: cycle metrics; ``pumping_wave_a`` also through the FMUs (AWEKite, AWEWinch,
    SparPlatform), side by side.
 2. The quasi-steady cross-check of ``pumping_wave_a``.
-3. ``scenarios/wave_b_L900_winch_compensation.yaml`` with compensation gain 0 and 1 (fixed
-   length), and ``pumping_wave_b`` with gain 0 and 1.
+3. ``scenarios/wave_b_L900_winch_compensation.yaml`` with compensation gain 0, 0.5 and 1
+   (fixed length), and ``pumping_wave_b`` with its force-controlled reel-out (the default)
+   against a speed-controlled reel-out (``winch.reel_out_control: speed``) with gain 0 and 1
+   (the compensation acts on the speed reference: it has nothing to act on while the drum
+   holds a force).
 
 Minutes of run time (the FMU run is the longest); prints Markdown tables.
 """
@@ -89,12 +92,18 @@ def main() -> None:
         print(f"- {k}: {v:.4g}")
     print()
 
-    fixed = compensation_comparison(load("wave_b_L900_winch_compensation.yaml"))
-    pumping = compensation_comparison(load("pumping_wave_b.yaml"))
+    fixed = compensation_comparison(
+        load("wave_b_L900_winch_compensation.yaml"), gains=(0.0, 0.5, 1.0)
+    )
     print("## Wave compensation, fixed length (wave B, L = 900 m)\n")
     print(table({f"gain {g:g}": m for g, m in fixed.items()}, FIXED_KEYS) + "\n")
+    speed = load("pumping_wave_b.yaml")
+    speed["winch"]["reel_out_control"] = "speed"
+    rows = {"force-controlled reel-out (default)": rows["pumping_wave_b.yaml"]}
+    for g, m in compensation_comparison(speed).items():
+        rows[f"speed-controlled reel-out, gain {g:g}"] = m
     print("## Wave compensation, pumping (wave B)\n")
-    print(table({f"gain {g:g}": m for g, m in pumping.items()}, CYCLE_KEYS) + "\n")
+    print(table(rows, CYCLE_KEYS) + "\n")
 
 
 if __name__ == "__main__":
