@@ -356,6 +356,14 @@ class WinchParameters:
     reel_out_force_n: float = param(
         1.8e5, "N", "reel-out generator force F_set of 'force' control (rated force)", min=0
     )
+    force_rate_n_s: float = param(
+        3.0e4,
+        "N/s",
+        "force control: the rate r_F at which the generator force goes to reel_out_force_n "
+        "at the start of the reel-out",
+        min=0,
+        exclusive_min=True,
+    )
     reel_in_speed_m_s: float = param(
         10.0,
         "m/s",
@@ -378,7 +386,7 @@ class WinchParameters:
         exclusive_min=True,
     )
     transition_time_s: float = param(
-        10.0,
+        8.0,
         "s",
         "duration T_tr of each transition (half depower, half speed ramp)",
         min=0,

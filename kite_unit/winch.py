@@ -13,7 +13,9 @@ out). The generator force is limited to ``|F_g| <= tau_max / r`` (the rated torq
 The controller runs the pumping cycle as a state machine (docs/model.md, winch):
 
 * **reel-out** (phase 0) until ``L >= L_max``: speed control to ``v_out`` (or force
-  control: ``F_g = F_set``, the reel speed follows the kite);
+  control: ``F_g`` goes from its value at the end of the transition to ``F_set`` at the
+  rate ``r_F`` and is held there; the reel speed follows the kite to where its force is
+  ``F_set + b v``. A step of ``F_g`` would excite the drum-tether mode);
 * **transition out -> in** (phase 1, ``T_tr``): the kite is depowered over the first half
   (depower 0 -> 1) at the reel-out speed, then the speed reference ramps to ``-v_in``;
 * **reel-in** (phase 2) until ``L <= L_min``: speed control to ``-v_in``, kite depowered;
@@ -47,8 +49,8 @@ from kite_unit.parameters import WinchParameters
 W_MASS, W_FRICTION, W_FG_MAX, W_KV = 0, 1, 2, 3
 W_PUMPING, W_FORCE_CONTROL, W_V_OUT, W_F_SET, W_V_IN = 4, 5, 6, 7, 8
 W_L_MIN, W_L_MAX, W_T_TR, W_GAIN, W_RADIUS = 9, 10, 11, 12, 13
-W_CORNER, W_HOLD, W_L_REF = 14, 15, 16
-N_CONST = 17
+W_CORNER, W_HOLD, W_L_REF, W_RATE = 14, 15, 16, 17
+N_CONST = 18
 
 # State (float64 array).
 S_V, S_L, S_PHASE, S_T_PHASE, S_CYCLES, S_V_START, S_DEPOWER, S_V_REF, S_FG, S_SLOW = range(10)
@@ -82,16 +84,20 @@ def pack_constants(p: WinchParameters) -> np.ndarray:
     c[W_CORNER] = 2.0 * math.pi * p.compensation_corner_hz
     c[W_HOLD] = p.length_hold_gain_1_s
     c[W_L_REF] = p.start_length_m()
+    c[W_RATE] = p.force_rate_n_s
     return c
 
 
 def initial_state(p: WinchParameters) -> np.ndarray:
-    """Reel-out at the reel-out speed (pumping) or at rest, at the start length."""
+    """Reel-out at the reel-out speed (pumping; with force control at the set force) or at
+    rest, at the start length."""
     s = np.zeros(N_STATE)
     s[S_L] = p.start_length_m()
     s[S_V] = p.reel_out_speed_m_s if p.pumping else 0.0
     s[S_V_REF] = s[S_V]
     s[S_V_START] = s[S_V]
+    if p.pumping and p.reel_out_control == "force":
+        s[S_FG] = p.reel_out_force_n  # a steady reel-out at the set force
     return s
 
 
@@ -154,7 +160,9 @@ def advance(s, c, force, fx, fy, fz, evx, evy, evz, h, n):
         s[S_SLOW] += dt * c[W_CORNER] * (along - s[S_SLOW])
         v_ref = s[S_V_REF] - c[W_GAIN] * (along - s[S_SLOW])
         if c[W_FORCE_CONTROL] > 0.5 and c[W_PUMPING] > 0.5 and s[S_PHASE] == PHASE_REEL_OUT:
-            fg = c[W_F_SET]
+            # the set force, approached from the last generator force at a limited rate
+            step = c[W_RATE] * dt
+            fg = s[S_FG] + _clip(c[W_F_SET] - s[S_FG], -step, step)
         else:
             fg = force - c[W_FRICTION] * v - m * c[W_KV] * (v_ref - v)
         fg = _clip(fg, -c[W_FG_MAX], c[W_FG_MAX])

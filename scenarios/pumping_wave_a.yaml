@@ -1,10 +1,11 @@
 # The whole pumping cycle offshore, wave A (Hs 0.5 m, Tp 3.7 s, gamma 3.1): kite, winch
 # (ground station on the deck, with its pumping-cycle controller) and spar platform.
 # Absolute wind 15 m/s, above rated: the reel-out holds the rated generator force
-# 180 kN (winch.reel_out_control: force) and the reel speed follows the kite, about
-# 6.2-6.5 m/s, so the reel-out relative wind (absolute wind minus the reel-out speed)
-# is 8.5-8.8 m/s, the traction-phase wind of the fixed-length study. Reel-out from 600
-# to 1300 m, reel-in at 10 m/s with the kite depowered; 900 s fly four complete cycles.
+# 180 kN (winch.reel_out_control: force) and the reel speed follows the kite, 6.2 m/s
+# on average, so the reel-out relative wind (absolute wind minus the reel-out speed) is
+# 8.8 m/s, close to the traction-phase wind of the fixed-length study (8.5 m/s).
+# Reel-out from 600 to 1300 m, reel-in at 10 m/s with the kite depowered; 900 s fly four
+# complete cycles.
 # Run: awe-cosim run scenarios/pumping_wave_a.yaml --out runs/pumping_wave_a
 # (the same units as FMUs: fmu: AWEKite.fmu, AWEWinch.fmu, SparPlatform.fmu with these
 # sections as parameters, see tests/test_pumping.py).
@@ -15,7 +16,7 @@ simulation:
   duration_s: 900.0
 kite:
   tether_length_m: 600.0        # = winch.min_length_m: the cycle starts at reel-out
-  wind_speed_m_s: 15.0          # absolute wind; reel-out relative wind 15 - 6.2..6.5 m/s
+  wind_speed_m_s: 15.0          # absolute wind; reel-out relative wind 15 - 6.2 = 8.8 m/s
 planner:
   name: baseline
 winch:

@@ -397,6 +397,27 @@ def test_winch_and_kite_must_start_at_one_length(tmp_path, run_cli):
     assert "Traceback" not in err
 
 
+def test_force_control_reaches_the_set_force_at_its_rate_after_the_transition():
+    """Entering the reel-out from the in-out transition (speed control, F_g about the
+    tether force), the generator force goes to F_set at the rate r_F, linearly, then
+    stays there: no step of F_g."""
+    from kite_unit import winch as wn
+
+    p = WinchParameters(
+        reel_out_control="force", reel_out_force_n=1.8e5, force_rate_n_s=3.0e4, max_length_m=1e6
+    )
+    unit = WinchUnit(p)
+    unit.state[wn.S_FG] = 0.9e5  # the last generator force of the speed-controlled transition
+    torque = []
+    for _ in range(100):  # 5 s
+        torque.append(unit.step(0.05, _winch_inputs(1.2e5))[7])
+    fg = np.array(torque) / p.drum_radius_m
+    t = 0.05 * np.arange(1, 101)
+    ramp = np.minimum(0.9e5 + 3.0e4 * t, 1.8e5)
+    np.testing.assert_allclose(fg, ramp, rtol=1e-12)
+    assert fg[-1] == 1.8e5 and np.all(np.diff(fg) >= 0.0)
+
+
 def test_force_control_holds_the_generator_force_and_lets_the_speed_follow():
     """Reel-out under force control: F_g = F_set, so a tether force F_set + b v keeps the
     speed, and an excess accelerates the drum towards excess / b with the time constant
