@@ -4,7 +4,9 @@
 Ports (docs/model.md, ports): inputs ``tether_force.x/y/z`` [N] (force on the platform at
 the exit point, held over a step); outputs ``exit_point.x/y/z`` [m],
 ``exit_point.vx/vy/vz`` [m/s], ``platform.<dof>`` (surge, sway, heave [m]; roll, pitch,
-yaw [rad]), ``platform.<dof>_rate``, ``wave.elevation`` [m] and
+yaw [rad]), ``platform.<dof>_rate``, ``mooring.force.x/y/z`` [N] (the mooring lines'
+force on the platform from the still-water equilibrium, -(K_m nu + B_m nu') without the
+equivalent line inertia), ``wave.elevation`` [m] and
 ``wave.excitation.<dof>`` [N, N m]. The platform is an admittance: no output depends on
 the inputs of the same instant (no direct feedthrough). Names, units and the output
 layout come from :mod:`platform_unit.ports`.
@@ -127,7 +129,7 @@ _LAZY = {
     # input ports (name, unit, description, column, start): the tether force
     "INPUTS": lambda p: p.ports.INPUTS,
     # outputs in value-reference order: exit point (3), its velocity (3), nu (6),
-    # nu_dot (6), wave elevation (1), excitation (6)
+    # nu_dot (6), mooring force (3), wave elevation (1), excitation (6)
     "OUTPUTS": lambda p: p.ports.FMU_OUTPUTS,
     # no direct feedthrough (see output_dependencies)
     "OUTPUT_DEPENDENCIES": lambda p: p.ports.OUTPUT_DEPENDENCIES,
@@ -182,6 +184,7 @@ class SparPlatform(support.UnitSlave):
         self._exit_vrs = list(range(self._exit.start, self._exit.stop))
         self._state = ports.STATE_VALUES  # nu, nu_dot
         self._n_state = ports.N_STATE
+        self._mooring = ports.MOORING_VALUES  # the mooring force
         self._wave = ports.WAVE_OFFSET
         self._excitation = ports.EXCITATION_VALUES
         super().__init__(**kwargs)
@@ -248,6 +251,7 @@ class SparPlatform(support.UnitSlave):
         out, r = self._pending, self._real
         self._pending = None
         r[self._state] = out._x[0 : self._n_state].tolist()
+        r[self._mooring] = out.mooring_force.tolist()
         r[self._wave] = float(out.wave_elevation)
         r[self._excitation] = out.excitation.tolist()
 

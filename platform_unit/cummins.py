@@ -64,6 +64,10 @@ class PlatformOutputs:
         Wave excitation force and moment [N, N m].
     tether_force : ndarray (3,)
         The tether force held over the step [N].
+    mooring_force : ndarray (3,)
+        The mooring lines' force on the platform from the still-water equilibrium [N]:
+        -(K_m nu + B_m nu')[0:3] (:attr:`CumminsModel.mooring_rows`; the equivalent line
+        inertia M_m is not included, docs/model.md, mooring).
     """
 
     __slots__ = ("_j", "_model", "_u", "_x", "tether_force", "time_s")
@@ -107,6 +111,12 @@ class PlatformOutputs:
                 [w[1] * p[2] - w[2] * p[1], w[2] * p[0] - w[0] * p[2], w[0] * p[1] - w[1] * p[0]]
             )
         return vel
+
+    @property
+    def mooring_force(self) -> np.ndarray:
+        out = np.empty(3)
+        _kernel.mooring_force(self._x, self._model.mooring_rows, out)
+        return out
 
     @property
     def wave_elevation(self) -> float:
@@ -203,6 +213,12 @@ class CumminsModel:
         b[6:12] = minv
         self.system_matrix = a
         self.input_matrix = b
+        #: [K_m | B_m] rows 0..2 (3, 12): the mooring force on the platform from the
+        #: equilibrium is -mooring_rows @ [nu, nu'] (M_m nu'' is not a force on the lines'
+        #: fairleads: docs/model.md, mooring).
+        self.mooring_rows = np.ascontiguousarray(
+            np.hstack([db.mooring_stiffness[0:3], db.mooring_damping[0:3]])
+        )
         self._minv = minv
         self._acc_rows = a[6:12]  # nu'' = acc_rows @ s + minv @ u
         # exact FOH/ZOH discretisation via one augmented matrix exponential

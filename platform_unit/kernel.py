@@ -11,7 +11,8 @@ With viscous drag (:mod:`platform_unit.drag`) the caller step is instead
 :func:`advance_viscous`: the internal steps one by one, s_{k+1} = [Phi | G_a] [s_k; u +
 F_d(s_k, t_k)] + the excitation term of step k, the quadratic drag F_d evaluated by
 :func:`drag_force` from the state at the start of each internal step and held over it
-(explicit; the linear part stays exact).
+(explicit; the linear part stays exact). :func:`mooring_force` forms the mooring lines'
+force on the platform from the state (the mooring outputs).
 """
 
 from __future__ import annotations
@@ -165,6 +166,18 @@ def advance_viscous(pg, excitation, row, n_sub, x, ws, follows, u, kin, drag):
 
 
 @njit(cache=True)
+def mooring_force(x, rows, out):
+    """The mooring lines' force on the platform from the still-water equilibrium [N] into
+    ``out`` (3): -(K_m nu + B_m nu')[0:3] with ``rows`` = [K_m | B_m][0:3] (3, 12) and the
+    state ``x`` (nu = x[0:6], nu' = x[6:12]); summed in a fixed order (the native FMU's)."""
+    for i in range(3):
+        s = 0.0
+        for j in range(12):
+            s += rows[i, j] * x[j]
+        out[i] = -s
+
+
+@njit(cache=True)
 def write_exit_state(x, ws, follows):
     """Exit point P_WK = x_P + r (linearised rotation of P_OK if it follows) and its
     velocity, into ``ws[WS_EXIT:WS_EXIT + 6]``."""
@@ -195,6 +208,7 @@ def compile_kernels() -> None:
     for follows in (False, True):
         advance(np.zeros((n, n + 6)), np.zeros((1, n)), 0, np.zeros(n), ws, follows, np.zeros(6))
         write_exit_state(np.zeros(n), ws, follows)
+        mooring_force(np.zeros(n), np.zeros((3, 12)), np.zeros(3))
         drag = np.zeros(D_DATA + 5)
         drag[D_NS], drag[D_NK] = 1.0, 1.0
         advance_viscous(
@@ -225,4 +239,5 @@ __all__ = [
     "advance_viscous",
     "compile_kernels",
     "drag_force",
+    "mooring_force",
 ]

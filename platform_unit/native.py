@@ -11,6 +11,7 @@ with viscous drag :func:`platform_unit.kernel.advance_viscous`).
 
 Buffer layout (float64 slots; the header as int64): the header (``I_*``, ``HEADER``
 slots), the port values, the kernel work vector, the generalised tether force (6), the
+mooring rows [K_m | B_m][0:3] (3 x 12: the mooring force output is -rows @ [nu, nu']), the
 state vector x (n), [Phi^n | Gamma_n] (n (n + 6)), the excitation block (rows x n), the
 wave elevation at the end of each row (rows); with viscous drag also the drag description
 (``I_DRAG``, :mod:`platform_unit.drag`) and the wave kinematics block (rows x ``I_NK``).
@@ -32,14 +33,28 @@ import numpy as np
 from numba import carray, cfunc, types
 
 from platform_unit.cummins import CumminsModel
-from platform_unit.kernel import WS_EXIT, WS_FORCE, WS_SIZE, advance, advance_viscous
-from platform_unit.ports import EXIT_OFFSET, INPUTS, OUTPUTS, STATE_OFFSET, WAVE_OFFSET
+from platform_unit.kernel import (
+    WS_EXIT,
+    WS_FORCE,
+    WS_SIZE,
+    advance,
+    advance_viscous,
+    mooring_force,
+)
+from platform_unit.ports import (
+    EXIT_OFFSET,
+    INPUTS,
+    MOORING_OFFSET,
+    OUTPUTS,
+    STATE_OFFSET,
+    WAVE_OFFSET,
+)
 
 N_IN = len(INPUTS)
 N_VALUES = N_IN + len(OUTPUTS)
 #: Offsets of the outputs in the port values: exit point and velocity (6), the state
-#: snapshot nu, nu' (12), the wave elevation.
-O_EXIT, O_STATE, O_WAVE = EXIT_OFFSET, STATE_OFFSET, WAVE_OFFSET
+#: snapshot nu, nu' (12), the mooring force (3), the wave elevation.
+O_EXIT, O_STATE, O_MOOR, O_WAVE = EXIT_OFFSET, STATE_OFFSET, MOORING_OFFSET, WAVE_OFFSET
 
 # Header (int64 slots)
 I_SIZE = 0  # buffer length (float64 slots)
@@ -58,7 +73,8 @@ HEADER = 16
 V0 = HEADER  # port values
 WS0 = V0 + N_VALUES  # kernel work vector
 U0 = WS0 + WS_SIZE  # generalised tether force (6)
-X0 = U0 + 6  # state vector, then the matrices
+K0 = U0 + 6  # [K_m | B_m] rows 0..2 (3 x 12, row-major): the mooring force
+X0 = K0 + 36  # state vector, then the matrices
 
 F_STEP, F_BLOCK = 1, 2  # failures: step not prepared, excitation block used up
 
@@ -123,6 +139,7 @@ def _do_step(c, t, h, no_set_prior):
         f[V0 + O_EXIT + j] = ws[WS_EXIT + j]
     for j in range(12):
         f[V0 + O_STATE + j] = x[j]
+    mooring_force(x, f[K0 : K0 + 36].reshape((3, 12)), f[V0 + O_MOOR : V0 + O_MOOR + 3])
     f[V0 + O_WAVE] = f[iv[I_ELEV] + row + used - 1]
     return 1 if row + 2 * used > rows else 0
 
@@ -183,6 +200,7 @@ class NativePlatform:
             self.buffer[self._drag0 : self._kin0] = drag
         iv[I_FOLLOWS] = int(bool(model.params.exit_point_follows_rotation))
         self.buffer[WS0 : WS0 + WS_SIZE] = model._ws
+        self.buffer[K0 : K0 + 36] = model.mooring_rows.ravel()
         self.values = self.buffer[V0 : V0 + N_VALUES]
         self._refs = {name: i for i, (name, _, _) in enumerate(self.variables)}
         self._pg_id: int | None = None
@@ -216,6 +234,7 @@ class NativePlatform:
         v = self.values
         v[O_EXIT : O_EXIT + 6] = m.exit_state
         v[O_STATE : O_STATE + 12] = m.state_vector[0:12]
+        v[O_MOOR : O_MOOR + 3] = m.outputs().mooring_force
         v[O_WAVE] = m.outputs().wave_elevation
 
     def prepare_step(self, h: float) -> None:

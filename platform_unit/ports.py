@@ -3,8 +3,9 @@
 The coupling interface (docs/model.md, coupling interface) of the spar (``SparPlatform``): inputs
 ``tether_force.x/y/z`` [N] (force on the platform at the exit point, held over a step);
 outputs ``exit_point.x/y/z`` [m], ``exit_point.vx/vy/vz`` [m/s], ``platform.<dof>`` and
-``platform.<dof>_rate`` for the six DOF (surge, sway, heave [m]; roll, pitch, yaw [rad])
-and ``wave.elevation`` [m] (docs/model.md); the FMU also has ``wave.excitation.<dof>``
+``platform.<dof>_rate`` for the six DOF (surge, sway, heave [m]; roll, pitch, yaw [rad]),
+``mooring.force.x/y/z`` [N] (the mooring lines' force on the platform, from the still-water
+equilibrium) and ``wave.elevation`` [m] (docs/model.md); the FMU also has ``wave.excitation.<dof>``
 [N, N m]. The platform is an admittance: no output depends on an input of the same
 instant. The FMU slave script (``fmus/spar_platform_slave.py``), the in-process slave
 (``orchestrator.units.builtin.PlatformSlave``) and the coupled result files
@@ -13,9 +14,10 @@ instant. The FMU slave script (``fmus/spar_platform_slave.py``), the in-process 
 Layout: both slaves keep their Real values in one vector, the inputs in :data:`INPUTS`
 order followed by the outputs in :data:`FMU_OUTPUTS` order (the in-process slave stops
 after :data:`OUTPUTS`). An index into that vector is also the FMU's value reference;
-:data:`EXIT_OFFSET`, :data:`STATE_OFFSET`, :data:`WAVE_OFFSET` and the slices name its
-parts: the exit state (``CumminsModel.exit_state``: exit point and velocity), the state
-snapshot (nu = x[0:6], nu' = x[6:12] of the Cummins state vector) and the wave elevation.
+:data:`EXIT_OFFSET`, :data:`STATE_OFFSET`, :data:`MOORING_OFFSET`, :data:`WAVE_OFFSET` and
+the slices name its parts: the exit state (``CumminsModel.exit_state``: exit point and
+velocity), the state snapshot (nu = x[0:6], nu' = x[6:12] of the Cummins state vector), the
+mooring force (``CumminsModel.mooring_force``) and the wave elevation.
 
 Pure data and small functions: no FMI, no orchestrator.
 """
@@ -104,9 +106,17 @@ MOTION_OUTPUTS: tuple[Port, ...] = (
         for d, u in zip(DOF, DOF_UNITS, strict=True)
     ),
 )
+#: The mooring lines' force on the platform, as its change from the still-water
+#: equilibrium: the first three rows of -(K_m nu + B_m nu') (the equivalent line inertia
+#: M_m is not a force on the fairleads and is left out; docs/model.md, mooring).
+MOORING_OUTPUTS: tuple[Port, ...] = tuple(
+    _recorded(f"mooring.force.{a}", "N", f"mooring force on the platform {a} (from equilibrium)")
+    for a in "xyz"
+)
+MOORING_FORCE_PORTS: tuple[str, ...] = tuple(p.name for p in MOORING_OUTPUTS)
 WAVE_OUTPUT = _recorded("wave.elevation", "m", "wave elevation at the origin")
 #: The outputs of the FMU and of the in-process slave, all recorded in a coupled run.
-OUTPUTS: tuple[Port, ...] = (*EXIT_OUTPUTS, *MOTION_OUTPUTS, WAVE_OUTPUT)
+OUTPUTS: tuple[Port, ...] = (*EXIT_OUTPUTS, *MOTION_OUTPUTS, *MOORING_OUTPUTS, WAVE_OUTPUT)
 #: Outputs of the FMU only (not recorded): the wave excitation on each DOF.
 EXCITATION_OUTPUTS: tuple[Port, ...] = tuple(
     Port(f"wave.excitation.{d}", u, f"wave excitation force/moment, {d}")
@@ -126,15 +136,18 @@ OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...]] = {}
 VALUE_INDEX: dict[str, int] = {p.name: i for i, p in enumerate((*INPUTS, *FMU_OUTPUTS))}
 N_EXIT = len(EXIT_OUTPUTS)
 N_STATE = len(MOTION_OUTPUTS)
-#: Offsets in the value vector: exit state (6), state snapshot nu, nu' (12), wave
-#: elevation (1), excitation (6, FMU only).
+N_MOORING = len(MOORING_OUTPUTS)
+#: Offsets in the value vector: exit state (6), state snapshot nu, nu' (12), mooring
+#: force (3), wave elevation (1), excitation (6, FMU only).
 EXIT_OFFSET = VALUE_INDEX[EXIT_OUTPUTS[0].name]
 STATE_OFFSET = VALUE_INDEX[MOTION_OUTPUTS[0].name]
+MOORING_OFFSET = VALUE_INDEX[MOORING_OUTPUTS[0].name]
 WAVE_OFFSET = VALUE_INDEX[WAVE_OUTPUT.name]
 EXCITATION_OFFSET = VALUE_INDEX[EXCITATION_OUTPUTS[0].name]
 FORCE_VALUES = slice(0, N_INPUTS)
 EXIT_VALUES = slice(EXIT_OFFSET, EXIT_OFFSET + N_EXIT)
 STATE_VALUES = slice(STATE_OFFSET, STATE_OFFSET + N_STATE)
+MOORING_VALUES = slice(MOORING_OFFSET, MOORING_OFFSET + N_MOORING)
 EXCITATION_VALUES = slice(EXCITATION_OFFSET, EXCITATION_OFFSET + len(EXCITATION_OUTPUTS))
 #: Number of values of the in-process slave (inputs and :data:`OUTPUTS`) and of the
 #: FMU's Real inputs and outputs.
@@ -176,6 +189,7 @@ def port(name: str) -> Port:
 
 
 assert (EXIT_OFFSET, STATE_OFFSET, WAVE_OFFSET) == (N_INPUTS, N_INPUTS + N_EXIT, N_VALUES - 1)
+assert MOORING_OFFSET == STATE_OFFSET + N_STATE and MOORING_VALUES.stop == WAVE_OFFSET
 assert EXCITATION_OFFSET == N_VALUES
 
 __all__ = [
@@ -194,10 +208,15 @@ __all__ = [
     "FMU_OUTPUTS",
     "FORCE_VALUES",
     "INPUTS",
+    "MOORING_FORCE_PORTS",
+    "MOORING_OFFSET",
+    "MOORING_OUTPUTS",
+    "MOORING_VALUES",
     "MOTION_OUTPUTS",
     "N_EXIT",
     "N_FMU_VALUES",
     "N_INPUTS",
+    "N_MOORING",
     "N_STATE",
     "N_VALUES",
     "OUTPUTS",

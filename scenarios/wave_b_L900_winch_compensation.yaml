@@ -63,4 +63,5 @@ output:
            kite.tether_force.magnitude, kite.tether_force.x, kite.tether_force.y,
            kite.tether_force.z, kite.kite.theta, kite.kite.phi, kite.kite.speed,
            kite.kite.figure_eights, winch.winch.reel_speed_ref, platform.platform.surge, platform.platform.sway,
-           platform.platform.heave, platform.platform.pitch, platform.wave.elevation]
+           platform.platform.heave, platform.platform.pitch, platform.wave.elevation,
+           platform.mooring.force.x, platform.mooring.force.y, platform.mooring.force.z]

@@ -144,7 +144,14 @@ def python_coupled_run(sc, duration_s: float):
     for _ in range(round(duration_s / h)):
         rec["plat_in"].append(force.copy())
         out = plat.step(h, force)
-        row = [*plat.exit_state, *out.nu, *out.nu_dot, out.wave_elevation, *out.excitation]
+        row = [
+            *plat.exit_state,
+            *out.nu,
+            *out.nu_dot,
+            *out.mooring_force,
+            out.wave_elevation,
+            *out.excitation,
+        ]
         rec["plat_out"].append(row)
         exit_state = plat.exit_state.copy()
         rec["kite_in"].append(exit_state.copy())
@@ -192,7 +199,11 @@ def test_native_fmus_equal_python_units_60s(native_fmus, wave, planner):
         plat.fmu.doStep(k * h, h)
         got[k] = plat.fmu.getReal(vr_out)
     plat.close()
+    assert len(out_names) == rec["plat_out"].shape[1]  # (the row above: FMU_OUTPUTS order)
     within_scale(got, rec["plat_out"], RTOL_60S, out_names, [p.unit for p in pp.FMU_OUTPUTS])
+    # the mooring force is among the outputs compared, and it moves
+    moor = [out_names.index(p) for p in pp.MOORING_FORCE_PORTS]
+    assert np.all(np.ptp(rec["plat_out"][:, moor], axis=0) > 0.0)
 
     ref0 = CumminsModel(sc.platform, sc.waves, duration_s=duration).exit_state
     e_start = {name: ref0[i] for i, name in enumerate(kp.EXIT_POINT_PORTS)}

@@ -55,6 +55,7 @@ def test_platform_columns_are_the_canonical_result_columns():
         "pitch_rad",
         "yaw_rad",
         *(f"{d}_rate_{u}" for d, u in zip(dof, ("m_s",) * 3 + ("rad_s",) * 3, strict=True)),
+        *(f"mooring_force_{c}_N" for c in "xyz"),
         "wave_elevation_m",
     ]
     assert list(pp.COLUMNS) == expected
@@ -99,6 +100,8 @@ def test_platform_layout_constants_name_contiguous_blocks():
     assert names[pp.STATE_VALUES] == [f"platform.{d}" for d in pp.DOF] + [
         f"platform.{d}_rate" for d in pp.DOF
     ]
+    assert names[pp.MOORING_VALUES] == list(pp.MOORING_FORCE_PORTS)
+    assert names[pp.MOORING_VALUES] == [f"mooring.force.{c}" for c in "xyz"]
     assert names[pp.WAVE_OFFSET] == "wave.elevation"
     assert names[pp.EXCITATION_VALUES] == [f"wave.excitation.{d}" for d in pp.DOF]
     assert len(names) == pp.N_FMU_VALUES and len(set(names)) == len(names)
@@ -175,7 +178,9 @@ def test_coupled_tables_come_from_the_platform_ports():
 
     assert coupled.PLATFORM_COLUMNS == {p.column: (p.name, p.description) for p in pp.OUTPUTS}
     assert coupled.PLATFORM_PORTS == (*pp.TETHER_FORCE_PORTS, *pp.EXIT_POINT_PORTS)
-    assert coupled.RECORDED_PORTS == {p.name: p.unit for p in (*pp.MOTION_OUTPUTS, pp.WAVE_OUTPUT)}
+    assert coupled.RECORDED_PORTS == {
+        p.name: p.unit for p in (*pp.MOTION_OUTPUTS, *pp.MOORING_OUTPUTS, pp.WAVE_OUTPUT)
+    }
 
 
 def test_builtin_parameter_groups_are_the_ports_groups():
@@ -367,5 +372,6 @@ def test_platform_fmu_layout_by_value_reference(fmus):
     assert np.array_equal(values[pp.FORCE_VALUES], FORCE)
     assert np.array_equal(values[pp.EXIT_VALUES], ref.exit_state)
     assert np.array_equal(values[pp.STATE_VALUES], np.concatenate([out.nu, out.nu_dot]))
+    assert np.array_equal(values[pp.MOORING_VALUES], out.mooring_force)
     assert values[pp.WAVE_OFFSET] == out.wave_elevation
     assert np.array_equal(values[pp.EXCITATION_VALUES], out.excitation)

@@ -23,7 +23,7 @@
 
 #define PI 3.141592653589793
 #define RESOURCE_FILE "platform.bin"
-#define RESOURCE_MAGIC "AWEPLAT1"
+#define RESOURCE_MAGIC "AWEPLAT2"
 #define BREAKING_STEEPNESS (1.0 / 7.0)
 #define GRAVITY_STEEPNESS 9.80665
 #define N_QUAD 20001
@@ -40,6 +40,7 @@ typedef struct {
     double *in;
     double *omega_db, *x_re, *x_im; /* nw, nw x 6 */
     double *drag, *depth;
+    double *moor; /* [K_m | B_m] rows 0..2, 3 x 12 (row-major): the mooring force */
     /* realised at initialisation */
     int built;
     int64_t n_rec;
@@ -62,7 +63,8 @@ static int read_block(FILE *f, double **dst, int64_t count) {
 /* resources/platform.bin: magic "AWEPLAT1"; int64 n, nw, n_drag, n_depth, viscous,
  * kinematics; float64 dt, g; Phi (n x n), G_a, G_0 = G_a - G_b, G_b (n x 6 each); omega
  * (nw), Re X, Im X (nw x 6); the drag description (n_drag); the depths below the still
- * water level of the strip midpoints and of the keel (n_depth). All little endian. */
+ * water level of the strip midpoints and of the keel (n_depth); the mooring rows
+ * [K_m | B_m][0:3] (3 x 12). All little endian. */
 static int read_resources(awe_instance *c, platform *p) {
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", c->resource_dir, RESOURCE_FILE);
@@ -88,7 +90,7 @@ static int read_resources(awe_instance *c, platform *p) {
               read_block(f, &p->g0, n * 6) || read_block(f, &p->g_b, n * 6) ||
               read_block(f, &p->omega_db, p->nw) || read_block(f, &p->x_re, p->nw * 6) ||
               read_block(f, &p->x_im, p->nw * 6) || read_block(f, &p->drag, p->n_drag) ||
-              read_block(f, &p->depth, p->n_depth);
+              read_block(f, &p->depth, p->n_depth) || read_block(f, &p->moor, 36);
     }
     if (!bad) {
         char extra;
@@ -492,6 +494,12 @@ static void write_outputs(const platform *p, double *r) {
         r[VR_exit_point_vz] = x[8];
     }
     for (int i = 0; i < 12; i++) r[VR_platform_surge + i] = x[i]; /* nu, nu' (ports: contiguous) */
+    /* kernel.mooring_force: -(K_m nu + B_m nu')[0:3], the same order of the sum */
+    for (int i = 0; i < 3; i++) {
+        double s = 0.0;
+        for (int j = 0; j < 12; j++) s += p->moor[12 * i + j] * x[j];
+        r[VR_mooring_force_x + i] = -s; /* (ports: contiguous) */
+    }
     int64_t j = p->k % p->n_rec;
     r[VR_wave_elevation] = p->elevation[j];
     for (int i = 0; i < 6; i++) r[VR_wave_excitation_surge + i] = p->excitation[6 * j + i];
@@ -503,6 +511,7 @@ void unit_free(void *u) {
     if (!p) return;
     free(p->phi), free(p->g_a), free(p->g0), free(p->g_b), free(p->m), free(p->in);
     free(p->omega_db), free(p->x_re), free(p->x_im), free(p->drag), free(p->depth);
+    free(p->moor);
     free_record(p);
     free(p->x), free(p->work), free(p->fd), free(p->params);
     free(p);

@@ -7,7 +7,9 @@ reel-out start, so the first cycle counts from t = 0). The metrics are over the 
 cycles: the mean cycle power (mechanical, at the drum: the time integral of ``F v`` over
 the cycles divided by their duration), the mean duration and energy of each phase, and
 the tether force statistics per phase; with a platform unit also the platform motion per
-phase.
+phase and, when the platform's ``mooring.force.x/y/z`` are recorded, the mooring load per
+phase (the mean, std and maximum of the horizontal mooring force magnitude and the std of
+its vertical component, ``<phase>_mooring_force_horizontal_mean_kN`` ...).
 """
 
 from __future__ import annotations
@@ -36,6 +38,13 @@ WINCH_VARIABLES = {
 }
 FORCE_VARIABLE = "tether_force.magnitude"
 PLATFORM_VARIABLES = ("platform.surge", "platform.sway", "platform.heave", "platform.pitch")
+#: Optional platform variables of the mooring load: series key -> variable (the mooring
+#: lines' force on the platform from the still-water equilibrium [N]).
+MOORING_VARIABLES = {
+    "mooring_x": "mooring.force.x",
+    "mooring_y": "mooring.force.y",
+    "mooring_z": "mooring.force.z",
+}
 #: Optional kite variables for the fixed-length metrics of a run without cycles.
 KITE_VARIABLES = {"phi": "kite.phi", "theta": "kite.theta", "force_y": "tether_force.y"}
 #: Start-up transient excluded from the fixed-length metrics of a winch run [s] (the
@@ -69,14 +78,33 @@ def cycle_columns(columns: list[str]) -> dict[str, str] | None:
         match = [c for c in columns if c.endswith("." + var) and "winch." not in c]
         if match:
             found[key] = match[0]
+    for key, var in MOORING_VARIABLES.items():
+        match = [c for c in columns if c.endswith("." + var)]
+        if match:
+            found[key] = match[0]
     return found
+
+
+def _mooring_metrics(
+    series: Mapping[str, np.ndarray], mask: Any, prefix: str = ""
+) -> dict[str, float]:
+    """The mooring-load statistics (``metrics.mooring_force_metrics``) of the samples
+    ``mask`` with the keys prefixed, or nothing without the horizontal mooring force."""
+    from orchestrator.analysis.metrics import mooring_force_metrics
+
+    if "mooring_x" not in series or "mooring_y" not in series:
+        return {}
+    z = series["mooring_z"][mask] if "mooring_z" in series else None
+    stats = mooring_force_metrics(series["mooring_x"][mask], series["mooring_y"][mask], z)
+    return {f"{prefix}{k}": v for k, v in stats.items()}
 
 
 def fixed_length_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """A winch run without cycles (the length held, e.g. with wave compensation): the
     fixed-length tether-force metrics after :data:`FIXED_LENGTH_TRANSIENT_S` over at most
     :data:`FIXED_LENGTH_FIGURE_EIGHTS` figure-eights, the force
-    variance in :data:`WAVE_BAND_HZ`, the mean tether power and the sway std."""
+    variance in :data:`WAVE_BAND_HZ`, the mean tether power, the sway std and (when
+    recorded) the mooring load."""
     from scipy import signal
 
     from orchestrator.analysis.metrics import tether_force_metrics
@@ -103,6 +131,7 @@ def fixed_length_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dic
     out["reel_speed_std_m_s"] = float(series["speed"][m].std())
     if "sway" in series:
         out["platform_sway_std_m"] = float(series["sway"][m].std())
+    out.update(_mooring_metrics(series, m))
     return out
 
 
@@ -123,7 +152,8 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
         Time [s].
     series : mapping
         ``phase``, ``length`` [m], ``speed`` [m/s], ``power`` [W], ``force`` [N] and
-        optionally ``surge``, ``sway``, ``heave`` [m], ``pitch`` [rad], each (n,).
+        optionally ``surge``, ``sway``, ``heave`` [m], ``pitch`` [rad] and the mooring
+        force ``mooring_x``, ``mooring_y``, ``mooring_z`` [N], each (n,).
     """
     phase = np.rint(series["phase"]).astype(int)
     bounds = cycle_bounds(phase)
@@ -141,6 +171,7 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
     dt = np.diff(t[sl], append=t[sl][-1])
     ph = phase[sl]
     force = series["force"][sl]
+    mooring = {k: series[k][sl] for k in MOORING_VARIABLES if k in series}
     for code, name in PHASES.items():
         m = ph == code
         out[f"{name}_duration_s"] = float(dt[m].sum()) / n_cycles
@@ -157,6 +188,8 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
                 x = series[key][sl][m]
                 unit = "rad" if key == "pitch" else "m"
                 out[f"{name}_platform_{key}_std_{unit}"] = float(x.std())
+        if m.any():
+            out.update(_mooring_metrics(mooring, m, f"{name}_"))
     out["reel_out_wave_band_force_variance_kN2"] = _phase_band_variance(t, series, bounds, 0)
     by_length = reel_out_by_length(t, series)
     if by_length:

@@ -18,6 +18,10 @@ Definitions (documented once, here):
 * ``F_y,peak``: mean over the figure-eights of the per-cycle maximum of |F_y|; the same
   definition for the sway peak ``y_P,peak`` (of |y_P - mean(y_P)|) gives
   ``eta = y_P,peak / F_y,peak`` [m/kN].
+* mooring load: the mean, standard deviation and maximum of the horizontal magnitude
+  sqrt(F_x^2 + F_y^2) of the mooring force on the platform and the standard deviation of
+  its vertical component, the force counted from the still-water equilibrium
+  (:func:`mooring_force_metrics`).
 """
 
 from __future__ import annotations
@@ -270,6 +274,37 @@ def tether_force_metrics(
         "window_start_s": w.start_s,
         "window_end_s": w.end_s,
     }
+
+
+def mooring_force_metrics(
+    force_x: np.ndarray, force_y: np.ndarray, force_z: np.ndarray | None = None
+) -> dict[str, float]:
+    """Statistics of the mooring lines' force on the platform over the samples given
+    (its change from the still-water equilibrium, docs/model.md, mooring).
+
+    Parameters
+    ----------
+    force_x, force_y : (n,) ndarray
+        Horizontal components [N].
+    force_z : (n,) ndarray, optional
+        Vertical component [N].
+
+    Returns
+    -------
+    dict
+        ``mooring_force_horizontal_mean_kN``, ``mooring_force_horizontal_std_kN``,
+        ``mooring_force_horizontal_max_kN`` (of the magnitude sqrt(F_x^2 + F_y^2)) and,
+        with ``force_z``, ``mooring_force_z_std_kN``.
+    """
+    h = np.hypot(np.asarray(force_x, dtype=float), np.asarray(force_y, dtype=float)) / 1e3
+    out = {
+        "mooring_force_horizontal_mean_kN": float(h.mean()),
+        "mooring_force_horizontal_std_kN": float(h.std()),
+        "mooring_force_horizontal_max_kN": float(h.max()),
+    }
+    if force_z is not None:
+        out["mooring_force_z_std_kN"] = float(np.std(np.asarray(force_z, dtype=float))) / 1e3
+    return out
 
 
 def is_up_loop(

@@ -63,10 +63,10 @@ from platform_unit import ports as platform_ports
 log = logging.getLogger(__name__)
 
 #: Version of the native build format (part of the content hash).
-NATIVE_BUILD_FORMAT = 1
+NATIVE_BUILD_FORMAT = 2
 #: The resource file of the native platform FMU and its first bytes.
 PLATFORM_RESOURCE = "platform.bin"
-PLATFORM_MAGIC = b"AWEPLAT1"
+PLATFORM_MAGIC = b"AWEPLAT2"
 #: Platform parameters fixed when the FMU is built (they enter the matrices, the
 #: excitation coefficients or the drag description computed by the build).
 PLATFORM_FIXED: tuple[str, ...] = (
@@ -450,6 +450,7 @@ def platform_resource(scenario: Any | None) -> bytes:
         np.ascontiguousarray(x.imag),
         drag,
         depth,
+        model.mooring_rows,  # the mooring force -(K_m nu + B_m nu')[0:3]
     ]
     return head + b"".join(np.ascontiguousarray(a, dtype="<f8").tobytes() for a in arrays)
 

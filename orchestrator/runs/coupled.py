@@ -619,7 +619,8 @@ def _kite_array(data: np.ndarray) -> np.ndarray:
 def platform_metrics(
     t: np.ndarray, cols: dict[str, np.ndarray], window: analysis.SteadyWindow, fy_peak_kn: float
 ) -> dict[str, Any]:
-    """Motion statistics over the steady window; sway peak and eta (docs/model.md, metrics)."""
+    """Motion statistics over the steady window; sway peak and eta; the mooring load
+    (docs/model.md, metrics)."""
     sel = slice(window.i0, window.i1)
     out: dict[str, Any] = {}
     for d, unit in zip(DOF, ("m", "m", "m", "rad", "rad", "rad"), strict=True):
@@ -638,6 +639,10 @@ def platform_metrics(
         out["eta_m_per_kN"] = out["sway_peak_m"] / fy_peak_kn if fy_peak_kn > 0 else math.nan
     if "wave_elevation_m" in cols:
         out["wave_hs_measured_m"] = float(4.0 * cols["wave_elevation_m"][sel].std())
+    fx, fy, fz = (p.column for p in platform_ports.MOORING_OUTPUTS)
+    if fx in cols and fy in cols:  # (a third-party platform may not output it)
+        z = cols[fz][sel] if fz in cols else None
+        out.update(analysis.mooring_force_metrics(cols[fx][sel], cols[fy][sel], z))
     return out
 
 
