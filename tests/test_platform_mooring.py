@@ -210,3 +210,31 @@ def test_every_implementation_gives_the_same_mooring_force(tmp_path):
         err = np.abs(got - ref) / scales
         worst = names[int(np.argmax(err.max(axis=0)))]
         assert err.max() <= 1e-9, f"{name}: {worst} differs by {err.max():.3g} of its scale"
+
+
+def test_coupled_run_mean_mooring_force_carries_the_mean_tether_force():
+    """A coupled run (wave A, the kite flying figure-eights): the recorded mooring force is
+    -(K_m nu + B_m nu')[0:3] of the recorded motions, and over whole figure-eights after
+    the transient its mean balances the mean horizontal tether force (the mean of every
+    velocity and of the wave excitation vanishes; the mean viscous drag is small)."""
+    from orchestrator.analysis.metrics import steady_window
+    from orchestrator.runs.coupled import simulate_coupled
+    from orchestrator.scenario.model import load_scenario
+
+    short = ["simulation.duration_s=700", "simulation.transient_s=300"]
+    sc = load_scenario(ROOT / "scenarios/wave_a_L900.yaml", ["coupling.backend=inprocess", *short])
+    res = simulate_coupled(sc)
+    cols = {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+    moor = np.column_stack([cols[p.column] for p in pp.MOORING_OUTPUTS])
+    nu = np.column_stack([cols[p.column] for p in pp.MOTION_OUTPUTS[:6]])
+    nu_dot = np.column_stack([cols[p.column] for p in pp.MOTION_OUTPUTS[6:]])
+    db = CumminsModel(sc.platform, sc.waves, duration_s=10.0).db
+    want = -(nu @ db.mooring_stiffness.T + nu_dot @ db.mooring_damping.T)[:, :3]
+    np.testing.assert_allclose(moor, want, rtol=0, atol=1e-9 * np.abs(want).max())
+    w = steady_window(cols["t_s"], cols["phi_rad"], sc.simulation.transient_s)
+    sel = slice(w.i0, w.i1)
+    fx = cols["tether_force_x_N"][sel].mean()
+    assert fx > 1e5
+    assert -moor[sel, 0].mean() == pytest.approx(fx, rel=0.005)
+    # sideways the kite's force averages out over figure-eights, and so does the mooring's
+    assert abs(moor[sel, 1].mean()) < 1e-3 * fx
