@@ -8,11 +8,11 @@ Python model, the in-process compiled unit, the pythonfmu FMU and the native C F
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fmu_helpers import Fmu
 from platform_helpers import default_db, still_model
 
 from platform_unit import ports as pp
@@ -98,45 +98,18 @@ def test_mooring_force_uses_the_scenarios_mooring_overrides():
 def _fmu_run(path: Path, parameters: dict, forces: np.ndarray, h: float) -> np.ndarray:
     """Drive a platform FMU with ``forces`` (one row per step); its mooring force, nu
     and nu' after each step."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    types = {v.name: v.type for v in md.modelVariables}
-    unzipdir = extract(str(path))
-    fmu = FMU2Slave(
-        guid=md.guid,
-        unzipDirectory=unzipdir,
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName="platform",
-    )
+    plat = Fmu(path, parameters)
     names = [*pp.MOORING_FORCE_PORTS, *(p.name for p in pp.MOTION_OUTPUTS)]
+    vr_force = [plat.vr[p] for p in pp.TETHER_FORCE_PORTS]
+    vr_out = [plat.vr[n] for n in names]
     rows = np.empty((len(forces), len(names)))
-    fmu.instantiate()
     try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        for name, value in parameters.items():
-            if types[name] == "Real":
-                fmu.setReal([vr[name]], [float(value)])
-            elif types[name] == "Integer":
-                fmu.setInteger([vr[name]], [int(value)])
-            elif types[name] == "Boolean":
-                fmu.setBoolean([vr[name]], [bool(value)])
-            else:
-                fmu.setString([vr[name]], [str(value)])
-        fmu.exitInitializationMode()
-        vr_force = [vr[p] for p in pp.TETHER_FORCE_PORTS]
-        vr_out = [vr[n] for n in names]
         for k, f in enumerate(forces):
-            fmu.setReal(vr_force, list(f))
-            fmu.doStep(k * h, h)
-            rows[k] = fmu.getReal(vr_out)
-        fmu.terminate()
+            plat.fmu.setReal(vr_force, list(f))
+            plat.fmu.doStep(k * h, h)
+            rows[k] = plat.fmu.getReal(vr_out)
     finally:
-        fmu.freeInstance()
-        shutil.rmtree(unzipdir, ignore_errors=True)
+        plat.close()
     return rows
 
 
