@@ -4,12 +4,12 @@ The coupling interface (docs/model.md, coupling interface) of the spar (``SparPl
 ``tether_force.x/y/z`` [N] (force on the platform at the exit point, held over a step);
 outputs ``exit_point.x/y/z`` [m], ``exit_point.vx/vy/vz`` [m/s], ``platform.<dof>`` and
 ``platform.<dof>_rate`` for the six DOF (surge, sway, heave [m]; roll, pitch, yaw [rad]),
-``mooring.force.x/y/z`` [N] (the mooring lines' force on the platform, from the still-water
-equilibrium) and ``wave.elevation`` [m] (docs/model.md); the FMU also has ``wave.excitation.<dof>``
-[N, N m]. The platform is an admittance: no output depends on an input of the same
-instant. The FMU slave script (``fmus/spar_platform_slave.py``), the in-process slave
-(``orchestrator.units.builtin.PlatformSlave``) and the coupled result files
-(``orchestrator.runs.coupled.PLATFORM_COLUMNS``) take their names from here.
+``mooring.force.x/y/z`` [N] (the mooring lines' force on the platform, from the
+still-water equilibrium) and ``wave.elevation`` [m] (docs/model.md); the FMU also has
+``wave.excitation.<dof>`` [N, N m]. The platform is an admittance: no output depends on an
+input of the same instant. The FMU slave script (``fmus/spar_platform_slave.py``), the
+in-process slave (``orchestrator.units.builtin.PlatformSlave``) and the coupled result
+files (``orchestrator.runs.coupled.PLATFORM_COLUMNS``) take their names from here.
 
 Layout: both slaves keep their Real values in one vector, the inputs in :data:`INPUTS`
 order followed by the outputs in :data:`FMU_OUTPUTS` order (the in-process slave stops
@@ -17,7 +17,7 @@ after :data:`OUTPUTS`). An index into that vector is also the FMU's value refere
 :data:`EXIT_OFFSET`, :data:`STATE_OFFSET`, :data:`MOORING_OFFSET`, :data:`WAVE_OFFSET` and
 the slices name its parts: the exit state (``CumminsModel.exit_state``: exit point and
 velocity), the state snapshot (nu = x[0:6], nu' = x[6:12] of the Cummins state vector), the
-mooring force (``CumminsModel.mooring_force``) and the wave elevation.
+mooring force (``PlatformOutputs.mooring_force``) and the wave elevation.
 
 Pure data and small functions: no FMI, no orchestrator.
 """

@@ -60,7 +60,7 @@ static int read_block(FILE *f, double **dst, int64_t count) {
     return count == 0 || fread(*dst, sizeof(double), (size_t)count, f) == (size_t)count ? 0 : -1;
 }
 
-/* resources/platform.bin: magic "AWEPLAT1"; int64 n, nw, n_drag, n_depth, viscous,
+/* resources/platform.bin: magic "AWEPLAT2"; int64 n, nw, n_drag, n_depth, viscous,
  * kinematics; float64 dt, g; Phi (n x n), G_a, G_0 = G_a - G_b, G_b (n x 6 each); omega
  * (nw), Re X, Im X (nw x 6); the drag description (n_drag); the depths below the still
  * water level of the strip midpoints and of the keel (n_depth); the mooring rows
