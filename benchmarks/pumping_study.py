@@ -4,7 +4,7 @@ Usage: ``python benchmarks/pumping_study.py [--skip-fmu]``
 
 1. ``scenarios/pumping_onshore.yaml``, ``pumping_wave_a.yaml`` and ``pumping_wave_b.yaml``
    in process: cycle metrics; ``pumping_wave_a`` also through the FMUs (AWEKite, AWEWinch,
-   SparPlatform), side by side.
+   SparPlatform), side by side; the mooring load per phase offshore.
 2. The quasi-steady cross-check of ``pumping_wave_a``.
 3. ``scenarios/wave_b_L900_winch_compensation.yaml`` with compensation gain 0, 0.5 and 1
    (fixed length), and ``pumping_wave_b`` with its force-controlled reel-out (the default)
@@ -23,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from orchestrator.analysis.cycle import PHASES
 from orchestrator.studies.pumping import (
     compensation_comparison,
     fmu_comparison,
@@ -42,6 +43,13 @@ CYCLE_KEYS = (
     "reel_out_wave_band_force_variance_kN2",
     "reel_out_platform_sway_std_m",
     "wall_time_s",
+)
+MOORING_KEYS = (
+    "force_mean_kN",
+    "mooring_force_horizontal_mean_kN",
+    "mooring_force_horizontal_std_kN",
+    "mooring_force_horizontal_max_kN",
+    "mooring_force_z_std_kN",
 )
 FIXED_KEYS = (
     "tether_force_peaks_std_kN",
@@ -85,6 +93,13 @@ def main() -> None:
             both = fmu_comparison(load("pumping_wave_a.yaml"), fmus)
         rows["pumping_wave_a.yaml (FMUs)"] = both["fmu"]
     print("## Cycles\n\n" + table(rows, CYCLE_KEYS) + "\n")
+    print("## Mooring load per phase\n")
+    for name in ("pumping_wave_a.yaml", "pumping_wave_b.yaml"):
+        per_phase = {
+            phase: {k: rows[name].get(f"{phase}_{k}") for k in MOORING_KEYS}
+            for phase in PHASES.values()
+        }
+        print(f"{name}\n\n" + table(per_phase, MOORING_KEYS) + "\n")
 
     qs = quasi_steady_comparison(load("pumping_wave_a.yaml"))
     print("## Quasi-steady cross-check (pumping_wave_a)\n")
