@@ -33,7 +33,7 @@ import numpy as np
 from platform_unit.database import DatabaseError, HydroDatabase
 from platform_unit.kernel import D_COS, D_DATA, D_NK, D_NS, D_SIN
 from platform_unit.parameters import PlatformParameters
-from platform_unit.waves import WaveRecord, particle_velocities
+from platform_unit.waves import WaveRecord, particle_velocity_columns
 
 #: Rings (midpoint rule in the radius, exact for the area) and sectors of the keel disc.
 KEEL_RINGS, KEEL_SECTORS = 4, 16
@@ -105,9 +105,9 @@ def wave_kinematics(
         return np.zeros((record.n_samples, ns + 1))
     geo = hull_geometry(db)
     depth = np.concatenate([strip_heights(db, ns), [geo["keel_z_m"]]]) - geo["swl_z_m"]
-    u, w = particle_velocities(record, depth, g=geo["g_m_s2"])
-    u[:, ns] = w[:, ns]  # (u is a fresh C-contiguous array: no copy)
-    return np.ascontiguousarray(u)
+    # u at the strips, w at the keel: only the columns kept are synthesised, one at a time
+    vertical = np.arange(ns + 1) == ns
+    return particle_velocity_columns(record, depth, vertical, g=geo["g_m_s2"])
 
 
 __all__ = ["KEEL_RINGS", "KEEL_SECTORS", "drag_array", "hull_geometry", "wave_kinematics"]

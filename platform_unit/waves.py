@@ -157,6 +157,22 @@ def _synthesise(coeffs: np.ndarray, n: int) -> np.ndarray:
     return np.fft.irfft(spec, n=n, axis=0)
 
 
+def _synthesise_columns(coeffs: np.ndarray, n: int, out: np.ndarray | None = None) -> np.ndarray:
+    """:func:`_synthesise` of the columns of ``coeffs`` (K, m) one at a time, into ``out``
+    (n, m) (default: a new array).
+
+    The same numbers as one transform of all columns (every column is its own inverse
+    FFT either way), but the temporaries (the zero-padded spectrum and the transform) are
+    those of one column, not of the m columns: with the record's n samples and a few dozen
+    columns they would be several times the result.
+    """
+    if out is None:
+        out = np.empty((n, coeffs.shape[1]))
+    for j in range(coeffs.shape[1]):
+        out[:, j] = _synthesise(np.ascontiguousarray(coeffs[:, j]), n)
+    return out
+
+
 def realise(
     params: WaveParameters, db: HydroDatabase | None, *, duration_s: float, dt: float
 ) -> WaveRecord:
@@ -205,10 +221,7 @@ def realise(
         x = excitation_coefficients(db, params.heading_rad, omega)
         fcoef = np.zeros((coeffs.size, 6), dtype=complex)
         fcoef[k] = x * z[:, None]
-        # one DOF at a time: the same transforms, a sixth of the temporary memory
-        force = np.empty((n, 6))
-        for j in range(6):
-            force[:, j] = _synthesise(fcoef[:, j], n)
+        force = _synthesise_columns(fcoef, n)  # one DOF at a time (its docstring)
     else:
         force = np.zeros((n, 6))
     return WaveRecord(dt=dt, elevation=eta, excitation=force, omega=omega, amplitudes=z, spectrum=s)
@@ -229,7 +242,7 @@ def elevation_at(
     along = pts[:, 0] * math.cos(heading_rad) + pts[:, 1] * math.sin(heading_rad)
     coeffs = np.zeros((k[-1] + 1, pts.shape[0]), dtype=complex)
     coeffs[k] = record.amplitudes[:, None] * np.exp(1j * np.outer(record.omega**2 / g, along))
-    return _synthesise(coeffs, n)
+    return _synthesise_columns(coeffs, n)
 
 
 def particle_velocities(
@@ -253,18 +266,47 @@ def particle_velocities(
     u, w : ndarray (N, m)
         Horizontal (along the heading) and vertical velocity [m/s] at t_n = n dt.
     """
+    m = np.size(depths_m)
+    u = particle_velocity_columns(record, depths_m, np.zeros(m, dtype=bool), g=g)
+    w = particle_velocity_columns(record, depths_m, np.ones(m, dtype=bool), g=g)
+    return u, w
+
+
+def particle_velocity_columns(
+    record: WaveRecord,
+    depths_m: np.ndarray,
+    vertical: np.ndarray,
+    *,
+    g: float = 9.81,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """One particle velocity per point of the axis: (N, m), column j the horizontal
+    velocity u (``vertical[j]`` false) or the vertical one w (true) of
+    :func:`particle_velocities` at the height ``depths_m[j]`` [m/s], the same numbers.
+
+    Synthesised a column at a time (:func:`_synthesise_columns`) into ``out`` (default: a
+    new array), so that the memory is that of the result, not of u and w at every point.
+    """
     z = np.minimum(np.asarray(depths_m, dtype=float), 0.0)
+    vertical = np.asarray(vertical, dtype=bool)
+    if vertical.shape != z.shape:
+        raise ValueError(f"vertical has shape {vertical.shape}, the depths {z.shape}")
     n = record.n_samples
-    dw = 2 * math.pi / (n * record.dt)
+    if out is None:
+        out = np.empty((n, z.size))
     if record.omega.size == 0:
-        return np.zeros((n, z.size)), np.zeros((n, z.size))
+        out[:] = 0.0
+        return out
+    dw = 2 * math.pi / (n * record.dt)
     k = np.rint(record.omega / dw).astype(int)
     decay = np.exp(np.outer(record.omega**2 / g, z))  # (K, m)
-    cu = np.zeros((k[-1] + 1, z.size), dtype=complex)
-    cu[k] = (record.omega * record.amplitudes)[:, None] * decay
-    cw = np.zeros_like(cu)
-    cw[k] = (-1j * record.omega * record.amplitudes)[:, None] * decay
-    return _synthesise(cu, n), _synthesise(cw, n)
+    coeffs = np.zeros((k[-1] + 1, z.size), dtype=complex)
+    for sel, factor in ((~vertical, record.omega), (vertical, -1j * record.omega)):
+        if sel.any():
+            coeffs[np.ix_(k, np.flatnonzero(sel))] = (factor * record.amplitudes)[:, None] * decay[
+                :, sel
+            ]
+    return _synthesise_columns(coeffs, n, out)
 
 
 def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray) -> np.ndarray:
@@ -292,6 +334,7 @@ __all__ = [
     "jonswap",
     "jonswap_shape",
     "particle_velocities",
+    "particle_velocity_columns",
     "realise",
     "record_length",
     "standard_normals",

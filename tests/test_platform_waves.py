@@ -97,6 +97,63 @@ def test_excitation_equals_direct_sum_with_capytaine_convention():
         assert np.abs(rec.excitation[:, j] - ref[:, j]).max() < 0.02 * scale[j]
 
 
+def _one_transform(coeffs: np.ndarray, n: int) -> np.ndarray:
+    """Re sum_k c_k e^{-i omega_k t_n} of all columns by one inverse FFT (the reference)."""
+    spec = np.zeros((n // 2 + 1, coeffs.shape[1]), dtype=complex)
+    spec[: coeffs.shape[0]] = np.conj(coeffs) * (n / 2.0)
+    spec[0] = 0.0
+    return np.fft.irfft(spec, n=n, axis=0)
+
+
+def test_records_synthesised_a_column_at_a_time_equal_one_transform_exactly():
+    # the record, its excitation, the elevation around the hull and the particle
+    # velocities are synthesised one column at a time to bound the temporaries: the
+    # numbers must be those of one transform of all columns, bit for bit
+    from platform_unit.drag import hull_geometry, strip_heights, wave_kinematics
+    from platform_unit.parameters import PlatformParameters
+    from platform_unit.waves import (
+        elevation_at,
+        excitation_coefficients,
+        particle_velocities,
+        particle_velocity_columns,
+    )
+
+    db = default_db()
+    params = WaveParameters(**WAVE_A, seed=5, heading=30.0)
+    rec = realise(params, db, duration_s=600.0, dt=0.05)
+    n, kmax = rec.n_samples, int(np.rint(rec.omega[-1] / rec.omega[0]))
+    k = np.rint(rec.omega / rec.omega[0]).astype(int)
+
+    def padded(values: np.ndarray) -> np.ndarray:
+        c = np.zeros((kmax + 1, values.shape[1]), dtype=complex)
+        c[k] = values
+        return c
+
+    x = excitation_coefficients(db, params.heading_rad, rec.omega)
+    assert np.array_equal(rec.excitation, _one_transform(padded(x * rec.amplitudes[:, None]), n))
+    pts = np.array([[4.0, 0.0], [0.0, -4.0], [-3.0, 2.0]])
+    along = pts[:, 0] * math.cos(params.heading_rad) + pts[:, 1] * math.sin(params.heading_rad)
+    phase = np.exp(1j * np.outer(rec.omega**2 / 9.81, along))
+    eta = _one_transform(padded(rec.amplitudes[:, None] * phase), n)
+    assert np.array_equal(elevation_at(rec, params.heading_rad, pts), eta)
+    z = np.array([-0.5, -3.0, -12.0])
+    decay = np.exp(np.outer(rec.omega**2 / 9.81, z))
+    u_ref = _one_transform(padded((rec.omega * rec.amplitudes)[:, None] * decay), n)
+    w_ref = _one_transform(padded((-1j * rec.omega * rec.amplitudes)[:, None] * decay), n)
+    u, w = particle_velocities(rec, z)
+    assert np.array_equal(u, u_ref) and np.array_equal(w, w_ref)
+    mixed = particle_velocity_columns(rec, z, np.array([False, True, False]))
+    assert np.array_equal(mixed, np.column_stack([u_ref[:, 0], w_ref[:, 1], u_ref[:, 2]]))
+    # the drag's kinematics: u at every strip, w at the keel (the last column)
+    pp = PlatformParameters(drag_strips=5)
+    geo = hull_geometry(db)
+    depth = np.r_[strip_heights(db, 5), geo["keel_z_m"]] - geo["swl_z_m"]
+    u, w = particle_velocities(rec, depth, g=geo["g_m_s2"])
+    kin = wave_kinematics(pp, db, rec)
+    assert kin.flags.c_contiguous
+    assert np.array_equal(kin, np.column_stack([u[:, :5], w[:, 5]]))
+
+
 def test_seed_reproducible_and_heading_rotates_force():
     db = default_db()
     a = realise(WaveParameters(**WAVE_A, seed=7), db, duration_s=300.0, dt=0.1)
