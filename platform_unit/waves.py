@@ -303,9 +303,8 @@ def particle_velocity_columns(
     coeffs = np.zeros((k[-1] + 1, z.size), dtype=complex)
     for sel, factor in ((~vertical, record.omega), (vertical, -1j * record.omega)):
         if sel.any():
-            coeffs[np.ix_(k, np.flatnonzero(sel))] = (factor * record.amplitudes)[:, None] * decay[
-                :, sel
-            ]
+            values = (factor * record.amplitudes)[:, None] * decay[:, sel]
+            coeffs[np.ix_(k, np.flatnonzero(sel))] = values
     return _synthesise_columns(coeffs, n, out)
 
 
