@@ -8,8 +8,10 @@ time-series file, block by block while the run goes on:
     A Parquet dataset: a directory of part files ``part-000000.parquet`` ... of
     ``output.block_rows`` samples each (the last one shorter), float64, one column per
     quantity, the unit and meaning of each column in its field metadata. A part is
-    written under a hidden temporary name and renamed when complete, so a run that is
-    killed leaves a readable dataset up to its last complete block. Read it with
+    written row group by row group (:data:`ROW_GROUP_ROWS` samples) under a hidden
+    temporary name and renamed when complete, so a run that is killed leaves a readable
+    dataset up to its last complete block, and the writer holds one row group, not a
+    block. Read it with
     :func:`load_run`, ``pandas.read_parquet(path)`` or ``pyarrow.parquet.read_table(path)``.
 ``timeseries.csv`` (``csv``)
     One header row of column names that carry their unit as a suffix (``t_s``,
@@ -65,8 +67,8 @@ FORMATS = ("parquet", "csv", "npz", "none")
 #: Default samples per block written (``output.block_rows``): 65,536 rows of 30 columns
 #: are 16 MB.
 BLOCK_ROWS = 65536
-#: Rows of a row group of a Parquet part (a part holds one block; the writer's
-#: column-major copy is one row group's).
+#: Rows of a row group of a Parquet part (a part holds one block): the samples the
+#: writer buffers (Parquet and CSV) and the size of its column-major copy.
 ROW_GROUP_ROWS = 8192
 #: How a Parquet part is encoded: float64 bytes split by significance, then zstd.
 PARQUET_OPTIONS: dict[str, Any] = {
@@ -141,8 +143,10 @@ class TimeSeriesWriter:
     """The writer of a run's time series: opened once, appended block by block, closed once.
 
     The file (see the module docstring) is created at the first :meth:`append`, together
-    with ``columns.json``; samples are buffered up to ``block_rows`` rows and written a
-    block at a time, so that memory is bounded by a block, not by the run.
+    with ``columns.json``; samples are buffered up to a row group
+    (:data:`ROW_GROUP_ROWS`, at most ``block_rows``) and written a row group at a time
+    into the current part (Parquet) or the file (CSV), so that memory is bounded by a
+    row group, not by a block or the run.
 
     Parameters
     ----------
@@ -195,6 +199,8 @@ class TimeSeriesWriter:
         self._held: list[np.ndarray] = []  # npz and none: the whole run
         self._file: Any = None
         self._parts = 0
+        self._part: Any = None  # the Parquet part being written (its ParquetWriter)
+        self._part_rows = 0  # rows written to it
         self._opened = self._closed = False
 
     def append(self, block: np.ndarray) -> None:
@@ -209,18 +215,25 @@ class TimeSeriesWriter:
             self._held.append(block.copy())
             return
         i = 0
-        if self._filled == 0:  # whole blocks straight from the caller's array
-            while len(block) - i >= self.block_rows:
-                self._write(block[i : i + self.block_rows])
-                i += self.block_rows
         while i < len(block):
-            n = min(self.block_rows - self._filled, len(block) - i)
+            want = self._group_rows()
+            if self._filled == 0 and len(block) - i >= want:
+                # a whole row group straight from the caller's array
+                self._write(block[i : i + want])
+                i += want
+                continue
+            n = min(want - self._filled, len(block) - i)
             self._buffer[self._filled : self._filled + n] = block[i : i + n]
             self._filled += n
             i += n
-            if self._filled == self.block_rows:
-                self._write(self._buffer)
+            if self._filled == want:
+                self._write(self._buffer[:want])
                 self._filled = 0
+
+    def _group_rows(self) -> int:
+        """Rows of the row group being filled: :data:`ROW_GROUP_ROWS`, or fewer where the
+        Parquet part (``block_rows``) ends first."""
+        return min(ROW_GROUP_ROWS, self.block_rows - self._part_rows)
 
     def close(self, *, failed: bool = False) -> Path | None:
         """Write what is buffered and close the file; return its path.
@@ -236,6 +249,8 @@ class TimeSeriesWriter:
         if self._filled:
             self._write(self._buffer[: self._filled])
             self._filled = 0
+        if self._part is not None:  # the last, shorter part
+            self._end_part()
         if self.fmt in ("npz", "none") and (self.fmt == "npz" or failed):
             data = np.vstack(self._held)
             self.path = self.out_dir / TIMESERIES_NPZ
@@ -255,7 +270,7 @@ class TimeSeriesWriter:
         self._opened = True
         write_text(self.out_dir / COLUMNS_FILE, json.dumps(self.table, indent=2) + "\n")
         if self.fmt in ("parquet", "csv"):
-            self._buffer = np.empty((self.block_rows, len(self.columns)))
+            self._buffer = np.empty((min(self.block_rows, ROW_GROUP_ROWS), len(self.columns)))
         if self.fmt == "csv":
             # appended under a hidden temporary name, renamed by close()
             self.path = self.out_dir / TIMESERIES_CSV
@@ -280,7 +295,8 @@ class TimeSeriesWriter:
             )
 
     def _write(self, block: np.ndarray) -> None:
-        """Write one block: the one place a time series is appended to."""
+        """Write rows (a row group at most, not beyond the part): the one place a time
+        series is appended to."""
         if self.fmt == "csv":
             np.savetxt(self._file, block, delimiter=",", fmt=f"%.{self.digits}g")
             self._file.flush()
@@ -288,21 +304,28 @@ class TimeSeriesWriter:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
+        if self._part is None:
+            name = f".part-{self._parts:06d}.parquet.tmp"
+            self._part = pq.ParquetWriter(self.path / name, self._schema, **PARQUET_OPTIONS)
+        # the column-major copy is a row group's; each column a view of its row of that
+        # copy (unlike pa.array, which also imports pandas to check its argument)
+        cols = np.ascontiguousarray(block.T, dtype=np.float64)
+        arrays = [
+            pa.Array.from_buffers(pa.float64(), x.size, [None, pa.py_buffer(x)]) for x in cols
+        ]
+        self._part.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+        self._part_rows += len(block)
+        if self._part_rows == self.block_rows:
+            self._end_part()
+
+    def _end_part(self) -> None:
+        """Close the Parquet part and give it its name: a part is complete or absent."""
+        self._part.close()
+        self._part = None
         name = f"part-{self._parts:06d}.parquet"
-        tmp = self.path / f".{name}.tmp"
-        with pq.ParquetWriter(tmp, self._schema, **PARQUET_OPTIONS) as part:
-            # row groups of ROW_GROUP_ROWS: the column-major copy is a row group's, not
-            # the block's; each column a view of its row of that copy (unlike pa.array,
-            # which also imports pandas to check its argument)
-            for i in range(0, len(block), ROW_GROUP_ROWS):
-                cols = np.ascontiguousarray(block[i : i + ROW_GROUP_ROWS].T, dtype=np.float64)
-                arrays = [
-                    pa.Array.from_buffers(pa.float64(), x.size, [None, pa.py_buffer(x)])
-                    for x in cols
-                ]
-                part.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
-        os.replace(tmp, self.path / name)  # a part is complete or absent
+        os.replace(self.path / f".{name}.tmp", self.path / name)
         self._parts += 1
+        self._part_rows = 0
 
 
 def write_timeseries(
