@@ -70,6 +70,21 @@ BLOCK_ROWS = 65536
 #: Rows of a row group of a Parquet part (a part holds one block): the samples the
 #: writer buffers (Parquet and CSV) and the size of its column-major copy.
 ROW_GROUP_ROWS = 8192
+#: The smallest block worth streaming in (:func:`stream_block_rows`).
+MIN_STREAM_ROWS = 1024
+
+
+def stream_block_rows(block_rows: int) -> int:
+    """Rows of the blocks a streamed run hands to its writer and digest: a row group
+    (:data:`ROW_GROUP_ROWS`) or the largest divisor of ``block_rows`` that a row group's
+    size is a multiple of, when that is at least :data:`MIN_STREAM_ROWS`, else
+    ``block_rows`` itself. A divisor, so that the blocks of ``block_rows`` (the Parquet
+    parts, the head of :class:`~orchestrator.analysis.stream.RunDigest`) are the same;
+    the recorder then holds a row group, not a block."""
+    rows = math.gcd(int(block_rows), ROW_GROUP_ROWS)
+    return rows if rows >= MIN_STREAM_ROWS else int(block_rows)
+
+
 #: How a Parquet part is encoded: float64 bytes split by significance, then zstd.
 PARQUET_OPTIONS: dict[str, Any] = {
     "compression": "zstd",
@@ -371,6 +386,48 @@ def read_timeseries(
         names = f.readline().strip().split(",")
     arr = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2).reshape(-1, len(names))
     return {c: arr[:, i] for i, c in enumerate(names) if columns is None or c in columns}
+
+
+def read_rows(path: str | Path, rows: int) -> np.ndarray:
+    """The first ``rows`` samples (rows, columns in file order) of a Parquet time series
+    written by :class:`TimeSeriesWriter`, read part by part and row group by row group
+    (the memory of the rows asked for, not of the file); fewer if it has fewer."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    parts = sorted(path.glob("part-*.parquet")) if path.is_dir() else [path]
+    out: np.ndarray | None = None
+    i = 0
+    for part in parts:
+        if i >= rows:
+            break
+        f = pq.ParquetFile(part)
+        if out is None:
+            out = np.empty((rows, len(f.schema_arrow)))
+        for g in range(f.num_row_groups):
+            table = f.read_row_group(g)
+            n = min(table.num_rows, rows - i)
+            for j, column in enumerate(table.columns):
+                out[i : i + n, j] = _float64_values(column)[:n]
+            i += n
+            if i >= rows:
+                break
+    if out is None:
+        names = json.loads((path.parent / COLUMNS_FILE).read_text(encoding="utf-8"))
+        return np.empty((0, len(names)))
+    return out[:i]
+
+
+def _float64_values(column: Any) -> np.ndarray:
+    """The values of a float64 pyarrow column without nulls, from its data buffers
+    (``to_numpy`` would import pandas to check its argument)."""
+    chunks = [
+        np.frombuffer(c.buffers()[1], dtype=np.float64, count=len(c), offset=8 * c.offset)
+        if c.null_count == 0
+        else c.to_numpy(zero_copy_only=False)
+        for c in column.chunks
+    ]
+    return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
 
 
 def _read_parquet(path: Path, columns: Sequence[str] | None = None) -> Any:

@@ -8,7 +8,9 @@ which keeps only what the metrics and the plots need, independent of the run's l
 * the *head*: every sample from the start of the run until the steady window of the
   metrics (:func:`orchestrator.analysis.metrics.steady_window`: ``figure_eights``
   figure-eights after the transient) is complete, so that the metrics computed from
-  the head are those of the whole record, value for value;
+  the head are those of the whole record, value for value (up to the end of the block
+  in which it completes, blocks of ``head_block_rows``; kept in memory, or read back
+  from the time-series file after the run by a ``head_reader``);
 * the last sample;
 * what :func:`orchestrator.analysis.metrics.is_up_loop` needs of the samples after the
   head (the azimuth sign changes and whether the kite descended at each);
@@ -18,7 +20,7 @@ which keeps only what the metrics and the plots need, independent of the run's l
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -109,6 +111,14 @@ class RunDigest:
         Columns with a min/max envelope.
     bins : int
         Bins of the envelopes.
+    head_block_rows : int, optional
+        The head ends with the block of this many rows (from the first sample) in which
+        the steady window completes, whatever the size of the blocks given to
+        :meth:`add` (which must divide it); default: with the block given to :meth:`add`.
+    head_reader : callable, optional
+        ``head_reader(rows)`` returns the first ``rows`` samples of the run (e.g. from
+        its time-series file once it is closed): the head is then not kept in memory
+        during the run but read when first asked for.
     """
 
     def __init__(
@@ -120,6 +130,8 @@ class RunDigest:
         duration_s: float,
         envelope_columns: Sequence[str] = (),
         bins: int = ENVELOPE_BINS,
+        head_block_rows: int | None = None,
+        head_reader: Callable[[int], np.ndarray] | None = None,
     ):
         self.columns = list(columns)
         self.transient_s = float(transient_s)
@@ -132,8 +144,11 @@ class RunDigest:
         self.bins = bins
         self._env: Envelope | None = None
         self._head: list[np.ndarray] = []
+        self._head_block = None if head_block_rows is None else max(1, int(head_block_rows))
+        self._reader = head_reader
         self._crossings = 0
-        self._complete = False
+        #: rows of the head once the steady window is complete (None before)
+        self.head_end: int | None = None
         self.last: np.ndarray | None = None
         #: azimuth sign changes after the head, and whether theta_dot < 0 at every one
         self.tail_sign_changes = 0
@@ -152,14 +167,19 @@ class RunDigest:
         if self._i_env:
             self._env.add(t, block[:, self._i_env])
         prev = self.last
-        if not self._complete:
-            self._head.append(block.copy())
-            te, phi = t, block[:, self._i_phi]
-            if prev is not None:  # (the time and the azimuth only, not the whole block)
-                te, phi = np.r_[prev[0], te], np.r_[prev[self._i_phi], phi]
-            tc = up_crossings(te, phi, self.transient_s)
-            self._crossings += len(tc)
-            self._complete = self._crossings >= self.figure_eights + 1
+        start = self.rows  # rows before this block
+        if self.head_end is None or start < self.head_end:
+            if self._reader is None:
+                self._head.append(block.copy())
+            if self.head_end is None:
+                te, phi = t, block[:, self._i_phi]
+                if prev is not None:  # (the time and the azimuth only, not the whole block)
+                    te, phi = np.r_[prev[0], te], np.r_[prev[self._i_phi], phi]
+                tc = up_crossings(te, phi, self.transient_s)
+                self._crossings += len(tc)
+                if self._crossings >= self.figure_eights + 1:
+                    b = self._head_block
+                    self.head_end = start + len(block) if b is None else (start // b + 1) * b
         else:
             # the sign changes of metrics.is_up_loop, pairs continuing from the last sample
             phi = np.r_[prev[self._i_phi], block[:, self._i_phi]]
@@ -173,6 +193,9 @@ class RunDigest:
     @property
     def head(self) -> np.ndarray:
         """The samples from the start until the steady window is complete (or all)."""
+        if self._reader is not None and not self._head:
+            rows = self.rows if self.head_end is None else min(self.head_end, self.rows)
+            self._head = [np.asarray(self._reader(rows), dtype=float)]
         if len(self._head) != 1:
             self._head = (
                 [np.vstack(self._head)] if self._head else [np.empty((0, len(self.columns)))]

@@ -28,7 +28,7 @@ import numpy as np
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, read_rows, stream_block_rows
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
 from orchestrator.master.connections import (
@@ -478,7 +478,8 @@ def build_execution(
     ``record_every`` is the recorder's interval in communication steps (default: the
     scenario's ``output.interval_s``); ``system``: of :func:`build_system` (default: built
     here); ``sink`` receives the records in blocks of
-    ``output.block_rows`` (see :class:`Recorder`); ``options`` go to :class:`Execution`
+    :func:`~orchestrator.analysis.results.stream_block_rows` of ``output.block_rows``
+    (see :class:`Recorder`); ``options`` go to :class:`Execution`
     (``compiled``, ``initial_inputs``...). Returns ``(execution, recorder, power bond,
     system)`` with the system of :func:`build_system`.
     """
@@ -491,7 +492,7 @@ def build_execution(
         {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
         every=record_every,
         sink=sink,
-        block_rows=scenario.output.block_rows,
+        block_rows=stream_block_rows(scenario.output.block_rows),
     )
     bond = PowerBond("kite", "platform")
     ex = Execution(
@@ -577,7 +578,8 @@ def simulate_coupled(
         bar.close()
         ex.terminate()
     wall = time.perf_counter() - t_wall
-    data = convert(rec.data())
+    # streamed: the rows not handed on (none), not a view that keeps the block alive
+    data = convert(rec.data() if sink is None else rec.data().copy())
     result = {
         "data": data,
         "columns": columns,
@@ -710,7 +712,17 @@ def run_coupled(
         writer = TimeSeriesWriter(
             out_dir, columns, _docs(), fmt=out.timeseries, block_rows=out.block_rows
         )
-        digest = kite_digest(columns, scenario, duration_s)
+        # the head of the run (up to its steady window) is read back from a Parquet
+        # file after the run instead of being held during it (the CSV is rounded)
+        reader = None
+        if out.timeseries == "parquet":
+
+            def reader(rows: int) -> np.ndarray:
+                return read_rows(writer.path, rows)
+
+        digest = kite_digest(
+            columns, scenario, duration_s, head_block_rows=out.block_rows, head_reader=reader
+        )
         events = recorder(columns, scenario)
         opened.update(writer=writer, digest=digest)
 

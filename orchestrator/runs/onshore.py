@@ -265,15 +265,19 @@ def onshore_metrics(scenario: Scenario) -> dict[str, Any]:
     return m
 
 
-def kite_digest(columns: Sequence[str], scenario: Scenario, duration_s: float) -> RunDigest:
+def kite_digest(
+    columns: Sequence[str], scenario: Scenario, duration_s: float, **options: Any
+) -> RunDigest:
     """The digest of a streamed run that records the kite's columns (``columns``): what
-    :func:`kite_metrics` and the plots need (envelopes of the force and the motions)."""
+    :func:`kite_metrics` and the plots need (envelopes of the force and the motions);
+    ``options`` go to :class:`RunDigest` (``head_block_rows``, ``head_reader``)."""
     return RunDigest(
         columns,
         transient_s=scenario.simulation.transient_s,
         figure_eights=scenario.simulation.figure_eights,
         duration_s=duration_s,
         envelope_columns=OVERVIEW_COLUMNS,
+        **options,
     )
 
 
