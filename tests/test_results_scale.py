@@ -180,6 +180,48 @@ def test_digest_metrics_equal_the_metrics_of_the_whole_record():
         assert digest_metrics(digest, scenario, len(OUTPUT_COLUMNS)) == whole
 
 
+def test_digest_head_of_small_blocks_equals_that_of_the_blocks_it_names(tmp_path):
+    """Blocks of a row group with ``head_block_rows``: the head ends where it ends with
+    blocks of that size (the same samples, the same metrics); read back from the Parquet
+    file by ``head_reader``, it is the same array and is not held during the run."""
+    from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
+    from orchestrator.analysis.results import read_rows, stream_block_rows
+    from orchestrator.runs.onshore import digest_metrics, kite_digest, simulate_onshore
+
+    scenario = load_scenario(
+        SCENARIOS / "onshore_L900.yaml",
+        ["simulation.figure_eights=3", "simulation.transient_s=150", "simulation.duration_s=900"],
+    )
+    data, _ = simulate_onshore(scenario)
+    big, small = 2048, 512
+    assert stream_block_rows(65536) == 8192 and stream_block_rows(big) == big
+    assert stream_block_rows(2000) == 2000  # no row-group divisor: the block itself
+    ref = kite_digest(OUTPUT_COLUMNS, scenario, 900.0)
+    for i in range(0, len(data), big):
+        ref.add(data[i : i + big])
+    writer = TimeSeriesWriter(tmp_path, OUTPUT_COLUMNS, OUTPUT_DOCS, block_rows=big)
+    held = kite_digest(OUTPUT_COLUMNS, scenario, 900.0, head_block_rows=big)
+    read = kite_digest(
+        OUTPUT_COLUMNS,
+        scenario,
+        900.0,
+        head_block_rows=big,
+        head_reader=lambda rows: read_rows(writer.path, rows),
+    )
+    for i in range(0, len(data), small):
+        for sink in (writer.append, held.add, read.add):
+            sink(data[i : i + small])
+    assert not read._head  # nothing of the head held during the run
+    writer.close()
+    assert big < len(ref.head) < len(data)  # the head ends in a later block than the first
+    for digest in (held, read):
+        assert np.array_equal(digest.head, ref.head)
+        assert digest_metrics(digest, scenario, len(OUTPUT_COLUMNS)) == digest_metrics(
+            ref, scenario, len(OUTPUT_COLUMNS)
+        )
+    assert np.array_equal(read_rows(writer.path, len(data) + 5), data)
+
+
 def test_envelope_brackets_the_signal_per_bin_and_streams():
     t = np.arange(200_000) * 0.01
     rng = np.random.default_rng(0)
