@@ -791,7 +791,7 @@ def run_coupled(
 
     whole = {c: digest.envelope(c) for c in digest.envelope_columns}
     summary["spectra"], _ = run_figures(
-        out_dir, cols, scenario, metrics, whole=whole, plot=out.plots
+        out_dir, cols, scenario, metrics, whole=whole, plot=out.plots, keep=False
     )
     summary["scenario"] = scenario.to_dict()
     return summary

@@ -206,11 +206,13 @@ def kite_figures(
     spectra: list[Spectra],
     *,
     whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    keep: bool = True,
 ) -> list[Any]:
     """Kite path with targets, tether force over time, tether force spectrum.
 
     ``cols``: the kite's records through the steady window (at least); ``whole``: column
-    -> the min/max envelope of the whole run (default: ``cols`` hold the whole run).
+    -> the min/max envelope of the whole run (default: ``cols`` hold the whole run);
+    ``keep``: return the figures (else each is freed once written, :func:`_collect`).
     """
     t = np.asarray(cols[TIME])
     t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
@@ -222,21 +224,25 @@ def kite_figures(
         th = pl.target_minus[0]
         span = metrics_["span_final_rad"]
         targets = np.array([[th, -span / 2], [th, span / 2]])
-    figs = [
+    figs: list[Any] = []
+    _collect(
+        figs,
         plots.plot_kite_path(
             out_dir / "kite_path.png",
             [(f"{scenario.name} (steady window)", cols["phi_rad"][sel], cols["theta_rad"][sel])],
             [("target points", targets)],
             title=f"Kite path, L = {scenario.kite.tether_length_m:.0f} m, planner {pl.name}",
-        )
-    ]
+        ),
+        keep,
+    )
     period = 1.0 / metrics_["f_traj_hz"]
     names = {"|F|": FORCE, "F_y": FORCE_Y}
     if whole is None:
         env = {k: envelope(t, cols[c] / 1e3) for k, c in names.items()}
     else:
         env = {k: (whole[c][0], whole[c][1] / 1e3) for k, c in names.items()}
-    figs.append(
+    _collect(
+        figs,
         plots.plot_time_series(
             out_dir / "tether_force.png",
             t,
@@ -246,12 +252,14 @@ def kite_figures(
             zoom_s=(max(t1 - 3 * period, t0), t1),
             whole=env,
             window_s=(t0, t1),
-        )
+        ),
+        keep,
     )
     s = next(x for x in spectra if x.stem == "tether_force_spectrum")
     labels = {FORCE: "|F|", FORCE_X: "F_x", FORCE_Y: "F_y", FORCE_Z: "F_z"}
     psd = {labels[c]: p / 1e6 for c, p in s.psd.items()}
-    figs.append(
+    _collect(
+        figs,
         plots.plot_spectra(
             out_dir / "tether_force_spectrum.png",
             s.f,
@@ -262,9 +270,21 @@ def kite_figures(
             markers=s.markers,
             styles={"|F|": {"color": "k", "lw": 1.6, "zorder": 5}},
             note=s.note(),
-        )
+        ),
+        keep,
     )
     return figs
+
+
+def _collect(figs: list[Any], fig: Any, keep: bool) -> None:
+    """Add a written figure to ``figs`` (``keep``), or free it at once: its artists and
+    canvas hold the plotted data, so that a run's figures would add up in memory."""
+    if keep:
+        figs.append(fig)
+        return
+    fig.clear()
+    if hasattr(fig.canvas, "renderer"):  # the Agg canvas's pixel buffer
+        del fig.canvas.renderer
 
 
 def coupled_platform_figures(
@@ -275,9 +295,10 @@ def coupled_platform_figures(
     spectra: list[Spectra],
     *,
     whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    keep: bool = True,
 ) -> list[Any]:
     """Platform motions (one row per DOF, whole run and the end of the window) and
-    their spectra in a coupled run."""
+    their spectra in a coupled run (``keep``: of :func:`kite_figures`)."""
     motions = {c: cols[c] for c in DOF_COLUMNS[:3] if c in cols}
     if not motions:
         return []
@@ -285,7 +306,9 @@ def coupled_platform_figures(
     period = 1.0 / metrics_["f_traj_hz"]
     t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
     label = {c: f"{_dof_name(c)} [{_unit(c)}]" for c in motions}
-    figs = [
+    figs: list[Any] = []
+    _collect(
+        figs,
         plots.plot_time_series(
             out_dir / "platform_motions.png",
             t,
@@ -296,10 +319,12 @@ def coupled_platform_figures(
             whole=None if whole is None else {_dof_name(c): whole[c] for c in motions},
             window_s=(t0, t1),
             separate={_dof_name(c): label[c] for c in motions},
-        )
-    ]
+        ),
+        keep,
+    )
     s = next(x for x in spectra if x.stem == "platform_spectra")
-    figs.append(
+    _collect(
+        figs,
         plots.plot_spectra(
             out_dir / "platform_spectra.png",
             s.f,
@@ -308,7 +333,8 @@ def coupled_platform_figures(
             title=f"Platform motion spectra, {scenario.name}",
             markers=s.markers,
             note=s.note(),
-        )
+        ),
+        keep,
     )
     return figs
 
@@ -382,13 +408,16 @@ def run_figures(
     whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
     plot: bool = True,
     resonances: Mapping[str, float] | None = None,
+    keep: bool = True,
 ) -> tuple[dict[str, Any], list[Any]]:
     """The spectra of a run, their files and its figures (``plot``: else only the
     summary's spectra entry); return ``(spectra summary, figures)``.
 
     ``cols``: column -> records (for a streamed run those through the steady window);
     ``whole``: column -> min/max envelope over the whole run; ``resonances``: label ->
-    Hz (default with ``plot``: :func:`platform_resonances` for runs with a platform).
+    Hz (default with ``plot``: :func:`platform_resonances` for runs with a platform);
+    ``keep``: return the figures of a kite run (false: each is freed once written and
+    the list is empty, so that their memory does not add up).
     """
     if resonances is None:  # (only for the figures: a sweep without plots skips them)
         with_platform = plot and scenario.kind in ("platform", "coupled")
@@ -401,9 +430,11 @@ def run_figures(
     for s in spectra:
         _write_spectra(out_dir, s, summary["bands_hz"])
     if scenario.kind in ("onshore", "coupled"):
-        figs += kite_figures(out_dir, cols, scenario, metrics_, spectra, whole=whole)
+        figs += kite_figures(out_dir, cols, scenario, metrics_, spectra, whole=whole, keep=keep)
     if scenario.kind == "coupled":
-        figs += coupled_platform_figures(out_dir, cols, scenario, metrics_, spectra, whole=whole)
+        figs += coupled_platform_figures(
+            out_dir, cols, scenario, metrics_, spectra, whole=whole, keep=keep
+        )
     if scenario.kind == "platform":
         figs += platform_figures(out_dir, cols, scenario, spectra)
     return summary, figs
