@@ -13,7 +13,10 @@ writes nothing, the simulation itself; ``wall/own``: over the run's own stepping
 With ``--base``
 the same runs of ``COMMIT`` (checked out into a temporary git worktree, its own packages
 first on ``PYTHONPATH``) alternate with this tree's, so that both see the same machine
-load, and the metrics of the two summaries are compared (every key but timings).
+load, and the metrics of the two summaries are compared (every key but timings). Each
+tree first makes a short run (``--warm-up-s``, not reported) that fills its numba cache:
+the measured runs load the compiled kernels instead of compiling them (a kernel compiled
+in the run can differ from the cached one in the last bits, and compiling takes seconds).
 Targets: total wall time within 1.3x of the stepping time, peak memory below 400 MB and
 independent of the duration.
 """
@@ -96,6 +99,12 @@ def main() -> None:
     ap.add_argument(
         "--set", action="append", default=[], help="a scenario override for every run (KEY=VALUE)"
     )
+    ap.add_argument(
+        "--warm-up-s",
+        type=float,
+        default=60.0,
+        help="length of each tree's first, unreported run [s] (0: none)",
+    )
     args = ap.parse_args()
     hours = [float(h) for h in args.hours.split(",")]
     base_hours = {float(h) for h in args.base_hours.split(",")} if args.base else set()
@@ -111,6 +120,9 @@ def main() -> None:
                 capture_output=True,
             )
         try:
+            if args.warm_up_s > 0:
+                for tree in (base, ROOT) if args.base else (ROOT,):
+                    run(tree, args.warm_up_s / 3600.0, tmp / f"warm_{tree.name}", args.set)
             for h in hours:
                 b = run(base, h, tmp / f"base_{h:g}", args.set) if h in base_hours else None
                 t = run(ROOT, h, tmp / f"this_{h:g}", args.set)
