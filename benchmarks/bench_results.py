@@ -102,7 +102,7 @@ def main() -> None:
     ap.add_argument(
         "--warm-up-s",
         type=float,
-        default=60.0,
+        default=900.0,
         help="length of each tree's first, unreported run [s] (0: none)",
     )
     args = ap.parse_args()
