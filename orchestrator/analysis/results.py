@@ -75,9 +75,9 @@ MIN_STREAM_ROWS = 1024
 
 
 def stream_block_rows(block_rows: int) -> int:
-    """Rows of the blocks a streamed run hands to its writer and digest: a row group
-    (:data:`ROW_GROUP_ROWS`) or the largest divisor of ``block_rows`` that a row group's
-    size is a multiple of, when that is at least :data:`MIN_STREAM_ROWS`, else
+    """Rows of the blocks a streamed run hands to its writer and digest: the greatest
+    common divisor of ``block_rows`` and a row group (:data:`ROW_GROUP_ROWS`; a row group
+    for the default blocks) when it is at least :data:`MIN_STREAM_ROWS`, else
     ``block_rows`` itself. A divisor, so that the blocks of ``block_rows`` (the Parquet
     parts, the head of :class:`~orchestrator.analysis.stream.RunDigest`) are the same;
     the recorder then holds a row group, not a block."""

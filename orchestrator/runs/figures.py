@@ -278,7 +278,7 @@ def kite_figures(
 
 def _collect(figs: list[Any], fig: Any, keep: bool) -> None:
     """Add a written figure to ``figs`` (``keep``), or free it at once: its artists and
-    canvas hold the plotted data, so that a run's figures would add up in memory."""
+    canvas hold the plotted data, and a run's figures kept together add up in memory."""
     if keep:
         figs.append(fig)
         return
