@@ -407,3 +407,40 @@ def test_coupled_run_longer_than_its_record_repeats_the_sea_and_says_so(
     summary = load_run(tmp_path / "within", columns=["t_s"]).summary
     assert summary["wave_record_length_s"] == 500.0
     assert not any("wave record" in w for w in summary["validity_warnings"])
+
+
+def test_a_coupled_run_with_its_files_and_figures_never_imports_pandas(tmp_path):
+    """pandas is for the user's notebook (load_run), not the run: writing the Parquet time
+    series and spectra, the metrics and the figures of a coupled run leave it unimported
+    (it would add about 30 MB of resident memory to every long run)."""
+    out = tmp_path / "run"
+    _, overrides = SHORT["coupled"]
+    script = (
+        "import sys\n"
+        "from orchestrator.cli.main import main\n"
+        "code = main(sys.argv[1:])\n"
+        "print('PANDAS' if 'pandas' in sys.modules else 'NO-PANDAS')\n"
+        "sys.exit(code)\n"
+    )
+    sets = [a for o in overrides for a in ("--set", o)]
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            script,
+            "run",
+            str(SHORT["coupled"][0]),
+            "--out",
+            str(out),
+            "--no-progress",
+            *sets,
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "tether_force_spectrum.parquet").exists() and (out / "kite_path.png").exists()
+    assert proc.stdout.strip().splitlines()[-1] == "NO-PANDAS"

@@ -353,10 +353,10 @@ def write_spectrum_file(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from orchestrator.analysis.results import atomic_path
+    from orchestrator.analysis.results import atomic_path, float64_array
 
     fields = [pa.field(FREQUENCY_COLUMN, pa.float64(), metadata={"unit": "Hz"})]
-    arrays = [pa.array(np.asarray(f, dtype=float))]
+    arrays = [float64_array(f)]
     for col, p in psd.items():
         unit = units.get(col, "-")
         fields.append(
@@ -366,7 +366,7 @@ def write_spectrum_file(
                 metadata={"unit": f"{unit}^2/Hz", "description": f"one-sided Welch PSD of {col}"},
             )
         )
-        arrays.append(pa.array(np.asarray(p, dtype=float)))
+        arrays.append(float64_array(p))
     schema = pa.schema(fields, metadata={"spectrum": json.dumps(dict(meta), default=float)})
     path = Path(path)
     with atomic_path(path) as tmp:

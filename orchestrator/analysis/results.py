@@ -154,6 +154,17 @@ def column_table(
     }
 
 
+def float64_array(values: np.ndarray) -> Any:
+    """A pyarrow float64 array over the buffer of a contiguous float64 vector (no copy).
+
+    ``pa.array`` checks whether its argument is a pandas object and so imports pandas
+    (about 30 MB of resident memory) into a run that never uses it; this does not."""
+    import pyarrow as pa
+
+    x = np.ascontiguousarray(values, dtype=np.float64)
+    return pa.Array.from_buffers(pa.float64(), x.size, [None, pa.py_buffer(x)])
+
+
 class TimeSeriesWriter:
     """The writer of a run's time series: opened once, appended block by block, closed once.
 
@@ -323,11 +334,9 @@ class TimeSeriesWriter:
             name = f".part-{self._parts:06d}.parquet.tmp"
             self._part = pq.ParquetWriter(self.path / name, self._schema, **PARQUET_OPTIONS)
         # the column-major copy is a row group's; each column a view of its row of that
-        # copy (unlike pa.array, which also imports pandas to check its argument)
+        # copy (float64_array: pa.array would also import pandas to check its argument)
         cols = np.ascontiguousarray(block.T, dtype=np.float64)
-        arrays = [
-            pa.Array.from_buffers(pa.float64(), x.size, [None, pa.py_buffer(x)]) for x in cols
-        ]
+        arrays = [float64_array(x) for x in cols]
         self._part.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
         self._part_rows += len(block)
         if self._part_rows == self.block_rows:
