@@ -241,7 +241,8 @@ class CumminsModel:
         idx = (np.arange(start, start + _BLOCK + 1)) % self._n_rec
         f = self.waves.excitation[idx]
         if self.kinematics is not None:
-            self._kblock = np.ascontiguousarray(self.kinematics[idx[:-1]])
+            # in double, as the kernels take them (stored in single precision)
+            self._kblock = np.ascontiguousarray(self.kinematics[idx[:-1]], dtype=np.float64)
         return np.ascontiguousarray(f[:-1] @ self._g0.T + f[1:] @ self._g_b.T)
 
     def _multi_matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -434,7 +435,8 @@ class CumminsModel:
             return out
         x = self._x if x is None else x
         j = (self._k if k is None else k) % self._n_rec
-        _kernel.drag_force(x, self.kinematics, j, self.drag, out)
+        kin = np.asarray(self.kinematics[j : j + 1], dtype=np.float64)
+        _kernel.drag_force(x, kin, 0, self.drag, out)
         return out
 
     def outputs(self) -> PlatformOutputs:

@@ -94,20 +94,37 @@ def drag_array(params: PlatformParameters, db: HydroDatabase, heading_rad: float
     return out
 
 
+#: Storage type of the wave kinematics (the native platform FMU rounds the same way).
+KINEMATICS_DTYPE = np.float32
+
+
 def wave_kinematics(
     params: PlatformParameters, db: HydroDatabase, record: WaveRecord
 ) -> np.ndarray:
     """(N, n_s + 1): horizontal particle velocity along the heading at each strip and the
     vertical one at the keel [m/s], on the record's grid (zeros without
-    ``drag_wave_kinematics``)."""
+    ``drag_wave_kinematics``).
+
+    Stored in single precision (:data:`KINEMATICS_DTYPE`): synthesised in double, rounded
+    once (a relative 6e-8, far below the linear wave theory's own error); they are most of
+    a long run's memory (n_s + 1 values at every internal step), and the drag force is
+    evaluated from them in double."""
     ns = int(params.drag_strips)
+    out = np.zeros((record.n_samples, ns + 1), dtype=KINEMATICS_DTYPE)
     if not params.drag_wave_kinematics:
-        return np.zeros((record.n_samples, ns + 1))
+        return out
     geo = hull_geometry(db)
     depth = np.concatenate([strip_heights(db, ns), [geo["keel_z_m"]]]) - geo["swl_z_m"]
     # u at the strips, w at the keel: only the columns kept are synthesised, one at a time
     vertical = np.arange(ns + 1) == ns
-    return particle_velocity_columns(record, depth, vertical, g=geo["g_m_s2"])
+    return particle_velocity_columns(record, depth, vertical, g=geo["g_m_s2"], out=out)
 
 
-__all__ = ["KEEL_RINGS", "KEEL_SECTORS", "drag_array", "hull_geometry", "wave_kinematics"]
+__all__ = [
+    "KEEL_RINGS",
+    "KEEL_SECTORS",
+    "KINEMATICS_DTYPE",
+    "drag_array",
+    "hull_geometry",
+    "wave_kinematics",
+]

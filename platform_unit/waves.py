@@ -174,7 +174,12 @@ def _synthesise_columns(coeffs: np.ndarray, n: int, out: np.ndarray | None = Non
 
 
 def realise(
-    params: WaveParameters, db: HydroDatabase | None, *, duration_s: float, dt: float
+    params: WaveParameters,
+    db: HydroDatabase | None,
+    *,
+    duration_s: float,
+    dt: float,
+    excitation: bool = True,
 ) -> WaveRecord:
     """Draw one random-amplitude realisation and synthesise eta and F_exc (one irfft each).
 
@@ -189,6 +194,9 @@ def realise(
         to :data:`DEFAULT_MAX_RECORD_S` (:func:`record_length`).
     dt : float
         Sample interval [s] (the platform's internal step).
+    excitation : bool
+        False: the same components and elevation, the excitation left at zero (for a
+        caller that needs only the waves, not their force).
     """
     t_rec = record_length(params, duration_s)
     n = round(t_rec / dt)
@@ -217,7 +225,7 @@ def realise(
     coeffs = np.zeros(k[-1] + 1 if k.size else 1, dtype=complex)
     coeffs[k] = z
     eta = _synthesise(coeffs, n)
-    if db is not None:
+    if db is not None and excitation:
         x = excitation_coefficients(db, params.heading_rad, omega)
         fcoef = np.zeros((coeffs.size, 6), dtype=complex)
         fcoef[k] = x * z[:, None]

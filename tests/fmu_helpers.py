@@ -9,6 +9,9 @@ from pathlib import Path
 #: logger proxy keeps one global logger, the one registered last, so a freed callback
 #: (a test's, or fmpy's simulate_fmu's) would crash the next FMU message of any instance.
 _KEPT_CALLBACKS: list = []
+#: Every message those callbacks received, in order (whichever test registered them): a
+#: later FMU of any test logs through the proxy's last logger, so it lands here too.
+ALL_MESSAGES: list[str] = []
 
 
 def kept_callbacks(messages: list):
@@ -27,7 +30,13 @@ def kept_callbacks(messages: list):
     from fmpy.logging import addLoggerProxy
 
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *a: messages.append(a[-1].decode()))
+
+    def log(*args) -> None:
+        text = args[-1].decode()
+        messages.append(text)
+        ALL_MESSAGES.append(text)
+
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     addLoggerProxy(byref(callbacks))  # (formats the message before the Python logger)

@@ -230,11 +230,13 @@ def test_kite_string_parameter_and_invalid_values(kite_fmu, capfd):
             assert np.isnan(fmu.getReal([vr["tether_force.x"]])[0])
             with pytest.raises(FMICallException, match="discard"):
                 fmu.doStep(0.0, 0.05)
-        # printed by fmpy's default logger, or kept by the master's logger when a master
-        # instantiated a pythonfmu FMU in this process before (they share the last logger)
+        # printed by fmpy's default logger, or kept by the logger registered last in this
+        # process (fmpy's proxy keeps one): the master's, or a test's kept callbacks
+        from fmu_helpers import ALL_MESSAGES
+
         from orchestrator.master.slaves import _FMU_MESSAGES
 
-        kept = [t for q in _FMU_MESSAGES.values() for _, t in q]
+        kept = [t for q in _FMU_MESSAGES.values() for _, t in q] + ALL_MESSAGES
         assert name in capfd.readouterr().out or any(name in t for t in kept)
 
 

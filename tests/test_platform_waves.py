@@ -150,8 +150,23 @@ def test_records_synthesised_a_column_at_a_time_equal_one_transform_exactly():
     depth = np.r_[strip_heights(db, 5), geo["keel_z_m"]] - geo["swl_z_m"]
     u, w = particle_velocities(rec, depth, g=geo["g_m_s2"])
     kin = wave_kinematics(pp, db, rec)
-    assert kin.flags.c_contiguous
-    assert np.array_equal(kin, np.column_stack([u[:, :5], w[:, 5]]))
+    assert kin.flags.c_contiguous and kin.dtype == np.float32  # stored in single precision
+    want = np.column_stack([u[:, :5], w[:, 5]])
+    assert np.array_equal(kin, want.astype(np.float32))  # the double values, rounded once
+    assert np.max(np.abs(kin - want)) <= 6e-8 * np.max(np.abs(want))
+
+
+def test_waves_without_their_excitation_are_the_same_waves():
+    """excitation=False (the validity check's record): the same components, amplitudes and
+    elevation as the full realisation, the excitation zero."""
+    db = default_db()
+    params = WaveParameters(**WAVE_A, seed=3)
+    full = realise(params, db, duration_s=300.0, dt=0.05)
+    waves = realise(params, db, duration_s=300.0, dt=0.05, excitation=False)
+    assert np.array_equal(waves.omega, full.omega)
+    assert np.array_equal(waves.amplitudes, full.amplitudes)
+    assert np.array_equal(waves.elevation, full.elevation)
+    assert not waves.excitation.any() and full.excitation.any()
 
 
 def test_seed_reproducible_and_heading_rotates_force():

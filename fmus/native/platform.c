@@ -44,7 +44,8 @@ typedef struct {
     /* realised at initialisation */
     int built;
     int64_t n_rec;
-    double *elevation, *excitation, *kin; /* N, N x 6, N x (ns + 1) */
+    double *elevation, *excitation; /* N, N x 6 */
+    float *kin; /* N x (ns + 1): drag.KINEMATICS_DTYPE, single precision */
     double p_ok[3];
     int follows;
     /* the dynamic state (saved by unit_state_save) */
@@ -256,9 +257,10 @@ static int dft(cplx *x, int64_t n) {
 /* Two real signals at once (waves._synthesise): out_a[t] = Re sum_k a_k exp(-i 2 pi k t/n),
  * the same for b, for coefficients at the bins k = 1 .. K (K < n / 2), through one DFT of
  * the Hermitian extensions A + i B. out_b may be NULL. */
+/* out_a / out_b in double, or (out_a NULL) fout_a / fout_b rounded to float */
 static int synthesise2(const double *a_re, const double *a_im, const double *b_re,
                        const double *b_im, int64_t K, int64_t n, double *out_a, double *out_b,
-                       int64_t stride) {
+                       float *fout_a, float *fout_b, int64_t stride) {
     cplx *d = calloc((size_t)n, sizeof(cplx));
     if (!d) return -1;
     for (int64_t k = 1; k <= K; k++) {
@@ -269,10 +271,15 @@ static int synthesise2(const double *a_re, const double *a_im, const double *b_r
         d[n - k].re += ar + bi, d[n - k].im += -ai + br;
     }
     int bad = dft(d, n);
-    if (!bad)
+    if (!bad && out_a)
         for (int64_t t = 0; t < n; t++) {
             out_a[t * stride] = d[t].re;
             if (out_b) out_b[t * stride] = d[t].im;
+        }
+    else if (!bad)
+        for (int64_t t = 0; t < n; t++) {
+            fout_a[t * stride] = (float)d[t].re;
+            if (fout_b) fout_b[t * stride] = (float)d[t].im;
         }
     free(d);
     return bad;
@@ -324,7 +331,8 @@ static double interp(double x, const double *xp, const double *fp, int64_t nw, i
 
 static void free_record(platform *p) {
     free(p->elevation), free(p->excitation), free(p->kin);
-    p->elevation = p->excitation = p->kin = NULL;
+    p->elevation = p->excitation = NULL;
+    p->kin = NULL;
 }
 
 /* waves.realise (and drag.wave_kinematics): eta, F_exc and the drag's particle velocities */
@@ -365,7 +373,7 @@ static int realise(awe_instance *c, platform *p) {
     int64_t ncol = p->viscous ? p->n_depth : 0;
     p->elevation = calloc((size_t)n, sizeof(double));
     p->excitation = calloc((size_t)n * 6, sizeof(double));
-    p->kin = calloc((size_t)n * (ncol > 0 ? ncol : 1), sizeof(double));
+    p->kin = calloc((size_t)n * (ncol > 0 ? ncol : 1), sizeof(float));
     int bad = !zr || !zi || !normals || !fr || !fi || !gr || !gi || !p->elevation ||
               !p->excitation || !p->kin;
     if (!bad && K > 0) {
@@ -378,7 +386,7 @@ static int realise(awe_instance *c, platform *p) {
             zi[k] = enabled ? normals[K + k] * sd : 0.0;
         }
         /* the elevation, then the excitation two DOF at a time: F_j = Re sum X_j Z e^{..} */
-        bad = synthesise2(zr, zi, NULL, NULL, K, n, p->elevation, NULL, 1);
+        bad = synthesise2(zr, zi, NULL, NULL, K, n, p->elevation, NULL, NULL, NULL, 1);
         for (int j = 0; j < 6 && !bad; j += 2) {
             for (int64_t k = 0; k < K; k++) {
                 double w = (double)(k + 1) * dw;
@@ -389,7 +397,8 @@ static int realise(awe_instance *c, platform *p) {
                 xi = interp(w, p->omega_db, p->x_im, p->nw, j + 1);
                 gr[k] = xr * zr[k] - xi * zi[k], gi[k] = xr * zi[k] + xi * zr[k];
             }
-            bad = synthesise2(fr, fi, gr, gi, K, n, p->excitation + j, p->excitation + j + 1, 6);
+            bad = synthesise2(fr, fi, gr, gi, K, n, p->excitation + j, p->excitation + j + 1, NULL,
+                              NULL, 6);
         }
         /* drag.wave_kinematics: u = Re(omega Z e^{kz} ..) at the strips, w = Re(-i omega Z
          * e^{kz} ..) at the keel (the last depth), deep water k = omega^2 / g */
@@ -413,7 +422,7 @@ static int realise(awe_instance *c, platform *p) {
                             gr[k] = w * zr[k] * d2, gi[k] = w * zi[k] * d2;
                     }
                 }
-                bad = synthesise2(fr, fi, j2 >= 0 ? gr : NULL, gi, K, n, p->kin + j,
+                bad = synthesise2(fr, fi, j2 >= 0 ? gr : NULL, gi, K, n, NULL, NULL, p->kin + j,
                                   j2 >= 0 ? p->kin + j2 : NULL, ncol);
             }
         }
@@ -445,7 +454,7 @@ static void generalised_force(const platform *p, const double *x, const double *
 }
 
 /* kernel.drag_force */
-static void drag_force(const platform *p, const double *x, const double *kin, double *out) {
+static void drag_force(const platform *p, const double *x, const float *kin, double *out) {
     const double *drag = p->drag;
     int64_t ns = (int64_t)drag[D_NS], nk = (int64_t)drag[D_NK];
     double c = drag[D_COS], s = drag[D_SIN];

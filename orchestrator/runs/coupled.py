@@ -679,8 +679,12 @@ def coupled_validity(
     from platform_unit.waves import realise
 
     db = load_database(scenario.platform.database)
-    record = realise(
-        scenario.waves, db, duration_s=duration_s, dt=scenario.platform.internal_step_s
+    record = realise(  # the waves only: the validity needs no excitation force
+        scenario.waves,
+        db,
+        duration_s=duration_s,
+        dt=scenario.platform.internal_step_s,
+        excitation=False,
     )
     return platform_validity(db, scenario.waves, record, t[sel], part)
 
