@@ -86,9 +86,9 @@ class OutputSettings:
     block_rows: int = param(
         65536,
         "-",
-        "samples per block written to the time-series file while the run goes on "
-        "(memory held by the recorder and the writer; a killed run keeps its complete "
-        "blocks)",
+        "samples per block (Parquet part file) of the time series written while the run "
+        "goes on (a killed run keeps its complete blocks); coupled runs hand the rows on "
+        "in row groups of at most 8192 samples, the memory they hold",
         min=1,
     )
 
