@@ -25,9 +25,13 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import json
 import logging
 import math
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -227,6 +231,95 @@ def _fit_rational(
 PASSIVITY_GRID = np.geomspace(1e-3, 1e3, 400)
 _FIT_CACHE: dict[str, RadiationModel] = {}  # RadiationModel.cached, by data digest
 _FIT_CACHE_SIZE = 8
+#: Environment variable: the directory of the fits kept on disk between processes
+#: (default ``$XDG_CACHE_HOME/offshore-awe-cosim/radiation``, else
+#: ``~/.cache/offshore-awe-cosim/radiation``); ``none`` keeps none.
+CACHE_DIR_ENV = "AWE_COSIM_CACHE_DIR"
+_FIELDS = ("num", "den", "a", "b", "c")  # the array fields of an EntryFit
+
+
+def _cache_dir() -> Path | None:
+    """Where fitted realisations are kept between processes, or None (:data:`CACHE_DIR_ENV`)."""
+    value = os.environ.get(CACHE_DIR_ENV)
+    if value is not None:
+        return None if value.strip().lower() in ("", "none") else Path(value) / "radiation"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "offshore-awe-cosim" / "radiation"
+
+
+def _code_digest() -> str:
+    """This module's source and the numerical libraries' versions: a fit kept on disk is
+    used only by the code (and the numpy and scipy) that made it."""
+    import scipy
+
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    h.update(f"{np.__version__}|{scipy.__version__}".encode())
+    return h.hexdigest()[:16]
+
+
+def _cache_path(key: str) -> Path | None:
+    """The file of the fit with data digest ``key``, or None (no cache, or this module's
+    source cannot be read, e.g. from a zip)."""
+    folder = _cache_dir()
+    if folder is None:
+        return None
+    try:
+        return folder / f"{key[:32]}-{_code_digest()}.npz"
+    except OSError:
+        return None
+
+
+def _save_fit(path: Path, model: RadiationModel) -> None:
+    """Write ``model``'s realisation and entries as an npz (no pickle), atomically;
+    silently nothing if the directory cannot be written."""
+    arrays: dict[str, Any] = {"a_r": model.a_r, "b_r": model.b_r, "c_r": model.c_r}
+    arrays["coupling"] = np.array(json.dumps(model.coupling_scale))
+    for k, e in enumerate(model.entries):
+        for name in _FIELDS:
+            arrays[f"e{k}_{name}"] = getattr(e, name)
+        arrays[f"e{k}_meta"] = np.array(json.dumps([e.i, e.j, e.r2_a, e.r2_b, e.method]))
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+    except OSError as exc:
+        log.debug("radiation fit not kept on disk (%s): %s", path, exc)
+
+
+def _load_fit(path: Path, db: HydroDatabase, order: int, method: str) -> RadiationModel | None:
+    """The model kept at ``path`` (see :func:`_save_fit`), or None if there is none or it
+    cannot be read (then it is fitted again and rewritten)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            model = RadiationModel.__new__(RadiationModel)
+            model.db, model.order, model.method = db, order, method
+            model.a_r, model.b_r, model.c_r = z["a_r"], z["b_r"], z["c_r"]
+            model.coupling_scale = json.loads(str(z["coupling"]))
+            model.entries = []
+            k = 0
+            while f"e{k}_meta" in z.files:
+                i, j, r2_a, r2_b, how = json.loads(str(z[f"e{k}_meta"]))
+                fields = {name: z[f"e{k}_{name}"] for name in _FIELDS}
+                model.entries.append(EntryFit(i, j, r2_a=r2_a, r2_b=r2_b, method=how, **fields))
+                k += 1
+        n = model.a_r.shape[0]
+        if model.b_r.shape != (n, 6) or model.c_r.shape != (6, n) or not model.entries:
+            raise ValueError("inconsistent shapes")
+        model.n_states = n
+        return model
+    except FileNotFoundError:
+        return None
+    except Exception as exc:  # a damaged or foreign file: fit again
+        log.debug("radiation fit on disk not used (%s): %s", path, exc)
+        return None
+
+
 """Frequencies [rad/s] on which the fits are kept passive."""
 
 
@@ -368,13 +461,16 @@ class RadiationModel:
 
     @classmethod
     def cached(cls, db: HydroDatabase, *, order: int = 4, method: str = "fit") -> RadiationModel:
-        """The realisation for ``db``'s radiation data, fitted once per process.
+        """The realisation for ``db``'s radiation data, fitted once.
 
         The fit (about a second) depends only on omega, A(omega), A(0), A_inf and
         B(omega), so models built again from the same data (sweeps, the FMU next to an
         in-process model, repeated runs) share it: the result is keyed by a digest of
-        those arrays, the order and the method. The returned model refers to ``db``; its
-        matrices are shared between the models and must not be modified.
+        those arrays, the order and the method, kept in the process and on disk
+        (:data:`CACHE_DIR_ENV`; the file's name also holds a digest of this module and
+        the numpy and scipy versions, so other code fits again). The returned model
+        refers to ``db``; its matrices are shared between the models and must not be
+        modified.
         """
         digest = hashlib.sha256(f"{order}|{method}".encode())
         for name in ("omega", "added_mass", "added_mass_zero", "added_mass_inf"):
@@ -383,7 +479,12 @@ class RadiationModel:
         key = digest.hexdigest()
         model = _FIT_CACHE.get(key)
         if model is None:
-            model = cls(db, order=order, method=method)
+            path = _cache_path(key)
+            model = None if path is None else _load_fit(path, db, order, method)
+            if model is None:
+                model = cls(db, order=order, method=method)
+                if path is not None:
+                    _save_fit(path, model)
             if len(_FIT_CACHE) >= _FIT_CACHE_SIZE:
                 _FIT_CACHE.pop(next(iter(_FIT_CACHE)))
             _FIT_CACHE[key] = model

@@ -97,3 +97,46 @@ def test_cached_fit_is_shared_for_equal_data_and_redone_for_other_data(db, rad):
     e_c = next(e for e in c.entries if (e.i, e.j) == (2, 2))
     assert not np.allclose(e_a.response(w), e_c.response(w))
     assert RadiationModel.cached(db, order=3).n_states != a.n_states
+
+
+def _same_model(a: RadiationModel, b: RadiationModel) -> bool:
+    entries = all(
+        (x.i, x.j, x.r2_a, x.r2_b, x.method) == (y.i, y.j, y.r2_a, y.r2_b, y.method)
+        and all(np.array_equal(getattr(x, f), getattr(y, f)) for f in ("num", "den", "a", "b", "c"))
+        for x, y in zip(a.entries, b.entries, strict=True)
+    )
+    return (
+        entries
+        and a.coupling_scale == b.coupling_scale
+        and all(np.array_equal(getattr(a, m), getattr(b, m)) for m in ("a_r", "b_r", "c_r"))
+    )
+
+
+def test_fit_kept_on_disk_is_the_fit(tmp_path, monkeypatch, db):
+    """RadiationModel.cached keeps its fit on disk: a later process (here: the in-process
+    cache emptied) reads the same realisation, entries and clipping as a fresh fit; a
+    damaged file is fitted again and replaced; ``none`` keeps nothing; a directory that
+    cannot be made is no error."""
+    from platform_unit import radiation
+
+    fresh = RadiationModel(db)
+    monkeypatch.setattr(radiation, "_FIT_CACHE", {})
+    monkeypatch.setenv(radiation.CACHE_DIR_ENV, str(tmp_path / "cache"))
+    first = RadiationModel.cached(db)
+    files = list((tmp_path / "cache" / "radiation").glob("*.npz"))
+    assert len(files) == 1 and _same_model(first, fresh)
+    monkeypatch.setattr(radiation, "_FIT_CACHE", {})
+    loaded = RadiationModel.cached(db)
+    assert loaded is not first and _same_model(loaded, fresh) and loaded.db is db
+    files[0].write_bytes(b"not an npz")  # damaged
+    monkeypatch.setattr(radiation, "_FIT_CACHE", {})
+    assert _same_model(RadiationModel.cached(db), fresh)
+    assert radiation._load_fit(files[0], db, 4, "fit") is not None  # rewritten
+    monkeypatch.setenv(radiation.CACHE_DIR_ENV, "none")
+    monkeypatch.setattr(radiation, "_FIT_CACHE", {})
+    assert radiation._cache_path("x") is None and _same_model(RadiationModel.cached(db), fresh)
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the cache directory would go")
+    monkeypatch.setenv(radiation.CACHE_DIR_ENV, str(blocker))
+    monkeypatch.setattr(radiation, "_FIT_CACHE", {})
+    assert _same_model(RadiationModel.cached(db), fresh)
