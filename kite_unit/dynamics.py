@@ -439,7 +439,14 @@ def advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev):
             if ft > c.breaking_load:
                 ctrl[C_OVERLOAD] = 1.0
     clock[K_TIME] = t_start + h_ns
-    tau = h_ns * 1e-9
+    return end_of_step_status(x, e0, ev, h_ns * 1e-9)
+
+
+@njit(cache=True, inline="always")
+def end_of_step_status(x, e0, ev, tau):
+    """The status of a step that ended ``tau`` [s] after it started with the state ``x``:
+    not finite, crashed (the kite below the exit point, which moved from ``e0`` at ``ev``)
+    or OK."""
     if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])):
         return STATUS_NOT_FINITE
     if x[2] < e0[2] + ev[2] * tau:
@@ -694,12 +701,7 @@ def advance_reeling(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed
             return STATUS_TETHER_LENGTH
     set_length(a, r, length, depower)
     clock[K_TIME] = t_start + h_ns
-    tau = h_ns * 1e-9
-    if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])):
-        return STATUS_NOT_FINITE
-    if x[2] < e0[2] + ev[2] * tau:
-        return STATUS_CRASH
-    return STATUS_OK
+    return end_of_step_status(x, e0, ev, h_ns * 1e-9)
 
 
 @njit(cache=True)

@@ -239,6 +239,14 @@ static double rk4_step(double *x, double dt, v3 e_start, v3 e_vel, double delta,
     return ft;
 }
 
+/* dynamics.end_of_step_status: not finite, crashed (the kite below the exit point, which
+ * moved from e0 at ev over tau seconds) or OK */
+static int end_of_step_status(const double *x, v3 e0, v3 ev, double tau) {
+    if (!isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])) return STATUS_NOT_FINITE;
+    if (x[2] < e0.z + ev.z * tau) return STATUS_CRASH;
+    return STATUS_OK;
+}
+
 /* dynamics.advance */
 static int advance(kite_state *s, int64_t h_ns, v3 e0, v3 ev) {
     const consts *c = &s->k;
@@ -260,11 +268,7 @@ static int advance(kite_state *s, int64_t h_ns, v3 e0, v3 ev) {
         }
     }
     s->clock[0] = t_start + h_ns;
-    double tau = h_ns * 1e-9;
-    double *x = s->x;
-    if (!isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])) return STATUS_NOT_FINITE;
-    if (x[2] < e0.z + ev.z * tau) return STATUS_CRASH;
-    return STATUS_OK;
+    return end_of_step_status(s->x, e0, ev, h_ns * 1e-9);
 }
 
 /* dynamics.set_length: L, m(L), k(L), C_D,eq(L) and the depowered C_L, C_D and planner
@@ -333,11 +337,7 @@ static int advance_reeling(kite_state *s, int64_t h_ns, v3 e0, v3 ev, double ree
     }
     set_length(c, r, length, depower);
     s->clock[0] = t_start + h_ns;
-    double tau = h_ns * 1e-9;
-    double *x = s->x;
-    if (!isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])) return STATUS_NOT_FINITE;
-    if (x[2] < e0.z + ev.z * tau) return STATUS_CRASH;
-    return STATUS_OK;
+    return end_of_step_status(s->x, e0, ev, h_ns * 1e-9);
 }
 
 /* dynamics.write_outputs, with the value references of the ports */
