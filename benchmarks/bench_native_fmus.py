@@ -65,7 +65,7 @@ _PINNED = """
 import os, sys
 os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 sys.path.insert(0, sys.argv[4])
-from bench_fmus import _libcosim_rtf
+from bench_native_fmus import _libcosim_rtf
 print(*_libcosim_rtf(sys.argv[1], float(sys.argv[2]), float(sys.argv[3])))
 """
 
