@@ -41,13 +41,15 @@ SKIP = ("wall_time", "realtime", "init_time", "scenario", "database")
 def run(tree: Path, hours: float, out: Path, sets: list[str] = ()) -> dict[str, float]:
     """One run of ``tree``: wall time [s], peak RSS [MB], the summary's stepping time [s]."""
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
-    # the tree's own command-line entry point (its module moved between versions)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # as installed: the bytecode is cached
+    # the tree's own console script (its module moved between versions), called as the
+    # installed script calls it
     entry = re.search(r'awe-cosim\s*=\s*"([\w.]+):(\w+)"', (tree / "pyproject.toml").read_text())
     module, func = entry.groups()
     cmd = [
         sys.executable,
         "-c",
-        f"import sys; from {module} import {func} as m; sys.exit(m(sys.argv[1:]))",
+        f"import sys; from {module} import {func} as m; sys.exit(m())",
         "run",
         str(tree / "scenarios" / "wave_a_L900.yaml"),
         "--out",

@@ -2,7 +2,8 @@
 
 :func:`check_figure` works on the Agg renderer's extents: every visible text lies inside
 the figure (tick labels: those drawn); annotation texts overlap neither one another nor a
-legend; no legend covers a title; limits are finite (positive on a log axis); a log PSD
+legend; figure-level texts (a note, the provenance footer) overlap neither an axes nor
+one another; no legend covers a title; limits are finite (positive on a log axis); a log PSD
 axis spans a bounded number of decades; every axis with data has its unit in brackets
 (a shared x axis labelled once), brackets balanced; a spectrum is over frequency in Hz.
 """
@@ -59,14 +60,18 @@ def check_figure(fig) -> None:
         text = t.get_text()
         assert text.count("[") == text.count("]"), f"unbalanced brackets in {text!r}"
     legends = [leg for leg in fig.findobj(Legend) if leg.get_visible()]
-    for note in fig.texts:  # a figure-level note overlaps no axes (with its labels)
-        if note.get_visible() and note.get_text().strip():
-            e = note.get_window_extent(renderer)
-            for ax in fig.axes:
-                if ax.get_visible():
-                    assert not _overlap(e, ax.get_tightbbox(renderer)), (
-                        f"figure text {note.get_text()!r} over an axes"
-                    )
+    notes = [t for t in fig.texts if t.get_visible() and t.get_text().strip()]
+    for i, note in enumerate(notes):  # a figure-level note overlaps no axes (with its
+        e = note.get_window_extent(renderer)  # labels) and no other note
+        for ax in fig.axes:
+            if ax.get_visible():
+                assert not _overlap(e, ax.get_tightbbox(renderer)), (
+                    f"figure text {note.get_text()!r} over an axes"
+                )
+        for other in notes[i + 1 :]:
+            assert not _overlap(e, other.get_window_extent(renderer)), (
+                f"figure texts {note.get_text()!r} and {other.get_text()!r} overlap"
+            )
     for ax in fig.axes:
         if not ax.get_visible():
             continue

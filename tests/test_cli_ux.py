@@ -83,6 +83,28 @@ def test_run_summary_and_figures_carry_provenance(tmp_path, capsys):
     assert (out / "tether_force.png").stat().st_size > 1000
 
 
+def test_console_script_exits_with_the_command_s_code(tmp_path):
+    """The installed ``awe-cosim`` (orchestrator.cli.main:console) exits with main's code."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from orchestrator.cli.main import console; "
+        "sys.argv[0] = 'awe-cosim'; console()"
+    )
+    for args, want in (
+        (["--version"], 0),
+        (["validate", str(tmp_path / "missing.yaml")], 2),
+        (["validate", str(ONSHORE)], 0),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == want, (args, done.stderr)
+        if want == 2:
+            assert "scenario file not found" in done.stderr and "Traceback" not in done.stderr
+
+
 def test_figures_draw_the_footer(tmp_path):
     from orchestrator.analysis import plots
 

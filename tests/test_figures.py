@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +32,7 @@ from orchestrator.analysis.metrics import (
     read_spectrum_file,
     spectrum,
 )
+from orchestrator.analysis.provenance import provenance_text
 from orchestrator.cli.main import main
 from orchestrator.runs import figures
 
@@ -95,6 +98,104 @@ def test_every_run_figure_passes_the_layout_checks(runs, tmp_path):
         assert len(figs) == len(figures.FIGURES[kind])
         for fig in figs:
             check_figure(fig)
+
+
+#: A run name as long as a run's name gets (scenario and overrides, under
+#: provenance.MAX_NAME_CHARS) and a footer line of the same length.
+LONG_NAME = "wave_a_L900+simulation.duration_s=86400+coupling.backend=inprocess"
+
+
+@pytest.mark.parametrize("kind", ["onshore", "platform", "coupled"])
+def test_figures_with_a_long_name_and_the_footer_pass_the_layout_checks(runs, tmp_path, kind):
+    """The titles carry the run's name: a long one is broken into lines that stay in
+    the figure; the foot lines (the provenance footer, a spectrum's Welch note) keep
+    out of the axes and of one another."""
+    run = tmp_path / "run"
+    shutil.copytree(runs[kind], run)
+    summary = json.loads((run / "summary.json").read_text())
+    summary["name"] = LONG_NAME
+    (run / "summary.json").write_text(json.dumps(summary))
+    figs = figures.replot_figures(run, tmp_path / "out")
+    footer = provenance_text(summary)
+    assert LONG_NAME in footer
+    for fig in figs:
+        assert footer in [t.get_text() for t in fig.texts]  # the run's own footer
+        check_figure(fig)
+
+
+def test_wrap_title_breaks_after_spaces_and_plus_signs_into_even_lines():
+    text = f"Tether force spectrum, {LONG_NAME}"
+    for chars in (30, 45, 60, 80):
+        lines = plots.wrap_title(text, chars).split("\n")
+        assert all(len(line) <= chars for line in lines)
+        assert "".join(lines).replace(" ", "") == text.replace(" ", "")
+        # broken only after a space or a "+": every line but the last ends a piece
+        for line in lines[:-1]:
+            assert line.endswith("+") or text[text.index(line) + len(line)] == " ", line
+        # as few lines as the widest filling, as even as can be
+        assert max(map(len, lines)) - min(map(len, lines)) < chars
+    assert plots.wrap_title("short", 20) == "short"
+    assert plots.wrap_title("x" * 50, 20).split("\n") == ["x" * 17, "x" * 17, "x" * 16]
+
+
+def _figure_job(path: Path, fail: bool = False):
+    """A job of draw_figures: a small figure written to ``path`` (``fail``: raises)."""
+
+    def job():
+        if fail:
+            raise ValueError(f"cannot draw {path.name}")
+        fig = plots.new_figure(figsize=(3, 2))
+        ax = fig.subplots()
+        ax.plot([0, 1], [0, 1])
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("x [m]")
+        return plots.save_figure(fig, path)
+
+    return job
+
+
+def test_draw_figures_in_two_processes_writes_the_same_files(tmp_path, monkeypatch):
+    names = [f"f{i}.png" for i in range(5)]
+    for d in ("one", "two"):
+        (tmp_path / d).mkdir()
+    with monkeypatch.context() as m:
+        m.setattr(figures, "_can_fork", lambda: False)
+        kept = figures.draw_figures([_figure_job(tmp_path / "one" / n) for n in names])
+    assert len(kept) == 5
+    forks = []
+    fork = os.fork
+    monkeypatch.setattr(os, "fork", lambda: forks.append(os.getpid()) or fork())
+    jobs = [_figure_job(tmp_path / "two" / n) for n in names]
+    assert figures.draw_figures(jobs, keep=False) == []
+    assert len(forks) == (1 if figures._can_fork() else 0)
+    for n in names:  # the same pixels, whichever process drew them
+        assert (tmp_path / "two" / n).read_bytes() == (tmp_path / "one" / n).read_bytes()
+
+
+def test_draw_figures_redraws_what_the_copy_failed_to_draw(tmp_path, monkeypatch):
+    monkeypatch.setattr(figures, "_can_fork", lambda: True)
+    me = os.getpid()
+    # the copy dies drawing the second figure: it is drawn here
+    jobs = [_figure_job(tmp_path / "one.png"), _failing_in_copy(tmp_path / "two.png", me)]
+    figures.draw_figures(jobs, keep=False)
+    assert (tmp_path / "one.png").exists() and (tmp_path / "two.png").exists()
+    # an error of a figure is raised here, as when drawn in one process
+    jobs = [_figure_job(tmp_path / "three.png"), _figure_job(tmp_path / "four.png", fail=True)]
+    with pytest.raises(ValueError, match=r"cannot draw four\.png"):
+        figures.draw_figures(jobs, keep=False)
+    assert (tmp_path / "three.png").exists()
+
+
+def _failing_in_copy(path: Path, parent: int):
+    """A job that dies (without raising) in any process but ``parent``."""
+    job = _figure_job(path)
+
+    def run():
+        if os.getpid() != parent:
+            os._exit(7)
+        return job()
+
+    return run
 
 
 def test_spectra_mark_f_traj_and_the_resonances_with_their_values(runs, tmp_path):

@@ -94,6 +94,47 @@ def test_writer_appends_blocks_whatever_the_chunks(tmp_path):
             assert path.read_bytes() == whole.read_bytes()
 
 
+def test_parquet_writer_thread_copies_the_block_and_raises_a_write_error(tmp_path, monkeypatch):
+    """Row groups are written by a background thread: the caller may reuse its array at
+    once (each row group is copied before it is handed on), and an error of the writing
+    is raised by a later append or by close; the parts written before it stay readable."""
+    data = _table(60)
+    cols = ["t_s", "a_m", "b_N", "c"]
+    out = tmp_path / "reuse"
+    out.mkdir()
+    writer = TimeSeriesWriter(out, cols, {}, block_rows=10)
+    buffer = np.empty((10, 4))
+    for i in range(6):  # the same array for every block, overwritten at once
+        buffer[:] = data[10 * i : 10 * i + 10]
+        writer.append(buffer)
+    back = read_timeseries(writer.close())
+    assert np.array_equal(np.column_stack(list(back.values())), data)
+
+    calls = []
+    write_group = TimeSeriesWriter._write_group
+
+    def failing(self, index, cols_, end):
+        calls.append(index)
+        if index == 2:
+            raise OSError(28, "No space left on device")
+        return write_group(self, index, cols_, end)
+
+    monkeypatch.setattr(TimeSeriesWriter, "_write_group", failing)
+    out = tmp_path / "full"
+    out.mkdir()
+    writer = TimeSeriesWriter(out, cols, {}, block_rows=10)
+    with pytest.raises(OSError, match="No space left"):
+        for i in range(6):
+            writer.append(data[10 * i : 10 * i + 10])
+        writer.close()
+    assert 3 not in calls  # nothing handed on after the failed row group
+    writer.close(failed=True)  # (as a failed run closes it: nothing more is written)
+    parts = sorted(p.name for p in (out / "timeseries.parquet").glob("part-*.parquet"))
+    assert parts == ["part-000000.parquet", "part-000001.parquet"]
+    back = read_timeseries(out / "timeseries.parquet")
+    assert np.array_equal(back["t_s"], data[:20, 0])
+
+
 def test_writer_none_keeps_a_failed_run_as_npz_and_writes_nothing_otherwise(tmp_path):
     cols = ["t_s", "x_m"]
     (tmp_path / "ok").mkdir()

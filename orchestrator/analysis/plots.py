@@ -13,13 +13,16 @@ Conventions: spectra over frequency in Hz with a log PSD axis of at most
 
 from __future__ import annotations
 
+import re
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogFormatterSciNotation
 
 from orchestrator.analysis.stream import envelope
 
@@ -32,43 +35,188 @@ def new_figure(**kwargs) -> Figure:
     return fig
 
 
-def save_figure(fig: Figure, path: Path, dpi: int = 120) -> Figure:
-    """Lay out ``fig`` (unless it has a layout engine), add the run's provenance footer and
-    write it to ``path`` with its Agg canvas (atomically); return it (for checks of its
-    texts and limits)."""
+#: Height of a line of text at the foot of a figure (a note, the provenance footer) [in].
+FOOT_LINE_IN = 0.12
+#: Space below the lowest line at the foot of a figure [in].
+FOOT_PAD_IN = 0.03
+
+
+def save_figure(fig: Figure, path: Path, dpi: int = 120, *, notes: Sequence[str] = ()) -> Figure:
+    """Lay out ``fig``, with ``notes`` (lines such as a spectrum's Welch settings) and
+    the run's provenance footer at its foot, and write it to ``path`` with its Agg
+    canvas (atomically); return it (for checks of its texts and limits).
+
+    The foot lines get their own strip below the axes (the layout keeps out of it); a
+    title wider than the room the layout leaves it is broken into lines and the layout
+    made again. The layout is made once at ``dpi`` and the figure then drawn once with
+    it (a figure without a layout engine gets ``tight_layout``).
+    """
     from orchestrator.analysis.provenance import current_footer
     from orchestrator.analysis.results import atomic_path
 
     footer = current_footer()  # the run's provenance line (analysis.provenance)
-    if footer:
-        fig.text(0.005, 0.003, footer, fontsize=6, color="0.35", ha="left", va="bottom")
+    lines = [*notes, *([footer] if footer else [])]
+    height = fig.get_figheight()
+    for i, text in enumerate(reversed(lines)):  # the footer lowest
+        y = (FOOT_PAD_IN + i * FOOT_LINE_IN) / height
+        fig.text(0.005, y, text, fontsize=6, color="0.35", ha="left", va="bottom")
+    bottom = (FOOT_PAD_IN + len(lines) * FOOT_LINE_IN) / height if lines else 0.0
+    _unicode_log_labels(fig)
+    fig.set_dpi(dpi)  # the layout at the resolution written
     _wrap_titles(fig)
-    if fig.get_layout_engine() is None:
-        fig.tight_layout(rect=(0, 0.025, 1, 1) if footer else None)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+    engine = fig.get_layout_engine()
+    if engine is None:
+        fig.tight_layout(rect=(0, bottom, 1, 1) if lines else None)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+        return fig
+    if lines:  # (left, bottom, width, height) of the layout's part of the figure
+        engine.set(rect=(0, bottom, 1, 1 - bottom))
+    fig.draw_without_rendering()
+    for _ in range(2):  # a title broken into lines: the layout again
+        if not _wrap_titles(fig, laid_out=True):
+            break
+        fig.draw_without_rendering()
+    fig.set_layout_engine("none")  # drawn as laid out (savefig would lay it out again)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+    finally:
+        fig.set_layout_engine(engine)
     return fig
 
 
-def _wrap_titles(fig: Figure) -> None:
-    """Break titles wider than their space (a run name with overrides can be long) into
-    lines at word boundaries, so no title runs off the figure."""
-    import textwrap
+#: Superscript characters of the exponent digits and sign (for UnicodeLogFormatter).
+_SUPERSCRIPT = {
+    "0": "\u2070",
+    "1": "\u00b9",
+    "2": "\u00b2",
+    "3": "\u00b3",
+    "4": "\u2074",
+    "5": "\u2075",
+    "6": "\u2076",
+    "7": "\u2077",
+    "8": "\u2078",
+    "9": "\u2079",
+    "-": "\u207b",
+}
 
-    renderer = fig.canvas.get_renderer()
-    fig_w = fig.bbox.width
+
+class UnicodeLogFormatter(LogFormatterSciNotation):
+    """Matplotlib's log-axis labels (``10^-4``, ``2x10^3`` where it labels them) written
+    with Unicode superscripts instead of mathtext: the same labels without building
+    matplotlib's mathtext parser (about 0.3 s in every process that draws a log axis)."""
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        label = super().__call__(x, pos)
+        if not label.startswith("$"):
+            return label
+        body = label.removeprefix("$\\mathdefault{").removesuffix("}$")
+        body = re.sub(
+            r"\^\{([-0-9]+)\}", lambda m: "".join(_SUPERSCRIPT[c] for c in m.group(1)), body
+        )
+        return body.replace("\\times", "\u00d7")
+
+
+def _unicode_log_labels(fig: Figure) -> None:
+    """Give every log axis of ``fig`` labelled by matplotlib's default formatter the
+    same labels through :class:`UnicodeLogFormatter`."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() != "log":
+                continue
+            for get, put in (
+                (axis.get_major_formatter, axis.set_major_formatter),
+                (axis.get_minor_formatter, axis.set_minor_formatter),
+            ):
+                f = get()
+                if type(f) is LogFormatterSciNotation:
+                    put(
+                        UnicodeLogFormatter(
+                            base=f._base,
+                            labelOnlyBase=f.labelOnlyBase,
+                            minor_thresholds=f.minor_thresholds,
+                            linthresh=f._linthresh,
+                        )
+                    )
+
+
+def _titles(fig: Figure) -> list[Any]:
     titles = [fig._suptitle] if fig._suptitle is not None else []
     for ax in fig.axes:
-        titles += [ax.title, ax._left_title, ax._right_title]
-    for t in titles:
+        if ax.get_visible():
+            titles += [ax.title, ax._left_title, ax._right_title]
+    return [t for t in titles if t.get_text() and "\n" not in t.get_text()]
+
+
+def _wrap_titles(fig: Figure, *, laid_out: bool = False) -> bool:
+    """Break titles wider than their room (a run name with overrides can be long) into
+    lines at word boundaries, so that no title runs off the figure; return whether one
+    was broken.
+
+    Before the layout (``laid_out`` false) the room of an axes title is its axes' width
+    (less the legends beside it, which the layout will make room for); after it, the
+    width it can take without leaving the figure from where it is anchored."""
+    renderer = fig.canvas.get_renderer()
+    fig_w = fig.bbox.width
+    broken = False
+    for t in _titles(fig):
         text = t.get_text()
-        if not text or "\n" in text:
-            continue
         width = t.get_window_extent(renderer).width
-        room = 0.96 * (fig_w if t is fig._suptitle else min(fig_w, t.axes.bbox.width * 1.1))
+        if t is fig._suptitle:
+            room = 0.96 * fig_w
+        elif not laid_out:
+            ax = t.axes
+            beside = sum(
+                leg.get_window_extent(renderer).width
+                for leg in ([ax.get_legend()] if ax.get_legend() else [])
+                if leg.get_window_extent(renderer).x0 >= ax.bbox.x1 - 1
+            )
+            room = 0.96 * min(fig_w, 1.1 * ax.bbox.width - beside)
+        else:
+            x0, x1 = t.axes.bbox.x0, t.axes.bbox.x1
+            anchor = {"left": x0, "right": x1}.get(t.get_ha(), 0.5 * (x0 + x1))
+            if t.get_ha() == "left":
+                room = fig_w - anchor
+            elif t.get_ha() == "right":
+                room = anchor
+            else:
+                room = 2.0 * min(anchor, fig_w - anchor)
+            room *= 0.98
         if width > room:
-            chars = max(20, int(len(text) * room / width))
-            t.set_text("\n".join(textwrap.wrap(text, chars, break_on_hyphens=False)))
+            t.set_text(wrap_title(text, max(20, int(len(text) * room / width))))
+            broken = True
+    return broken
+
+
+def wrap_title(text: str, chars: int) -> str:
+    """``text`` in as few lines of at most ``chars`` characters as it needs, as even as
+    they can be, broken after a space or a ``+`` (a run name joins its overrides with
+    ``+``) and inside a word only if a word is longer than ``chars``."""
+    pieces = [p for p in re.split(r"(?<=[ +])", text) if p]
+
+    def fill(width: int) -> tuple[list[str], bool]:
+        lines = [""]
+        for p in pieces:
+            if lines[-1] and len(lines[-1] + p.rstrip()) > width:
+                lines.append("")
+            lines[-1] += p
+        out, split = [], False
+        for line in lines:
+            line = line.rstrip()
+            if len(line) > width:  # a word longer than the line
+                out += textwrap.wrap(line, width)
+                split = True
+            else:
+                out.append(line)
+        return out, split
+
+    widest, split = fill(chars)
+    for width in range(max(1, -(-len(text) // len(widest))), chars):
+        lines, s = fill(width)
+        if len(lines) <= len(widest) and (split or not s):
+            return "\n".join(lines)
+    return "\n".join(widest)
 
 
 #: A signal whose largest absolute deviation from its mean stays below this is drawn as
@@ -286,10 +434,7 @@ def plot_spectra(
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
-    if note:
-        fig.text(0.01, 0.005, note, fontsize=6, color="0.35", va="bottom", ha="left")
-        fig.get_layout_engine().set(h_pad=0.12)
-    return save_figure(fig, path)
+    return save_figure(fig, path, notes=[note] if note else [])
 
 
 def plot_panels_spectra(

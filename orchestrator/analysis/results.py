@@ -11,7 +11,10 @@ time-series file, block by block while the run goes on:
     written row group by row group (:data:`ROW_GROUP_ROWS` samples) under a hidden
     temporary name and renamed when complete, so a run that is killed leaves a readable
     dataset up to its last complete block, and the writer holds one row group, not a
-    block. Read it with
+    block. The row groups are encoded, compressed and written by a background thread,
+    one at a time, while the run goes on (pyarrow and the master's compiled loop release
+    the GIL, so this takes the run no time on a second CPU); an error of the writing is
+    raised by the next row group or by closing. Read it with
     :func:`load_run`, ``pandas.read_parquet(path)`` or ``pyarrow.parquet.read_table(path)``.
 ``timeseries.csv`` (``csv``)
     One header row of column names that carry their unit as a suffix (``t_s``,
@@ -224,9 +227,13 @@ class TimeSeriesWriter:
         self._filled = 0
         self._held: list[np.ndarray] = []  # npz and none: the whole run
         self._file: Any = None
-        self._parts = 0
+        self._parts = 0  # Parquet parts begun before the one being filled
         self._part: Any = None  # the Parquet part being written (its ParquetWriter)
-        self._part_rows = 0  # rows written to it
+        self._part_rows = 0  # rows handed to it
+        # Parquet row groups are encoded and written by one background thread (pyarrow
+        # releases the GIL), one row group at a time, while the run goes on
+        self._worker: Any = None  # its concurrent.futures.ThreadPoolExecutor
+        self._pending: Any = None  # the Future of the row group being written
         self._opened = self._closed = False
 
     def append(self, block: np.ndarray) -> None:
@@ -272,11 +279,17 @@ class TimeSeriesWriter:
         self._closed = True
         if not self._opened:
             return None
-        if self._filled:
-            self._write(self._buffer[: self._filled])
-            self._filled = 0
-        if self._part is not None:  # the last, shorter part
-            self._end_part()
+        try:
+            if self._filled:
+                self._write(self._buffer[: self._filled])
+                self._filled = 0
+            if self._part_rows:  # the last, shorter part
+                self._submit(self._parts, None, end=True)
+            self._wait()
+        finally:
+            if self._worker is not None:
+                self._worker.shutdown(wait=True)
+                self._worker = None
         if self.fmt in ("npz", "none") and (self.fmt == "npz" or failed):
             data = np.vstack(self._held)
             self.path = self.out_dir / TIMESERIES_NPZ
@@ -327,29 +340,54 @@ class TimeSeriesWriter:
             np.savetxt(self._file, block, delimiter=",", fmt=f"%.{self.digits}g")
             self._file.flush()
             return
+        # the column-major copy is a row group's (the caller's array is free again)
+        cols = np.ascontiguousarray(block.T, dtype=np.float64)
+        self._part_rows += len(block)
+        end = self._part_rows == self.block_rows
+        self._submit(self._parts, cols, end=end)
+        if end:
+            self._parts += 1
+            self._part_rows = 0
+
+    def _submit(self, index: int, cols: np.ndarray | None, *, end: bool) -> None:
+        """Hand a row group (``cols``: one row per column; None: none) of part ``index``
+        to the writing thread, after the one before it is written: one row group in
+        flight, and an error of the writing (e.g. a full disk) raised here, at the next
+        row group, or by :meth:`close`."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._wait()
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(1, thread_name_prefix="awe-cosim-parquet")
+        self._pending = self._worker.submit(self._write_group, index, cols, end)
+
+    def _wait(self) -> None:
+        """Wait for the row group being written; raise what its writing raised."""
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def _write_group(self, index: int, cols: np.ndarray | None, end: bool) -> None:
+        """In the writing thread: append a row group to part ``index`` (opened with its
+        first row group) and, at ``end``, close the part and give it its name: a part is
+        complete or absent."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        if self._part is None:
-            name = f".part-{self._parts:06d}.parquet.tmp"
-            self._part = pq.ParquetWriter(self.path / name, self._schema, **PARQUET_OPTIONS)
-        # the column-major copy is a row group's; each column a view of its row of that
-        # copy (float64_array: pa.array would also import pandas to check its argument)
-        cols = np.ascontiguousarray(block.T, dtype=np.float64)
-        arrays = [float64_array(x) for x in cols]
-        self._part.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
-        self._part_rows += len(block)
-        if self._part_rows == self.block_rows:
-            self._end_part()
-
-    def _end_part(self) -> None:
-        """Close the Parquet part and give it its name: a part is complete or absent."""
-        self._part.close()
-        self._part = None
-        name = f"part-{self._parts:06d}.parquet"
-        os.replace(self.path / f".{name}.tmp", self.path / name)
-        self._parts += 1
-        self._part_rows = 0
+        name = f"part-{index:06d}.parquet"
+        if cols is not None:
+            if self._part is None:
+                self._part = pq.ParquetWriter(
+                    self.path / f".{name}.tmp", self._schema, **PARQUET_OPTIONS
+                )
+            # each column a view of its row of the copy (float64_array: pa.array would
+            # also import pandas to check its argument)
+            arrays = [float64_array(x) for x in cols]
+            self._part.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+        if end and self._part is not None:
+            self._part.close()
+            self._part = None
+            os.replace(self.path / f".{name}.tmp", self.path / name)
 
 
 def write_timeseries(

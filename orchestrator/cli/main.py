@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``awe-cosim`` console script; returns the exit code."""
+    """The ``awe-cosim`` command (``argv``: its arguments, default ``sys.argv[1:]``);
+    returns the exit code (the console script is :func:`console`)."""
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
@@ -89,5 +90,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         release_held()
 
 
+def console() -> None:
+    """The ``awe-cosim`` console script: :func:`main`, then exit with its code.
+
+    The objects alive at the exit are first moved out of the garbage collector's reach
+    (:func:`gc.freeze`): the interpreter's last collections would otherwise walk every
+    object of numpy, scipy, numba and matplotlib, about 0.3 s at the end of every
+    command. The exit is otherwise the usual one (atexit handlers, files, logging)."""
+    import gc
+
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()

@@ -11,7 +11,10 @@ the loop. Nothing here knows which units run.
 The functions are passed as plain addresses (a table per unit) and called through a small
 numba intrinsic that casts an address to the FMI 2.0 C signature, so that the arguments
 are arrays and integers only (cheap to dispatch). The kernel is compiled once and cached
-on disk; :func:`warm_up` loads it during a run's set-up.
+on disk; :func:`warm_up` loads it during a run's set-up. It releases the GIL while it
+runs (it touches no Python object; an FMU built with pythonfmu takes the GIL itself in
+each call, as it must when a host calls it from any thread), so that other threads of
+the process, such as the time-series writer's, run meanwhile.
 
 A step that returns ``fmi2Warning`` is completed; the batch then ends so that the host
 can call the unit's :meth:`~orchestrator.master.slaves.Slave.service` (``flags``). A status
@@ -121,7 +124,7 @@ def _fetch(ad, lo, hi, p_hist):
     return _fmi_values(ad[A_GET], ad[A_COMPONENT], ad[A_OUT_VR], n, p_hist + np.uint64(8 * lo))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_plan(
     k0,
     m,

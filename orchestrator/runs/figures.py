@@ -22,8 +22,14 @@ frequency response, :func:`platform_resonances`) and the figure-eight frequency
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+import os
+import signal
+import sys
+import threading
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -198,22 +204,17 @@ def _write_spectra(out_dir: Path, s: Spectra, bands: Mapping[str, Any]) -> None:
     )
 
 
-def kite_figures(
+def _kite_series_jobs(
     out_dir: Path,
     cols: Mapping[str, np.ndarray],
     scenario: Any,
     metrics_: Mapping[str, Any],
-    spectra: list[Spectra],
-    *,
-    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-    keep: bool = True,
-) -> list[Any]:
-    """Kite path with targets, tether force over time, tether force spectrum.
-
-    ``cols``: the kite's records through the steady window (at least); ``whole``: column
-    -> the min/max envelope of the whole run (default: ``cols`` hold the whole run);
-    ``keep``: return the figures (else each is freed once written, :func:`_collect`).
-    """
+    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None,
+) -> list[Callable[[], Any]]:
+    """The kite path with its targets and the tether force over time, each as a call
+    that writes the figure and returns it. ``cols``: the kite's records through the
+    steady window (at least); ``whole``: column -> the min/max envelope of the whole run
+    (None: ``cols`` hold the whole run)."""
     t = np.asarray(cols[TIME])
     t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
     sel = (t >= t0) & (t <= t1)
@@ -224,26 +225,22 @@ def kite_figures(
         th = pl.target_minus[0]
         span = metrics_["span_final_rad"]
         targets = np.array([[th, -span / 2], [th, span / 2]])
-    figs: list[Any] = []
-    _collect(
-        figs,
-        plots.plot_kite_path(
-            out_dir / "kite_path.png",
-            [(f"{scenario.name} (steady window)", cols["phi_rad"][sel], cols["theta_rad"][sel])],
-            [("target points", targets)],
-            title=f"Kite path, L = {scenario.kite.tether_length_m:.0f} m, planner {pl.name}",
-        ),
-        keep,
-    )
     period = 1.0 / metrics_["f_traj_hz"]
     names = {"|F|": FORCE, "F_y": FORCE_Y}
     if whole is None:
         env = {k: envelope(t, cols[c] / 1e3) for k, c in names.items()}
     else:
         env = {k: (whole[c][0], whole[c][1] / 1e3) for k, c in names.items()}
-    _collect(
-        figs,
-        plots.plot_time_series(
+    return [
+        partial(
+            plots.plot_kite_path,
+            out_dir / "kite_path.png",
+            [(f"{scenario.name} (steady window)", cols["phi_rad"][sel], cols["theta_rad"][sel])],
+            [("target points", targets)],
+            title=f"Kite path, L = {scenario.kite.tether_length_m:.0f} m, planner {pl.name}",
+        ),
+        partial(
+            plots.plot_time_series,
             out_dir / "tether_force.png",
             t,
             {k: cols[c] / 1e3 for k, c in names.items()},
@@ -253,63 +250,49 @@ def kite_figures(
             whole=env,
             window_s=(t0, t1),
         ),
-        keep,
-    )
+    ]
+
+
+def _kite_spectrum_jobs(
+    out_dir: Path, scenario: Any, metrics_: Mapping[str, Any], spectra: list[Spectra]
+) -> list[Callable[[], Any]]:
+    """The tether force spectrum (a call that writes it)."""
     s = next(x for x in spectra if x.stem == "tether_force_spectrum")
     labels = {FORCE: "|F|", FORCE_X: "F_x", FORCE_Y: "F_y", FORCE_Z: "F_z"}
-    psd = {labels[c]: p / 1e6 for c, p in s.psd.items()}
-    _collect(
-        figs,
-        plots.plot_spectra(
+    return [
+        partial(
+            plots.plot_spectra,
             out_dir / "tether_force_spectrum.png",
             s.f,
-            psd,
+            {labels[c]: p / 1e6 for c, p in s.psd.items()},
             "PSD [kN^2/Hz]",
             title=f"Tether force spectrum, {scenario.name}",
             fmax=max(0.5, 6 * float(metrics_["f_traj_hz"])),
             markers=s.markers,
             styles={"|F|": {"color": "k", "lw": 1.6, "zorder": 5}},
             note=s.note(),
-        ),
-        keep,
-    )
-    return figs
+        )
+    ]
 
 
-def _collect(figs: list[Any], fig: Any, keep: bool) -> None:
-    """Add a written figure to ``figs`` (``keep``), or free it at once: its artists and
-    canvas hold the plotted data, and a run's figures kept together add up in memory."""
-    if keep:
-        figs.append(fig)
-        return
-    fig.clear()
-    if hasattr(fig.canvas, "renderer"):  # the Agg canvas's pixel buffer
-        del fig.canvas.renderer
-
-
-def coupled_platform_figures(
+def _coupled_platform_series_jobs(
     out_dir: Path,
     cols: Mapping[str, np.ndarray],
     scenario: Any,
     metrics_: Mapping[str, Any],
-    spectra: list[Spectra],
-    *,
-    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-    keep: bool = True,
-) -> list[Any]:
-    """Platform motions (one row per DOF, whole run and the end of the window) and
-    their spectra in a coupled run (``keep``: of :func:`kite_figures`)."""
+    whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None,
+) -> list[Callable[[], Any]]:
+    """The platform motions of a coupled run (one row per DOF, the whole run and the end
+    of the window; none without platform motions)."""
     motions = {c: cols[c] for c in DOF_COLUMNS[:3] if c in cols}
     if not motions:
         return []
     t = np.asarray(cols[TIME])
     period = 1.0 / metrics_["f_traj_hz"]
     t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
-    label = {c: f"{_dof_name(c)} [{_unit(c)}]" for c in motions}
-    figs: list[Any] = []
-    _collect(
-        figs,
-        plots.plot_time_series(
+    return [
+        partial(
+            plots.plot_time_series,
             out_dir / "platform_motions.png",
             t,
             {_dof_name(c): x for c, x in motions.items()},
@@ -318,14 +301,21 @@ def coupled_platform_figures(
             zoom_s=(max(t1 - 5 * period, t0), t1),
             whole=None if whole is None else {_dof_name(c): whole[c] for c in motions},
             window_s=(t0, t1),
-            separate={_dof_name(c): label[c] for c in motions},
-        ),
-        keep,
-    )
-    s = next(x for x in spectra if x.stem == "platform_spectra")
-    _collect(
-        figs,
-        plots.plot_spectra(
+            separate={_dof_name(c): f"{_dof_name(c)} [{_unit(c)}]" for c in motions},
+        )
+    ]
+
+
+def _coupled_platform_spectrum_jobs(
+    out_dir: Path, scenario: Any, spectra: list[Spectra]
+) -> list[Callable[[], Any]]:
+    """The platform motion spectra of a coupled run (none without platform motions)."""
+    s = next((x for x in spectra if x.stem == "platform_spectra"), None)
+    if s is None:
+        return []
+    return [
+        partial(
+            plots.plot_spectra,
             out_dir / "platform_spectra.png",
             s.f,
             {f"{_dof_name(c)} [{_unit(c)}^2/Hz]": p for c, p in s.psd.items()},
@@ -333,37 +323,37 @@ def coupled_platform_figures(
             title=f"Platform motion spectra, {scenario.name}",
             markers=s.markers,
             note=s.note(),
-        ),
-        keep,
-    )
-    return figs
+        )
+    ]
 
 
-def platform_figures(
-    out_dir: Path,
-    cols: Mapping[str, np.ndarray],
-    scenario: Any,
-    spectra: list[Spectra],
-) -> list[Any]:
-    """A platform run: the six motions over time, their spectra, the wave spectrum
-    against its JONSWAP target (all in Hz)."""
-    from platform_unit.waves import jonswap
-
-    t = np.asarray(cols[TIME])
+def _platform_series_jobs(
+    out_dir: Path, cols: Mapping[str, np.ndarray], scenario: Any
+) -> list[Callable[[], Any]]:
+    """A platform run's six motions over time."""
     dofs = [c for c in DOF_COLUMNS if c in cols]
-    figs = [
-        plots.plot_time_series(
+    return [
+        partial(
+            plots.plot_time_series,
             out_dir / "motions.png",
-            t,
+            np.asarray(cols[TIME]),
             {_dof_name(c): cols[c] for c in dofs},
             "",
             title=f"{scenario.name}: platform motions",
             separate={_dof_name(c): f"{_dof_name(c)} [{_unit(c)}]" for c in dofs},
         )
     ]
+
+
+def _platform_spectrum_jobs(
+    out_dir: Path, scenario: Any, spectra: list[Spectra]
+) -> list[Callable[[], Any]]:
+    """A platform run's motion spectra and its wave spectrum against the JONSWAP target
+    (all in Hz)."""
     s = next(x for x in spectra if x.stem == "motion_spectra")
-    figs.append(
-        plots.plot_panels_spectra(
+    jobs: list[Callable[[], Any]] = [
+        partial(
+            plots.plot_panels_spectra,
             out_dir / "motion_spectra.png",
             s.f,
             {_dof_name(c): p for c, p in s.psd.items()},
@@ -371,10 +361,17 @@ def platform_figures(
             title=f"{scenario.name}: motion spectra ({s.note()})",
             markers=s.markers,
         )
-    )
+    ]
     w = next((x for x in spectra if x.stem == "wave_spectrum"), None)
-    if w is None:
-        return figs
+    if w is not None:
+        jobs.append(partial(_wave_spectrum_figure, out_dir / "wave_spectrum.png", w, scenario))
+    return jobs
+
+
+def _wave_spectrum_figure(path: Path, w: Spectra, scenario: Any) -> Any:
+    """The wave elevation spectrum of a platform run against its JONSWAP target."""
+    from platform_unit.waves import jonswap
+
     fig = plots.new_figure(figsize=(8, 4.2), layout="constrained")
     ax = fig.subplots()
     ax.plot(w.f, w.psd[WAVE], label=f"simulated elevation ({w.note()})")
@@ -395,8 +392,86 @@ def platform_figures(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper right")
     ax.set_title(f"{scenario.name}: wave elevation spectrum", fontsize=10)
-    figs.append(plots.save_figure(fig, out_dir / "wave_spectrum.png", dpi=100))
+    return plots.save_figure(fig, path, dpi=100)
+
+
+def draw_figures(
+    jobs: Sequence[Callable[[], Any]],
+    *,
+    keep: bool = True,
+    here: Callable[[], Sequence[Callable[[], Any]]] | None = None,
+) -> list[Any]:
+    """Draw figures: call ``jobs`` (each writes one figure and returns it), then the
+    jobs that ``here()`` returns (``here`` may first compute what its figures need);
+    return the figures (``keep``), or free each once written (its artists and canvas
+    hold the plotted data, and a run's figures kept together add up in memory) and
+    return none.
+
+    Without ``keep``, on Linux with two or more CPUs and no other thread running (see
+    :func:`_can_fork`), ``jobs`` are drawn by a forked copy of this process while this
+    one calls ``here`` and draws its jobs (without ``here``: every second job is drawn
+    here). Matplotlib draws in Python, so threads would not draw in parallel. The copy
+    shares this process's memory until either writes to it; it only draws and writes
+    its figures. If it fails, its figures are drawn here, so that an error is raised as
+    it would be in one process.
+    """
+    figs: list[Any] = []
+    jobs = list(jobs)
+    if keep or not jobs or not _can_fork():
+        for job in [*jobs, *(here() if here is not None else [])]:
+            _collect(figs, job(), keep)
+        return figs
+    if here is None:
+        jobs, mine = jobs[1::2], jobs[0::2]
+        here = lambda: mine  # noqa: E731
+    with warnings.catch_warnings():  # Python >= 3.12 warns about any fork of a process
+        # whose libraries keep threads; the copy takes none of their locks
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the copy: draw, and leave without running this process's exit code
+        code = 1
+        try:
+            for job in jobs:
+                _collect(figs, job(), False)
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        for job in here():
+            _collect(figs, job(), False)
+    except BaseException:
+        os.kill(pid, signal.SIGTERM)
+        os.waitpid(pid, 0)
+        raise
+    _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        for job in jobs:
+            _collect(figs, job(), False)
     return figs
+
+
+def _can_fork() -> bool:
+    """Whether :func:`draw_figures` may draw in a forked copy: on Linux (elsewhere a
+    fork may break the system's libraries), with two or more CPUs for this process,
+    and no Python thread but this one (and the progress bar's monitor, which the copy
+    never uses), so that the copy inherits no lock another thread holds."""
+    if not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2:
+        return False
+    return all(
+        t is threading.main_thread() or type(t).__name__ == "TMonitor"
+        for t in threading.enumerate()
+    )
+
+
+def _collect(figs: list[Any], fig: Any, keep: bool) -> None:
+    """Add a written figure to ``figs`` (``keep``), or free it at once
+    (:func:`draw_figures`)."""
+    if keep:
+        figs.append(fig)
+        return
+    fig.clear()
+    if hasattr(fig.canvas, "renderer"):  # the Agg canvas's pixel buffer
+        del fig.canvas.renderer
 
 
 def run_figures(
@@ -416,34 +491,54 @@ def run_figures(
     ``cols``: column -> records (for a streamed run those through the steady window);
     ``whole``: column -> min/max envelope over the whole run; ``resonances``: label ->
     Hz (default with ``plot``: :func:`platform_resonances` for runs with a platform);
-    ``keep``: return the figures of a kite run (false: each is freed once written and
-    the list is empty, so that their memory does not add up).
+    ``keep``: return the figures (false: each is freed once written and the list is
+    empty, so that their memory does not add up; the figures over time may then be
+    drawn while the spectra are computed, :func:`draw_figures`).
     """
-    if resonances is None:  # (only for the figures: a sweep without plots skips them)
-        with_platform = plot and scenario.kind in ("platform", "coupled")
-        resonances = platform_resonances(scenario) if with_platform else {}
-    spectra = compute_spectra(cols, scenario, metrics_, resonances)
-    summary = spectra_summary(spectra, scenario, metrics_)
-    figs: list[Any] = []
-    if not plot:
-        return summary, figs
-    for s in spectra:
-        _write_spectra(out_dir, s, summary["bands_hz"])
+    if not plot:  # (the resonances only mark the figures: a sweep without plots skips them)
+        spectra = compute_spectra(cols, scenario, metrics_, resonances or {})
+        return spectra_summary(spectra, scenario, metrics_), []
+    series: list[Callable[[], Any]] = []
     if scenario.kind in ("onshore", "coupled"):
-        figs += kite_figures(out_dir, cols, scenario, metrics_, spectra, whole=whole, keep=keep)
+        series += _kite_series_jobs(out_dir, cols, scenario, metrics_, whole)
     if scenario.kind == "coupled":
-        figs += coupled_platform_figures(
-            out_dir, cols, scenario, metrics_, spectra, whole=whole, keep=keep
-        )
+        series += _coupled_platform_series_jobs(out_dir, cols, scenario, metrics_, whole)
     if scenario.kind == "platform":
-        figs += platform_figures(out_dir, cols, scenario, spectra)
-    return summary, figs
+        series += _platform_series_jobs(out_dir, cols, scenario)
+    done: dict[str, Any] = {}
+
+    def spectrum_jobs() -> list[Callable[[], Any]]:
+        res = resonances
+        if res is None:
+            res = platform_resonances(scenario) if scenario.kind != "onshore" else {}
+        spectra = compute_spectra(cols, scenario, metrics_, res)
+        done["summary"] = summary = spectra_summary(spectra, scenario, metrics_)
+        for s in spectra:
+            _write_spectra(out_dir, s, summary["bands_hz"])
+        if scenario.kind == "platform":
+            done["jobs"] = _platform_spectrum_jobs(out_dir, scenario, spectra)
+            return done["jobs"]
+        jobs = _kite_spectrum_jobs(out_dir, scenario, metrics_, spectra)
+        if scenario.kind == "coupled":
+            jobs += _coupled_platform_spectrum_jobs(out_dir, scenario, spectra)
+        done["jobs"] = jobs
+        return jobs
+
+    figs = draw_figures(series, keep=keep, here=spectrum_jobs)
+    if figs:  # (kept) in the order of FIGURES
+        names = [job.args[0].name for job in [*series, *done["jobs"]]]
+        order = FIGURES[scenario.kind]
+        figs = [
+            f for _, f in sorted(zip(names, figs, strict=True), key=lambda x: order.index(x[0]))
+        ]
+    return done["summary"], figs
 
 
 def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Any]:
     """Write every figure (and spectrum file) of a saved run again, from its
-    ``summary.json`` and time series, into ``out_dir`` (default: the run directory);
-    return the figures (matplotlib Figures, e.g. to check them).
+    ``summary.json`` and time series, with the run's provenance footer, into ``out_dir``
+    (default: the run directory); return the figures (matplotlib Figures, e.g. to check
+    them).
 
     Raises
     ------
@@ -451,7 +546,8 @@ def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> li
         If the directory holds no completed run with a time series, or of a kind
         without figures.
     """
-    from orchestrator.analysis.results import load_run
+    from orchestrator.analysis.provenance import figure_footer, provenance_text
+    from orchestrator.analysis.results import completed, load_run
     from orchestrator.errors import UserError
     from orchestrator.scenario.model import scenario_from_data
 
@@ -465,7 +561,7 @@ def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> li
     summary = run.summary
     if summary is None or "scenario" not in summary:
         raise UserError(f"{run_dir}: no summary.json with the run's scenario")
-    if summary.get("status") != "ok":
+    if not completed(summary):
         raise UserError(
             f"{run_dir}: the run's status is {summary.get('status')!r}; only a completed run "
             "has the metrics its figures need"
@@ -483,7 +579,8 @@ def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> li
     spec = summary.get("spectra")
     if isinstance(spec, dict) and isinstance(spec.get("markers_hz"), dict):
         resonances = {k: v for k, v in spec["markers_hz"].items() if "resonance" in k}
-    _, figs = run_figures(out, cols, scenario, metrics_, resonances=resonances)
+    with figure_footer(provenance_text(summary)):  # the run's own footer
+        _, figs = run_figures(out, cols, scenario, metrics_, resonances=resonances)
     return figs
 
 

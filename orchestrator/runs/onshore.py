@@ -372,5 +372,5 @@ def write_kite_plots(
     whole = None
     if overview is not None:
         whole = {c: overview.envelope(c) for c in overview.envelope_columns}
-    spectra, _ = run_figures(out_dir, cols, scenario, metrics, whole=whole, plot=plot)
+    spectra, _ = run_figures(out_dir, cols, scenario, metrics, whole=whole, plot=plot, keep=False)
     return spectra

@@ -346,6 +346,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         scenario,
         {"statistics_after_s": float(sim.transient_s)},
         plot=scenario.output.plots,
+        keep=False,
     )
     summary["scenario"] = scenario.to_dict()
     return summary
