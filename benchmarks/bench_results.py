@@ -1,7 +1,7 @@
 """Wall time and peak memory of long coupled runs, this tree against another commit.
 
 Usage: ``python benchmarks/bench_results.py [--base COMMIT] [--hours 2,24,72]
-[--base-hours 2,24,72] [--set KEY=VALUE ...]``
+[--base-hours 2,24,72] [--repeat N] [--set KEY=VALUE ...]``
 
 Runs ``awe-cosim run scenarios/wave_a_L900.yaml --set simulation.duration_s=... --set
 coupling.backend=inprocess`` (output every 0.1 s, plots on, the default time-series file)
@@ -17,7 +17,10 @@ load, and the metrics of the two summaries are compared (every key but timings).
 tree first makes a short run (``--warm-up-s``, not reported) that fills its numba cache:
 the measured runs load the compiled kernels instead of compiling them (a kernel compiled
 in the run can differ from the cached one in the last bits, and compiling takes seconds).
-Targets: total wall time within 1.3x of the stepping time, peak memory below 400 MB and
+With ``--repeat N`` every run is made N times, alternating, and the medians follow. The
+runs see the environment of an installed command (bytecode cached: the variable
+``PYTHONDONTWRITEBYTECODE`` is dropped). Targets: total wall time within 1.3x of the
+stepping time, peak memory below 400 MB and
 independent of the duration.
 """
 
@@ -28,6 +31,7 @@ import json
 import math
 import os
 import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -107,6 +111,12 @@ def main() -> None:
         default=900.0,
         help="length of each tree's first, unreported run [s] (0: none)",
     )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="runs of each tree and duration, alternating (each printed; then the median)",
+    )
     args = ap.parse_args()
     hours = [float(h) for h in args.hours.split(",")]
     base_hours = {float(h) for h in args.base_hours.split(",")} if args.base else set()
@@ -126,10 +136,13 @@ def main() -> None:
                 for tree in (base, ROOT) if args.base else (ROOT,):
                     run(tree, args.warm_up_s / 3600.0, tmp / f"warm_{tree.name}", args.set)
             for h in hours:
-                b = run(base, h, tmp / f"base_{h:g}", args.set) if h in base_hours else None
-                t = run(ROOT, h, tmp / f"this_{h:g}", args.set)
-                differ = same_metrics(b["summary"], t["summary"]) if b else None
-                rows.append((h, b, t, differ))
+                for k in range(args.repeat):
+                    b = None
+                    if h in base_hours:
+                        b = run(base, h, tmp / f"base_{h:g}_{k}", args.set)
+                    t = run(ROOT, h, tmp / f"this_{h:g}_{k}", args.set)
+                    differ = same_metrics(b["summary"], t["summary"]) if b else None
+                    rows.append((h, b, t, differ))
         finally:
             if args.base:
                 subprocess.run(
@@ -158,6 +171,23 @@ def main() -> None:
                 f"{name:10s} {h:5g} {r['wall_s']:9.1f} {r['stepping_s']:13.1f} "
                 f"{ratio:14.2f} {own:9.2f} {r['peak_mb']:10.0f}  {note}"
             )
+    if args.repeat > 1:
+        print(f"median of {args.repeat} runs (of each ratio on its own):")
+        for h in hours:
+            mine = [r for r in rows if r[0] == h]
+            for name, pick in (("base", 1), ("this tree", 2)):
+                runs = [r[pick] for r in mine if r[pick] is not None]
+                if not runs:
+                    continue
+                steps = [(r[1] or r[pick])["stepping_s"] for r in mine]
+                med = statistics.median
+                print(
+                    f"{name:10s} {h:5g} {med(x['wall_s'] for x in runs):9.1f} "
+                    f"{med(x['stepping_s'] for x in runs):13.1f} "
+                    f"{med(x['wall_s'] / s for x, s in zip(runs, steps, strict=True)):14.2f} "
+                    f"{med(x['wall_s'] / x['stepping_s'] for x in runs):9.2f} "
+                    f"{med(x['peak_mb'] for x in runs):10.0f}"
+                )
     if args.base:
         print(f"base: {args.base}")
 

@@ -399,6 +399,15 @@ def test_plot_refuses_a_run_without_what_its_figures_need(runs, tmp_path, run_cl
     (failed / "summary.json").write_text(json.dumps(summary))
     code, _, err = run_cli("plot", failed)
     assert code == 2 and "status is 'failed'" in err
+    # a run that completed with events (e.g. a tether overload) has its figures
+    summary.update(status="ok_with_events")
+    summary.pop("error")
+    (failed / "summary.json").write_text(json.dumps(summary))
+    code, _, err = run_cli("plot", failed, "--out", tmp_path / "events")
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "events").glob("*.png")) == sorted(
+        figures.FIGURES["onshore"]
+    )
     bare = tmp_path / "bare"
     bare.mkdir()
     (bare / "summary.json").write_text(json.dumps({"status": "ok"}))
