@@ -10,11 +10,12 @@ time-series file, block by block while the run goes on:
     quantity, the unit and meaning of each column in its field metadata. A part is
     written row group by row group (:data:`ROW_GROUP_ROWS` samples) under a hidden
     temporary name and renamed when complete, so a run that is killed leaves a readable
-    dataset up to its last complete block, and the writer holds one row group, not a
-    block. The row groups are encoded, compressed and written by a background thread,
-    one at a time, while the run goes on (pyarrow and the master's compiled loop release
-    the GIL, so this takes the run no time on a second CPU); an error of the writing is
-    raised by the next row group or by closing. Read it with
+    dataset up to its last complete block, and the writer holds a row group (and the
+    copy of the one being written), not a block. The row groups are encoded, compressed
+    and written by a background thread, one at a time, while the run goes on (pyarrow
+    and the master's compiled loop release the GIL, so this takes the run no time on a
+    second CPU); an error of the writing is raised by the next row group or by closing.
+    Read it with
     :func:`load_run`, ``pandas.read_parquet(path)`` or ``pyarrow.parquet.read_table(path)``.
 ``timeseries.csv`` (``csv``)
     One header row of column names that carry their unit as a suffix (``t_s``,
@@ -174,8 +175,9 @@ class TimeSeriesWriter:
     The file (see the module docstring) is created at the first :meth:`append`, together
     with ``columns.json``; samples are buffered up to a row group
     (:data:`ROW_GROUP_ROWS`, at most ``block_rows``) and written a row group at a time
-    into the current part (Parquet) or the file (CSV), so that memory is bounded by a
-    row group, not by a block or the run.
+    into the current part (Parquet, by a background thread: module docstring) or the
+    file (CSV), so that memory is bounded by a row group or two, not by a block or the
+    run.
 
     Parameters
     ----------
