@@ -132,8 +132,14 @@ def test_wrap_title_breaks_after_spaces_and_plus_signs_into_even_lines():
         # broken only after a space or a "+": every line but the last ends a piece
         for line in lines[:-1]:
             assert line.endswith("+") or text[text.index(line) + len(line)] == " ", line
-        # as few lines as the widest filling, as even as can be
-        assert max(map(len, lines)) - min(map(len, lines)) < chars
+        # as few lines as filling each line up to chars, none of them longer
+        greedy = [""]
+        for piece in re.split(r"(?<=[ +])", text):
+            if greedy[-1] and len(greedy[-1] + piece.rstrip()) > chars:
+                greedy.append("")
+            greedy[-1] += piece
+        assert len(lines) == len(greedy)
+        assert max(map(len, lines)) <= max(len(g.rstrip()) for g in greedy)
     assert plots.wrap_title("short", 20) == "short"
     assert plots.wrap_title("x" * 50, 20).split("\n") == ["x" * 17, "x" * 17, "x" * 16]
 
