@@ -52,7 +52,6 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120, *, notes: Sequence[str]
     it (a figure without a layout engine gets ``tight_layout``).
     """
     from orchestrator.analysis.provenance import current_footer
-    from orchestrator.analysis.results import atomic_path
 
     footer = current_footer()  # the run's provenance line (analysis.provenance)
     lines = [*notes, *([footer] if footer else [])]
@@ -67,8 +66,7 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120, *, notes: Sequence[str]
     engine = fig.get_layout_engine()
     if engine is None:
         fig.tight_layout(rect=(0, bottom, 1, 1) if lines else None)
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+        _write_png(fig, path, dpi)
         return fig
     if lines:  # (left, bottom, width, height) of the layout's part of the figure
         engine.set(rect=(0, bottom, 1, 1 - bottom))
@@ -79,11 +77,18 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120, *, notes: Sequence[str]
         fig.draw_without_rendering()
     fig.set_layout_engine("none")  # drawn as laid out (savefig would lay it out again)
     try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+        _write_png(fig, path, dpi)
     finally:
         fig.set_layout_engine(engine)
     return fig
+
+
+def _write_png(fig: Figure, path: Path, dpi: int) -> None:
+    """Draw ``fig`` into ``path`` (its suffix the format) atomically."""
+    from orchestrator.analysis.results import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
 
 
 #: Superscript characters of the exponent digits and sign (for UnicodeLogFormatter).
@@ -166,23 +171,19 @@ def _wrap_titles(fig: Figure, *, laid_out: bool = False) -> bool:
         if t is fig._suptitle:
             room = 0.96 * fig_w
         elif not laid_out:
-            ax = t.axes
-            beside = sum(
-                leg.get_window_extent(renderer).width
-                for leg in ([ax.get_legend()] if ax.get_legend() else [])
-                if leg.get_window_extent(renderer).x0 >= ax.bbox.x1 - 1
-            )
+            ax, beside = t.axes, 0.0
+            if ax.get_legend() is not None:
+                e = ax.get_legend().get_window_extent(renderer)
+                beside = e.width if e.x0 >= ax.bbox.x1 - 1 else 0.0
             room = 0.96 * min(fig_w, 1.1 * ax.bbox.width - beside)
         else:
             x0, x1 = t.axes.bbox.x0, t.axes.bbox.x1
-            anchor = {"left": x0, "right": x1}.get(t.get_ha(), 0.5 * (x0 + x1))
             if t.get_ha() == "left":
-                room = fig_w - anchor
+                room = 0.98 * (fig_w - x0)
             elif t.get_ha() == "right":
-                room = anchor
+                room = 0.98 * x1
             else:
-                room = 2.0 * min(anchor, fig_w - anchor)
-            room *= 0.98
+                room = 0.98 * 2.0 * min(0.5 * (x0 + x1), fig_w - 0.5 * (x0 + x1))
         if width > room:
             t.set_text(wrap_title(text, max(20, int(len(text) * room / width))))
             broken = True
