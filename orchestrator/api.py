@@ -29,7 +29,7 @@ from typing import Any
 
 from orchestrator.analysis.results import RunResults
 from orchestrator.analysis.results import load_run as _load_run
-from orchestrator.errors import UserError
+from orchestrator.errors import NoTimeSeries, RunFolderError, UserError
 
 ScenarioSource = str | Path | Mapping[str, Any]
 
@@ -166,16 +166,17 @@ def load_run(out: str | Path, columns: Sequence[str] | None = None) -> RunResult
 
     Raises
     ------
+    RunFolderError
+        A file of the run is damaged (``summary.json``, ``columns.json``, the time
+        series): one line naming the file and what is wrong; :class:`NoTimeSeries` (a
+        RunFolderError) if the folder holds no time series.
     UserError
-        If ``out`` is not a directory or holds no time series.
+        If ``out`` is not a directory or ``columns`` names a column the run lacks.
     """
     path = Path(out)
     if not path.is_dir():
         raise UserError(f"{path}: not a directory (expected a run's output folder)")
-    try:
-        return _load_run(path, columns)
-    except FileNotFoundError as exc:
-        raise UserError(str(exc)) from None
+    return _load_run(path, columns)
 
 
 def _summary(run: str | Path | RunResults | Mapping[str, Any]) -> dict[str, Any]:
@@ -190,10 +191,7 @@ def _summary(run: str | Path | RunResults | Mapping[str, Any]) -> dict[str, Any]
     path = Path(run)
     if not (path / SUMMARY_FILE).is_file():
         raise UserError(f"{path}: no {SUMMARY_FILE} (expected a run's output folder)")
-    try:
-        return read_summary(path)
-    except ValueError as exc:
-        raise UserError(f"{path / SUMMARY_FILE}: not valid JSON ({exc})") from None
+    return read_summary(path)  # (a damaged one: RunFolderError)
 
 
 def _label(run: Any, i: int) -> str:
@@ -235,7 +233,13 @@ def spectra(out: str | Path) -> dict[str, Any]:
     """The spectra a run saved beside its figures: figure name (``tether_force_spectrum``
     ...) -> DataFrame of ``frequency_Hz`` and ``psd_<column>`` (``attrs["units"]``, and
     ``attrs["spectrum"]`` with the Welch settings, the record used, the marked
-    frequencies)."""
+    frequencies).
+
+    Raises
+    ------
+    RunFolderError
+        A spectrum file is damaged (one line naming it and what is wrong).
+    """
     from orchestrator.analysis.metrics import read_spectrum_file
     from orchestrator.runs.figures import SPECTRUM_FILES
 
@@ -249,12 +253,25 @@ def spectra(out: str | Path) -> dict[str, Any]:
     }
 
 
-def plot(out: str | Path, to: str | Path | None = None) -> list[Path]:
+def plot(out: str | Path, to: str | Path | None = None, *, force: bool = False) -> list[Path]:
     """Write every figure of a saved run again (into ``to``, default the run's folder);
-    return their paths (:func:`orchestrator.runs.figures.replot`)."""
+    return their paths (:func:`orchestrator.runs.figures.replot`: in place only the
+    run's own figures are replaced; another ``to`` follows the rules of ``run_scenario``'s
+    ``out``, a non-empty one only with ``force``)."""
     from orchestrator.runs.figures import replot
 
-    return replot(out, to)
+    return replot(out, to, force=force)
 
 
-__all__ = ["RunResults", "compare", "load_run", "load_scenario", "plot", "run_scenario", "spectra"]
+__all__ = [
+    "NoTimeSeries",
+    "RunFolderError",
+    "RunResults",
+    "UserError",
+    "compare",
+    "load_run",
+    "load_scenario",
+    "plot",
+    "run_scenario",
+    "spectra",
+]

@@ -24,6 +24,27 @@ class UserError(Exception):
     exit_code = EXIT_BAD_INPUT
 
 
+class RunFolderError(UserError):
+    """A file of a saved run folder that cannot be read as this project writes it:
+    missing, truncated, not of its format, or of the wrong shape or types.
+
+    The message is one line: the file, then what is wrong with it (and, for a field of a
+    JSON file, its dotted path). ``path`` is the file (or folder).
+    """
+
+    def __init__(self, path: object, message: str):
+        self.path = path
+        text = " ".join(str(message).split())  # one line, whatever the cause's text
+        super().__init__(_clip(f"{path}: {text}", 400))
+
+
+class NoTimeSeries(RunFolderError, FileNotFoundError):
+    """A run folder without a time-series file (also a :class:`FileNotFoundError`)."""
+
+    def __init__(self, path: object, message: str):
+        RunFolderError.__init__(self, path, message)
+
+
 class RunFailed(UserError):
     """A run that started and stopped early (a unit failed); the CLI exits with code 3."""
 

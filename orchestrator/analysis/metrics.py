@@ -377,16 +377,52 @@ def write_spectrum_file(
 def read_spectrum_file(path: str | Path) -> Any:
     """A spectrum file (:func:`write_spectrum_file`) as a pandas DataFrame;
     ``attrs["units"]``: column -> unit, ``attrs["spectrum"]``: its metadata (Welch
-    settings ...)."""
+    settings ...).
+
+    Raises
+    ------
+    RunFolderError
+        If the file is not a readable Parquet file of float64 columns starting with
+        ``frequency_Hz``, or its ``spectrum`` metadata is not a JSON object (with
+        ``markers_hz``, if any, an object of frequencies in Hz).
+    """
     import json
 
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pq.read_table(path)
+    from orchestrator.errors import RunFolderError
+
+    path = Path(path)
+
+    def damaged(what: str) -> RunFolderError:
+        return RunFolderError(path, what[:200])
+
+    try:
+        table = pq.read_table(path)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise damaged(f"not a readable Parquet file ({first})") from None
+    names = table.schema.names
+    if not names or names[0] != FREQUENCY_COLUMN or len(set(names)) != len(names):
+        raise damaged(f"expected the columns {FREQUENCY_COLUMN}, psd_<signal> ..., got {names}")
+    for name, typ in zip(names, table.schema.types, strict=True):
+        if typ != pa.float64():
+            raise damaged(f"column {name!r} is {typ}, expected double (float64)")
+    try:
+        meta = json.loads((table.schema.metadata or {}).get(b"spectrum", b"{}"))
+    except (ValueError, RecursionError) as exc:
+        raise damaged(f"its spectrum metadata is not valid JSON ({exc})") from None
+    markers = meta.get("markers_hz", {}) if isinstance(meta, dict) else None
+    if not isinstance(markers, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
+        for v in markers.values()
+    ):
+        raise damaged("its spectrum metadata is not an object with markers_hz of frequencies")
     frame = table.to_pandas()
     frame.attrs["units"] = {
-        fld.name: (fld.metadata or {}).get(b"unit", b"-").decode() for fld in table.schema
+        fld.name: (fld.metadata or {}).get(b"unit", b"-").decode("utf-8", "replace")
+        for fld in table.schema
     }
-    meta = (table.schema.metadata or {}).get(b"spectrum", b"{}")
-    frame.attrs["spectrum"] = json.loads(meta)
+    frame.attrs["spectrum"] = meta
     return frame

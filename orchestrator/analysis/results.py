@@ -412,29 +412,228 @@ def write_timeseries(
     return writer.close()
 
 
+def _damaged(path: Path, exc: BaseException | str) -> Any:
+    """A :class:`~orchestrator.errors.RunFolderError` for ``path`` from a reader's error
+    (its first line, abbreviated)."""
+    from orchestrator.errors import RunFolderError
+
+    if isinstance(exc, RunFolderError):
+        return exc
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if len(text) > 160:
+        text = text[:157] + "..."
+    return RunFolderError(path, text)
+
+
+#: The errors a damaged file raises in numpy, pandas and pyarrow readers (pyarrow's
+#: ArrowException is a subclass of Exception, added where pyarrow is imported).
+_READ_ERRORS: tuple[type[BaseException], ...] = (
+    OSError,
+    ValueError,
+    KeyError,
+    IndexError,
+    TypeError,
+    EOFError,
+    UnicodeError,
+    RecursionError,
+)
+#: Nesting levels of a JSON file of a run folder read at most.
+MAX_JSON_DEPTH = 64
+
+
+def read_json_file(path: str | Path) -> Any:
+    """The JSON value of a file of a run folder.
+
+    Raises
+    ------
+    RunFolderError
+        The file cannot be read, is not UTF-8, not strict JSON, or nested more deeply
+        than :data:`MAX_JSON_DEPTH` levels.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeError) as exc:
+        raise _damaged(path, f"cannot be read ({exc})") from None
+
+    def _constant(name: str) -> Any:  # NaN, Infinity: not strict JSON
+        raise ValueError(f"{name} is not strict JSON")
+
+    try:
+        value = json.loads(text, parse_constant=_constant)
+    except RecursionError:
+        raise _damaged(path, "nested too deeply") from None
+    except ValueError as exc:
+        raise _damaged(path, f"not valid JSON ({exc})") from None
+    if _depth(value) > MAX_JSON_DEPTH:
+        raise _damaged(path, f"nested more than {MAX_JSON_DEPTH} levels deep")
+    return value
+
+
+def _depth(value: Any) -> int:
+    """The nesting depth of a JSON value (iteratively: no recursion limit)."""
+    deepest, todo = 0, [(value, 1)]
+    while todo:
+        v, d = todo.pop()
+        if isinstance(v, dict | list):
+            deepest = max(deepest, d)
+            todo.extend((x, d + 1) for x in (v.values() if isinstance(v, dict) else v))
+    return deepest
+
+
+def _json_type(value: Any) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean"}.get(
+        type(value), "null" if value is None else "a number"
+    )
+
+
+def read_columns(out_dir: str | Path) -> dict[str, dict[str, str]]:
+    """``columns.json`` of a run directory (name -> {unit, description}); empty when the
+    folder has none.
+
+    Raises
+    ------
+    RunFolderError
+        The file is damaged or not an object of column -> {"unit": text, ...}.
+    """
+    path = Path(out_dir) / COLUMNS_FILE
+    if not path.is_file():
+        return {}
+    data = read_json_file(path)
+    if not isinstance(data, dict):
+        raise _damaged(
+            path, f"expected an object of column -> {{unit, description}}, got {_json_type(data)}"
+        )
+    out: dict[str, dict[str, str]] = {}
+    for name, meta in data.items():
+        if not isinstance(meta, dict) or not isinstance(meta.get("unit"), str):
+            raise _damaged(
+                path, f"{name}: expected an object with a text 'unit', got {_json_type(meta)}"
+            )
+        desc = meta.get("description", "")
+        if not isinstance(desc, str):
+            raise _damaged(path, f"{name}.description: expected text, got {_json_type(desc)}")
+        out[name] = {**meta, "unit": meta["unit"], "description": desc}
+    return out
+
+
+def _check_names(path: Path, names: Sequence[Any]) -> list[str]:
+    """The column names of a time-series file: non-empty, unique text."""
+    names = list(names)
+    if not names:
+        raise _damaged(path, "no columns")
+    for n in names:
+        if not isinstance(n, str) or not n.strip():
+            raise _damaged(path, f"column name {n!r} is not a name")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise _damaged(path, f"column {dup[0]!r} appears more than once")
+    return names
+
+
+def _npz_table(path: Path) -> dict[str, np.ndarray]:
+    """The arrays ``data`` and ``columns`` of a time-series npz, checked."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if not hasattr(z, "files") or not {"data", "columns"} <= set(z.files):
+                raise _damaged(path, "not a time-series npz (expected arrays data and columns)")
+            data, names = z["data"], z["columns"]
+    except (*_READ_ERRORS, zipfile.BadZipFile) as exc:
+        raise _damaged(path, f"not a readable npz ({exc})") from None
+    if names.ndim != 1 or names.dtype.kind != "U":
+        raise _damaged(path, "columns: expected a list of names")
+    if data.ndim != 2 or data.dtype.kind not in "fiu" or data.shape[1] != len(names):
+        raise _damaged(
+            path, f"data: expected a table of {len(names)} numeric columns, got shape {data.shape}"
+        )
+    names = _check_names(path, [str(c) for c in names])
+    return {c: data[:, i].astype(float) for i, c in enumerate(names)}
+
+
+def _csv_frame(path: Path, columns: Sequence[str] | None = None) -> Any:
+    """A time-series CSV as a pandas DataFrame of floats (``columns``: only these),
+    checked: a header of unique names, numeric rows of as many values."""
+    import pandas as pd
+
+    try:
+        with path.open(encoding="utf-8", newline="") as f:
+            header = f.readline()
+    except (OSError, UnicodeError) as exc:
+        raise _damaged(path, f"cannot be read ({exc})") from None
+    names = _check_names(path, [n.strip() for n in header.strip().split(",")] if header else [])
+    try:
+        with path.open("rb") as f:
+            f.seek(-1, os.SEEK_END)
+            complete = f.read(1) == b"\n"
+    except OSError as exc:
+        raise _damaged(path, f"cannot be read ({exc})") from None
+    if not complete:  # every line the writer writes ends with a line break
+        raise _damaged(path, "the last line is incomplete (the file is truncated)")
+    _missing_columns(path, names, columns)
+    import warnings
+
+    try:
+        with warnings.catch_warnings():  # a row longer than the header: damaged
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            frame = pd.read_csv(
+                path,
+                usecols=columns,
+                dtype=float,
+                encoding="utf-8",
+                index_col=False,
+                on_bad_lines="error",
+                keep_default_na=False,  # an empty value (a short row) is damage, not NaN
+                na_values=["nan", "-nan"],
+            )
+    except (
+        *_READ_ERRORS,
+        pd.errors.ParserError,
+        pd.errors.EmptyDataError,
+        pd.errors.ParserWarning,
+    ) as exc:
+        raise _damaged(path, f"not a readable time-series CSV ({exc})") from None
+    if list(frame.columns) != [n for n in names if columns is None or n in columns]:
+        raise _damaged(path, "the header does not match the rows")
+    return frame[list(columns)] if columns is not None else frame
+
+
+def _missing_columns(path: Path, names: Sequence[str], columns: Sequence[str] | None) -> None:
+    from orchestrator.errors import UserError
+
+    missing = [c for c in columns or () if c not in names]
+    if missing:
+        raise UserError(
+            f"{path}: no column {', '.join(missing)} (it has {', '.join(names[:12])}"
+            + (", ..." if len(names) > 12 else "")
+            + ")"
+        )
+
+
 def read_timeseries(
     path: str | Path, columns: Sequence[str] | None = None
 ) -> dict[str, np.ndarray]:
     """Read a time-series file (Parquet dataset, CSV or npz) into column name -> array.
 
     ``columns``: only these (the Parquet file is read column by column).
+
+    Raises
+    ------
+    RunFolderError
+        The file (or a part of the Parquet dataset) is damaged or not a table of
+        numeric columns with unique names.
     """
     path = Path(path)
     if path.suffix == ".npz":
-        with np.load(path) as z:
-            names = [str(c) for c in z["columns"]]
-            return {
-                c: z["data"][:, i].astype(float)
-                for i, c in enumerate(names)
-                if columns is None or c in columns
-            }
+        table = _npz_table(path)
+        _missing_columns(path, list(table), columns)
+        return {c: v for c, v in table.items() if columns is None or c in columns}
     if path.suffix == ".parquet":
         table = _read_parquet(path, columns)
-        return {c: table.column(c).to_numpy() for c in table.column_names}
-    with path.open(encoding="utf-8") as f:
-        names = f.readline().strip().split(",")
-    arr = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2).reshape(-1, len(names))
-    return {c: arr[:, i] for i, c in enumerate(names) if columns is None or c in columns}
+        return {c: _float64_values(table.column(c)) for c in table.column_names}
+    frame = _csv_frame(path, columns)
+    return {c: frame[c].to_numpy() for c in frame.columns}
 
 
 def read_rows(path: str | Path, rows: int) -> np.ndarray:
@@ -480,21 +679,45 @@ def _float64_values(column: Any) -> np.ndarray:
 
 
 def _read_parquet(path: Path, columns: Sequence[str] | None = None) -> Any:
-    """The Parquet dataset (or file) at ``path`` as one pyarrow Table, parts in order."""
+    """The Parquet dataset (or file) at ``path`` as one pyarrow Table, parts in order.
+
+    Raises
+    ------
+    RunFolderError
+        A part that is not a readable Parquet file, parts of different columns, a column
+        that is not float64.
+    """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
+    errors = (*_READ_ERRORS, pa.ArrowException)
     if path.is_dir():
         parts = sorted(path.glob("part-*.parquet"))
         if not parts:
-            import pyarrow as pa
-
-            names = json.loads((path.parent / COLUMNS_FILE).read_text(encoding="utf-8"))
+            names = list(read_columns(path.parent))
             names = [c for c in names if columns is None or c in columns]
             return pa.table({c: pa.array([], pa.float64()) for c in names})
-        import pyarrow as pa
-
-        return pa.concat_tables(pq.read_table(p, columns=columns) for p in parts)
-    return pq.read_table(path, columns=columns)
+    else:
+        parts = [path]
+    tables = []
+    for p in parts:
+        try:
+            schema = pq.read_schema(p)
+            _check_names(p, schema.names)
+            _missing_columns(p, schema.names, columns)
+            table = pq.read_table(p, columns=list(columns) if columns is not None else None)
+        except errors as exc:
+            raise _damaged(p, f"not a readable Parquet file ({exc})") from None
+        if tables and table.schema.names != tables[0].schema.names:
+            raise _damaged(p, f"has other columns than {parts[0].name}")
+        for name, typ in zip(table.schema.names, table.schema.types, strict=True):
+            if typ != pa.float64():
+                raise _damaged(p, f"column {name!r} is {typ}, expected double (float64)")
+        tables.append(table)
+    try:
+        return pa.concat_tables(tables)
+    except errors as exc:
+        raise _damaged(path, f"parts that do not fit together ({exc})") from None
 
 
 def timeseries_file(out_dir: str | Path) -> Path | None:
@@ -556,19 +779,25 @@ def load_run(out_dir: str | Path, columns: Sequence[str] | None = None) -> RunRe
 
     Raises
     ------
-    FileNotFoundError
-        If the directory has no time-series file.
+    NoTimeSeries
+        If the directory has no time-series file (a :class:`FileNotFoundError` too).
+    RunFolderError
+        If a file of the run (the time series, ``columns.json``, ``summary.json``) is
+        damaged: one line naming the file and what is wrong.
+    UserError
+        If ``columns`` names a column the time series does not have.
     """
     import pandas as pd
+
+    from orchestrator.errors import NoTimeSeries
 
     out_dir = Path(out_dir)
     path = timeseries_file(out_dir)
     if path is None:
-        raise FileNotFoundError(
-            f"{out_dir}: no {TIMESERIES_PARQUET}, {TIMESERIES_CSV} or {TIMESERIES_NPZ}"
+        raise NoTimeSeries(
+            out_dir, f"no {TIMESERIES_PARQUET}, {TIMESERIES_CSV} or {TIMESERIES_NPZ}"
         )
-    meta_file = out_dir / COLUMNS_FILE
-    meta = json.loads(meta_file.read_text(encoding="utf-8")) if meta_file.is_file() else {}
+    meta = read_columns(out_dir)
     wanted = None
     if columns is not None:
         from orchestrator.analysis.vocabulary import modern_column
@@ -576,12 +805,11 @@ def load_run(out_dir: str | Path, columns: Sequence[str] | None = None) -> RunRe
         saved = {modern_column(c): c for c in meta}  # today's name -> the file's
         columns = [saved.get(c, c) for c in columns]
         first = next(iter(meta), "t_s")
-        wanted = [first] + [c for c in columns if c != first]
+        wanted = list(dict.fromkeys([first, *columns]))
     if path.suffix == ".parquet":
         frame = _read_parquet(path, wanted).to_pandas()
     elif path.suffix == ".csv":
-        frame = pd.read_csv(path, usecols=wanted)
-        frame = frame[wanted] if wanted is not None else frame
+        frame = _csv_frame(path, wanted)
     else:
         frame = pd.DataFrame(read_timeseries(path, wanted))
     if not meta:
@@ -662,12 +890,96 @@ def write_summary(out_dir: Path, summary: Mapping[str, Any]) -> Path:
     return path
 
 
-def read_summary(out_dir: Path) -> dict[str, Any]:
+#: Fields of a summary read by the commands that read run folders, with the JSON
+#: types they must have when present (``number``: a number or null).
+SUMMARY_FIELDS: dict[str, tuple[str, ...]] = {
+    "status": ("string",),
+    "name": ("string",),
+    "kind": ("string",),
+    "error": ("string", "null"),
+    "scenario": ("object",),
+    "spectra": ("object",),
+    "provenance": ("object",),
+    "events": ("list", "object"),
+    "sim_time_s": ("number",),
+    "window_start_s": ("number",),
+    "window_end_s": ("number",),
+    "f_traj_hz": ("number",),
+    "span_final_rad": ("number",),
+    "statistics_after_s": ("number",),
+}
+
+
+def _is(value: Any, kind: str) -> bool:
+    if kind == "number":
+        return value is None or (isinstance(value, int | float) and not isinstance(value, bool))
+    return {
+        "string": isinstance(value, str),
+        "null": value is None,
+        "object": isinstance(value, dict),
+        "list": isinstance(value, list),
+    }[kind]
+
+
+def check_summary(path: Path, data: Any) -> dict[str, Any]:
+    """``data`` read from the summary file ``path`` if it has the shape of a summary:
+    an object with a ``status`` of :data:`STATUSES` and the fields of
+    :data:`SUMMARY_FIELDS` of their types; its numbers within float range.
+
+    Raises
+    ------
+    RunFolderError
+        Naming the file, the field and what was expected.
+    """
+    if not isinstance(data, dict):
+        raise _damaged(path, f"expected a JSON object (a run's summary), got {_json_type(data)}")
+    for key, kinds in SUMMARY_FIELDS.items():
+        if key in data and not any(_is(data[key], k) for k in kinds):
+            raise _damaged(
+                path,
+                f"{key}: expected {' or '.join(kinds)}, got {_json_type(data[key])} "
+                f"{_short(data[key])}",
+            )
+    if "status" not in data:
+        raise _damaged(path, "status: missing (expected one of " + ", ".join(STATUSES) + ")")
+    if data["status"] not in STATUSES:
+        raise _damaged(
+            path, f"status: expected one of {', '.join(STATUSES)}, got {_short(data['status'])}"
+        )
+    todo: list[tuple[str, Any]] = [("", data)]
+    while todo:  # a JSON integer beyond the float range is no result of a run
+        where, v = todo.pop()
+        if isinstance(v, dict):
+            todo.extend((f"{where}.{k}" if where else str(k), x) for k, x in v.items())
+        elif isinstance(v, list):
+            todo.extend((f"{where}[{i}]", x) for i, x in enumerate(v))
+        elif isinstance(v, int) and not isinstance(v, bool) and abs(v) > 2**1023:
+            raise _damaged(path, f"{where}: {_short(v)} is beyond the range of a float")
+    return data
+
+
+def _short(value: Any) -> str:
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxstring = r.maxother = 60
+    r.maxlong = 40
+    return r.repr(value)
+
+
+def read_summary(out_dir: str | Path) -> dict[str, Any]:
     """Read ``summary.json`` of a run directory, in today's names (a summary written
-    under earlier names is mapped by :func:`orchestrator.analysis.vocabulary.modern_summary`)."""
+    under earlier names is mapped by :func:`orchestrator.analysis.vocabulary.modern_summary`).
+
+    Raises
+    ------
+    RunFolderError
+        If the file cannot be read, is not JSON or not a summary (:func:`check_summary`).
+    """
     from orchestrator.analysis.vocabulary import modern_summary
 
-    return modern_summary(json.loads((Path(out_dir) / SUMMARY_FILE).read_text(encoding="utf-8")))
+    path = Path(out_dir) / SUMMARY_FILE
+    return modern_summary(check_summary(path, read_json_file(path)))
 
 
 # ---------------------------------------------------------------------- atomic writes

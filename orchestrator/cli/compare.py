@@ -42,18 +42,22 @@ def cmd_compare(args: argparse.Namespace) -> int:
         scenario_rows = frame.index.str.startswith("scenario.")
         frame = frame[numeric.any(axis=1).to_numpy() | scenario_rows]
     text = markdown(frame)
-    print(text, end="")
     if args.out is None:
+        print(text, end="")
         return 0
-    from orchestrator.runs.figures import compare_figures
+    from orchestrator.runs.figures import compare_figures, read_compared
+    from orchestrator.runs.outdir import check_not_an_input, check_out_path
 
-    out = prepare_out_dir(args.out, force=args.force, kind="compare")
+    check_not_an_input(check_out_path(args.out), dirs)
+    compared = read_compared(dirs)  # every file read before the output folder is touched
+    print(text, end="")
+    out = prepare_out_dir(args.out, force=args.force, kind="compare", inputs=dirs)
     from orchestrator.analysis.results import atomic_path, write_text
 
     with atomic_path(out / "compare.csv") as tmp:
         frame.to_csv(tmp)
     write_text(out / "compare.md", text)
-    figs = compare_figures(dirs, list(frame.columns[1 : 1 + len(dirs)]), out)
+    figs = compare_figures(dirs, list(frame.columns[1 : 1 + len(dirs)]), out, compared)
     names = ", ".join(p.name for p in figs) or "no figures (no spectra or series in common)"
     print(f"wrote compare.csv, compare.md and {names} to {out}")
     return 0

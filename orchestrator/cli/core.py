@@ -15,15 +15,18 @@ from orchestrator.scenario.model import Scenario, load_scenario
 log = logging.getLogger(__name__)
 
 
-def prepare_out_dir(out: str | Path, *, force: bool, kind: str = "run") -> Path:
+def prepare_out_dir(
+    out: str | Path, *, force: bool, kind: str = "run", inputs: Sequence[str | Path] = ()
+) -> Path:
     """Create or reuse the output directory ``out``, locked until the command ends.
 
     Call it after every input check: ``force`` empties a directory of this project's
-    (:func:`orchestrator.runs.outdir.output_dir` has the rules).
+    (:func:`orchestrator.runs.outdir.output_dir` has the rules); ``inputs``: the folders
+    the command reads, which ``out`` may neither be nor hold.
     """
     from orchestrator.runs.outdir import hold_output_dir
 
-    return hold_output_dir(out, kind=kind, force=force)
+    return hold_output_dir(out, kind=kind, force=force, inputs=inputs)
 
 
 def add_command(

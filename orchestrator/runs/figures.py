@@ -21,7 +21,7 @@ frequency response, :func:`platform_resonances`) and the figure-eight frequency
 
 from __future__ import annotations
 
-import json
+import math
 import os
 import signal
 import sys
@@ -534,21 +534,81 @@ def run_figures(
     return done["summary"], figs
 
 
-def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Any]:
-    """Write every figure (and spectrum file) of a saved run again, from its
-    ``summary.json`` and time series, with the run's provenance footer, into ``out_dir``
-    (default: the run directory); return the figures (matplotlib Figures, e.g. to check
-    them).
+#: The figures a system run with a winch draws (of its complete pumping cycles,
+#: :func:`orchestrator.analysis.cycle.cycle_plots`; the last one only with reel-out
+#: figure-eights).
+SYSTEM_FIGURES = ("cycle_timeseries.png", "cycle_force_speed.png", "cycle_reel_out_by_length.png")
+
+
+@dataclass
+class SavedRun:
+    """A saved run checked for a re-plot (:func:`saved_run`)."""
+
+    path: Path
+    summary: dict[str, Any]
+    scenario: Any
+    cols: dict[str, np.ndarray]
+    metrics: dict[str, Any]
+
+    @property
+    def own_files(self) -> tuple[str, ...]:
+        """The files a re-plot of this run may write (and replace in its own folder):
+        its figures and, for the kinds with spectra, their spectrum files."""
+        if self.scenario.kind == "system":
+            return SYSTEM_FIGURES
+        names = FIGURES[self.scenario.kind]
+        stems = {n.removesuffix(".png") for n in names}
+        return (*names, *(f"{s}.parquet" for s in SPECTRUM_FILES if s in stems))
+
+
+def _finite_number(summary_file: Path, summary: Mapping[str, Any], key: str) -> float:
+    from orchestrator.errors import RunFolderError
+
+    v = summary.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        got = "missing" if key not in summary else f"got {v!r}"
+        raise RunFolderError(summary_file, f"{key}: expected a finite number, {got}")
+    return float(v)
+
+
+def _needed_columns(run_dir: Path, run: Any, names: Sequence[str], why: str) -> None:
+    from orchestrator.errors import RunFolderError
+
+    missing = [c for c in names if c not in run.data.columns]
+    if missing:
+        raise RunFolderError(run.path, f"no column {', '.join(missing)} ({why})")
+
+
+def _check_record(run: Any, cols: Mapping[str, np.ndarray], used: Sequence[str]) -> None:
+    """The columns ``used`` finite, the time finite and increasing, two samples at least."""
+    from orchestrator.errors import RunFolderError
+
+    t = cols[TIME]
+    if len(t) < 2:
+        raise RunFolderError(run.path, f"{len(t)} sample(s); a figure needs two at least")
+    for c in used:
+        if not np.all(np.isfinite(cols[c])):
+            raise RunFolderError(run.path, f"column {c}: non-finite values in a completed run")
+    if not np.all(np.diff(t) > 0):
+        raise RunFolderError(run.path, f"column {TIME}: the time does not increase")
+
+
+def saved_run(run_dir: str | Path) -> SavedRun:
+    """A completed run's folder read and checked for a re-plot: its summary, scenario
+    and time series, with every field and column its figures use (nothing is written).
 
     Raises
     ------
     UserError
-        If the directory holds no completed run with a time series, or of a kind
+        The folder is missing, holds no completed run with a time series, or of a kind
         without figures.
+    RunFolderError
+        A file of the run is damaged or lacks what the figures need (one line naming
+        the file and what is wrong).
     """
-    from orchestrator.analysis.provenance import figure_footer, provenance_text
-    from orchestrator.analysis.results import completed, load_run
-    from orchestrator.errors import UserError
+    from orchestrator.analysis.cycle import cycle_columns
+    from orchestrator.analysis.results import SUMMARY_FILE, completed, load_run
+    from orchestrator.errors import NoTimeSeries, RunFolderError, UserError
     from orchestrator.scenario.model import scenario_from_data
 
     run_dir = Path(run_dir)
@@ -556,9 +616,10 @@ def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> li
         raise UserError(f"{run_dir}: not a directory (expected a run's output directory)")
     try:
         run = load_run(run_dir)
-    except FileNotFoundError as exc:
+    except NoTimeSeries as exc:
         raise UserError(f"{exc} (the run kept no time series: output.timeseries: none)") from None
     summary = run.summary
+    summary_file = run_dir / SUMMARY_FILE
     if summary is None or "scenario" not in summary:
         raise UserError(f"{run_dir}: no summary.json with the run's scenario")
     if not completed(summary):
@@ -566,32 +627,158 @@ def replot_figures(run_dir: str | Path, out_dir: str | Path | None = None) -> li
             f"{run_dir}: the run's status is {summary.get('status')!r}; only a completed run "
             "has the metrics its figures need"
         )
-    scenario = scenario_from_data(summary["scenario"], str(run_dir / "summary.json"))
-    if scenario.kind not in FIGURES:
-        raise UserError(f"{run_dir}: a {scenario.kind} run has no figures to re-plot")
-    out = Path(out_dir) if out_dir is not None else run_dir
-    out.mkdir(parents=True, exist_ok=True)
-    cols = {c: run.data[c].to_numpy() for c in run.data.columns}
+    data = dict(summary["scenario"])
+    if data.get("kind") == "system" and isinstance(data.get("coupling"), dict):
+        # a system's resolved scenario carries the coupling's backend, which a system
+        # takes from its units
+        data["coupling"] = {k: v for k, v in data["coupling"].items() if k != "backend"}
+    scenario = scenario_from_data(data, str(summary_file))
+    kind = scenario.kind
+    if kind not in FIGURES and kind != "system":
+        raise UserError(f"{run_dir}: a {kind} run has no figures to re-plot")
+    cols = {c: np.asarray(run.data[c].to_numpy(), dtype=float) for c in run.data.columns}
+    _needed_columns(run_dir, run, [TIME], "the time")
     metrics_ = dict(summary)
-    if scenario.kind == "platform":
-        metrics_.setdefault("statistics_after_s", scenario.simulation.transient_s)
+    if kind in ("onshore", "coupled"):
+        _needed_columns(run_dir, run, [FORCE, FORCE_Y, "phi_rad", "theta_rad"], "kite figures")
+        t0, t1, f = (
+            _finite_number(summary_file, summary, k)
+            for k in ("window_start_s", "window_end_s", "f_traj_hz")
+        )
+        if f <= 0 or t1 <= t0:
+            raise RunFolderError(
+                summary_file, "expected f_traj_hz > 0 and window_end_s > window_start_s"
+            )
+        if scenario.planner.name != "baseline":
+            _finite_number(summary_file, summary, "span_final_rad")
+        used = [c for c in (*kite_ports.FORCE_COLUMNS, "phi_rad", "theta_rad") if c in cols]
+        if kind == "coupled":
+            used += [c for c in DOF_COLUMNS[:3] if c in cols]
+        _check_record(run, cols, used)
+        t = cols[TIME]
+        if np.count_nonzero((t >= t0) & (t <= t1)) < 2:
+            raise RunFolderError(
+                summary_file, f"the steady window {t0:g}-{t1:g} s holds no record of the run"
+            )
+    elif kind == "platform":
+        if "statistics_after_s" in summary:
+            t0 = _finite_number(summary_file, summary, "statistics_after_s")
+        else:
+            t0 = metrics_["statistics_after_s"] = float(scenario.simulation.transient_s)
+        dofs = [c for c in DOF_COLUMNS if c in cols]
+        if not dofs:
+            _needed_columns(run_dir, run, DOF_COLUMNS, "platform figures")
+        _check_record(run, cols, [*dofs, *([WAVE] if WAVE in cols else [])])
+        if np.count_nonzero(cols[TIME] >= t0) < 2:
+            raise RunFolderError(
+                summary_file, f"statistics_after_s: {t0:g} s leaves no record of the run"
+            )
+    else:  # a system run: the pumping-cycle figures of a run with a winch
+        found = cycle_columns(list(cols))
+        if found is None:
+            raise UserError(
+                f"{run_dir}: a system run without a winch (recorded *.winch.phase, "
+                "tether_length, reel_speed, tether_power and the kite's "
+                "tether_force.magnitude) has no figures to re-plot"
+            )
+        _check_record(run, cols, list(found.values()))
+    return SavedRun(run_dir, summary, scenario, cols, metrics_)
+
+
+def _draw_saved(run: SavedRun, out: Path) -> tuple[list[Path], list[Any]]:
+    """Draw the figures of a checked saved run into ``out``; (paths, figures)."""
+    from orchestrator.analysis.provenance import figure_footer, provenance_text
+    from orchestrator.errors import UserError
+
+    scenario = run.scenario
+    if scenario.kind == "system":
+        from orchestrator.analysis.cycle import cycle_plots, cycle_series
+
+        names = list(run.cols)
+        series = cycle_series(names, np.column_stack([run.cols[c] for c in names]))
+        assert series is not None  # (saved_run checked the columns)
+        drawn = cycle_plots(out, *series)
+        if not drawn:
+            raise UserError(
+                f"{run.path}: the run has no complete pumping cycle, so no figures to re-plot"
+            )
+        return [out / n for n in drawn], []
     resonances = None
-    spec = summary.get("spectra")
+    spec = run.summary.get("spectra")
     if isinstance(spec, dict) and isinstance(spec.get("markers_hz"), dict):
-        resonances = {k: v for k, v in spec["markers_hz"].items() if "resonance" in k}
-    with figure_footer(provenance_text(summary)):  # the run's own footer
-        _, figs = run_figures(out, cols, scenario, metrics_, resonances=resonances)
-    return figs
+        resonances = {
+            k: float(v)
+            for k, v in spec["markers_hz"].items()
+            if "resonance" in k
+            and isinstance(v, int | float)
+            and not isinstance(v, bool)
+            and np.isfinite(v)
+        }
+    with figure_footer(provenance_text(run.summary)):  # the run's own footer
+        _, figs = run_figures(out, run.cols, scenario, run.metrics, resonances=resonances)
+    return [out / n for n in FIGURES[scenario.kind] if (out / n).is_file()], figs
 
 
-def replot(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+def _replot(
+    run_dir: str | Path, out_dir: str | Path | None, *, force: bool
+) -> tuple[list[Path], list[Any]]:
+    """Re-plot a saved run (:func:`replot` has the rules); (paths, figures)."""
+    from orchestrator.errors import UserError
+    from orchestrator.runs.outdir import locked_dir, output_dir
+
+    run_dir = Path(run_dir)
+    same = out_dir is None
+    if not same:
+        try:
+            same = Path(out_dir).resolve() == run_dir.resolve()
+        except (OSError, RuntimeError):
+            same = False
+    if same:  # in place: under the run folder's lock, only the run's own figures
+        if not run_dir.is_dir():
+            raise UserError(f"{run_dir}: not a directory (expected a run's output directory)")
+        if not os.access(run_dir, os.W_OK | os.X_OK):
+            raise UserError(f"{run_dir}: the run folder is not writable (choose an --out)")
+        with locked_dir(run_dir, option="--out (or wait)"):
+            return _draw_saved(saved_run(run_dir), run_dir)
+    run = saved_run(run_dir)  # every check before the output directory is touched
+    with output_dir(out_dir, kind="plot", force=force, inputs=[run_dir]) as out:
+        return _draw_saved(run, out)
+
+
+def replot_figures(
+    run_dir: str | Path, out_dir: str | Path | None = None, *, force: bool = False
+) -> list[Any]:
     """Write every figure (and spectrum file) of a saved run again, from its
-    ``summary.json`` and time series, into ``out_dir`` (default: the run directory);
-    return the figure paths (:func:`replot_figures` has the errors)."""
-    replot_figures(run_dir, out_dir)
-    out = Path(out_dir) if out_dir is not None else Path(run_dir)
-    kind = json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8"))["scenario"]
-    return [out / name for name in FIGURES[kind["kind"]]]
+    ``summary.json`` and time series, with the run's provenance footer, into ``out_dir``
+    (default: the run directory); return the figures (matplotlib Figures, e.g. to check
+    them; none for a system run, whose pumping-cycle figures are closed once written).
+    :func:`replot` has the rules of ``out_dir`` and the errors."""
+    return _replot(run_dir, out_dir, force=force)[1]
+
+
+def replot(
+    run_dir: str | Path, out_dir: str | Path | None = None, *, force: bool = False
+) -> list[Path]:
+    """Write every figure (and spectrum file) of a saved run again, from its
+    ``summary.json`` and time series, into ``out_dir``; return the figure paths.
+
+    Every file of the run is read and checked before anything is written. Without
+    ``out_dir`` (or with the run's own folder) the figures are redrawn in place, under
+    the folder's lock: only the run's own figures and spectrum files
+    (:attr:`SavedRun.own_files`) are replaced, nothing else of the folder is touched.
+    Another ``out_dir`` follows the rules of every output directory
+    (:func:`orchestrator.runs.outdir.output_dir`): never the working directory or a
+    parent of it, nor the run's folder's parent; a non-empty one only with ``force``
+    and only if it is this project's (it is then emptied).
+
+    Raises
+    ------
+    UserError
+        The run cannot be re-plotted (:func:`saved_run`) or ``out_dir`` cannot be used.
+    RunFolderError
+        A file of the run is damaged (one line naming it and what is wrong).
+    """
+    return _replot(run_dir, out_dir, force=force)[0]
 
 
 #: Quantities overlaid by :func:`compare_figures` over time (when every run has them).
@@ -604,30 +791,77 @@ COMPARED_SPAN_S = 300.0
 COMPARED_FMAX_HZ = 0.6
 
 
+def _summary_number(s: Mapping[str, Any], key: str) -> float | None:
+    v = s.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        return None
+    return float(v)
+
+
 def _record(run: Any) -> tuple[float, float]:
     """The span of a run overlaid over time: from the start of its steady window."""
     s = run.summary or {}
-    if "window_start_s" in s and s.get("f_traj_hz"):
-        t0 = float(s["window_start_s"])
-        return t0, min(float(s["window_end_s"]), t0 + COMPARED_PERIODS / float(s["f_traj_hz"]))
-    t0 = float(s.get("statistics_after_s", 0.0) or 0.0)
+    t0, t1, f = (_summary_number(s, k) for k in ("window_start_s", "window_end_s", "f_traj_hz"))
+    if t0 is not None and f is not None and f > 0:
+        return t0, min(t1 if t1 is not None else math.inf, t0 + COMPARED_PERIODS / f)
+    t0 = _summary_number(s, "statistics_after_s") or 0.0
     return t0, t0 + COMPARED_SPAN_S
 
 
-def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> list[Path]:
+@dataclass
+class ComparedRuns:
+    """What :func:`compare_figures` draws, read from the run folders
+    (:func:`read_compared`): stem -> one spectrum frame per run (the spectra every run
+    saved), and each run loaded (None: the run kept no time series)."""
+
+    spectra: dict[str, list[Any]]
+    runs: list[Any]
+
+
+def read_compared(run_dirs: Sequence[Path]) -> ComparedRuns:
+    """Read the spectrum files and time series of ``run_dirs`` for
+    :func:`compare_figures` (nothing is written).
+
+    Raises
+    ------
+    RunFolderError
+        A spectrum file or time series is damaged (one line naming it).
+    """
+    from orchestrator.analysis.metrics import read_spectrum_file
+    from orchestrator.analysis.results import load_run
+    from orchestrator.errors import NoTimeSeries
+
+    spectra = {}
+    for stem in SPECTRUM_FILES:
+        files = [Path(d) / f"{stem}.parquet" for d in run_dirs]
+        if all(f.is_file() for f in files):
+            spectra[stem] = [read_spectrum_file(f) for f in files]
+    runs = []
+    for d in run_dirs:
+        try:
+            runs.append(load_run(d))
+        except NoTimeSeries:
+            runs.append(None)
+    return ComparedRuns(spectra, runs)
+
+
+def compare_figures(
+    run_dirs: list[Path],
+    labels: list[str],
+    out_dir: Path,
+    compared: ComparedRuns | None = None,
+) -> list[Path]:
     """Overlaid figures of saved runs into ``out_dir``: ``compare_<spectrum>.png`` for
     every spectrum file all runs have (one panel per signal) and ``compare_timeseries.png``
     (:data:`COMPARED_SERIES` that all runs recorded, from the start of each steady
-    window, :func:`_record`); return the paths written."""
-    from orchestrator.analysis.metrics import FREQUENCY_COLUMN, psd_column, read_spectrum_file
-    from orchestrator.analysis.results import load_run
+    window, :func:`_record`); return the paths written. ``compared``: what
+    :func:`read_compared` read of ``run_dirs`` (read here if None)."""
+    from orchestrator.analysis.metrics import FREQUENCY_COLUMN, psd_column
 
+    if compared is None:
+        compared = read_compared(run_dirs)
     written: list[Path] = []
-    for stem in SPECTRUM_FILES:
-        files = [d / f"{stem}.parquet" for d in run_dirs]
-        if not all(f.is_file() for f in files):
-            continue
-        frames = [read_spectrum_file(f) for f in files]
+    for stem, frames in compared.spectra.items():
         signals = [c for c in frames[0].columns if c != FREQUENCY_COLUMN]
         signals = [c for c in signals if all(c in fr.columns for fr in frames)]
         panels = {}
@@ -638,8 +872,10 @@ def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> l
                 lab: (fr[FREQUENCY_COLUMN].to_numpy(), fr[c].to_numpy())
                 for lab, fr in zip(labels, frames, strict=True)
             }
+        if not panels:
+            continue
         markers = {
-            f"{k} ({labels[0]})": v
+            f"{k} ({labels[0]})": float(v)
             for k, v in frames[0].attrs["spectrum"].get("markers_hz", {}).items()
         }
         top = max([COMPARED_FMAX_HZ, *(1.15 * v for v in markers.values())])
@@ -654,8 +890,10 @@ def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> l
             xmax=top,
         )
         written.append(path)
-    runs = [load_run(d) for d in run_dirs]
-    common = [c for c in COMPARED_SERIES if all(c in r.data.columns for r in runs)]
+    runs = compared.runs
+    common = []
+    if all(r is not None and TIME in r.data.columns for r in runs):
+        common = [c for c in COMPARED_SERIES if all(c in r.data.columns for r in runs)]
     if common:
         panels = {}
         for c in common:
@@ -680,12 +918,17 @@ def compare_figures(run_dirs: list[Path], labels: list[str], out_dir: Path) -> l
 __all__ = [
     "FIGURES",
     "SPECTRUM_FILES",
+    "SYSTEM_FIGURES",
+    "ComparedRuns",
+    "SavedRun",
     "Spectra",
     "compare_figures",
     "compute_spectra",
     "platform_resonances",
+    "read_compared",
     "replot",
     "replot_figures",
     "run_figures",
+    "saved_run",
     "spectra_summary",
 ]

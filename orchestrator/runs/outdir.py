@@ -19,7 +19,7 @@ import contextlib
 import json
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from orchestrator.errors import UserError
@@ -117,9 +117,65 @@ def _refuse_foreign(path: Path, kind: str, *, force: bool, resume: bool) -> bool
     return True
 
 
+def check_not_an_input(path: Path, inputs: Sequence[str | Path], option: str = "--out") -> None:
+    """Refuse ``path`` as an output directory when it is one of the folders a command
+    reads (``inputs``) or one of their parents: replacing it would delete them.
+
+    Raises
+    ------
+    UserError
+        Naming the option, the path and the input it holds.
+    """
+    try:
+        resolved = path.resolve()
+        held = [(Path(p), Path(p).resolve()) for p in inputs]
+    except (OSError, RuntimeError) as exc:
+        raise UserError(f"{path}: cannot resolve the path ({exc})") from None
+    for given, p in held:
+        if p == resolved or resolved in p.parents:
+            what = "is" if p == resolved else "holds"
+            raise UserError(
+                f"{option} {path}: {what} the folder {given} that the command reads "
+                "(expected a directory of its own for the results)"
+            )
+
+
+@contextlib.contextmanager
+def locked_dir(path: Path, option: str = "--out") -> Iterator[Path]:
+    """Hold the exclusive lock (:data:`LOCK`) of the existing directory ``path`` for the
+    block.
+
+    Raises
+    ------
+    UserError
+        Another process holds it, or it cannot be created.
+    """
+    from filelock import FileLock, Timeout
+
+    lock = FileLock(str(path / LOCK))
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        raise UserError(
+            f"{path}: another awe-cosim process is writing into this directory "
+            f"(lock {path / LOCK}); wait for it or choose another {option}"
+        ) from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot lock the output directory ({exc.strerror})") from None
+    try:
+        yield path
+    finally:
+        lock.release()
+
+
 @contextlib.contextmanager
 def output_dir(
-    out: str | Path, *, kind: str, force: bool = False, resume: bool = False
+    out: str | Path,
+    *,
+    kind: str,
+    force: bool = False,
+    resume: bool = False,
+    inputs: Sequence[str | Path] = (),
 ) -> Iterator[Path]:
     """An output directory for a result of ``kind``, locked for the block.
 
@@ -127,54 +183,49 @@ def output_dir(
     is when ``resume`` and its marker has the same ``kind`` (a sweep resumes), emptied
     with ``force`` when it carries the marker, and refused otherwise. The marker is
     written at once, so the directory is recognised as a result even if the process is
-    killed.
+    killed. ``inputs``: folders the command reads, which the directory may neither be
+    nor hold (:func:`check_not_an_input`).
 
     Raises
     ------
     UserError
         The path is refused (see :func:`check_out_path`), not writable, not this
-        project's, not empty without ``force``, or locked by another process.
+        project's, not empty without ``force``, one of ``inputs`` or a parent of one, or
+        locked by another process.
     """
-    from filelock import FileLock, Timeout
-
     from orchestrator import __version__
     from orchestrator.analysis.results import write_text
 
     path = check_out_path(out)
+    check_not_an_input(path, inputs)
     _refuse_foreign(path, kind, force=force, resume=resume)  # before anything is created
     _make_dir(path)
-    lock = FileLock(str(path / LOCK))
-    try:
-        lock.acquire(timeout=0)
-    except Timeout:
-        raise UserError(
-            f"{path}: another awe-cosim process is writing into this directory "
-            f"(lock {path / LOCK}); wait for it or choose another --out"
-        ) from None
-    except OSError as exc:
-        raise UserError(f"{path}: cannot lock the output directory ({exc.strerror})") from None
-    try:
+    with locked_dir(path):
         if _refuse_foreign(path, kind, force=force, resume=resume):  # again, under the lock
             _empty(path)
         marker = read_marker(path)
         if marker is None or marker.get("kind") != kind:
             write_text(path / MARKER, json.dumps({"kind": kind, "version": __version__}) + "\n")
         yield path
-    finally:
-        lock.release()
 
 
 _HELD: list[contextlib.ExitStack] = []  # the directories held by a command (one stack)
 
 
 def hold_output_dir(
-    out: str | Path, *, kind: str, force: bool = False, resume: bool = False
+    out: str | Path,
+    *,
+    kind: str,
+    force: bool = False,
+    resume: bool = False,
+    inputs: Sequence[str | Path] = (),
 ) -> Path:
     """:func:`output_dir` for a command: the lock is held until :func:`release_held`
     (called by the command line when the command ends)."""
     if not _HELD:
         _HELD.append(contextlib.ExitStack())
-    return _HELD[0].enter_context(output_dir(out, kind=kind, force=force, resume=resume))
+    held = output_dir(out, kind=kind, force=force, resume=resume, inputs=inputs)
+    return _HELD[0].enter_context(held)
 
 
 def release_held() -> None:
@@ -186,8 +237,10 @@ def release_held() -> None:
 __all__ = [
     "LOCK",
     "MARKER",
+    "check_not_an_input",
     "check_out_path",
     "hold_output_dir",
+    "locked_dir",
     "output_dir",
     "read_marker",
     "release_held",
