@@ -301,6 +301,15 @@ def test_plot_in_place_replaces_the_run_s_own_figures_only(saved, tmp_path, run_
     assert own <= set(after)  # every figure and spectrum file written again
     assert {k: v for k, v in after.items() if k not in own} == kept
     assert not [p for p in run.iterdir() if ".partial" in p.name]
+    # never while another process writes into the folder (e.g. run --force into it)
+    from filelock import FileLock
+
+    with FileLock(str(run / ".awe-cosim.lock")):
+        (run / "tether_force.png").unlink()
+        before = _digest(run)
+        code, _, err = run_cli("plot", run)
+    assert code == 2 and "another awe-cosim process is writing" in err
+    assert _digest(run) == before
 
 
 @pytest.fixture(scope="module")
