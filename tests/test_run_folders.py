@@ -384,7 +384,7 @@ def corruption(draw):
     elif how == "json":
         arg = draw(JSON)
     else:  # a field of a JSON file replaced by any JSON value
-        arg = (draw(st.integers(0, 200)), draw(JSON))
+        arg = (draw(st.integers(0, 10**9)), draw(JSON))
     return variant, name, how, arg
 
 
@@ -397,14 +397,20 @@ def _corrupt(run: Path, name: str, how: str, arg) -> None:
         path.write_bytes(arg)
     elif how == "json":
         path.write_text(json.dumps(arg), encoding="utf-8")
-    elif name.endswith(".json"):
+    elif name.endswith(".json"):  # a field at any depth
         data = json.loads(raw)
         i, value = arg
-        key = sorted(data)[i % len(data)]
-        data[key] = value
+        where = data
+        while True:
+            key = sorted(where)[i % len(where)]
+            i //= len(where)
+            if not isinstance(where[key], dict) or not where[key] or i % 3 == 0:
+                break
+            where = where[key]
+        where[key] = value
         path.write_text(json.dumps(data), encoding="utf-8")
     else:  # (a value changed inside a data file is another valid record: not damage)
-        path.write_bytes(raw[: (arg[0] * len(raw)) // 201])
+        path.write_bytes(raw[: (arg[0] % 201) * len(raw) // 201])
 
 
 def _reads(run: Path, tmp: Path) -> None:
@@ -443,3 +449,30 @@ def test_random_corruption_of_a_run_folder_is_one_line_or_a_correct_result(saved
         data = awe.load_run(run).data
         assert list(data.columns) == list(original.columns)
         np.testing.assert_array_equal(data.to_numpy(), original.to_numpy()[: len(data)])
+
+
+FIGURE_FIELDS = ("window_start_s", "window_end_s", "f_traj_hz", "span_final_rad", "name")
+NUMBER = st.none() | st.integers(-(10**6), 10**6) | st.floats(allow_nan=False)
+
+
+@settings(
+    max_examples=int(os.environ.get("AWE_FIGURE_EXAMPLES", "8")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(values=st.dictionaries(st.sampled_from(FIGURE_FIELDS), NUMBER | st.text(max_size=300)))
+def test_random_values_of_what_the_figures_use_are_drawn_or_one_line(saved, values):
+    """The summary's fields the figures are drawn from, at random values: the figures
+    are drawn, or one line names summary.json."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(tmp) / "run"
+        shutil.copytree(saved["parquet"], run)
+        _edit_json("summary.json", lambda d: d.update(values))(run)
+        try:
+            paths = figures.replot(run, Path(tmp) / "out")
+        except UserError as exc:
+            text = str(exc)
+            assert "\n" not in text and "summary.json" in text, text
+            assert not (Path(tmp) / "out").exists()
+            return
+        assert sorted(p.name for p in paths) == sorted(figures.FIGURES["onshore"])

@@ -907,6 +907,7 @@ SUMMARY_FIELDS: dict[str, tuple[str, ...]] = {
     "f_traj_hz": ("number",),
     "span_final_rad": ("number",),
     "statistics_after_s": ("number",),
+    "provenance.git_commit": ("string", "null"),
 }
 
 
@@ -934,11 +935,15 @@ def check_summary(path: Path, data: Any) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise _damaged(path, f"expected a JSON object (a run's summary), got {_json_type(data)}")
     for key, kinds in SUMMARY_FIELDS.items():
-        if key in data and not any(_is(data[key], k) for k in kinds):
+        section, _, field = key.rpartition(".")
+        where = data.get(section) if section else data
+        if not isinstance(where, dict) or field not in where:
+            continue
+        if not any(_is(where[field], k) for k in kinds):
             raise _damaged(
                 path,
-                f"{key}: expected {' or '.join(kinds)}, got {_json_type(data[key])} "
-                f"{_short(data[key])}",
+                f"{key}: expected {' or '.join(kinds)}, got {_json_type(where[field])} "
+                f"{_short(where[field])}",
             )
     if "status" not in data:
         raise _damaged(path, "status: missing (expected one of " + ", ".join(STATUSES) + ")")

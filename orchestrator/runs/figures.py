@@ -13,6 +13,8 @@ The figures of a run kind (:data:`FIGURES`):
 * onshore: ``kite_path.png``, ``tether_force.png``, ``tether_force_spectrum.png``;
 * coupled: those and ``platform_motions.png``, ``platform_spectra.png``;
 * platform: ``motions.png``, ``motion_spectra.png``, ``wave_spectrum.png``.
+* system with a winch: the pumping-cycle figures (:data:`SYSTEM_FIGURES`, drawn by
+  :func:`orchestrator.analysis.cycle.cycle_plots`).
 
 Spectra are in Hz everywhere; the platform's resonances (the magnitude peaks of its
 frequency response, :func:`platform_resonances`) and the figure-eight frequency
