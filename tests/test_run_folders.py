@@ -142,6 +142,16 @@ DAMAGES: dict[str, tuple[str, Callable[[Path], None], str | None]] = {
         _edit_json("columns.json", lambda d: d["t_s"].update(unit=1)),
         "columns.json",
     ),
+    "columns of another file": (
+        "parquet",
+        _edit_json("columns.json", lambda d: {"x_m": d["t_s"], **d}),
+        "columns.json",
+    ),
+    "parquet part of another table": (
+        "parquet",
+        lambda run: shutil.copy(run / "tether_force_spectrum.parquet", run / PART),
+        "columns.json",
+    ),
     "parquet part truncated": ("parquet", _truncate(PART, 0.7), "part-000000.parquet"),
     "parquet part garbage": ("parquet", _write(PART, GARBAGE), "part-000000.parquet"),
     "no time series": ("parquet", _no_time_series, "timeseries"),

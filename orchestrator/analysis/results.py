@@ -812,6 +812,12 @@ def load_run(out_dir: str | Path, columns: Sequence[str] | None = None) -> RunRe
         frame = _csv_frame(path, wanted)
     else:
         frame = pd.DataFrame(read_timeseries(path, wanted))
+    if meta and wanted is None and list(frame.columns) != list(meta):
+        raise _damaged(
+            out_dir / COLUMNS_FILE,
+            f"lists other columns than {path.name} ({len(meta)} and {frame.shape[1]}, "
+            f"first {_short(next(iter(meta)))} and {_short(next(iter(frame.columns), None))})",
+        )
     if not meta:
         meta = {c: {"unit": column_unit(c), "description": ""} for c in frame.columns}
     meta = {c: m for c, m in meta.items() if c in frame.columns}
