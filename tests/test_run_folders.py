@@ -359,6 +359,32 @@ def test_plot_redraws_a_system_run_as_the_run_drew_it(pumping_run, tmp_path, run
     assert {n: (run / n).read_bytes() for n in drawn} == originals
 
 
+def _rewritten(run: Path, to: Path, rows: int, drop: str | None = None) -> Path:
+    """A copy of ``run`` with its first ``rows`` samples only and without ``drop``."""
+    shutil.copytree(run, to)
+    shutil.rmtree(to / "timeseries.parquet")
+    meta = json.loads((to / "columns.json").read_text(encoding="utf-8"))
+    data = awe.load_run(run).data
+    keep = [c for c in meta if c != drop]
+    docs = {c: meta[c]["description"] for c in keep}
+    units = {c: meta[c]["unit"] for c in keep}
+    write_timeseries(to, data[keep].to_numpy()[:rows], keep, docs, units=units)
+    return to
+
+
+def test_plot_of_a_system_run_without_cycle_figures_is_one_line(pumping_run, tmp_path, run_cli):
+    """A system run without a complete pumping cycle, or without a winch, has no figures:
+    one line, nothing written."""
+    short = _rewritten(pumping_run, tmp_path / "short", rows=80)  # 8 s: no cycle ends
+    phase = next(c for c in awe.load_run(pumping_run).data.columns if c.endswith("winch.phase"))
+    bare = _rewritten(pumping_run, tmp_path / "bare", rows=10**6, drop=phase)
+    for run, says in ((short, "no complete pumping cycle"), (bare, "without a winch")):
+        code, _, err = run_cli("plot", run, "--out", tmp_path / "out")
+        assert code == 2 and says in err, err
+        _one_line(err, str(run))
+        assert not (tmp_path / "out").exists()
+
+
 # ------------------------------------------------------------------ property-based
 
 hypothesis = pytest.importorskip("hypothesis")

@@ -608,7 +608,7 @@ def saved_run(run_dir: str | Path) -> SavedRun:
         A file of the run is damaged or lacks what the figures need (one line naming
         the file and what is wrong).
     """
-    from orchestrator.analysis.cycle import cycle_columns
+    from orchestrator.analysis.cycle import cycle_bounds, cycle_columns
     from orchestrator.analysis.results import SUMMARY_FILE, completed, load_run
     from orchestrator.errors import NoTimeSeries, RunFolderError, UserError
     from orchestrator.scenario.model import scenario_from_data
@@ -684,13 +684,16 @@ def saved_run(run_dir: str | Path) -> SavedRun:
                 "tether_force.magnitude) has no figures to re-plot"
             )
         _check_record(run, cols, list(found.values()))
+        if len(cycle_bounds(np.rint(cols[found["phase"]]).astype(int))) < 2:
+            raise UserError(
+                f"{run_dir}: the run has no complete pumping cycle, so no figures to re-plot"
+            )
     return SavedRun(run_dir, summary, scenario, cols, metrics_)
 
 
 def _draw_saved(run: SavedRun, out: Path) -> tuple[list[Path], list[Any]]:
     """Draw the figures of a checked saved run into ``out``; (paths, figures)."""
     from orchestrator.analysis.provenance import figure_footer, provenance_text
-    from orchestrator.errors import UserError
 
     scenario = run.scenario
     if scenario.kind == "system":
@@ -699,12 +702,7 @@ def _draw_saved(run: SavedRun, out: Path) -> tuple[list[Path], list[Any]]:
         names = list(run.cols)
         series = cycle_series(names, np.column_stack([run.cols[c] for c in names]))
         assert series is not None  # (saved_run checked the columns)
-        drawn = cycle_plots(out, *series)
-        if not drawn:
-            raise UserError(
-                f"{run.path}: the run has no complete pumping cycle, so no figures to re-plot"
-            )
-        return [out / n for n in drawn], []
+        return [out / n for n in cycle_plots(out, *series)], []
     resonances = None
     spec = run.summary.get("spectra")
     if isinstance(spec, dict) and isinstance(spec.get("markers_hz"), dict):
