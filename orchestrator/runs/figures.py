@@ -610,7 +610,7 @@ def saved_run(run_dir: str | Path) -> SavedRun:
     """
     from orchestrator.analysis.cycle import cycle_bounds, cycle_columns
     from orchestrator.analysis.results import SUMMARY_FILE, completed, load_run
-    from orchestrator.errors import NoTimeSeries, RunFolderError, UserError
+    from orchestrator.errors import NoTimeSeries, RunFolderError, ScenarioError, UserError
     from orchestrator.scenario.model import scenario_from_data
 
     run_dir = Path(run_dir)
@@ -634,7 +634,16 @@ def saved_run(run_dir: str | Path) -> SavedRun:
         # a system's resolved scenario carries the coupling's backend, which a system
         # takes from its units
         data["coupling"] = {k: v for k, v in data["coupling"].items() if k != "backend"}
-    scenario = scenario_from_data(data, str(summary_file))
+    try:
+        scenario = scenario_from_data(data, str(summary_file))
+    except ScenarioError as exc:  # one line: the first problem, the others counted
+        first = exc.problems[0] if exc.problems else None
+        where = f"scenario.{first.path}" if first is not None and first.path else "scenario"
+        what = first.message if first is not None else str(exc)
+        more = len(exc.problems) - 1
+        raise RunFolderError(
+            summary_file, f"{where}: {what}" + (f" (and {more} more problems)" if more else "")
+        ) from None
     kind = scenario.kind
     if kind not in FIGURES and kind != "system":
         raise UserError(f"{run_dir}: a {kind} run has no figures to re-plot")
