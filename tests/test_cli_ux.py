@@ -10,6 +10,7 @@ import datetime
 import json
 import logging
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,16 @@ def test_run_summary_and_figures_carry_provenance(tmp_path, capsys):
     ).stdout.strip()
     if head:
         assert p["git_commit"].split("+")[0] == head
+    # (j): the environment that computed the numbers (versions as the libraries report them)
+    import numba
+    import numpy
+    import scipy
+
+    env = p["environment"]
+    assert env["packages"]["numpy"] == numpy.__version__
+    assert env["packages"]["scipy"] == scipy.__version__
+    assert env["packages"]["numba"] == numba.__version__
+    assert env["python"] == sys.version.split()[0] and env["machine"]
     text = provenance_text(s)
     assert s["name"] in text and __version__ in text and p["started_utc"] in text
     # the plot titles name the run

@@ -185,3 +185,41 @@ def test_sources_cite_nothing_outside_the_repository():
         if path.resolve() != this:
             found += _violations(path, FORBIDDEN)
     assert found == []
+
+
+def _ci_quickstart():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("ci_quickstart", ROOT / ".ci" / "quickstart.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_ci_runs_the_readme_quick_start_verbatim():
+    """(j): CI's commands are the README's: `.ci/run` takes them from the README's
+    quick-start block and sets no environment variable of its own."""
+    commands = _ci_quickstart().quickstart_commands(ROOT / "README.md")
+    assert len(commands) == 2
+    install, tests = commands
+    assert "pip install" in install and "awe-cosim run" in install
+    assert tests.strip() == "python -m pytest -q"
+    script = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    assert "quickstart.py" in script and 'eval "$line"' in script
+    code = [ln.split("#", 1)[0].strip() for ln in script.splitlines()]
+    for line in code:
+        # no `export X=...`, no `X=... cmd`, no `env X=...`: only what the README sets
+        assert not line.startswith(("export ", "env ")), line
+        assert not re.match(r"^[A-Z_][A-Z0-9_]*=", line), line
+        assert "pytest" not in line and "pip install" not in line, line
+
+
+def test_quick_start_reader_fails_loudly(tmp_path):
+    """A README without the block is an error of CI, not an empty run."""
+    readme = tmp_path / "README.md"
+    readme.write_text("# x\n\n## Quick start\n\nno block here\n\n## Usage\n", encoding="utf-8")
+    with pytest.raises(SystemExit, match="no ```bash block"):
+        _ci_quickstart().quickstart_commands(readme)
+    readme.write_text("# x\n", encoding="utf-8")
+    with pytest.raises(SystemExit, match="no line"):
+        _ci_quickstart().quickstart_commands(readme)

@@ -96,10 +96,16 @@ def _reference_unit(ref: dict, case: dict) -> KiteUnit:
 
 
 @pytest.mark.parametrize("case", ["baseline_L900", "frequency_targeting_L1300"])
-def test_roll_angle_law_is_bit_identical_to_its_earlier_implementation(case):
-    """The roll-angle law with the earlier defaults reproduces, bit for bit, the outputs
-    recorded with the implementation before the turn-rate law was added (commit in the
-    reference file): 300 s onshore, every 50 s."""
+def test_roll_angle_law_reproduces_its_earlier_implementation(case):
+    """The roll-angle law with the earlier defaults reproduces the outputs recorded with
+    the implementation before the turn-rate law was added (commit in the reference file):
+    300 s onshore, every 50 s.
+
+    To round-off, not bit for bit: another libm or compiler may round a function in its
+    last bit. The closed loop does not amplify such differences: a relative change of 1e-12
+    in the initial state moves every recorded output by at most 7e-13 of its range over
+    the 300 s. So the bound is 1e-9 of each output's range, far below what a change of the
+    law itself moves (1e-3 and more); the counters (target, figure-eights) are exact."""
     ref = json.loads(REFERENCE.read_text(encoding="utf-8"))
     data = ref["cases"][case]
     unit = _reference_unit(ref, data)
@@ -109,7 +115,13 @@ def test_roll_angle_law_is_bit_identical_to_its_earlier_implementation(case):
     rows = unit.run_recorded(n, ref["interval_s"], e)[ref["rows_every"] - 1 :: ref["rows_every"]]
     cols = [COLUMN_INDEX[c] for c in ref["columns"]]
     expected = np.array([[float.fromhex(v) for v in r] for r in data["rows"]])
-    assert np.array_equal(rows[:, cols], expected)
+    got = rows[:, cols]
+    counters = [ref["columns"].index(c) for c in ("active_target", "figure_eights")]
+    assert np.array_equal(got[:, counters], expected[:, counters])
+    scale = np.abs(expected).max(axis=0)
+    scale[scale == 0] = 1.0
+    worst = float((np.abs(got - expected) / scale).max())
+    assert worst < 1e-9, worst
 
 
 def test_stretch_rate_option_only_changes_the_aerodynamics():

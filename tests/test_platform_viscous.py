@@ -170,11 +170,19 @@ def _legacy_normals(seed: int, count: int) -> np.ndarray:
     return np.random.default_rng(seed).standard_normal(count)
 
 
-def test_drag_off_is_the_previous_linear_model_bit_for_bit(monkeypatch):
+def test_drag_off_is_the_previous_linear_model_to_round_off(monkeypatch):
     """With viscous_drag false the unit is the linear model of the previous release: the
-    same states, bit for bit, as that code produced on the same database
-    (tests/data/linear_reference.npz, written by it for this test; that release drew the
-    wave amplitudes with numpy's generator, which the test puts back)."""
+    same states as that code produced on the same database (tests/data/linear_reference.npz,
+    written by it for this test; that release drew the wave amplitudes with numpy's
+    generator, which the test puts back), to round-off.
+
+    Not bit for bit: the matrix products go to the BLAS the install brings, which picks its
+    kernels by CPU (fused multiply-adds, summation order), so each step may differ from the
+    reference machine's in the last bit. The model is linear and stable, so such
+    differences add up over the 6000 steps instead of growing: about 1e-14 of each state's
+    range was seen between two CPUs. The bound, 1e-10 of each state's range over the
+    record, is four orders above that and far below any change of the model itself (a
+    changed coefficient or term moves the states by 1e-4 of their range or more)."""
     from platform_unit import waves
 
     monkeypatch.setattr(waves, "standard_normals", _legacy_normals)
@@ -187,4 +195,8 @@ def test_drag_off_is_the_previous_linear_model_bit_for_bit(monkeypatch):
             o = m.step(h, (2e5 * np.sin(0.3 * k * h), 1e4, 1e5))
             rows.append(np.concatenate([o._x[:12], o.exit_point, o.exit_velocity]))
         got = np.array(rows)[:: max(1, round(1 / h))]
-        assert np.array_equal(got, ref[key]), key
+        want = ref[key]
+        scale = np.abs(want).max(axis=0)
+        assert np.all(scale > 0), key  # every state moves: the bound is relative to it
+        worst = float((np.abs(got - want).max(axis=0) / scale).max())
+        assert worst < 1e-10, (key, worst)

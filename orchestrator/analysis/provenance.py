@@ -2,11 +2,15 @@
 
 ``summary["provenance"]`` (:func:`provenance`) holds the package version, the git commit
 of the source tree when the package runs from a git checkout (``null`` otherwise), the
-command line, the scenario file and its overrides, the scenario's own name and the UTC
-time the run started. The run's name (``summary["name"]``, the progress bar, the plot
-titles) is the scenario's name followed by its overrides (:func:`run_name`), unless the
-user gives one (``awe-cosim run --name``). :func:`provenance_text` is the one-line form
-drawn at the foot of every figure a run writes (:func:`figure_footer`).
+command line, the scenario file and its overrides, the scenario's own name, the UTC
+time the run started and the environment that computed it (:func:`environment`: the
+versions of Python and of the numerical libraries, the BLAS numpy was built with, the
+operating system and the CPU), so that two runs that differ in their last digits can be
+traced to a different install or machine. The run's name (``summary["name"]``, the
+progress bar, the plot titles) is the scenario's name followed by its overrides
+(:func:`run_name`), unless the user gives one (``awe-cosim run --name``).
+:func:`provenance_text` is the one-line form drawn at the foot of every figure a run
+writes (:func:`figure_footer`).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import hashlib
+import platform
 import shlex
 import subprocess
 import sys
@@ -27,6 +32,22 @@ MAX_NAME_CHARS = 80
 
 _FOOTER: list[str | None] = []  # the footers of the open figure_footer blocks (a stack)
 _COMMIT: list[str | None] = []  # the source tree's commit, looked up once per process
+
+#: The libraries whose versions a run records (those that compute or write its numbers):
+#: always the first four, the others when the process has imported them.
+RECORDED_PACKAGES = (
+    "numpy",
+    "scipy",
+    "numba",
+    "llvmlite",
+    "pyarrow",
+    "matplotlib",
+    "fmpy",
+    "pythonfmu",
+    "capytaine",
+    "moorpy",
+)
+_ALWAYS_RECORDED = 4
 
 
 def git_commit(root: Path | None = None) -> str | None:
@@ -57,6 +78,56 @@ def _git(cwd: Path, *args: str) -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return res.stdout.strip() if res.returncode == 0 else None
+
+
+def environment() -> dict[str, Any]:
+    """What computed a run: ``python``, ``platform`` (operating system), ``machine``
+    (``x86_64`` ...), ``cpu`` (the model name the kernel reports, None where it does not),
+    ``packages`` (the versions of :data:`RECORDED_PACKAGES`: numpy, scipy, numba and
+    llvmlite always, the others when imported by then) and ``blas`` (the BLAS library
+    numpy was built with, as numpy reports it)."""
+    from importlib import metadata
+
+    packages: dict[str, str] = {}
+    for i, name in enumerate(RECORDED_PACKAGES):
+        version = getattr(sys.modules.get(name), "__version__", None)
+        if not isinstance(version, str) and i < _ALWAYS_RECORDED:
+            try:
+                version = metadata.version(name)
+            except metadata.PackageNotFoundError:
+                version = None
+        if isinstance(version, str):
+            packages[name] = version
+    return {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpu": _cpu_model(),
+        "packages": packages,
+        "blas": _numpy_blas(),
+    }
+
+
+def _cpu_model() -> str | None:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.startswith(("model name", "Model", "cpu model")):
+                    return line.partition(":")[2].strip() or None
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
+def _numpy_blas() -> str | None:
+    try:
+        import numpy as np
+
+        config = np.show_config(mode="dicts")
+        blas = config["Build Dependencies"]["blas"]
+        return f"{blas.get('name', '?')} {blas.get('version', '?')}".strip()
+    except Exception:  # older numpy: no dict mode; the versions above still say enough
+        return None
 
 
 def normalise_override(text: str) -> str:
@@ -102,6 +173,7 @@ def provenance(
         "scenario_name": scenario_name,
         "overrides": [normalise_override(o) for o in overrides],
         "python": sys.version.split()[0],
+        "environment": environment(),
         "started_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
 
@@ -138,6 +210,7 @@ def current_footer() -> str | None:
 
 __all__ = [
     "current_footer",
+    "environment",
     "figure_footer",
     "git_commit",
     "normalise_override",
