@@ -503,10 +503,13 @@ def compile_loader(out: Path, n_vr: int, fixed_reals: Sequence[int]) -> dict[str
 # ---------------------------------------------------------------------- public API
 def read_build_info(fmu: str | Path) -> dict[str, Any] | None:
     """The ``resources/build_info.json`` of an FMU, or None if absent or unreadable."""
-    try:
-        with zipfile.ZipFile(fmu) as z:
-            return json.loads(z.read(f"resources/{BUILD_INFO}").decode("utf-8"))
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    from orchestrator.errors import UserError
+    from orchestrator.master.archives import open_archive, read_member
+
+    try:  # any FMU a user names (members checked, at most 1 MiB read)
+        with open_archive(fmu) as z:
+            return json.loads(read_member(z, f"resources/{BUILD_INFO}", fmu, 1 << 20))
+    except (UserError, KeyError, ValueError):
         return None
 
 

@@ -90,9 +90,58 @@ def _value_element(parent: ET.Element, value: Any, type_name: str | None) -> Non
 
 
 def _model_description(fmu: Path) -> Any:
-    from fmpy import read_model_description
+    """fmpy's model description of ``fmu``, its archive and XML checked first
+    (:func:`orchestrator.master.archives.read_model_description`)."""
+    from orchestrator.master.archives import read_model_description
 
-    return read_model_description(str(fmu))
+    return read_model_description(fmu)
+
+
+class SspNameError(UserError):
+    """A name or text that cannot be written into an SSD (not XML 1.0, not a name).
+
+    Attributes
+    ----------
+    field : str
+        The scenario's YAML path the name comes from ("" if none).
+    detail : str
+        What is wrong and what was expected.
+    """
+
+    def __init__(self, field: str, detail: str):
+        self.field, self.detail = field, detail
+        super().__init__(f"{SSD_FILE}: {field + ': ' if field else ''}{detail}")
+
+
+#: What the names written into an SSD must be.
+NAME_EXPECTED = (
+    "expected a name of XML 1.0 characters without control characters, "
+    "/, \\, : or a leading ., as SSP names are written into SystemStructure.ssd"
+)
+
+
+def _check_name(field: str, name: str, *, file_name: bool = False) -> None:
+    """Refuse a name an SSD cannot hold (:class:`SspNameError`); ``file_name``: one
+    that also becomes a file or folder name (components, FMU files)."""
+    from orchestrator.master.archives import name_problem, xml_char_problem
+
+    why = name_problem(name) if file_name else None
+    if why is None and not file_name:
+        why = xml_char_problem(name)
+        if why is None and (not name or any(not c.isprintable() and c != " " for c in name)):
+            why = "is empty" if not name else "holds a control character"
+    if why is not None:
+        shown = ascii(name) if not name.isprintable() else repr(name)
+        raise SspNameError(field, f"{shown[:120]} {why}; {NAME_EXPECTED}")
+
+
+def _check_text(field: str, text: str) -> None:
+    """Refuse a String value XML 1.0 cannot hold (:class:`SspNameError`)."""
+    from orchestrator.master.archives import xml_char_problem
+
+    why = xml_char_problem(text)
+    if why is not None:
+        raise SspNameError(field, f"{ascii(text)[:120]} {why}; expected XML 1.0 text")
 
 
 def system_structure(
@@ -131,6 +180,10 @@ def system_structure(
     bytes, dict
         The XML document and ``component name -> resources/<file>.fmu``.
     """
+    _check_name("name", name)
+    for c in components:
+        _check_name(f"units.{c.name}", c.name, file_name=True)
+        _check_name(f"units.{c.name}.fmu", Path(c.fmu).name, file_name=True)
     mds = {c.name: _model_description(c.fmu) for c in components}
     used: dict[str, list[tuple[str, str]]] = {c.name: [] for c in components}
     for conn in connections:
@@ -178,6 +231,7 @@ def system_structure(
             v = by_name.get(var)
             if v is None:
                 raise ValueError(f"component {c.name!r} has no variable {var!r}")
+            _check_name(f"units.{c.name}.fmu (variable)", var)
             con = ET.SubElement(connectors, _q("ssd", "Connector"), name=var, kind=kind)
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
             attrs = {"unit": unit} if unit and unit in unit_defs else {}
@@ -196,6 +250,9 @@ def system_structure(
                 v = by_name.get(key)
                 if v is None:
                     raise ValueError(f"component {c.name!r} has no variable {key!r}")
+                _check_name(f"units.{c.name}.parameters", key)
+                if isinstance(value, str):
+                    _check_text(f"units.{c.name}.parameters.{key}", value)
                 p = ET.SubElement(params, _q("ssv", "Parameter"), name=key)
                 _value_element(p, value, v.type)
     conns = ET.SubElement(system, _q("ssd", "Connections"))
@@ -222,6 +279,7 @@ def system_structure(
     if units:
         unit_root = ET.SubElement(root, _q("ssd", "Units"))
         for uname, u in units.items():
+            _check_name("units (a unit of an FMU)", uname)
             ue = ET.SubElement(unit_root, _q("ssc", "Unit"), name=uname)
             b = u.baseUnit
             battrs = {}
@@ -251,10 +309,15 @@ def system_structure(
                 text = " ".join(map(str, value))
             else:
                 text = repr(float(value)) if isinstance(value, float) else str(value)
+            _check_text(f"coupling.{key}", text)
             info[COUPLING_ATTRIBUTES[key]] = text
         ET.SubElement(ann, "Coupling", info)
     ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True), sources
+    xml = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    from orchestrator.master.archives import parse_xml
+
+    parse_xml(xml, SSD_FILE)  # what is written re-parses (UserError otherwise)
+    return xml, sources
 
 
 def write_ssp(
@@ -342,6 +405,10 @@ def _export(
     from orchestrator.runs.coupled import build_system, communication_step
 
     coupling = fmu_scenario.coupling
+    try:
+        _check_name("name", fmu_scenario.name)
+    except SspNameError as exc:  # before any FMU is built or loaded
+        raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
     system = build_system(
         fmu_scenario, duration, source=source, base_dir=base_dir, fmu_paths=fmu_paths
     )
@@ -366,6 +433,8 @@ def _export(
                 "relaxation": coupling.relaxation,
             },
         )
+    except SspNameError as exc:
+        raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
     finally:
         for slave in system["slaves"].values():
             slave.terminate()
@@ -386,43 +455,54 @@ def fmpy_parameter_set(ssp: str | Path) -> Any:
     ValueError
         A String parameter differs from the FMU's default.
     """
-    import os
+    import shutil
 
-    from fmpy import extract, read_model_description
     from fmpy.ssp.ssd import ParameterSet, find_components, read_ssd
 
+    from orchestrator.master.archives import (
+        extract,
+        name_problem,
+        open_archive,
+        parse_member,
+        read_model_description,
+    )
+
+    with open_archive(ssp, what="an SSP package") as zf:  # before fmpy reads it
+        parse_member(zf, SSD_FILE, ssp, tree=False)
     ssd = read_ssd(str(ssp))
     out = ParameterSet(name="parameters")
     unzip = None
-    for comp in find_components(ssd.system):
-        for binding in comp.parameterBindings:
-            for pset in binding.parameterValues:
-                for p in pset.parameters:
-                    value: Any = p.value
-                    if p.type == "String":
-                        if unzip is None:
-                            unzip = extract(str(ssp))
-                        md = read_model_description(os.path.join(unzip, comp.source))
-                        start = {v.name: v.start for v in md.modelVariables}.get(p.name)
-                        if str(start) == str(value):
-                            continue
-                        raise ValueError(
-                            f"{comp.name}.{p.name} = {value!r} differs from the FMU's default "
-                            f"{start!r}; fmpy's simulate_ssp cannot set String variables"
-                        )
-                    if p.type == "Real":
-                        value = float(value)
-                    elif p.type == "Integer":
-                        value = int(value)
-                    elif p.type == "Boolean":
-                        value = 1.0 if str(value).lower() in ("true", "1") else 0.0
-                    p_new = type(p)(name=f"{comp.name}.{p.name}")
-                    p_new.type, p_new.value = p.type, value
-                    out.parameters.append(p_new)
-    if unzip is not None:
-        import shutil
-
-        shutil.rmtree(unzip, ignore_errors=True)
+    try:
+        for comp in find_components(ssd.system):
+            for binding in comp.parameterBindings:
+                for pset in binding.parameterValues:
+                    for p in pset.parameters:
+                        value: Any = p.value
+                        if p.type == "String":
+                            if name_problem(comp.source, path=True):
+                                raise UserError(f"{ssp}: component source {comp.source!r} refused")
+                            if unzip is None:
+                                unzip = extract(ssp, prefix="awe-cosim-ssp-")
+                            md = read_model_description(unzip.joinpath(*comp.source.split("/")))
+                            start = {v.name: v.start for v in md.modelVariables}.get(p.name)
+                            if str(start) == str(value):
+                                continue
+                            raise ValueError(
+                                f"{comp.name}.{p.name} = {value!r} differs from the FMU's default "
+                                f"{start!r}; fmpy's simulate_ssp cannot set String variables"
+                            )
+                        if p.type == "Real":
+                            value = float(value)
+                        elif p.type == "Integer":
+                            value = int(value)
+                        elif p.type == "Boolean":
+                            value = 1.0 if str(value).lower() in ("true", "1") else 0.0
+                        p_new = type(p)(name=f"{comp.name}.{p.name}")
+                        p_new.type, p_new.value = p.type, value
+                        out.parameters.append(p_new)
+    finally:
+        if unzip is not None:
+            shutil.rmtree(unzip, ignore_errors=True)
     return out
 
 
@@ -501,8 +581,11 @@ def _unit_factor(
 class _SsdReader:
     """Reads one package into the plain data of a ``kind: system`` scenario."""
 
-    def __init__(self, zf: zipfile.ZipFile, extract_dir: Path, problems: list[Problem]):
+    def __init__(
+        self, zf: zipfile.ZipFile, extract_dir: Path, problems: list[Problem], source: str
+    ):
         self.zf = zf
+        self.source = source
         self.names = set(zf.namelist())
         self.extract_dir = extract_dir
         self.problems = problems
@@ -597,12 +680,23 @@ class _SsdReader:
         if impl not in ("any", "CoSimulation"):
             self.problem(where, f"implementation {impl!r} is not supported (co-simulation FMUs)")
             return None
+        from orchestrator.master.archives import copy_member, name_problem
+
+        why = name_problem(name)
+        if why is not None:
+            self.problem(where, f"the component's name {why} (expected a name a file can have)")
+            return None
+        if name in self.fmus:
+            self.problem(where, "a second component of this name")
+            return None
         member = self.member(e.get("source", ""), where)
         if member is None:
             return None
-        target = (self.extract_dir / name / Path(member).name).resolve()
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_bytes(self.zf.read(member))
+        # the package's members were checked when it was opened; each FMU is copied
+        # into a folder of its own, numbered, inside the private extraction folder
+        target = self.extract_dir / str(len(self.fmus)) / Path(member).name
+        target.parent.mkdir()
+        copy_member(self.zf, member, self.source, target)
         self.fmus[name] = target
         conns: dict[str, tuple[str, str | None]] = {}
         for c in _children(_child(e, "ssd", "Connectors"), "ssd", "Connector"):
@@ -631,10 +725,12 @@ class _SsdReader:
             member = self.member(b.get("source", ""), where)
             if member is None:
                 return []
+            from orchestrator.master.archives import parse_member
+
             try:
-                pset = ET.fromstring(self.zf.read(member))
-            except ET.ParseError as exc:
-                self.problem(where, f"{member}: invalid XML: {exc}")
+                pset = parse_member(self.zf, member, self.source, label=member)
+            except UserError as exc:
+                self.problem(where, str(exc).removeprefix(f"{self.source}: "))
                 return []
         else:
             pset = _child(_child(b, "ssd", "ParameterValues"), "ssv", "ParameterSet")
@@ -869,13 +965,18 @@ class _SsdReader:
 def read_ssp(path: str | Path, extract_dir: str | Path | None = None) -> dict[str, Any]:
     """An SSP 1.0 package as the plain data of a ``kind: system`` scenario.
 
-    Components are FMUs (extracted to ``extract_dir``, default a temporary folder removed
-    when the process ends), parameter values from inline or ``.ssv`` parameter bindings
-    (of the components or of the system, ``component.variable``), connections with
-    their ``LinearTransformation`` factor and SSP unit conversion as the ``scale``, the
-    run from ``DefaultExperiment`` and the communication step and coupling settings from
-    its annotations (ours, or libcosim's ``osp:FixedStepAlgorithm``). See
-    ``docs/interoperability.md`` for what is refused.
+    Components are FMUs, copied into a new private folder (in the temporary directory,
+    removed when the process ends; in a new folder inside ``extract_dir`` if given),
+    never beside the package: the package's members are checked first
+    (:func:`orchestrator.master.archives.open_archive`: names, kinds, sizes), its XML
+    read bounded and without DOCTYPE (:func:`orchestrator.master.archives.parse_xml`),
+    and a component's name must be a file name. Parameter values from inline or ``.ssv``
+    parameter bindings (of the components or of the system, ``component.variable``),
+    connections with their ``LinearTransformation`` factor and SSP unit conversion as
+    the ``scale``, the run from ``DefaultExperiment`` and the communication step and
+    coupling settings from its annotations (ours, or libcosim's
+    ``osp:FixedStepAlgorithm``). See ``docs/interoperability.md`` for what is refused
+    and for the limits.
 
     Raises
     ------
@@ -888,29 +989,28 @@ def read_ssp(path: str | Path, extract_dir: str | Path | None = None) -> dict[st
     import shutil
     import tempfile
 
-    from orchestrator.errors import UserError
+    from orchestrator.master.archives import open_archive, parse_member
 
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{p}: SSP package not found")
-    if extract_dir is None:
-        extract_dir = tempfile.mkdtemp(prefix="awe-cosim-ssp-")
-        atexit.register(shutil.rmtree, extract_dir, ignore_errors=True)
-    try:
-        zf = zipfile.ZipFile(p)
-    except zipfile.BadZipFile:
-        raise UserError(f"{p}: not an SSP package (not a zip archive)") from None
     problems: list[Problem] = []
-    with zf:
-        if SSD_FILE not in zf.namelist():
+    with open_archive(p, what="an SSP package") as zf:
+        if SSD_FILE not in zf.NameToInfo:
             raise UserError(f"{p}: not an SSP package (no {SSD_FILE})")
+        root = parse_member(zf, SSD_FILE, p)
+        if extract_dir is not None:
+            Path(extract_dir).mkdir(parents=True, exist_ok=True)
+        dest = Path(tempfile.mkdtemp(prefix="awe-cosim-ssp-", dir=extract_dir))
         try:
-            root = ET.fromstring(zf.read(SSD_FILE))
-        except ET.ParseError as exc:
-            raise UserError(f"{p}: {SSD_FILE}: invalid XML: {exc}") from None
-        data = _SsdReader(zf, Path(extract_dir), problems).read(root)
+            data = _SsdReader(zf, dest, problems, str(p)).read(root)
+        except BaseException:
+            shutil.rmtree(dest, ignore_errors=True)
+            raise
     if problems:
+        shutil.rmtree(dest, ignore_errors=True)
         raise ScenarioError(str(p), problems)
+    atexit.register(shutil.rmtree, dest, ignore_errors=True)
     return data
 
 

@@ -250,14 +250,17 @@ class FMUSlave(DirectSlave):
     """
 
     def __init__(self, path: Any, name: str):
-        from fmpy import extract, read_model_description
+        from orchestrator.errors import UserError
+        from orchestrator.master.archives import read_model_description
 
         self.name = name
         self.path = str(path)
-        try:
+        self._unzipdir: str | None = None
+        self._fmu: Any = None
+        try:  # the archive's members and its modelDescription.xml checked first
             self.model_description = read_model_description(self.path)
-        except Exception as exc:  # fmpy raises plain exceptions for broken files
-            raise SlaveError(name, "read_model_description", f"{self.path}: {exc}") from None
+        except UserError as exc:
+            raise SlaveError(name, "load", str(exc)) from None
         md = self.model_description
         if md.coSimulation is None:
             raise SlaveError(name, "load", f"{self.path} is not a co-simulation FMU")
@@ -268,11 +271,7 @@ class FMUSlave(DirectSlave):
             unit = v.declaredType.unit if v.unit is None and v.declaredType else v.unit
             self._vars[v.name] = VariableInfo(v.name, v.causality, v.type, unit, v.start)
             self._vr[v.name] = v.valueReference
-        try:
-            self._unzipdir = extract(self.path)
-        except Exception as exc:  # fmpy refuses unsafe entries (absolute paths, "..")
-            raise SlaveError(name, "extract", f"{self.path}: {exc}") from None
-        self._fmu: Any = None
+        self._unzipdir = self._extract()
         #: the messages of the FMU attached to its failures so far (status, text)
         self.messages: collections.deque[tuple[int, str]] = collections.deque(maxlen=16)
         self._callbacks: Any = None
@@ -280,6 +279,18 @@ class FMUSlave(DirectSlave):
         #: stop time passed to fmi2SetupExperiment (None: not defined)
         self.stop_time: float | None = None
         self._time = 0.0
+
+    def _extract(self) -> str:
+        """Extract the FMU into a private temporary folder (every member checked first,
+        :func:`orchestrator.master.archives.extract`)."""
+        from orchestrator.errors import UserError
+        from orchestrator.master.archives import FMU_EXPECTED, extract
+
+        try:
+            path = extract(self.path, what="an FMU", expected=FMU_EXPECTED, prefix="awe-cosim-fmu-")
+            return str(path)
+        except UserError as exc:
+            raise SlaveError(self.name, "extract", str(exc)) from None
 
     @property
     def variables(self) -> Mapping[str, VariableInfo]:
@@ -366,9 +377,7 @@ class FMUSlave(DirectSlave):
             )
         md = self.model_description
         if self._unzipdir is None:  # set up again after terminate()
-            from fmpy import extract
-
-            self._unzipdir = extract(self.path)
+            self._unzipdir = self._extract()
         self._fmu = FMU2Slave(
             guid=md.guid,
             unzipDirectory=self._unzipdir,

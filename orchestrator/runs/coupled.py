@@ -31,6 +31,7 @@ from orchestrator.analysis import metrics as analysis
 from orchestrator.analysis.results import TimeSeriesWriter, read_rows, stream_block_rows
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
+from orchestrator.master.archives import fmu_problem
 from orchestrator.master.connections import (
     Connection,
     CouplingSettings,
@@ -272,17 +273,21 @@ def unit_problems(
                 "monolithic needs builtin units; inprocess needs the builtin kite",
             )
         )
+    fmus_ok: dict[str, bool] = {}
     for name, spec in (("kite", spec_k), ("platform", spec_p)):
-        if spec.fmu != "builtin" and not _resolve(spec.fmu, base_dir).is_file():
-            problems.append(
-                Problem(f"units.{name}.fmu", f"FMU file not found: {_resolve(spec.fmu, base_dir)}")
-            )
+        if spec.fmu == "builtin":
+            continue
+        path = _resolve(spec.fmu, base_dir)
+        why = f"FMU file not found: {path}" if not path.is_file() else fmu_problem(path)
+        fmus_ok[name] = why is None
+        if why is not None:
+            problems.append(Problem(f"units.{name}.fmu", why))
     if spec_p.fmu == "builtin":
         from orchestrator.runs.platform import database_problems, wave_record_problems
 
         problems += database_problems(scenario)
         problems += wave_record_problems(scenario, duration_s)
-    else:
+    elif fmus_ok["platform"]:  # the port map of a file that is an FMU
         problems += port_map_problems(spec_p.ports)
     return problems
 
