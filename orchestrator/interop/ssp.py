@@ -113,11 +113,10 @@ class SspNameError(UserError):
         super().__init__(f"{SSD_FILE}: {field + ': ' if field else ''}{detail}")
 
 
-#: What the names written into an SSD must be.
-NAME_EXPECTED = (
-    "expected a name of XML 1.0 characters without control characters, "
-    "/, \\, : or a leading ., as SSP names are written into SystemStructure.ssd"
-)
+#: What the names written into an SSD must be: XML 1.0 text without control characters;
+#: a component's and an FMU file's name also a file name.
+NAME_EXPECTED = "expected XML 1.0 characters without control characters"
+FILE_NAME_EXPECTED = "expected a file name: no /, \\, :, control character, '.' or '..'"
 
 
 def _check_name(field: str, name: str, *, file_name: bool = False) -> None:
@@ -132,7 +131,10 @@ def _check_name(field: str, name: str, *, file_name: bool = False) -> None:
             why = "is empty" if not name else "holds a control character"
     if why is not None:
         shown = ascii(name) if not name.isprintable() else repr(name)
-        raise SspNameError(field, f"{shown[:120]} {why}; {NAME_EXPECTED}")
+        expected = FILE_NAME_EXPECTED if file_name else NAME_EXPECTED
+        raise SspNameError(
+            field, f"{shown[:120]} {why}; {expected} (it is written into {SSD_FILE})"
+        )
 
 
 def _check_text(field: str, text: str) -> None:
@@ -684,7 +686,7 @@ class _SsdReader:
 
         why = name_problem(name)
         if why is not None:
-            self.problem(where, f"the component's name {why} (expected a name a file can have)")
+            self.problem(where, f"the component's name {why} ({FILE_NAME_EXPECTED})")
             return None
         if name in self.fmus:
             self.problem(where, "a second component of this name")
