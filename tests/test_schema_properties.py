@@ -4,6 +4,9 @@ Random mutations of the shipped scenarios (a value replaced by another of any ty
 size, a key added or removed, a section replaced) go through ``awe-cosim validate``. The
 property: exit 0, or exit 2 with one line per problem, each naming the file and a YAML
 path; never a traceback, never more than a few kilobytes of message, bounded time.
+Random SSP packages (member and component names, small archives, the FMUs inside) go
+through ``awe-cosim validate`` too: exit 0 or 2 in one line per problem, and nothing
+written outside the process's temporary folder.
 
 About a minute in CI (``AWE_HYPOTHESIS_EXAMPLES``, default 60 examples); the longer form
 runs on demand: ``AWE_HYPOTHESIS_EXAMPLES=2000 python -m pytest tests/test_schema_properties.py``.
@@ -121,3 +124,121 @@ def test_validate_of_a_mutated_scenario_is_ok_or_one_line_per_problem(case, run_
             assert line.startswith(f"error: {path}: "), line
             rest = line[len(f"error: {path}: ") :]
             assert rest.strip(), line
+
+
+# ------------------------------------------------------------------ SSP packages
+#: Pieces of member names and component names: traversal, absolute and drive paths,
+#: backslashes, control characters, a user's folder (``@VICTIM@``, an absolute path).
+NAME_PARTS = ["..", ".", "", "resources", "a.fmu", "SystemStructure.ssd", "x\\..\\y", "C:",
+              "@VICTIM@", "e\x1bvil", "nul\x00x", "ü", "A.FMU", "modelDescription.xml"]  # fmt: skip
+#: Names a package may well hold (so that examples reach the FMUs), and the others.
+GOOD_NAMES = ["resources/a.fmu", "resources/b.fmu", "kite", "platform", "modelDescription.xml"]
+names = st.one_of(
+    st.sampled_from(GOOD_NAMES),
+    st.sampled_from(GOOD_NAMES),
+    st.lists(st.sampled_from(NAME_PARTS), min_size=1, max_size=4).map("/".join),
+    st.text(st.characters(blacklist_categories=("Cs",)), max_size=16),
+    st.sampled_from(["@VICTIM@/a.fmu", "../../a.fmu", "/@VICTIM@", "resources/../a.fmu"]),
+)
+#: A model description fmpy may read, or not.
+MODEL_DESCRIPTIONS = [
+    b"",
+    b'<fmiModelDescription fmiVersion="2.0"/>',
+    b'<?xml version="1.0"?><fmiModelDescription fmiVersion="2.0" modelName="m" guid="g">'
+    b'<CoSimulation modelIdentifier="m"/><ModelVariables/><ModelStructure/>'
+    b"</fmiModelDescription>",
+]
+
+
+def _zip_bytes(members: list[tuple[str, str, bytes]], victim: Path) -> bytes:
+    """A zip of ``(name, kind, data)`` members (kind: file, dir, link, zeros)."""
+    import io
+    import stat
+    import warnings
+    import zipfile
+
+    buf = io.BytesIO()
+    with warnings.catch_warnings(), zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        warnings.simplefilter("ignore")
+        for name, kind, data in members:
+            name = name.replace("@VICTIM@", str(victim))
+            info = zipfile.ZipInfo(name + ("/" if kind == "dir" else ""))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            if kind == "link":
+                info.create_system = 3
+                info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            zf.writestr(info, bytes(2 << 20) if kind == "zeros" else data)
+    return buf.getvalue()
+
+
+members = st.lists(
+    st.tuples(
+        names,
+        st.sampled_from(["file", "file", "file", "dir", "link", "zeros"]),
+        st.one_of(st.binary(max_size=48), st.sampled_from(MODEL_DESCRIPTIONS)),
+    ),
+    max_size=4,
+)
+
+
+@st.composite
+def ssp_packages(draw):
+    """(SSD text or None, components' (name, source), package members, FMU members)."""
+    from test_ssp_safety import ssd
+
+    components = draw(st.lists(st.tuples(names, names), min_size=1, max_size=3))
+    form = draw(st.sampled_from(["ssd", "ssd", "ssd", "doctype", "bytes", "none"]))
+    text = None
+    if form in ("ssd", "doctype"):
+        doctype = "<!DOCTYPE r [<!ENTITY n 'a'>]>" if form == "doctype" else ""
+        text = ssd(components, doctype=doctype)
+    elif form == "bytes":
+        text = draw(st.text(max_size=64))
+    return text, components, draw(members), draw(members)
+
+
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(case=ssp_packages())
+def test_validate_of_a_random_ssp_never_writes_outside_the_temporary_folder(
+    case, run_cli, tmp_path
+):
+    """Random member names, component names, sources and small archives (the FMUs inside
+    random archives too): ``validate`` exits 0 or 2 with one line per problem, never a
+    traceback, and nothing outside the process's temporary folder is created or changed."""
+    import tempfile
+
+    from test_ssp_safety import snapshot
+
+    text, components, package_members, fmu_members = case
+    root = Path(tempfile.mkdtemp(dir=tmp_path))
+    tmp, victim = root / "tmp", root / "victim"
+    tmp.mkdir()
+    victim.mkdir()
+    (victim / "a.fmu").write_text("years of work")
+    fmu = _zip_bytes(fmu_members, victim)
+    files = [(s, "file", fmu) for _, s in components]
+    if text is not None:
+        files.append(("SystemStructure.ssd", "file", text.encode()))
+    try:
+        data = _zip_bytes(files + package_members, victim)
+    except (UnicodeEncodeError, ValueError):
+        return  # a name zipfile cannot write
+    pkg = root / "x.ssp"
+    pkg.write_bytes(data)
+    before = snapshot(root, tmp)
+    saved, tempfile.tempdir = tempfile.tempdir, str(tmp)
+    try:
+        code, _, err = run_cli("validate", pkg, "--set", "simulation.duration_s=1")
+    finally:
+        tempfile.tempdir = saved
+    assert snapshot(root, tmp) == before
+    assert "Traceback" not in err
+    assert len(err.encode()) <= MAX_MESSAGE_BYTES
+    assert code in (0, 2), err
+    if code == 2:
+        lines = err.strip().splitlines()
+        assert lines and all(line.startswith(f"error: {pkg}: ") for line in lines), err
