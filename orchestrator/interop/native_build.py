@@ -571,10 +571,13 @@ def build_native_fmu(
 def read_fixed_parameters(fmu: str | Path) -> dict[str, Any]:
     """The build-fixed parameters a native FMU was built with (empty for the kite or a
     pythonfmu FMU)."""
-    try:
-        with zipfile.ZipFile(fmu) as z:
-            info = json.loads(z.read("resources/build_info.json").decode("utf-8"))
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    from orchestrator.errors import UserError
+    from orchestrator.master.archives import open_archive, read_member
+
+    try:  # members checked, at most 1 MiB read
+        with open_archive(fmu) as z:
+            info = json.loads(read_member(z, "resources/build_info.json", fmu, 1 << 20))
+    except (UserError, KeyError, ValueError):
         return {}
     return dict(info.get("fixed_parameters") or {})
 
