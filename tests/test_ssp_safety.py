@@ -226,7 +226,7 @@ def test_zip_bomb_is_refused_before_it_is_inflated(sandbox):
     finally:
         tracemalloc.stop()
     text = str(info.value)
-    assert "\n" not in text and "resources/big.fmu" in text and "times" in text, text
+    assert "\n" not in text and "resources/big.fmu" in text and "MAX_RATIO" in text, text
     assert peak < 8 << 20, peak
     assert all(p.stat().st_size < 1 << 20 for p in (root / "tmp").rglob("*") if p.is_file())
     unchanged()
@@ -261,7 +261,7 @@ def test_size_limits_name_the_member_and_the_limit(sandbox, monkeypatch, limit):
         "MAX_TOTAL_BYTES": "'resources/m1.bin': the members up to this one inflate to",
         "MAX_MEMBERS": "5 members, above the limit of 4",
     }[limit]
-    assert expected in text and "\n" not in text, text
+    assert expected in text and f"({limit})" in text and "\n" not in text, text
 
 
 def test_member_larger_than_declared_is_refused_while_inflating(tmp_path, monkeypatch):
@@ -295,7 +295,7 @@ def test_oversize_ssd_is_refused_without_reading_it_whole(sandbox):
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert "SystemStructure.ssd" in str(info.value) and "16 MiB" in str(info.value)
+    assert "SystemStructure.ssd" in str(info.value) and "16 MiB (MAX_XML_BYTES)" in str(info.value)
     assert peak < 8 << 20, peak
 
 

@@ -175,7 +175,9 @@ def check_members(zf: zipfile.ZipFile, source: str | Path) -> list[zipfile.ZipIn
     """
     infos = zf.infolist()
     if len(infos) > MAX_MEMBERS:
-        raise UserError(f"{source}: {len(infos):,} members, above the limit of {MAX_MEMBERS:,}")
+        raise UserError(
+            f"{source}: {len(infos):,} members, above the limit of {MAX_MEMBERS:,} (MAX_MEMBERS)"
+        )
     seen: set[str] = set()
     files: set[str] = set()
     folders: set[str] = set()
@@ -210,19 +212,19 @@ def check_members(zf: zipfile.ZipFile, source: str | Path) -> list[zipfile.ZipIn
         if size > MAX_MEMBER_BYTES:
             raise UserError(
                 f"{where}: inflates to {_mib(size)}, above the limit of "
-                f"{_mib(MAX_MEMBER_BYTES)} per member"
+                f"{_mib(MAX_MEMBER_BYTES)} per member (MAX_MEMBER_BYTES)"
             )
         if size > RATIO_FLOOR_BYTES and size > MAX_RATIO * max(info.compress_size, 1):
             raise UserError(
                 f"{where}: inflates {size / max(info.compress_size, 1):,.0f} times "
                 f"({info.compress_size:,} to {size:,} bytes), above the limit of "
-                f"{MAX_RATIO} times (a zip bomb?)"
+                f"{MAX_RATIO} times (MAX_RATIO; a zip bomb?)"
             )
         total += size
         if total > MAX_TOTAL_BYTES:
             raise UserError(
                 f"{where}: the members up to this one inflate to {_mib(total)}, above the "
-                f"limit of {_mib(MAX_TOTAL_BYTES)} per archive"
+                f"limit of {_mib(MAX_TOTAL_BYTES)} per archive (MAX_TOTAL_BYTES)"
             )
     clash = files & folders
     if clash:
@@ -236,15 +238,22 @@ def _info(zf: zipfile.ZipFile, member: str | zipfile.ZipInfo) -> zipfile.ZipInfo
 
 
 def iter_member(
-    zf: zipfile.ZipFile, member: str | zipfile.ZipInfo, source: str | Path, limit: int
+    zf: zipfile.ZipFile,
+    member: str | zipfile.ZipInfo,
+    source: str | Path,
+    limit: int,
+    limit_name: str = "",
 ) -> Iterator[bytes]:
-    """The inflated bytes of ``member`` in chunks, at most ``limit`` bytes and at most
-    the size its header declares (else :class:`UserError`, one line)."""
+    """The inflated bytes of ``member`` in chunks, at most ``limit`` bytes (named
+    ``limit_name`` in the message) and at most the size its header declares (else
+    :class:`UserError`, one line)."""
     info = _info(zf, member)
     where = f"{source}: member {_shown(info.filename)}"
+    named = f" ({limit_name})" if limit_name else ""
     if info.file_size > limit:
         raise UserError(
-            f"{where}: {_mib(info.file_size)}, above the limit of {_mib(limit)} for this file"
+            f"{where}: {_mib(info.file_size)}, above the limit of {_mib(limit)}{named} for "
+            "this file"
         )
     bound = min(limit, info.file_size)
     n = 0
@@ -258,7 +267,7 @@ def iter_member(
                 if n > bound:
                     raise UserError(
                         f"{where}: inflates beyond {bound:,} bytes (its declared size or the "
-                        f"limit of {_mib(limit)})"
+                        f"limit of {_mib(limit)}{named})"
                     )
                 yield chunk
     except UserError:
@@ -280,7 +289,7 @@ def copy_member(
     """Inflate ``member`` into the new file ``target`` (never an existing one), in
     chunks, at most :data:`MAX_MEMBER_BYTES`."""
     with open(target, "xb") as out:
-        for chunk in iter_member(zf, member, source, MAX_MEMBER_BYTES):
+        for chunk in iter_member(zf, member, source, MAX_MEMBER_BYTES, "MAX_MEMBER_BYTES"):
             out.write(chunk)
 
 
@@ -345,7 +354,7 @@ class _Builder(ET.TreeBuilder):
     def start(self, tag: str, attrs: dict[str, str]) -> Any:
         self.count += 1
         if self.count > self.max_elements:
-            raise _Refused(f"more than {self.max_elements:,} elements")
+            raise _Refused(f"more than {self.max_elements:,} elements (MAX_XML_ELEMENTS)")
         if self.root_tag is None:
             self.root_tag = tag
         return super().start(tag, attrs) if self.tree else None
@@ -447,14 +456,17 @@ def parse_member(
     source: str | Path,
     *,
     limit: int | None = None,
+    limit_name: str = "",
     label: str | None = None,
     tree: bool = True,
 ) -> Any:
-    """:func:`parse_xml` of the archive member ``member`` (streamed, bounded); messages
-    begin with ``label`` (default ``source: member``)."""
-    limit = MAX_XML_BYTES if limit is None else limit
+    """:func:`parse_xml` of the archive member ``member`` (streamed, bounded by ``limit``
+    [bytes], default :data:`MAX_XML_BYTES`); messages begin with ``label`` (default
+    ``source: member``) and name the limit ``limit_name``."""
+    if limit is None:
+        limit, limit_name = MAX_XML_BYTES, "MAX_XML_BYTES"
     label = f"{source}: {member}" if label is None else label
-    chunks = _Chunks(iter_member(zf, member, source, limit))
+    chunks = _Chunks(iter_member(zf, member, source, limit, limit_name))
     return parse_xml(chunks, label, limit=limit, tree=tree)
 
 
@@ -489,7 +501,12 @@ def check_fmu(path: str | Path) -> None:
         if MODEL_DESCRIPTION not in zf.NameToInfo:
             raise UserError(f"{path}: not an FMU (no {MODEL_DESCRIPTION}); {FMU_EXPECTED}")
         root = parse_member(
-            zf, MODEL_DESCRIPTION, path, limit=MAX_MODEL_DESCRIPTION_BYTES, tree=False
+            zf,
+            MODEL_DESCRIPTION,
+            path,
+            limit=MAX_MODEL_DESCRIPTION_BYTES,
+            limit_name="MAX_MODEL_DESCRIPTION_BYTES",
+            tree=False,
         )
         if root != "fmiModelDescription":
             raise UserError(
