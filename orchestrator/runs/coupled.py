@@ -273,21 +273,22 @@ def unit_problems(
                 "monolithic needs builtin units; inprocess needs the builtin kite",
             )
         )
-    fmus_ok: dict[str, bool] = {}
+    not_fmus: set[str] = set()  # files that are there and are not FMUs
     for name, spec in (("kite", spec_k), ("platform", spec_p)):
         if spec.fmu == "builtin":
             continue
         path = _resolve(spec.fmu, base_dir)
-        why = f"FMU file not found: {path}" if not path.is_file() else fmu_problem(path)
-        fmus_ok[name] = why is None
-        if why is not None:
+        if not path.is_file():
+            problems.append(Problem(f"units.{name}.fmu", f"FMU file not found: {path}"))
+        elif (why := fmu_problem(path)) is not None:
+            not_fmus.add(name)
             problems.append(Problem(f"units.{name}.fmu", why))
     if spec_p.fmu == "builtin":
         from orchestrator.runs.platform import database_problems, wave_record_problems
 
         problems += database_problems(scenario)
         problems += wave_record_problems(scenario, duration_s)
-    elif fmus_ok["platform"]:  # the port map of a file that is an FMU
+    elif "platform" not in not_fmus:  # a port map is of an FMU
         problems += port_map_problems(spec_p.ports)
     return problems
 
