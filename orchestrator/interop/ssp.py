@@ -238,6 +238,7 @@ def system_structure(
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
             attrs = {"unit": unit} if unit and unit in unit_defs else {}
             if attrs:
+                _check_name(f"units.{c.name}.fmu (unit)", unit)
                 units.setdefault(unit, unit_defs[unit])
             ET.SubElement(con, _q("ssc", v.type), attrs)
         if c.parameters:
@@ -281,7 +282,6 @@ def system_structure(
     if units:
         unit_root = ET.SubElement(root, _q("ssd", "Units"))
         for uname, u in units.items():
-            _check_name("units (a unit of an FMU)", uname)
             ue = ET.SubElement(unit_root, _q("ssc", "Unit"), name=uname)
             b = u.baseUnit
             battrs = {}
@@ -376,6 +376,10 @@ def export_scenario(
 
     if scenario.kind != "coupled":
         raise ScenarioError(source, [Problem("kind", "only coupled scenarios can be exported")])
+    try:
+        _check_name("name", scenario.name)
+    except SspNameError as exc:  # before any FMU is built or loaded
+        raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
     coupling = scenario.coupling
     scheme = "jacobi" if coupling.scheme == "monolithic" else coupling.scheme
     fmu_scenario = dataclasses.replace(
@@ -407,10 +411,6 @@ def _export(
     from orchestrator.runs.coupled import build_system, communication_step
 
     coupling = fmu_scenario.coupling
-    try:
-        _check_name("name", fmu_scenario.name)
-    except SspNameError as exc:  # before any FMU is built or loaded
-        raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
     system = build_system(
         fmu_scenario, duration, source=source, base_dir=base_dir, fmu_paths=fmu_paths
     )
