@@ -205,6 +205,20 @@ def test_component_source_outside_the_package_is_refused(sandbox):
     unchanged()
 
 
+def test_components_sharing_an_fmu_get_one_copy(sandbox):
+    """Two components of one FMU member: copied once (references do not multiply the
+    disk a package takes), each into the private folder."""
+    from orchestrator.interop.ssp import read_ssp
+
+    root, unchanged = sandbox
+    pkg = package(root / "pkg" / "x.ssp", [("a", "resources/a.fmu"), ("b", "resources/a.fmu")])
+    data = read_ssp(pkg)
+    paths = {Path(u["fmu"]) for u in data["units"]}
+    assert len(paths) == 1 and (root / "tmp") in next(iter(paths)).parents
+    assert [p.read_bytes() for p in (root / "tmp").rglob("*.fmu")] == [b"not an FMU"]
+    unchanged()
+
+
 # ---------------------------------------------------------------------------- sizes
 def test_zip_bomb_is_refused_before_it_is_inflated(sandbox):
     """50 MiB of zeros deflated to about 50 kB: refused from the central directory, with

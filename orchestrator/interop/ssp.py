@@ -596,6 +596,7 @@ class _SsdReader:
         self.connectors: dict[str, dict[str, tuple[str, str | None]]] = {}
         self.parameters: dict[str, dict[str, Any]] = {}
         self.fmus: dict[str, Path] = {}
+        self.copies: dict[str, Path] = {}  # package member -> its copy
 
     def problem(self, where: str, message: str) -> None:
         self.problems.append(Problem(where, message))
@@ -695,10 +696,14 @@ class _SsdReader:
         if member is None:
             return None
         # the package's members were checked when it was opened; each FMU is copied
-        # into a folder of its own, numbered, inside the private extraction folder
-        target = self.extract_dir / str(len(self.fmus)) / Path(member).name
-        target.parent.mkdir()
-        copy_member(self.zf, member, self.source, target)
+        # once (components may share it) into a numbered folder of its own inside the
+        # private extraction folder
+        target = self.copies.get(member)
+        if target is None:
+            target = self.extract_dir / str(len(self.copies)) / Path(member).name
+            target.parent.mkdir()
+            copy_member(self.zf, member, self.source, target)
+            self.copies[member] = target
         self.fmus[name] = target
         conns: dict[str, tuple[str, str | None]] = {}
         for c in _children(_child(e, "ssd", "Connectors"), "ssd", "Connector"):
