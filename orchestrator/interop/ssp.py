@@ -700,8 +700,9 @@ class _SsdReader:
         # private extraction folder
         target = self.copies.get(member)
         if target is None:
-            target = self.extract_dir / str(len(self.copies)) / Path(member).name
-            target.parent.mkdir()
+            # (under its name in the package, which messages then show)
+            target = self.extract_dir.joinpath(str(len(self.copies)), *member.split("/"))
+            target.parent.mkdir(parents=True)
             copy_member(self.zf, member, self.source, target)
             self.copies[member] = target
         self.fmus[name] = target
