@@ -29,7 +29,8 @@ def _progress(total: int, disable: bool):
     def done(case, summary, cached):
         bar.update(1)
         if not completed(summary):
-            bar.write(f"case failed ({case.label}): {summary.get('error')}")
+            status = "interrupted" if summary.get("status") == "interrupted" else "failed"
+            bar.write(f"case {status} ({case.label}): {summary.get('error')}")
 
     return bar, done
 
@@ -45,72 +46,93 @@ def _workers(n: int | None) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from orchestrator.studies.sweep import load_sweep, run_cases, write_tables
+    from orchestrator.runs import interrupt
+    from orchestrator.studies.sweep import check_scheduler, load_sweep, run_cases, write_tables
 
-    spec, cases = load_sweep(args.sweep, args.overrides)
-    out = _out_dir(args.out, force=args.force, kind="sweep")
-    write_text(
-        out / MARKER, json.dumps({"kind": "sweep", "spec": spec}, indent=2, default=str) + "\n"
-    )
-    bar, done = _progress(len(cases), args.no_progress)
-    base_dir = (Path(args.sweep).parent / spec["base"]).parent
-    try:
-        summaries = run_cases(
-            cases,
-            out,
-            workers=_workers(args.workers),
-            scheduler=args.scheduler,
-            source=str(args.sweep),
-            base_dir=base_dir,
-            on_done=done,
+    with interrupt.interruptible():  # a stop at any moment: the tables of what is done
+        if args.scheduler is not None:
+            check_scheduler(args.scheduler)
+        workers = _workers(args.workers)
+        spec, cases = load_sweep(args.sweep, args.overrides)
+        out = _out_dir(args.out, force=args.force, kind="sweep")
+        write_text(
+            out / MARKER, json.dumps({"kind": "sweep", "spec": spec}, indent=2, default=str) + "\n"
         )
-    finally:
-        bar.close()
-    columns = [c.strip() for c in args.columns.split(",") if c.strip()] if args.columns else None
-    write_tables(out, cases, summaries, columns)
-    n_bad = sum(not completed(s) for s in summaries)
-    print((out / "table.md").read_text(), end="")
-    print(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
-    _raise_if_interrupted(out)
+        bar, done = _progress(len(cases), args.no_progress)
+        base_dir = (Path(args.sweep).parent / spec["base"]).parent
+        try:
+            summaries = run_cases(
+                cases,
+                out,
+                workers=workers,
+                scheduler=args.scheduler,
+                source=str(args.sweep),
+                base_dir=base_dir,
+                on_done=done,
+            )
+        finally:
+            bar.close()
+        columns = (
+            [c.strip() for c in args.columns.split(",") if c.strip()] if args.columns else None
+        )
+        write_tables(out, cases, summaries, columns)
+        n_bad = sum(not completed(s) for s in summaries)
+        print((out / "table.md").read_text(), end="")
+        print(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
+        _raise_if_interrupted(out, summaries)
     return EXIT_RUN_FAILED if n_bad else 0
 
 
-def _raise_if_interrupted(out: Path) -> None:
-    """Exit like the signal that stopped the sweep (128 + its number), if one did."""
+def _raise_if_interrupted(out: Path, summaries: list | None = None) -> None:
+    """Exit like the signal that stopped the command (128 + its number), if one did;
+    the message counts the cases interrupted and not started (``summaries``)."""
     from orchestrator.errors import Interrupted
     from orchestrator.runs import interrupt
 
     signum = interrupt.requested()
-    if signum is not None:
-        raise Interrupted(
-            f"{out}: interrupted by {interrupt.signal_name(signum)}; the cases done are "
-            "kept, run the same command again to resume",
-            signum=signum,
-        )
+    if signum is None:
+        return
+    counts = ""
+    if summaries is not None:
+        stopped = [s for s in summaries if s.get("status") == "interrupted"]
+        not_run = sum(str(s.get("error", "")).startswith("not run") for s in stopped)
+        counts = f" (cases: {len(stopped) - not_run} stopped, {not_run} not started)"
+    raise Interrupted(
+        f"{out}: interrupted by {interrupt.signal_name(signum)}{counts}; what was done is "
+        "kept, run the same command again to resume",
+        signum=signum,
+    )
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    from orchestrator.runs import interrupt
     from orchestrator.studies.reproduce import reproduce, study_cases
+    from orchestrator.studies.sweep import check_scheduler
 
-    out = _out_dir(args.out, force=args.force, kind="reproduce")
-    write_text(out / MARKER, json.dumps({"kind": "reproduce", "quick": args.quick}) + "\n")
-    drag = not args.no_viscous_drag
-    n = len(study_cases(quick=args.quick, backend=args.backend, viscous_drag=drag))
-    bar, done = _progress(n, args.no_progress)
-    try:
-        r = reproduce(
-            out,
-            quick=args.quick,
-            workers=_workers(args.workers),
-            scheduler=args.scheduler,
-            backend=args.backend,
-            progress=done,
-            viscous_drag=drag,
-        )
-    finally:
-        bar.close()
-    print((out / "report.md").read_text(), end="")
-    print(f"results in {out} ({r['wall_time_s']:.0f} s)")
+    with interrupt.interruptible():  # a stop at any moment: the report of what is done
+        if args.scheduler is not None:
+            check_scheduler(args.scheduler)
+        workers = _workers(args.workers)
+        out = _out_dir(args.out, force=args.force, kind="reproduce")
+        write_text(out / MARKER, json.dumps({"kind": "reproduce", "quick": args.quick}) + "\n")
+        drag = not args.no_viscous_drag
+        n = len(study_cases(quick=args.quick, backend=args.backend, viscous_drag=drag))
+        bar, done = _progress(n, args.no_progress)
+        try:
+            r = reproduce(
+                out,
+                quick=args.quick,
+                workers=workers,
+                scheduler=args.scheduler,
+                backend=args.backend,
+                progress=done,
+                viscous_drag=drag,
+            )
+        finally:
+            bar.close()
+        print((out / "report.md").read_text(), end="")
+        print(f"results in {out} ({r['wall_time_s']:.0f} s)")
+        _raise_if_interrupted(out, r["summaries"])
     return EXIT_RUN_FAILED if r["failed"] else 0
 
 

@@ -90,6 +90,27 @@ def interruptible() -> Iterator[None]:
             signal.signal(s, h if h is not None else signal.SIG_DFL)
 
 
+def requesting_process() -> None:
+    """For the rest of this process's life, SIGINT and SIGTERM only request a stop.
+
+    For a worker process of a study: a signal to the whole process group (Ctrl-C in a
+    terminal) and the stop its parent forwards are one request, not the "second signal"
+    that would raise :class:`KeyboardInterrupt` in the middle of a case. Later
+    :func:`interruptible` blocks nest inside this one: they keep its handlers and do not
+    clear a stop requested before them (the worker was told to stop before its case
+    began). Call it from the main thread.
+    """
+
+    def _request(signum: int, frame: Any) -> None:
+        if _state["signum"] is None:
+            log.debug("%s received: stopping at the next check", signal_name(signum))
+        request(signum)
+
+    for s in SIGNALS:
+        signal.signal(s, _request)
+    _state["depth"] = max(_state["depth"], 1)  # an outermost block that never ends
+
+
 def check(time_s: float, partial: object = None) -> None:
     """Raise :class:`~orchestrator.errors.RunInterrupted` if a stop was requested."""
     signum = _state["signum"]
@@ -97,4 +118,11 @@ def check(time_s: float, partial: object = None) -> None:
         raise RunInterrupted(signal_name(signum), time_s=time_s, partial=partial)
 
 
-__all__ = ["check", "interruptible", "request", "requested", "signal_name"]
+__all__ = [
+    "check",
+    "interruptible",
+    "request",
+    "requested",
+    "requesting_process",
+    "signal_name",
+]

@@ -146,7 +146,14 @@ def reproduce(
     by_tag = {tag: s for (tag, _), s in zip(tagged, summaries, strict=True)}
     case_dir = {tag: out / "cases" / c.key for tag, c in tagged}
     failed = {
-        f"{t[0]} {t[1]} L={t[2]}": s.get("error") for t, s in by_tag.items() if not completed(s)
+        f"{t[0]} {t[1]} L={t[2]}": s.get("error")
+        for t, s in by_tag.items()
+        if not completed(s) and s.get("status") != "interrupted"
+    }
+    interrupted = {
+        f"{t[0]} {t[1]} L={t[2]}": s.get("error")
+        for t, s in by_tag.items()
+        if s.get("status") == "interrupted"
     }
     lengths = sorted({t[2] for t in by_tag})
 
@@ -245,6 +252,7 @@ def reproduce(
         "resonances": resonances,
         "figures": figures,
         "failed": failed,
+        "interrupted": interrupted,
         "wall_time_s": wall,
         "quick": quick,
         "backend": backend,
@@ -252,6 +260,7 @@ def reproduce(
     }
     _report(out, result, stats_cols, eta_cols)
     write_text(out / "study.json", json.dumps(result, indent=2, default=str) + "\n")
+    result["summaries"] = summaries
     return result
 
 
@@ -273,8 +282,12 @@ def _resonances(out: Path) -> dict[str, Any]:
     return {k: rep[k] for k in ("surge_hz", "sway_hz", "heave_hz", "roll_hz", "pitch_hz")}
 
 
-def _series(case_dir: Path) -> dict[str, np.ndarray] | None:
-    f = case_dir / "timeseries.npz"
+def _series(case_dir: dict, by_tag: dict, tag: tuple) -> dict[str, np.ndarray] | None:
+    """The time series of a completed case of the study (None: not kept, or the case
+    failed or was interrupted: a partial record is not drawn)."""
+    if tag not in case_dir or not completed(by_tag[tag]):
+        return None
+    f = case_dir[tag] / "timeseries.npz"
     return read_timeseries(f) if f.is_file() else None
 
 
@@ -284,7 +297,7 @@ def _figures(out: Path, case_dir: dict, by_tag: dict, res: dict[str, Any]) -> li
     sig = {}
     for scen in ("onshore", "wave_a", "wave_b"):
         tag = (scen, "baseline", 900)
-        ts = _series(case_dir[tag]) if tag in case_dir else None
+        ts = _series(case_dir, by_tag, tag)
         if ts is not None:
             sel = ts["t_s"] >= by_tag[tag]["window_start_s"]
             sig[scen] = (ts["t_s"][sel], ts["tether_force_N"][sel] / 1e3)
@@ -304,7 +317,7 @@ def _figures(out: Path, case_dir: dict, by_tag: dict, res: dict[str, Any]) -> li
         figs.append("fig_force_spectra_L900.png")
     # Bode diagrams with the tether force spectrum overlaid (wave A, L = 900 m)
     tag = ("wave_a", "baseline", 900)
-    ts = _series(case_dir[tag]) if tag in case_dir else None
+    ts = _series(case_dir, by_tag, tag)
     bode_file = out / "frf_bode.npz"
     if ts is not None and bode_file.is_file():
         z = np.load(bode_file)
@@ -335,7 +348,7 @@ def _figures(out: Path, case_dir: dict, by_tag: dict, res: dict[str, Any]) -> li
         series, targets = [], []
         for planner in ("baseline", "frequency_targeting"):
             tag = (wave, planner, 1100)
-            ts = _series(case_dir[tag]) if tag in case_dir else None
+            ts = _series(case_dir, by_tag, tag)
             if ts is None:
                 continue
             sel = ts["t_s"] >= by_tag[tag]["window_start_s"]
@@ -352,7 +365,7 @@ def _figures(out: Path, case_dir: dict, by_tag: dict, res: dict[str, Any]) -> li
     runs = {}
     for planner in ("baseline", "frequency_targeting"):
         tag = ("wave_a", planner, 1100)
-        ts = _series(case_dir[tag]) if tag in case_dir else None
+        ts = _series(case_dir, by_tag, tag)
         if ts is not None:
             runs[planner] = ts
     if runs:
@@ -419,4 +432,11 @@ def _report(out: Path, r: dict[str, Any], stats_cols: list[str], eta_cols: list[
     ]
     if r["failed"]:
         lines += ["## Failed cases", "", *[f"- {k}: {v}" for k, v in r["failed"].items()], ""]
+    if r["interrupted"]:
+        lines += [
+            "## Interrupted cases (run the same command again to resume them)",
+            "",
+            *[f"- {k}: {v}" for k, v in r["interrupted"].items()],
+            "",
+        ]
     write_text(out / "report.md", "\n".join(lines))

@@ -11,6 +11,8 @@ A sweep file (YAML)::
     cases:                           # and/or an explicit list of override sets (optional)
       - {kite.tether_length_m: 1300, planner.name: baseline}
     keep_timeseries: false           # write each case's time series (npz) too
+    max_cases: 10000                 # refuse a larger sweep (optional, default MAX_CASES)
+    max_simulated_s: 1.0e8           # refuse more simulated time in all (optional)
 
 Every case is validated before anything runs. A case's results live in
 ``DIR/cases/<hash>/`` where the hash is that of its fully resolved scenario (every
@@ -27,6 +29,7 @@ import hashlib
 import itertools
 import json
 import logging
+import math
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -50,7 +53,24 @@ from orchestrator.scenario.schema import set_dotted
 
 log = logging.getLogger(__name__)
 
-SWEEP_KEYS = {"name", "base", "set", "grid", "cases", "keep_timeseries", "description"}
+SWEEP_KEYS = {
+    "name",
+    "base",
+    "set",
+    "grid",
+    "cases",
+    "keep_timeseries",
+    "description",
+    "max_cases",
+    "max_simulated_s",
+}
+#: Most cases a sweep may have (sweep file key ``max_cases`` raises or lowers it): the
+#: number is computed from the grid's axes before the grid is expanded; every case is
+#: resolved and checked (about 20 ms and 25 kB each) and gets a row of the tables.
+MAX_CASES = 10_000
+#: Most simulated time of all the cases of a sweep together [s] (sweep file key
+#: ``max_simulated_s``): 10^8 s is about three years of simulated time, weeks of compute.
+MAX_SIMULATED_S = 1.0e8
 
 
 @dataclass(frozen=True)
@@ -131,6 +151,76 @@ def expand_cases(
     return out
 
 
+def count_cases(grid: Mapping[str, Sequence[Any]] | None, cases: Sequence[Any] | None) -> int:
+    """The number of cases of a sweep, from the lengths of the grid's axes (the grid is
+    not expanded) and the listed cases; 1 (the base) for neither."""
+    n = (math.prod(len(v) for v in grid.values()) if grid else 0) + len(cases or ())
+    return n or 1
+
+
+def _limit(spec: Mapping[str, Any], key: str, default: float) -> tuple[float, Problem | None]:
+    value = spec.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        return default, Problem(key, f"expected a positive number, got {value!r}")
+    return float(value), None
+
+
+def case_simulated_s(scenario: Scenario) -> float:
+    """The simulated time of a case [s]: ``simulation.duration_s``, or for a run that
+    lasts a number of figure-eights the transient plus a generous figure-eight each
+    (:data:`orchestrator.runs.checks.HEAD_S_PER_FIGURE_EIGHT`), at most
+    ``simulation.max_duration_s``."""
+    from orchestrator.runs.checks import HEAD_S_PER_FIGURE_EIGHT
+
+    sim = scenario.simulation
+    if sim.duration_s is not None:
+        return float(sim.duration_s)
+    length = sim.transient_s + HEAD_S_PER_FIGURE_EIGHT * (sim.figure_eights + 1)
+    return float(min(length, sim.max_duration_s))
+
+
+def size_problems(
+    spec: Mapping[str, Any], cases: Sequence[Case] | None = None, *, n_cases: int | None = None
+) -> list[Problem]:
+    """A sweep must stay within ``max_cases`` cases (:data:`MAX_CASES`) and, once its
+    cases are known, ``max_simulated_s`` of simulated time in all
+    (:data:`MAX_SIMULATED_S`, each case's by :func:`case_simulated_s`)."""
+    problems: list[Problem] = []
+    max_cases, bad = _limit(spec, "max_cases", MAX_CASES)
+    problems += [bad] if bad else []
+    max_sim, bad = _limit(spec, "max_simulated_s", MAX_SIMULATED_S)
+    problems += [bad] if bad else []
+    if problems:
+        return problems
+    n = len(cases) if n_cases is None else n_cases
+    if n > max_cases:
+        grid = spec.get("grid") or {}
+        axes = " x ".join(str(len(v)) for v in grid.values())
+        listed = len(spec.get("cases") or ())
+        how = f"a grid of {axes}" + (f" and {listed} listed cases" if listed else "")
+        problems.append(
+            Problem(
+                "grid" if grid else "cases",
+                f"{n:,} cases ({how if grid else f'{listed} listed cases'}) are more than "
+                f"max_cases = {max_cases:,.0f} (default {MAX_CASES:,}); split the sweep, "
+                "use fewer values or raise max_cases",
+            )
+        )
+    elif cases:
+        total = sum(case_simulated_s(c.scenario) for c in cases)
+        if total > max_sim:
+            problems.append(
+                Problem(
+                    "max_simulated_s",
+                    f"the {n:,} cases would simulate about {total:,.0f} s in all, more than "
+                    f"max_simulated_s = {max_sim:,.0f} s (default {MAX_SIMULATED_S:,.0f}); "
+                    "shorten the runs (simulation.duration_s), use fewer cases or raise "
+                    "max_simulated_s",
+                )
+            )
+    return problems
+
+
 def load_sweep(
     path: str | Path, overrides: Sequence[str] = ()
 ) -> tuple[dict[str, Any], list[Case]]:
@@ -153,6 +243,8 @@ def load_sweep(
     common = spec.get("set") or {}
     if not isinstance(common, dict):
         problems.append(Problem("set", "expected a mapping of dotted keys to values"))
+    if not problems:  # counted from the axes, before anything is expanded
+        problems += size_problems(spec, n_cases=count_cases(grid, cases))
     if problems:
         raise ScenarioError(str(p), problems)
     for text in overrides:
@@ -162,9 +254,13 @@ def load_sweep(
     base = read_yaml(base_file)
     resolve_paths(base, base_file.parent)
     ts = "npz" if spec.get("keep_timeseries") else "none"
-    return spec, expand_cases(
+    expanded = expand_cases(
         base, grid, cases, common, str(p), timeseries=ts, base_dir=base_file.parent
     )
+    problems = size_problems(spec, expanded)
+    if problems:
+        raise ScenarioError(str(p), problems)
+    return spec, expanded
 
 
 #: Seconds a sweep worker whose parent died keeps running its case before it exits
@@ -180,21 +276,20 @@ def run_case(payload: dict[str, Any]) -> dict[str, Any]:
     Never raises for a failing run, so one case cannot stop a sweep.
     """
     from orchestrator.analysis.results import failed_summary, write_summary
+    from orchestrator.runs import interrupt
     from orchestrator.runs.registry import run_scenario
 
     case_dir = Path(payload["dir"])
-    case_dir.mkdir(parents=True, exist_ok=True)
-    (case_dir / "summary.json").unlink(missing_ok=True)  # never a stale summary
     scenario = scenario_from_data(payload["scenario"], payload.get("source", "<sweep>"))
     extra = {"overrides": payload["overrides"], "case_key": payload["key"]}
-    from orchestrator.runs import interrupt
-
     if interrupt.requested() is not None:  # a worker told to stop runs no further case
         summary = failed_summary(
             "not run: the sweep was interrupted", sim_time_s=None, scenario=scenario.to_dict()
         )
         summary.update(status="interrupted", **extra)
         return summary
+    _make_case_dir(case_dir)
+    (case_dir / "summary.json").unlink(missing_ok=True)  # never a stale summary
     _running["case"] = True
     (case_dir / STARTED_MARKER).touch()  # (see _run_pool)
     from orchestrator.analysis.provenance import provenance
@@ -231,18 +326,18 @@ def run_case(payload: dict[str, Any]) -> dict[str, Any]:
 def _worker_init(parent_pid: int) -> None:
     """Set up a sweep worker: it dies with the sweep.
 
-    SIGINT and SIGTERM (the parent forwards a stop as SIGTERM) request a stop: the
-    running case ends with its partial results (:mod:`orchestrator.runs.interrupt`) and
-    the worker runs no further case. A thread watches the parent and, if it disappears
-    (even by ``kill -9``), stops the running case the same way and exits.
+    SIGINT and SIGTERM (the parent forwards a stop as SIGTERM; Ctrl-C in a terminal
+    reaches the workers too) request a stop, however many arrive
+    (:func:`orchestrator.runs.interrupt.requesting_process`): the running case ends with
+    its partial results and its ``summary.json`` and the worker runs no further case. A
+    thread watches the parent and, if it disappears (even by ``kill -9``), stops the
+    running case the same way and exits.
     """
-    import signal
     import threading
 
     from orchestrator.runs import interrupt
 
-    for s in interrupt.SIGNALS:
-        signal.signal(s, lambda signum, frame: interrupt.request(signum))
+    interrupt.requesting_process()  # Ctrl-C reaches the worker and its forwarded stop
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
@@ -283,6 +378,50 @@ def cache_problem(summary: Mapping[str, Any], case: Case) -> str | None:
         value = summary.get(key)
         if isinstance(value, bool) or not isinstance(value, int | float):
             return f"no {key}"
+    return None
+
+
+#: The kind in the marker file of a case folder (:data:`orchestrator.runs.outdir.MARKER`).
+CASE_KIND = "sweep-case"
+
+
+def _make_case_dir(case_dir: Path) -> None:
+    """Create a case folder with its marker (it is then recognised as this project's)."""
+    from orchestrator.runs.outdir import MARKER, read_marker
+
+    case_dir.mkdir(parents=True, exist_ok=True)
+    if read_marker(case_dir) is None:
+        write_text(
+            case_dir / MARKER,
+            json.dumps({"kind": CASE_KIND, "version": __version__}) + "\n",
+        )
+
+
+def case_dir_problem(case_dir: Path) -> str | None:
+    """Why ``case_dir`` cannot hold its case's results (None: it can, or is absent).
+
+    A case folder is this project's when it carries the marker file (written when the
+    case first runs), holds a ``summary.json`` file (made before the marker was) or is
+    empty; anything else in its place (a file, a link, a folder of other files) is
+    never written into nor deleted.
+    """
+    from orchestrator.runs.outdir import LOCK, MARKER
+
+    if case_dir.is_symlink():
+        return f"{case_dir}: is a symbolic link, not a case folder of this sweep"
+    if not case_dir.exists():
+        return None
+    if not case_dir.is_dir():
+        return f"{case_dir}: is a file, not a case folder of this sweep"
+    try:
+        names = {p.name for p in case_dir.iterdir()} - {LOCK}
+    except OSError as exc:
+        return f"{case_dir}: cannot read the case folder ({exc.strerror})"
+    summary = case_dir / "summary.json"
+    if summary.is_symlink() or (summary.exists() and not summary.is_file()):
+        return f"{summary}: is not a file"
+    if names and MARKER not in names and "summary.json" not in names:
+        return f"{case_dir}: is not a case folder of this sweep (no {MARKER} marker file)"
     return None
 
 
@@ -341,12 +480,23 @@ def run_cases(
     todo: list[tuple[int, dict[str, Any]]] = []
     first: dict[str, int] = {}  # case key -> the case that runs it
     same: dict[int, list[int]] = {}  # that case -> the later cases with its key
+    folder = out_dir / "cases"
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        raise UserError(f"{folder}: is not a directory (expected the sweep's case folders)")
+    problems = [why for c in cases if (why := case_dir_problem(folder / c.key)) is not None]
+    if problems:
+        raise UserError(
+            "\n".join(
+                f"{why}; move it away to run the case (it is neither used nor deleted)"
+                for why in dict.fromkeys(problems)
+            )
+        )
     for i, c in enumerate(cases):
         if c.key in first:  # the same run (differs only in keys its kind ignores)
             same.setdefault(first[c.key], []).append(i)
             continue
         first[c.key] = i
-        d = out_dir / "cases" / c.key
+        d = folder / c.key
         cached = _cached(d, c)
         if cached is not None:
             results[i] = cached
@@ -529,18 +679,53 @@ def _exit_codes(processes: Mapping[int, Any]) -> str:
     return ", ".join(out)
 
 
-def _run_dask(todo: Iterable[tuple[int, dict[str, Any]]], address: str):
+#: Seconds to wait for a Dask scheduler to answer before the sweep gives up.
+SCHEDULER_TIMEOUT_S = 5.0
+_SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def check_scheduler(address: str) -> str:
+    """``address`` as the address of a Dask scheduler (``tcp://HOST:PORT``; nothing is
+    contacted).
+
+    Raises
+    ------
+    UserError
+        The ``cluster`` extra is missing, or ``address`` is not ``SCHEME://HOST:PORT``
+        (or ``HOST:PORT``) with a known scheme and a port from 1 to 65535.
+    """
     try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
+        from distributed.comm.addressing import parse_address, parse_host_port
     except ImportError:
         raise UserError(
             "--scheduler needs the 'cluster' extra: pip install -e '.[cluster]'"
         ) from None
+    text = str(address).strip()
+    expected = "expected a scheduler address such as tcp://127.0.0.1:8786"
     try:
-        client = Client(address, timeout="10s")
-    except OSError as exc:
-        raise UserError(f"--scheduler {address}: cannot connect ({exc})") from None
+        scheme, location = parse_address(text, strict=False)
+        if scheme not in _SCHEDULER_SCHEMES:
+            raise ValueError(f"unknown scheme {scheme!r}")
+        host, port = parse_host_port(location)
+        if not host or any(c.isspace() for c in host) or not 0 < int(port) < 65536:
+            raise ValueError("not a host name and a port from 1 to 65535")
+    except (ValueError, TypeError) as exc:
+        raise UserError(f"--scheduler {text!r}: {exc} ({expected})") from None
+    return text
+
+
+def _run_dask(todo: Iterable[tuple[int, dict[str, Any]]], address: str):
+    address = check_scheduler(address)
+    from distributed import Client
+    from distributed import as_completed as dask_completed
+
+    try:
+        client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+    except (OSError, ValueError, TypeError) as exc:  # (TimeoutError is an OSError)
+        raise UserError(
+            f"--scheduler {address}: no Dask scheduler answered within "
+            f"{SCHEDULER_TIMEOUT_S:g} s ({exc})"
+        ) from None
     from orchestrator.runs import interrupt
 
     try:
