@@ -19,8 +19,10 @@ log = logging.getLogger(__name__)
 
 
 def cmd_convergence(args: argparse.Namespace) -> int:
-    from orchestrator.analysis.results import write_json
-    from orchestrator.cli.core import prepare_out_dir
+    from orchestrator.analysis.results import write_json, write_text
+    from orchestrator.cli.studies import interrupted_record, raise_if_interrupted
+    from orchestrator.runs import interrupt
+    from orchestrator.runs.outdir import hold_output_dir
     from orchestrator.scenario.model import load_scenario
     from orchestrator.studies import convergence as cv
 
@@ -56,19 +58,58 @@ def cmd_convergence(args: argparse.Namespace) -> int:
         stability_max_s=args.stability_max,
         workers=args.workers,
     )
-    out = prepare_out_dir(args.out, force=args.force, kind="convergence")
-    result = cv.run_study(scenario, settings, progress=lambda msg: print(msg, flush=True))
-    result["command"] = _command_line(args)
-    write_json(out / "convergence.json", _finite(result))
-    cv.plot_convergence(out / "convergence.png", result)
-    (out / "convergence.md").write_text(
-        f"Produced by `{result['command']}`.\n\n" + cv.report_markdown(_finite(result)),
-        encoding="utf-8",
-    )
-    _print_table(result)
-    print(f"wrote convergence.json, convergence.png and convergence.md to {out}")
-    print(f"wall time {result['wall_time_s']:.1f} s")
+    # an interrupted study in --out is run again by the same command, without --force
+    previous = None if args.force else interrupted_record(args.out, "convergence", JSON)
+    out = hold_output_dir(args.out, kind="convergence", force=args.force or previous is not None)
+    with interrupt.interruptible():  # a stop at any moment: the report of what is done
+        result = cv.run_study(scenario, settings, progress=lambda msg: print(msg, flush=True))
+        result["command"] = _command_line(args)
+        if "runs" in result:  # interrupted during the runs: their statuses only
+            write_json(out / JSON, _finite(result))
+            write_text(out / "convergence.md", _interrupted_markdown(result))
+            print(f"wrote {JSON} and convergence.md (interrupted study) to {out}")
+            raise_if_interrupted(out, [_as_case(r) for r in result["runs"]])
+        write_json(out / JSON, _finite(result))
+        cv.plot_convergence(out / "convergence.png", result)
+        write_text(
+            out / "convergence.md",
+            f"Produced by `{result['command']}`.\n\n" + cv.report_markdown(_finite(result)),
+        )
+        _print_table(result)
+        print(f"wrote convergence.json, convergence.png and convergence.md to {out}")
+        print(f"wall time {result['wall_time_s']:.1f} s")
+        raise_if_interrupted(out)
     return 0
+
+
+JSON = "convergence.json"
+
+
+def _as_case(run: dict) -> dict:
+    """A run of an interrupted study as a case for the exit message."""
+    return {
+        "status": "interrupted" if run["status"] in ("interrupted", "not run") else "ok",
+        "error": "not run" if run["status"] == "not run" else run.get("error"),
+    }
+
+
+def _interrupted_markdown(result: dict) -> str:
+    """``convergence.md`` of an interrupted study: every run and its status."""
+    lines = [
+        f"Produced by `{result['command']}`, interrupted by {result['signal']}: the runs "
+        "below, no orders (run the same command again for the whole study).",
+        "",
+        "| scheme | H [s] | status | rms F error [N] | wall time [s] |",
+        "|---|---|---|---|---|",
+    ]
+    for r in result["runs"]:
+        err = (r.get("rms_error") or {}).get("tether_force_N")
+        wall = r.get("wall_time_s")
+        lines.append(
+            f"| {r['scheme']} | {r['step_s']:g} | {r['status']} | "
+            f"{'' if err is None else f'{err:.3g}'} | {'' if wall is None else f'{wall:.1f}'} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _command_line(args: argparse.Namespace) -> str:

@@ -6,8 +6,8 @@ import argparse
 import csv
 import time
 
-from orchestrator.analysis.results import write_json
-from orchestrator.cli.core import add_command, add_overrides, prepare_out_dir
+from orchestrator.analysis.results import atomic_path, write_json, write_text
+from orchestrator.cli.core import add_command, add_overrides
 from orchestrator.errors import UserError
 from orchestrator.scenario.model import Scenario, load_scenario, scenario_from_data
 
@@ -39,48 +39,86 @@ def _lengths(text: str) -> list[float]:
 def cmd_kite_table(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from orchestrator.cli.studies import interrupted_record, raise_if_interrupted
+    from orchestrator.runs import interrupt
+    from orchestrator.runs.outdir import hold_output_dir
     from orchestrator.studies.calibration import TABLE_COLUMNS, length_table, markdown_table
 
-    base = _base(args)
-    lengths = _lengths(args.lengths)
-    out = prepare_out_dir(args.out, force=args.force, kind="kite-table")
-    t0 = time.perf_counter()
-    with tqdm(total=len(lengths), desc="lengths", disable=args.no_progress, leave=False) as bar:
-        rows = length_table(base, lengths, progress=lambda _L: bar.update(1))
-    with open(out / "table.csv", "w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=TABLE_COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
-    if base.planner.name == "baseline":
-        from orchestrator.analysis.plots import plot_onshore_table
-        from orchestrator.studies.calibration import (
-            FREQUENCY_TARGETS,
-            ONSHORE_FORCE_TABLE,
-            TOLERANCES,
+    with interrupt.interruptible():  # a stop at any moment: the table of what is done
+        base = _base(args)
+        lengths = _lengths(args.lengths)
+        previous = None if args.force else interrupted_record(args.out, "kite-table", "table.json")
+        done = {}
+        if previous is not None and previous.get("base_scenario") == _plain(base.to_dict()):
+            for row in previous.get("rows") or []:
+                if isinstance(row, dict) and row.get("status", "ok") == "ok":
+                    done[float(row["tether_length_m"])] = row
+        out = hold_output_dir(
+            args.out, kind="kite-table", force=args.force, resume=previous is not None
         )
+        t0 = time.perf_counter()
+        with tqdm(total=len(lengths), desc="lengths", disable=args.no_progress, leave=False) as bar:
+            rows = length_table(base, lengths, progress=lambda _L: bar.update(1), done=done)
+        ok = [r for r in rows if r.get("status", "ok") == "ok"]
+        columns = list(TABLE_COLUMNS)
+        if len(ok) < len(rows):
+            columns += ["status", "error"]
+            rows = [{c: r.get(c, "") for c in columns} for r in rows]
+        with (
+            atomic_path(out / "table.csv") as tmp,
+            open(tmp, "w", newline="", encoding="utf-8") as fh,
+        ):
+            w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(rows)
+        if base.planner.name == "baseline" and ok:
+            from orchestrator.analysis.plots import plot_onshore_table
+            from orchestrator.studies.calibration import (
+                FREQUENCY_TARGETS,
+                ONSHORE_FORCE_TABLE,
+                TOLERANCES,
+            )
 
-        plot_onshore_table(
-            out / "table_vs_paper.png",
-            rows,
-            ONSHORE_FORCE_TABLE,
-            FREQUENCY_TARGETS,
-            TOLERANCES,
-            title="Onshore tether force and frequency, baseline planner: model vs paper",
+            plot_onshore_table(
+                out / "table_vs_paper.png",
+                ok,
+                ONSHORE_FORCE_TABLE,
+                FREQUENCY_TARGETS,
+                TOLERANCES,
+                title="Onshore tether force and frequency, baseline planner: model vs paper",
+            )
+        md = markdown_table(rows, columns)
+        write_text(out / "table.md", md)
+        signum = interrupt.requested()
+        write_json(
+            out / "table.json",
+            {
+                "rows": rows,
+                "wall_time_s": time.perf_counter() - t0,
+                "base_scenario": base.to_dict(),
+                "interrupted": signum is not None,
+                **({"signal": interrupt.signal_name(signum)} if signum is not None else {}),
+            },
         )
-    md = markdown_table(rows, TABLE_COLUMNS)
-    (out / "table.md").write_text(md, encoding="utf-8")
-    write_json(
-        out / "table.json",
-        {"rows": rows, "wall_time_s": time.perf_counter() - t0, "base_scenario": base.to_dict()},
-    )
-    print(md, end="")
-    print(f"results in {out}")
+        print(md, end="")
+        print(f"results in {out}")
+        raise_if_interrupted(out, rows)
     return 0
+
+
+def _plain(data: dict) -> dict:
+    """``data`` as it reads back from JSON (tuples as lists)."""
+    import json
+
+    return json.loads(json.dumps(data, default=str))
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from orchestrator.cli.studies import interrupted_record, raise_if_interrupted
+    from orchestrator.runs import interrupt
+    from orchestrator.runs.outdir import hold_output_dir
     from orchestrator.studies.calibration import (
         FREQUENCY_TARGETS,
         ONSHORE_FORCE_TABLE,
@@ -95,45 +133,66 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise UserError(f"--max-evaluations {args.max_evaluations}: expected at least 1")
     if args.workers < 1:
         raise UserError(f"--workers {args.workers}: expected at least 1")
-    base = _base(args)
-    out = prepare_out_dir(args.out, force=args.force, kind="calibration")
-    t0 = time.perf_counter()
-    with tqdm(
-        total=args.max_evaluations, desc="calibration", disable=args.no_progress, leave=False
-    ) as bar:
-
-        def progress(n: int, cost: float) -> None:
-            bar.update(n - bar.n)
-            bar.set_postfix(cost=f"{cost:.3g}")
-
-        result = calibrate(
-            base,
-            start=PRIOR if args.start == "prior" else None,
-            max_evaluations=args.max_evaluations,
-            workers=args.workers,
-            progress=progress,
+    with interrupt.interruptible():  # a stop at any moment: the best values so far
+        base = _base(args)
+        start = PRIOR if args.start == "prior" else None
+        previous = (
+            None if args.force else interrupted_record(args.out, "calibration", "calibration.json")
         )
-    if "values" not in result:
-        raise UserError(f"calibration failed: every evaluation failed ({result.get('error')})")
-    result["wall_time_s"] = time.perf_counter() - t0
-    result["targets"] = {
-        "onshore_force_table_kN": {f"{L:.0f}": v for L, v in ONSHORE_FORCE_TABLE.items()},
-        "f_traj_hz": {f"{L:.0f}": f for L, f in FREQUENCY_TARGETS},
-        "planner_lengths_m": list(PLANNER_LENGTHS),
-        "tolerances": TOLERANCES,
-    }
-    write_json(out / "calibration.json", result)
-    for key, value in result["values"].items():
-        print(f"{key:32s} = {value:.5g}")
-    worst = sorted(result["deviations"].items(), key=lambda kv: -abs(kv[1]) / tolerance(kv[0]))
-    print("largest deviations (relative, tolerance):")
-    for key, value in worst[:6]:
-        print(f"  {key:28s} {value:+.2%}  (+-{tolerance(key):.0%})")
-    if result["misses"]:
-        print(f"outside tolerance: {', '.join(result['misses'])}")
-    else:
-        print("every target within its tolerance")
-    print(f"{result['evaluations']} evaluations, {result['wall_time_s']:.0f} s; results in {out}")
+        done = 0
+        if (
+            previous is not None
+            and previous.get("base_scenario") == _plain(base.to_dict())
+            and isinstance(previous.get("values"), dict)
+        ):  # resumed: from the best values found, with the evaluations left
+            start, done = previous["values"], int(previous.get("evaluations", 0))
+        out = hold_output_dir(
+            args.out, kind="calibration", force=args.force, resume=previous is not None
+        )
+        t0 = time.perf_counter()
+        budget = max(1, args.max_evaluations - done)
+        with tqdm(total=budget, desc="calibration", disable=args.no_progress, leave=False) as bar:
+
+            def progress(n: int, cost: float) -> None:
+                bar.update(n - bar.n)
+                bar.set_postfix(cost=f"{cost:.3g}")
+
+            result = calibrate(
+                base,
+                start=start,
+                max_evaluations=budget,
+                workers=args.workers,
+                progress=progress,
+            )
+        result["evaluations"] += done
+        result["base_scenario"] = base.to_dict()
+        if "values" not in result:
+            if result.get("interrupted"):
+                write_json(out / "calibration.json", result)
+                raise_if_interrupted(out)
+            raise UserError(f"calibration failed: every evaluation failed ({result.get('error')})")
+        result["wall_time_s"] = time.perf_counter() - t0
+        result["targets"] = {
+            "onshore_force_table_kN": {f"{L:.0f}": v for L, v in ONSHORE_FORCE_TABLE.items()},
+            "f_traj_hz": {f"{L:.0f}": f for L, f in FREQUENCY_TARGETS},
+            "planner_lengths_m": list(PLANNER_LENGTHS),
+            "tolerances": TOLERANCES,
+        }
+        write_json(out / "calibration.json", result)
+        for key, value in result["values"].items():
+            print(f"{key:32s} = {value:.5g}")
+        worst = sorted(result["deviations"].items(), key=lambda kv: -abs(kv[1]) / tolerance(kv[0]))
+        print("largest deviations (relative, tolerance):")
+        for key, value in worst[:6]:
+            print(f"  {key:28s} {value:+.2%}  (+-{tolerance(key):.0%})")
+        if result["misses"]:
+            print(f"outside tolerance: {', '.join(result['misses'])}")
+        else:
+            print("every target within its tolerance")
+        print(
+            f"{result['evaluations']} evaluations, {result['wall_time_s']:.0f} s; results in {out}"
+        )
+        raise_if_interrupted(out)
     return 0
 
 

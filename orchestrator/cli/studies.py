@@ -79,13 +79,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         n_bad = sum(not completed(s) for s in summaries)
         print((out / "table.md").read_text(), end="")
         print(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
-        _raise_if_interrupted(out, summaries)
+        raise_if_interrupted(out, summaries)
     return EXIT_RUN_FAILED if n_bad else 0
 
 
-def _raise_if_interrupted(out: Path, summaries: list | None = None) -> None:
+def raise_if_interrupted(out: Path, summaries: list | None = None) -> None:
     """Exit like the signal that stopped the command (128 + its number), if one did;
-    the message counts the cases interrupted and not started (``summaries``)."""
+    the message counts the cases interrupted and not started (``summaries``: dicts
+    with ``status`` and ``error``, "not run..." for a case not started)."""
     from orchestrator.errors import Interrupted
     from orchestrator.runs import interrupt
 
@@ -102,6 +103,22 @@ def _raise_if_interrupted(out: Path, summaries: list | None = None) -> None:
         "kept, run the same command again to resume",
         signum=signum,
     )
+
+
+def interrupted_record(out: str | Path, kind: str, name: str) -> dict | None:
+    """The record ``name`` (JSON) of an interrupted result of ``kind`` in ``out`` (its
+    marker says ``kind`` and the record ``"interrupted": true``), or None: such a
+    directory is resumed by the same command without ``--force``."""
+    from orchestrator.runs.outdir import read_marker
+
+    path = Path(out)
+    if path.is_symlink() or not path.is_dir() or (read_marker(path) or {}).get("kind") != kind:
+        return None
+    try:
+        record = json.loads((path / name).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and record.get("interrupted") is True else None
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -132,7 +149,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             bar.close()
         print((out / "report.md").read_text(), end="")
         print(f"results in {out} ({r['wall_time_s']:.0f} s)")
-        _raise_if_interrupted(out, r["summaries"])
+        raise_if_interrupted(out, r["summaries"])
     return EXIT_RUN_FAILED if r["failed"] else 0
 
 

@@ -111,6 +111,35 @@ def requesting_process() -> None:
     _state["depth"] = max(_state["depth"], 1)  # an outermost block that never ends
 
 
+@contextlib.contextmanager
+def forwarding(pool: Any, poll_s: float = 0.2) -> Iterator[None]:
+    """While the block runs, a stop requested in this process is sent on as SIGTERM to
+    the live worker processes of ``pool`` (a ``concurrent.futures.ProcessPoolExecutor``
+    whose workers called :func:`requesting_process`), once: their running cases end
+    with their partial results and the work items still queued stop at their first
+    check."""
+    import os
+
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.wait(poll_s):
+            if _state["signum"] is not None:
+                for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                    with contextlib.suppress(OSError, ValueError):
+                        if proc.is_alive():
+                            os.kill(proc.pid, signal.SIGTERM)
+                return
+
+    thread = threading.Thread(target=watch, name="stop-forwarder", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+
+
 def check(time_s: float, partial: object = None) -> None:
     """Raise :class:`~orchestrator.errors.RunInterrupted` if a stop was requested."""
     signum = _state["signum"]
@@ -120,6 +149,7 @@ def check(time_s: float, partial: object = None) -> None:
 
 __all__ = [
     "check",
+    "forwarding",
     "interruptible",
     "request",
     "requested",

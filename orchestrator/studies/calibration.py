@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from orchestrator.runs import interrupt
 from orchestrator.runs.onshore import onshore_metrics
 from orchestrator.scenario.model import Scenario
 
@@ -83,13 +84,34 @@ def length_table(
     base: Scenario,
     lengths: Sequence[float],
     progress: Callable[[float], None] | None = None,
+    *,
+    done: Mapping[float, dict[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
-    """Onshore metrics for each tether length (base scenario otherwise unchanged)."""
+    """Onshore metrics for each tether length [m] (base scenario otherwise unchanged).
+
+    ``done``: rows already computed (by length), taken as they are (a resumed table).
+    SIGINT or SIGTERM ends the table: the length running gets a row with ``status``
+    ``interrupted`` and the ``error``, the lengths not started ``interrupted`` with
+    "not run"; every row has a ``status`` (``ok`` when computed).
+    """
+    from orchestrator.errors import RunInterrupted
+
     rows = []
-    for L in lengths:
-        rows.append(table_row(L, onshore_metrics(with_length(base, L))))
-        if progress:
-            progress(L)
+    with interrupt.interruptible():
+        for L in lengths:
+            if done and float(L) in done:
+                rows.append(dict(done[float(L)]))
+            elif interrupt.requested() is not None:
+                rows.append({"tether_length_m": L, "status": "interrupted", "error": "not run"})
+            else:
+                try:
+                    rows.append(
+                        {**table_row(L, onshore_metrics(with_length(base, L))), "status": "ok"}
+                    )
+                except RunInterrupted as exc:
+                    rows.append({"tether_length_m": L, "status": "interrupted", "error": str(exc)})
+            if progress:
+                progress(L)
     return rows
 
 
@@ -321,6 +343,9 @@ def calibrate(
     i.e. the shipped defaults unless overridden; :data:`PRIOR` for the prior), stopped
     after ``max_evaluations`` evaluations of the ten onshore runs (run in ``workers``
     processes). ``progress(evaluations, best cost)`` is called after each evaluation.
+    SIGINT or SIGTERM (to the process or its group) ends the search: the evaluation
+    under way is dropped and the best one so far returned, with ``interrupted`` true
+    and the ``signal``.
 
     Returns
     -------
@@ -348,11 +373,14 @@ def calibrate(
 
     def fun(z: np.ndarray, map_fn: Callable[..., Any]) -> np.ndarray:
         nonlocal count
-        if count >= max_evaluations:
+        if count >= max_evaluations or interrupt.requested() is not None:
             raise _Budget
         count += 1
         values = values_of(z)
         ev = evaluate(base, values, map_fn=map_fn)
+        if interrupt.requested() is not None:  # its runs were stopped: not an evaluation
+            count -= 1
+            raise _Budget
         res = np.full(n_res, 100.0) if "error" in ev else residuals(ev["deviations"])
         c = float(np.sum(res**2))
         if c < best["cost"]:
@@ -372,11 +400,23 @@ def calibrate(
         except _Budget:
             pass
 
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            search(pool.map)
-    else:
-        search(map)
+    with interrupt.interruptible():
+        if workers > 1:
+            with (
+                ProcessPoolExecutor(
+                    max_workers=workers,
+                    mp_context=mp.get_context("spawn"),
+                    initializer=interrupt.requesting_process,
+                ) as pool,
+                interrupt.forwarding(pool),
+            ):
+                search(pool.map)
+        else:
+            search(map)
+    signum = interrupt.requested()
+    if signum is not None:
+        best["interrupted"] = True
+        best["signal"] = interrupt.signal_name(signum)
     best["evaluations"] = count
     best["ranges"] = {t.key: [t.low, t.high] for t in TUNED}
     return best

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from orchestrator.errors import RunError, UserError
+from orchestrator.runs import interrupt
 from orchestrator.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -176,21 +177,29 @@ def run_case(scenario: Scenario) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``ok``, ``error`` (message or None), ``failed_at_s``, ``columns``, ``data``
-        (recorded samples, shape (n, len(columns))), ``power_bond``, ``wall_time_s``,
+        ``ok``, ``status`` (``ok``, ``failed``, ``interrupted`` by SIGINT or SIGTERM, or
+        ``not run``: a stop was requested before it; then only ``ok`` and ``error``),
+        ``error`` (message or None), ``failed_at_s``, ``columns``, ``data`` (recorded
+        samples, shape (n, len(columns))), ``power_bond``, ``wall_time_s``,
         ``iterations``, ``steps_without_convergence``.
     """
+    from orchestrator.errors import RunInterrupted
     from orchestrator.runs.coupled import simulate_coupled
 
+    if interrupt.requested() is not None:  # the study was stopped before this run
+        return {"ok": False, "status": "not run", "error": "not run: the study was interrupted"}
     t0 = time.perf_counter()
+    status = "ok"
     try:
         res = simulate_coupled(scenario)
         ok, error, failed_at = True, None, None
     except RunError as exc:
         res = exc.partial
         ok, error, failed_at = False, str(exc), exc.time_s
+        status = "interrupted" if isinstance(exc, RunInterrupted) else "failed"
     return {
         "ok": ok,
+        "status": status,
         "error": error,
         "failed_at_s": failed_at,
         "columns": res["columns"],
@@ -364,10 +373,43 @@ def stability_limit(
 
 
 def _map(func: Callable, items: list, workers: int) -> list:
+    """``func`` over ``items`` in ``workers`` processes; a stop (SIGINT, SIGTERM) reaches
+    the workers (:func:`orchestrator.runs.interrupt.forwarding`)."""
     if workers <= 1 or len(items) <= 1:
         return [func(i) for i in items]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with (
+        ProcessPoolExecutor(max_workers=workers, initializer=interrupt.requesting_process) as pool,
+        interrupt.forwarding(pool),
+    ):
         return list(pool.map(func, items))
+
+
+def _interrupted_result(
+    scenario: Scenario, jobs: list[tuple[str, float]], runs: list[dict[str, Any]], wall0: float
+) -> dict[str, Any]:
+    """What an interrupted study has: every run's scheme, step and status (``ok``,
+    ``failed``, ``interrupted``, ``not run``), its wall time and, when the reference
+    completed, the RMS coupling errors of the completed runs."""
+    ref = runs[0]
+    rows = []
+    for (key, h), run in zip(jobs, runs, strict=True):
+        row: dict[str, Any] = {
+            "scheme": key,
+            "step_s": h,
+            "status": run.get("status", "ok" if run["ok"] else "failed"),
+            "error": run.get("error"),
+            "wall_time_s": run.get("wall_time_s"),
+        }
+        if key != "monolithic" and run["ok"] and ref["ok"]:
+            row["rms_error"] = {q: e["rms"] for q, e in coupling_errors(run, ref, 0.0).items()}
+        rows.append(row)
+    return {
+        "scenario": scenario.name,
+        "interrupted": True,
+        "signal": interrupt.signal_name(interrupt.requested() or 2),
+        "runs": rows,
+        "wall_time_s": time.perf_counter() - wall0,
+    }
 
 
 def run_study(
@@ -378,11 +420,26 @@ def run_study(
 ) -> dict[str, Any]:
     """Run the coupling study; return the content of ``convergence.json``.
 
+    SIGINT or SIGTERM (to the process or its group) stops it: the runs under way end
+    as interrupted, the others are not started, and the result is what the study has
+    (``interrupted`` true, ``signal``, every run's ``status``: :func:`_interrupted_result`;
+    during the stability search, the limits found so far).
+
     Raises
     ------
     UserError
         A step is not a multiple of the internal step, or an unknown scheme.
     """
+    with interrupt.interruptible():
+        return _run_study(scenario, settings, progress=progress)
+
+
+def _run_study(
+    scenario: Scenario,
+    settings: StudySettings,
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
     dt = internal_step(scenario)
     for h in settings.steps:
         if _multiple(h, dt) is None or h <= 0:
@@ -422,6 +479,10 @@ def run_study(
     if progress:
         progress(f"{len(jobs)} runs of {duration:g} s ({settings.workers} process(es))")
     runs = _map(run_case, jobs, settings.workers)
+    if interrupt.requested() is not None:
+        labels = [("monolithic", settings.steps[-1])]
+        labels += [(k, h) for k in settings.schemes for h in settings.steps]
+        return _interrupted_result(scenario, labels, runs, wall0)
     ref = runs[0]
     if not ref["ok"]:
         raise RunError(f"the monolithic reference failed: {ref['error']}", time_s=0.0)
@@ -514,7 +575,7 @@ def run_study(
         for key in settings.schemes:
             if VARIANTS[key][0] == "iterative":
                 continue
-            result["stability"][key] = stability_limit(
+            limit = stability_limit(
                 scenario,
                 key,
                 start_s=max(settings.steps),
@@ -523,6 +584,16 @@ def run_study(
                 backend=settings.backend,
                 max_s=settings.stability_max_s,
             )
+            if interrupt.requested() is not None:  # a stopped run is not an unbounded one
+                result["interrupted"] = True
+                result["signal"] = interrupt.signal_name(interrupt.requested())
+                result["stability_not_searched"] = [
+                    k
+                    for k in settings.schemes
+                    if VARIANTS[k][0] != "iterative" and k not in result["stability"]
+                ]
+                break
+            result["stability"][key] = limit
             if progress:
                 lim = result["stability"][key]
                 progress(f"{key}: stable up to H = {lim['limit_s']} s")
