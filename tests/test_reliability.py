@@ -14,6 +14,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -502,6 +503,188 @@ def test_sweep_workers_die_with_the_sweep(tmp_path, sig):
         assert proc.returncode == 128 + sig
         statuses = [json.loads(p.read_text())["status"] for p in out.glob("cases/*/summary.json")]
         assert statuses and set(statuses) == {"interrupted"}
+
+
+def _cli_group(*args: str | Path) -> subprocess.Popen:
+    """:func:`_cli` in a process group of its own (as a terminal starts a command)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli.main", *map(str, args)],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_of_a_sweep_ends_its_cases_and_writes_the_tables(tmp_path, workers):
+    """SIGINT to the whole process group (Ctrl-C: the workers get it too, then the
+    sweep's forwarded stop): each running case ends as an interrupted run with its
+    summary, the others are reported not started, the tables are written, exit 130."""
+    (tmp_path / "base.yaml").write_text(
+        "kind: onshore\nsimulation: {duration_s: 200000, max_memory_mb: 100000}\n"
+        "output: {plots: false}\n"
+    )
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text("base: base.yaml\ngrid:\n  kite.tether_length_m: [600, 700, 800]\n")
+    out = tmp_path / "out"
+    proc = _cli_group("sweep", sweep, "--out", out, "--workers", workers, "--no-progress")
+    t_end = time.monotonic() + 120
+    while len(list(out.glob("cases/*/.started"))) < workers:
+        assert time.monotonic() < t_end and proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert f"{workers} stopped, {3 - workers} not started" in err
+    summaries = [json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")]
+    assert len(summaries) == workers
+    for summary in summaries:
+        assert summary["status"] == "interrupted" and summary["signal"] == "SIGINT"
+        assert 0 < summary["sim_time_s"] < 200000
+    rows = list(__import__("csv").DictReader((out / "table.csv").open(encoding="utf-8")))
+    assert [r["status"] for r in rows] == ["interrupted"] * 3
+    assert not list(out.rglob(".started")) and not list(out.rglob("*.partial*"))
+
+
+@pytest.fixture
+def stop_state(monkeypatch):
+    """The stop request of this process, cleared again after the test."""
+    from orchestrator.runs import interrupt
+
+    monkeypatch.setitem(interrupt._state, "signum", None)
+    return interrupt
+
+
+def _stop_when(folder: Path, pattern: str, sig: int) -> threading.Thread:
+    """A thread that sends ``sig`` to this process once ``folder.glob(pattern)`` matches."""
+
+    def watch() -> None:
+        t_end = time.monotonic() + 120
+        while not list(folder.glob(pattern)) and time.monotonic() < t_end:
+            time.sleep(0.05)
+        os.kill(os.getpid(), sig)
+
+    thread = threading.Thread(target=watch, daemon=True)
+    thread.start()
+    return thread
+
+
+def test_sigterm_of_reproduce_writes_its_report_and_exits_143(
+    run_cli, tmp_path, monkeypatch, stop_state
+):
+    """SIGTERM while the study's first case runs: that case is an interrupted run with
+    its summary, the others not started, the report lists them; exit 143 (not 3)."""
+    from orchestrator.studies import reproduce
+
+    # (the platform's frequency analysis of the report takes long and is not under test)
+    monkeypatch.setattr(reproduce, "_resonances", lambda out: {"surge_hz": 0.01})
+    out = tmp_path / "study"
+    watcher = _stop_when(out, "cases/*/.started", signal.SIGTERM)
+    code, _, err = run_cli("reproduce", "--quick", "--out", out, "--workers", "1", "--no-progress")
+    watcher.join()
+    assert code == 143, err
+    assert "Traceback" not in err and "1 stopped, 19 not started" in err
+    (summary,) = [json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")]
+    assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM"
+    report = (out / "report.md").read_text()
+    assert report.count("not run: the sweep was interrupted") == 19
+    assert "interrupted by SIGTERM" in report
+
+
+def test_interrupted_kite_table_keeps_its_rows_and_resumes(
+    run_cli, tmp_path, monkeypatch, stop_state
+):
+    """SIGINT during the second length: the first row is kept, the second is
+    interrupted, the third not run, the table written, exit 130; the same command
+    again computes only the missing lengths."""
+    from orchestrator.studies import calibration
+
+    real, calls = calibration.onshore_metrics, []
+
+    def metrics(scenario, stop_at=(2,)):
+        calls.append(scenario.kite.tether_length_m)
+        if len(calls) in stop_at:
+            os.kill(os.getpid(), signal.SIGINT)  # arrives as the run starts
+        return real(scenario)
+
+    monkeypatch.setattr(calibration, "onshore_metrics", metrics)
+    out = tmp_path / "table"
+    command = ("kite-table", "--out", out, "--lengths", "600,900,1200", "--no-progress", *QUICK)
+    code, _, err = run_cli(*command)
+    assert code == 130 and "Traceback" not in err, err
+    rows = list(__import__("csv").DictReader((out / "table.csv").open(encoding="utf-8")))
+    assert [r["status"] for r in rows] == ["ok", "interrupted", "interrupted"]
+    assert float(rows[0]["tether_force_mean_kN"]) > 0 and rows[2]["error"] == "not run"
+    first = json.loads((out / "table.json").read_text())["rows"][0]
+    calls.clear()
+    monkeypatch.setattr(calibration, "onshore_metrics", lambda sc: metrics(sc, stop_at=()))
+    code, _, err = run_cli(*command)
+    assert code == 0, err
+    assert calls == [900.0, 1200.0]  # 600 m resumed from the table, not run again
+    table = json.loads((out / "table.json").read_text())
+    assert table["rows"][0] == first and not table["interrupted"]
+    assert [r["status"] for r in table["rows"]] == ["ok"] * 3
+
+
+def test_interrupted_calibration_writes_its_record(run_cli, tmp_path, monkeypatch, stop_state):
+    """SIGINT during the first evaluation: calibration.json says interrupted (no
+    evaluation counted), exit 130, no traceback."""
+    from orchestrator.studies import calibration
+
+    real, calls = calibration.onshore_metrics, []
+
+    def metrics(scenario):
+        calls.append(scenario)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(scenario)
+
+    monkeypatch.setattr(calibration, "onshore_metrics", metrics)
+    out = tmp_path / "cal"
+    code, _, err = run_cli(
+        "calibrate-kite", "--out", out, "--workers", "1", "--max-evaluations", "2", "--no-progress"
+    )
+    assert code == 130 and "Traceback" not in err, err
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["interrupted"] and record["signal"] == "SIGINT"
+    assert record["evaluations"] == 0
+
+
+def test_interrupted_convergence_study_reports_its_runs(run_cli, tmp_path, monkeypatch, stop_state):
+    """SIGINT as the second run starts: the reference is kept, the second run is
+    interrupted, the third not run; convergence.json and .md say so, exit 130; the same
+    command again is accepted without --force and makes the whole study."""
+    from orchestrator.runs import coupled
+
+    real, calls = coupled.simulate_coupled, []
+
+    def simulate(scenario, *args, **kwargs):
+        calls.append(scenario.coupling.scheme)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)  # the run stops at its first check
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(coupled, "simulate_coupled", simulate)
+    out = tmp_path / "conv"
+    command = (
+        "convergence", COUPLED, "--out", out, "--steps", "0.08,0.04", "--schemes",
+        "jacobi_zoh", "--duration", "30", "--workers", "1",
+    )  # fmt: skip
+    code, _, err = run_cli(*command)
+    assert code == 130 and "Traceback" not in err, err
+    result = json.loads((out / "convergence.json").read_text())
+    assert result["interrupted"]
+    assert [r["status"] for r in result["runs"]] == ["ok", "interrupted", "not run"]
+    assert "interrupted by SIGINT" in (out / "convergence.md").read_text()
+    assert calls == ["monolithic", "jacobi"]
+    code, _, err = run_cli(*command)
+    assert code == 0, err
+    result = json.loads((out / "convergence.json").read_text())
+    assert "interrupted" not in result and all(result["schemes"]["jacobi_zoh"]["ok"])
 
 
 # ---------------------------------------------------------------- fault injection (C FMU)

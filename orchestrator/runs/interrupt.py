@@ -102,9 +102,9 @@ def requesting_process() -> None:
     """
 
     def _request(signum: int, frame: Any) -> None:
-        if _state["signum"] is None:
+        if _state["signum"] is None:  # the first one names the stop
             log.debug("%s received: stopping at the next check", signal_name(signum))
-        request(signum)
+            request(signum)
 
     for s in SIGNALS:
         signal.signal(s, _request)
