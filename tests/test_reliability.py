@@ -396,6 +396,101 @@ def test_sweep_cache_is_validated(run_cli, tmp_path):
     assert {a["case_key"], b["case_key"]} == {d.name for d in dirs}
 
 
+def test_a_huge_sweep_is_refused_before_its_grid_is_expanded(run_cli, tmp_path):
+    """10^9 cases are counted from the grid's axes and refused in one line (the grid
+    is never expanded: the answer comes at once); a lowered max_cases and the total
+    simulated time of the cases are checked the same way; nothing is written."""
+    (tmp_path / "base.yaml").write_text("kind: onshore\n")
+    sweep = tmp_path / "sweep.yaml"
+    axes = ["kite.tether_length_m", "kite.mass_kg", "kite.area_m2"]
+    values = ", ".join(str(600 + i) for i in range(1000))
+    sweep.write_text("base: base.yaml\ngrid:\n" + "".join(f"  {k}: [{values}]\n" for k in axes))
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    code, _, err = run_cli("sweep", sweep, "--out", out, "--no-progress")
+    assert time.monotonic() - t0 < 10.0
+    _one_line(code, err)
+    assert "1,000,000,000 cases" in err and "max_cases = 10,000" in err and "grid" in err
+    assert not out.exists()
+    sweep.write_text(
+        "base: base.yaml\nmax_cases: 2\ngrid:\n  kite.tether_length_m: [600, 700, 800]\n"
+    )
+    code, _, err = run_cli("sweep", sweep, "--out", out, "--no-progress")
+    _one_line(code, err)
+    assert "3 cases" in err and "max_cases = 2" in err
+    sweep.write_text(
+        "base: base.yaml\nmax_simulated_s: 1500\nset: {simulation.duration_s: 1000}\n"
+        "grid:\n  kite.tether_length_m: [600, 700]\n"
+    )
+    code, _, err = run_cli("sweep", sweep, "--out", out, "--no-progress")
+    _one_line(code, err)
+    assert "max_simulated_s" in err and "2,000 s" in err
+    sweep.write_text("base: base.yaml\nmax_cases: many\n")
+    code, _, err = run_cli("sweep", sweep, "--out", out, "--no-progress")
+    _one_line(code, err)
+    assert "max_cases" in err and not out.exists()
+
+
+def test_sweep_scheduler_address_is_checked(run_cli, tmp_path):
+    """A malformed --scheduler is one line before anything is written; an address where
+    no scheduler listens (loopback) is one line after a short wait."""
+    pytest.importorskip("distributed")
+    import socket
+
+    sweep, out = _sweep(tmp_path), tmp_path / "out"
+    for bad in ("not an address", "tcp://127.0.0.1:99999", "ftp://127.0.0.1:80"):
+        code, _, err = run_cli("sweep", sweep, "--out", out, "--scheduler", bad, "--no-progress")
+        _one_line(code, err)
+        assert "--scheduler" in err and "tcp://" in err
+        assert not out.exists()
+    with socket.socket() as s:  # a free port on the loopback, closed again
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.monotonic()
+    code, _, err = run_cli(
+        "sweep", sweep, "--out", out, "--scheduler", f"tcp://127.0.0.1:{port}", "--no-progress"
+    )
+    assert time.monotonic() - t0 < 30.0
+    _one_line(code, err)
+    assert "no Dask scheduler answered" in err
+
+
+def test_a_case_folder_in_the_way_is_one_line_and_kept(run_cli, tmp_path):
+    """Cached case folders replaced by a file and by a folder of someone else's files:
+    one line each, both left as they are, nothing run; a case folder of this project's
+    with a damaged summary.json is run again (the other case comes from the cache)."""
+    sweep, out = _sweep(tmp_path), tmp_path / "out"
+    args = ("sweep", sweep, "--out", out, "--workers", "1", "--no-progress")
+    code, _, err = run_cli(*args)
+    assert code == 0, err
+    first, second = sorted(out.glob("cases/*"))
+    good = {d.name: json.loads((d / "summary.json").read_text()) for d in (first, second)}
+    first.rename(tmp_path / "first")
+    second.rename(tmp_path / "second")
+    first.write_text("my notes")
+    second.mkdir()
+    (second / "notes.txt").write_text("user data")
+    code, _, err = run_cli(*args)
+    assert code == 2 and "Traceback" not in err, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 2 and all(line.startswith("error: ") for line in lines), err
+    assert f"{first}: is a file" in lines[0] or f"{first}: is a file" in lines[1]
+    assert f"{second}: is not a case folder" in err
+    assert first.read_text() == "my notes"
+    assert [p.name for p in second.iterdir()] == ["notes.txt"]
+    first.unlink()
+    shutil.rmtree(second)
+    (tmp_path / "first").rename(first)
+    (tmp_path / "second").rename(second)
+    (second / "summary.json").write_text('{"status": "ok", ')  # damaged
+    code, _, err = run_cli(*args)
+    assert code == 0 and "Traceback" not in err, err
+    assert json.loads((first / "summary.json").read_text()) == good[first.name]  # cached
+    again = json.loads((second / "summary.json").read_text())
+    assert again["status"] == "ok" and again["wall_time_s"] != good[second.name]["wall_time_s"]
+    assert again["f_traj_hz"] == pytest.approx(good[second.name]["f_traj_hz"])
+
+
 # ---------------------------------------------------------------- (d) signals
 def _wait_for(path: Path, timeout: float = 120.0) -> None:
     t_end = time.monotonic() + timeout
