@@ -40,7 +40,7 @@ from typing import Any
 
 from orchestrator import __version__
 from orchestrator.analysis.results import atomic_path, completed, write_text
-from orchestrator.errors import Problem, ScenarioError, UserError
+from orchestrator.errors import Interrupted, Problem, ScenarioError, UserError
 from orchestrator.scenario.model import (
     Scenario,
     parse_override,
@@ -129,9 +129,18 @@ def expand_cases(
         sets.append(dict(c))
     if not sets:
         sets.append({})
+    from orchestrator.runs import interrupt
+
     out: list[Case] = []
     problems: list[Problem] = []
     for i, ov in enumerate(sets):
+        signum = interrupt.requested()
+        if signum is not None:  # (checking many cases takes a while)
+            raise Interrupted(
+                f"{source}: interrupted by {interrupt.signal_name(signum)} while checking "
+                f"the cases ({i} of {len(sets)}); nothing was run",
+                signum=signum,
+            )
         data = _apply(base_data, {**common, **ov})
         data.setdefault("output", {})
         data["output"].setdefault("plots", False)
