@@ -479,7 +479,7 @@ def _run_study(
     if progress:
         progress(f"{len(jobs)} runs of {duration:g} s ({settings.workers} process(es))")
     runs = _map(run_case, jobs, settings.workers)
-    if interrupt.requested() is not None:
+    if any(r.get("status") in ("interrupted", "not run") for r in runs):
         labels = [("monolithic", settings.steps[-1])]
         labels += [(k, h) for k in settings.schemes for h in settings.steps]
         return _interrupted_result(scenario, labels, runs, wall0)
@@ -570,7 +570,10 @@ def _run_study(
         if progress:
             o = entry["observed_order"]["tether_force_N"]["order"]
             progress(f"{key}: observed order {o:.2f}" if o is not None else f"{key}: no order")
-    if settings.stability:
+    if interrupt.requested() is not None:  # after the runs: the study without stability
+        result["interrupted"] = True
+        result["signal"] = interrupt.signal_name(interrupt.requested())
+    elif settings.stability:
         result["stability"] = {}
         for key in settings.schemes:
             if VARIANTS[key][0] == "iterative":
@@ -703,7 +706,7 @@ def report_markdown(result: dict[str, Any]) -> str:
     for key, e in result["schemes"].items():
         lines.append(f"| `{key}` | " + " | ".join(f"{w:.1f}" for w in e["wall_time_s"]) + " |")
     lines.append(f"| monolithic reference | {result['reference']['wall_time_s']:.1f} |")
-    if "stability" in result:
+    if result.get("stability"):  # (none when a stop came before the first limit)
         first = next(iter(result["stability"].values()))
         lines += [
             "",
