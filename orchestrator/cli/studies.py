@@ -160,7 +160,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run a cached, parallel parameter sweep",
         description="Run a base scenario over a grid or list of overrides in parallel, each "
         "case cached under the hash of its resolved scenario (an interrupted sweep "
-        "resumes); write table.csv and table.md. Exit code 3 when a case failed.",
+        "resumes); write table.csv and table.md. Exit code 3 when a case failed, 130 or 143 "
+        "when interrupted by SIGINT or SIGTERM (the tables of the cases done are written; the "
+        "same command resumes).",
         examples=(
             "awe-cosim sweep sweep.yaml --out runs/sweep",
             "awe-cosim sweep sweep.yaml --out runs/sweep --workers 2 "
@@ -193,7 +195,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run the paper's study and write tables, figures and report.md",
         description="Run the paper's study (onshore, wave A and wave B over the tether "
         "lengths, both planners) and write its tables, figures and report.md to --out "
-        "(resumed if it exists). Exit code 3 when a case failed.",
+        "(resumed if it exists). Exit code 3 when a case failed, 130 or 143 when interrupted "
+        "(the report of what was done is written; the same command resumes).",
         examples=(
             "awe-cosim reproduce --out study",
             "awe-cosim reproduce --out quick --quick --workers 2",
