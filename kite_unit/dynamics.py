@@ -109,48 +109,48 @@ STATUS_CRASH = 2
 N_OUT = 28
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scale(s, a):
     return (s * a[0], s * a[1], s * a[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _norm(a):
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_angle(a):
     """Wrap an angle to (-pi, pi] [rad]."""
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tether_force(p, e, c):
     """Tether force magnitude and unit vector from the exit point to the kite.
 
@@ -175,7 +175,7 @@ def tether_force(p, e, c):
     return force, u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def turn_rate_roll_sine(v, u, we_norm, delta, c):
     """sin(psi) of the turn-rate law: the roll angle whose side force turns the kite's
     course at ``g_k |W_e| delta`` [-] (not clipped).
@@ -190,7 +190,7 @@ def turn_rate_roll_sine(v, u, we_norm, delta, c):
     return c.mass * c.turn_rate_gain * vt * delta / (c.half_rho_area * c.lift_coefficient * we_norm)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def aerodynamic_force(v, u, delta, c):
     """Aerodynamic force on the kite, vector form of docs/model.md, aerodynamics [N].
 
@@ -237,7 +237,7 @@ def aerodynamic_force(v, u, delta, c):
     return _add(_scale(q * c.lift_coefficient, e_l), _scale(q * c.drag_coefficient_eq, e_d))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def acceleration(p, v, e, ev, delta, c):
     """Kite acceleration ``(F_grav + F_aer - F_t u) / m`` [m/s^2] and the tether force [N].
 
@@ -259,7 +259,7 @@ def acceleration(p, v, e, ev, delta, c):
     return acc, ft
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def spherical_state(p, v):
     """Elevation, azimuth, distance and their rates about the inertial origin O_W.
 
@@ -280,7 +280,7 @@ def spherical_state(p, v):
     return r, theta, phi, r_dot, theta_dot, phi_dot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def velocity_angle(p, v):
     """gamma = atan2(phi_dot cos(theta), theta_dot) = atan2(v.e_phi, v.e_theta) [rad].
 
@@ -294,7 +294,7 @@ def velocity_angle(p, v):
     return math.atan2(-sp * v[0] + cph * v[1], -st * cph * v[0] - st * sp * v[1] + ct * v[2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frequency_targeting_span(v_bar, length, c, correction=0.0):
     """Azimuth span Delta_phi* of the frequency-targeting planner [rad] (docs/model.md).
 
@@ -306,7 +306,7 @@ def frequency_targeting_span(v_bar, length, c, correction=0.0):
     return _clip(span, c.span_min, c.span_max)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def controller_sample(x, ctrl, t, c):
     """One sample of planner and flight controller at time ``t`` [s]; updates ``ctrl``.
 
@@ -383,7 +383,7 @@ def controller_sample(x, ctrl, t, c):
     ctrl[C_DELTA] = _clip(STEERING_SIGN * c.gain * error, -c.steering_limit, c.steering_limit)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step(x, dt, e_start, e_vel, delta, c):
     """Advance ``x`` (position, velocity) in place by one RK4 step of ``dt`` [s].
 
@@ -414,7 +414,7 @@ def rk4_step(x, dt, e_start, e_vel, delta, c):
     return ft
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev):
     """Advance the unit by ``h_ns`` nanoseconds with the exit point e0 + ev tau.
 
@@ -442,7 +442,7 @@ def advance(x, ctrl, clock, c, h_ns, dt_ns, ts_ns, e0, ev):
     return end_of_step_status(x, e0, ev, h_ns * 1e-9)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def end_of_step_status(x, e0, ev, tau):
     """The status of a step that ended ``tau`` [s] after it started with the state ``x``:
     not finite, crashed (the kite below the exit point, which moved from ``e0`` at ``ev``)
@@ -454,7 +454,7 @@ def end_of_step_status(x, e0, ev, tau):
     return STATUS_OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def write_outputs(x, ctrl, clock, c, e, row):
     """Fill ``row`` (length N_OUT) with the unit outputs for exit point ``e`` (docs/model.md)."""
     p = (x[0], x[1], x[2])
@@ -496,7 +496,7 @@ def write_outputs(x, ctrl, clock, c, e, row):
     row[27] = ctrl[C_V_BAR]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_recorded(x, ctrl, clock, c, n_records, record_ns, dt_ns, ts_ns, e0, ev, out):
     """Advance ``n_records`` times by ``record_ns`` and write an output row after each.
 
@@ -526,7 +526,7 @@ if len(KiteConstants._fields) != 28:  # constants_from_array lists every field b
     raise ImportError("KiteConstants changed: update constants_from_array")
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def constants_from_array(a):
     """The KiteConstants packed in ``a`` (order of KiteConstants._fields)."""
     return KiteConstants(
@@ -561,13 +561,13 @@ def constants_from_array(a):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def write_outputs_packed(x, ctrl, clock, a, e, row):
     """:func:`write_outputs` with packed constants."""
     write_outputs(x, ctrl, clock, constants_from_array(a), e, row)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_packed(x, ctrl, clock, a, h_ns, dt_ns, ts_ns, e0, ev, row):
     """:func:`advance` then :func:`write_outputs` at the exit point at the step end
     (e0 + ev h), with packed constants: one call per caller step. Returns the status."""
@@ -580,7 +580,7 @@ def step_packed(x, ctrl, clock, a, h_ns, dt_ns, ts_ns, e0, ev, row):
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tether_force_packed(x, a, e):
     """Tether force for the exit point ``e``: (magnitude, force on the platform x, y, z)
     [N], the output-row entries 21-24 (the only outputs that depend on the exit point)."""
@@ -588,7 +588,7 @@ def tether_force_packed(x, a, e):
     return ft, ft * u[0], ft * u[1], ft * u[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_recorded_packed(x, ctrl, clock, a, n_records, record_ns, dt_ns, ts_ns, e0, ev, out):
     """:func:`advance_recorded` with packed constants."""
     return advance_recorded(
@@ -629,7 +629,7 @@ _A_FREQUENCY_TARGETING = 14
 _A_TARGETS = 15  # theta-, phi-, theta+, phi+
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def set_length(a, r, length, depower):
     """Write L, m(L), k(L), C_D,eq(L) and the depowered C_L, C_D into the packed constants."""
     a[_A_LENGTH] = length
@@ -643,7 +643,7 @@ def set_length(a, r, length, depower):
         a[_A_TARGETS + j + 1] = r[R_PH_MINUS + j] * (1.0 - depower * (1.0 - r[R_SPAN_RETRACT]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def set_baseline_targets(ctrl, a):
     """The baseline planner's targets in ``ctrl`` from the packed constants (they move
     with the depower; the frequency-targeting planner sets its own at every sample)."""
@@ -654,14 +654,14 @@ def set_baseline_targets(ctrl, a):
         ctrl[C_PH_PLUS] = a[_A_TARGETS + 3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def needs_reeling(a, r, reel_speed, depower):
     """Whether a step must take the reeling path (reeling, depowered, or not yet powered
     again after a depowered step)."""
     return reel_speed != 0.0 or depower != 0.0 or a[_A_LIFT] != r[R_LIFT]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_reeling(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed, depower):
     """:func:`advance` with the unstretched length growing at ``reel_speed`` [m/s] and the
     depower command ``depower`` [-] held over the step.
@@ -704,7 +704,7 @@ def advance_reeling(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed
     return end_of_step_status(x, e0, ev, h_ns * 1e-9)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_reeling_packed(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_speed, depower, row):
     """:func:`step_packed` with a reel speed [m/s] and a depower command [-] (see
     :func:`advance_reeling`); with both 0 (and the kite powered) it is :func:`step_packed`."""
@@ -721,3 +721,200 @@ def step_reeling_packed(x, ctrl, clock, a, r, h_ns, dt_ns, ts_ns, e0, ev, reel_s
         row,
     )
     return status
+
+
+# ---------------------------------------------------------------------------------------
+# Set-up: the packed and the reeling constants, and the initial state, from the parameters.
+# KiteUnit and the native AWEKite FMU both call these kernels (one implementation).
+
+#: The parameter vector of :func:`set_up` and :func:`initial_state` (a float array): the
+#: fields of the parameter records they read, by their flattened names (those of the FMU
+#: variables); an optional field that is None is -1.0, a boolean 0.0 or 1.0, and each
+#: field of :data:`PARAMETER_FLAGS` is 1.0 if it has that value, else 0.0.
+PARAMETER_VECTOR: tuple[str, ...] = (
+    "kite.area_m2",
+    "kite.mass_kg",
+    "kite.tether_length_m",
+    "kite.tether_diameter_m",
+    "kite.tether_density_kg_m3",
+    "kite.tether_breaking_load_n",
+    "kite.tether_breaking_strain",
+    "kite.wind_speed_m_s",
+    "kite.air_density_kg_m3",
+    "kite.lift_coefficient",
+    "kite.drag_coefficient",
+    "kite.tether_drag_coefficient",
+    "kite.steering_span_m",
+    "kite.turn_law",
+    "kite.turn_rate_gain_rad_m2",
+    "kite.apparent_wind_includes_stretch",
+    "kite.depowered_lift_coefficient",
+    "kite.depowered_drag_coefficient",
+    "kite.gravity_m_s2",
+    "kite.initial_elevation_rad",
+    "kite.initial_azimuth_rad",
+    "kite.initial_course_rad",
+    "kite.initial_speed_m_s",
+    "controller.gain_m_per_rad",
+    "controller.turn_direction",
+    "controller.steering_limit_m",
+    "planner.name",
+    "planner.target_minus[0]",
+    "planner.target_minus[1]",
+    "planner.target_plus[0]",
+    "planner.target_plus[1]",
+    "planner.target_frequency_hz",
+    "planner.turning_radius_m",
+    "planner.span_min_rad",
+    "planner.span_max_rad",
+    "planner.frequency_feedback_gain",
+    "planner.retraction_elevation_rad",
+    "planner.retraction_span_factor",
+    "planner.initial_mean_speed_m_s",
+)
+#: String parameters entering the vector as a flag: 1.0 if the parameter has this value.
+PARAMETER_FLAGS: dict[str, str] = {
+    "kite.turn_law": "turn_rate",
+    "controller.turn_direction": "up_loop",
+    "planner.name": "frequency_targeting",
+}
+N_PARAMETERS = len(PARAMETER_VECTOR)
+_P = {name: i for i, name in enumerate(PARAMETER_VECTOR)}
+P_AREA = _P["kite.area_m2"]
+P_MASS = _P["kite.mass_kg"]
+P_LENGTH = _P["kite.tether_length_m"]
+P_DIAMETER = _P["kite.tether_diameter_m"]
+P_DENSITY = _P["kite.tether_density_kg_m3"]
+P_BREAKING_LOAD = _P["kite.tether_breaking_load_n"]
+P_BREAKING_STRAIN = _P["kite.tether_breaking_strain"]
+P_WIND = _P["kite.wind_speed_m_s"]
+P_AIR_DENSITY = _P["kite.air_density_kg_m3"]
+P_LIFT = _P["kite.lift_coefficient"]
+P_DRAG = _P["kite.drag_coefficient"]
+P_TETHER_DRAG = _P["kite.tether_drag_coefficient"]
+P_STEERING_SPAN = _P["kite.steering_span_m"]
+P_TURN_RATE_LAW = _P["kite.turn_law"]
+P_TURN_RATE_GAIN = _P["kite.turn_rate_gain_rad_m2"]
+P_STRETCH = _P["kite.apparent_wind_includes_stretch"]
+P_LIFT_DEPOWERED = _P["kite.depowered_lift_coefficient"]
+P_DRAG_DEPOWERED = _P["kite.depowered_drag_coefficient"]
+P_GRAVITY = _P["kite.gravity_m_s2"]
+P_ELEVATION0 = _P["kite.initial_elevation_rad"]
+P_AZIMUTH0 = _P["kite.initial_azimuth_rad"]
+P_COURSE0 = _P["kite.initial_course_rad"]
+P_SPEED0 = _P["kite.initial_speed_m_s"]
+P_GAIN = _P["controller.gain_m_per_rad"]
+P_UP_LOOP = _P["controller.turn_direction"]
+P_STEERING_LIMIT = _P["controller.steering_limit_m"]
+P_FREQUENCY_TARGETING = _P["planner.name"]
+P_TARGETS = _P["planner.target_minus[0]"]  # theta-, phi-, theta+, phi+
+P_TARGET_FREQUENCY = _P["planner.target_frequency_hz"]
+P_TURNING_RADIUS = _P["planner.turning_radius_m"]
+P_SPAN_MIN = _P["planner.span_min_rad"]
+P_SPAN_MAX = _P["planner.span_max_rad"]
+P_FEEDBACK_GAIN = _P["planner.frequency_feedback_gain"]
+P_RETRACTION_ELEVATION = _P["planner.retraction_elevation_rad"]
+P_RETRACTION_SPAN = _P["planner.retraction_span_factor"]
+P_MEAN_SPEED0 = _P["planner.initial_mean_speed_m_s"]
+if PARAMETER_VECTOR[P_TARGETS : P_TARGETS + 4] != (
+    "planner.target_minus[0]",
+    "planner.target_minus[1]",
+    "planner.target_plus[0]",
+    "planner.target_plus[1]",
+):
+    raise ImportError("PARAMETER_VECTOR: the planner targets must follow each other")
+
+
+@njit(cache=True, error_model="numpy")
+def set_up(p, a, r):
+    """The packed constants ``a`` (KiteConstants order) and the reeling constants ``r``
+    (layout ``R_*``) of the parameter vector ``p`` (:data:`PARAMETER_VECTOR`)."""
+    length = p[P_LENGTH]
+    area = p[P_AREA]
+    d = p[P_DIAMETER]
+    tether_mass = p[P_DENSITY] * math.pi * d**2 / 8.0  # rho_t pi d_t^2 / 8 [kg/m]
+    tether_drag = p[P_TETHER_DRAG] * d / (4.0 * area)  # C_D,t d_t / (4 A) [1/m]
+    a[0] = p[P_MASS] + p[P_DENSITY] * math.pi * d**2 * length / 8.0  # m_K + rho_t pi d_t^2 L / 8
+    a[1] = p[P_GRAVITY]
+    a[2] = 0.5 * p[P_AIR_DENSITY] * area
+    a[3] = p[P_LIFT]
+    a[4] = p[P_DRAG] + p[P_TETHER_DRAG] * d * (length / (4.0 * area))  # C_D,eq
+    a[5] = p[P_WIND]
+    a[6] = 0.0
+    a[7] = 0.0
+    a[8] = p[P_BREAKING_LOAD] / (p[P_BREAKING_STRAIN] * length)  # k(L) = F_break / (eps L)
+    a[9] = length
+    a[10] = p[P_STEERING_SPAN]
+    a[11] = p[P_BREAKING_LOAD]
+    a[12] = p[P_GAIN]
+    a[13] = p[P_STEERING_LIMIT]
+    a[14] = p[P_FREQUENCY_TARGETING]
+    for j in range(4):
+        a[15 + j] = p[P_TARGETS + j]
+    a[19] = p[P_TARGET_FREQUENCY]
+    a[20] = p[P_TURNING_RADIUS]
+    a[21] = p[P_SPAN_MIN]
+    a[22] = p[P_SPAN_MAX]
+    a[23] = p[P_UP_LOOP]
+    a[24] = p[P_FEEDBACK_GAIN]
+    a[25] = p[P_TURN_RATE_LAW]
+    a[26] = p[P_TURN_RATE_GAIN]
+    a[27] = p[P_STRETCH]
+    r[R_KITE_MASS] = p[P_MASS]
+    r[R_TETHER_MASS] = tether_mass
+    r[R_STIFFNESS_LENGTH] = p[P_BREAKING_LOAD] / p[P_BREAKING_STRAIN]
+    r[R_KITE_DRAG] = p[P_DRAG]
+    r[R_TETHER_DRAG] = tether_drag
+    r[R_LIFT] = p[P_LIFT]
+    r[R_LIFT_DEPOWERED] = p[P_LIFT_DEPOWERED]
+    r[R_DRAG_DEPOWERED] = p[P_DRAG_DEPOWERED]
+    for j in range(4):
+        r[R_TH_MINUS + j] = p[P_TARGETS + j]
+    r[R_TH_RETRACT] = p[P_RETRACTION_ELEVATION]
+    r[R_SPAN_RETRACT] = p[P_RETRACTION_SPAN]
+
+
+@njit(cache=True, error_model="numpy")
+def crosswind_speed(a, elevation):
+    """Loyd's ideal crosswind speed W cos(theta) C_L / C_D,eq at phi = 0 [m/s]."""
+    return a[5] * math.cos(elevation) * a[3] / a[4]
+
+
+@njit(cache=True, error_model="numpy")
+def initial_state(p, a, x, ctrl, clock, e, ev, t0_ns):
+    """The initial state: the kite at the initial angles seen from the exit point ``e``
+    (moving at ``ev``), on the initial course at the initial speed (default: the ideal
+    crosswind speed), the tether pre-stretched to carry the matching ideal crosswind
+    force; the controller and planner at rest, the clock at ``t0_ns``. ``a``: the packed
+    constants of :func:`set_up` (nominal length)."""
+    th = p[P_ELEVATION0]
+    ph = p[P_AZIMUTH0]
+    course = p[P_COURSE0]
+    speed = p[P_SPEED0]
+    if speed < 0.0:  # None
+        speed = crosswind_speed(a, th)
+    force = a[2] * speed**2 * math.hypot(a[3], a[4])
+    force = min(force, 0.8 * a[11])
+    dist = a[9] + force / a[8]
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+    e_r = (ct * cp, ct * sp, st)
+    e_th = (-st * cp, -st * sp, ct)
+    e_ph = (-sp, cp, 0.0)
+    cc, sc = math.cos(course), math.sin(course)
+    for j in range(3):
+        x[j] = e[j] + dist * e_r[j]
+        x[3 + j] = ev[j] + speed * (cc * e_th[j] + sc * e_ph[j])
+    for j in range(N_CTRL):
+        ctrl[j] = 0.0
+    ctrl[C_TARGET] = 1.0 if sc >= 0.0 else -1.0
+    ctrl[C_PHI_PREV] = math.nan
+    ctrl[C_T_CROSS] = -1.0
+    v_bar = p[P_MEAN_SPEED0]
+    if v_bar < 0.0:  # None
+        v_bar = crosswind_speed(a, p[P_TARGETS])
+    ctrl[C_V_BAR] = v_bar
+    for j in range(4):
+        ctrl[C_TH_MINUS + j] = p[P_TARGETS + j]
+    ctrl[C_SPAN] = p[P_TARGETS + 3] - p[P_TARGETS + 1]
+    clock[K_TIME] = t0_ns
+    clock[K_NEXT_SAMPLE] = t0_ns

@@ -98,9 +98,12 @@ class KiteUnit:
                 f"controller sample time {self.controller.sample_time_s} s is not a multiple "
                 f"of the internal step {self.kite.internal_step_s} s"
             )
-        self.constants = self._pack_constants()
-        self._packed = np.array(self.constants, dtype=float)
-        self._reel = self.reeling_constants()
+        self._p = self.parameter_vector()
+        self._nominal = np.zeros(len(dyn.KiteConstants._fields))
+        self._reel = np.zeros(dyn.N_REEL)
+        dyn.set_up(self._p, self._nominal, self._reel)
+        self.constants = dyn.KiteConstants(*(float(v) for v in self._nominal))
+        self._packed = self._nominal.copy()
         self.x = np.zeros(6)
         self.ctrl = np.zeros(dyn.N_CTRL)
         self.clock = np.zeros(2, dtype=np.int64)
@@ -111,58 +114,27 @@ class KiteUnit:
         self.reset((0.0, 0.0, 0.0))
 
     # ------------------------------------------------------------------ set-up
-    def _pack_constants(self) -> dyn.KiteConstants:
-        k, c, pl = self.kite, self.controller, self.planner
-        return dyn.KiteConstants(
-            mass=k.total_mass_kg,
-            gravity=k.gravity_m_s2,
-            half_rho_area=0.5 * k.air_density_kg_m3 * k.area_m2,
-            lift_coefficient=k.lift_coefficient,
-            drag_coefficient_eq=k.equivalent_drag_coefficient,
-            wind_x=k.wind_speed_m_s,
-            wind_y=0.0,
-            wind_z=0.0,
-            stiffness=k.tether_stiffness_n_m,
-            length=k.tether_length_m,
-            steering_span=k.steering_span_m,
-            breaking_load=k.tether_breaking_load_n,
-            gain=c.gain_m_per_rad,
-            steering_limit=c.steering_limit_m,
-            frequency_targeting=1.0 if pl.name == "frequency_targeting" else 0.0,
-            theta_minus=pl.target_minus[0],
-            phi_minus=pl.target_minus[1],
-            theta_plus=pl.target_plus[0],
-            phi_plus=pl.target_plus[1],
-            target_frequency=pl.target_frequency_hz,
-            turning_radius=pl.turning_radius_m,
-            span_min=pl.span_min_rad,
-            span_max=pl.span_max_rad,
-            up_loop_turns=1.0 if c.turn_direction == "up_loop" else 0.0,
-            frequency_feedback_gain=pl.frequency_feedback_gain,
-            turn_rate_law=1.0 if k.turn_law == "turn_rate" else 0.0,
-            turn_rate_gain=k.turn_rate_gain_rad_m2,
-            stretch_in_apparent_wind=1.0 if k.apparent_wind_includes_stretch else 0.0,
-        )
+    def parameter_vector(self) -> np.ndarray:
+        """The parameters as the kernels' set-up reads them (layout
+        :data:`kite_unit.dynamics.PARAMETER_VECTOR`: None as -1.0, the flags of
+        :data:`kite_unit.dynamics.PARAMETER_FLAGS` as 0.0 or 1.0)."""
+        records = {"kite": self.kite, "controller": self.controller, "planner": self.planner}
+        p = np.zeros(dyn.N_PARAMETERS)
+        for i, name in enumerate(dyn.PARAMETER_VECTOR):
+            group, field = name.split(".")
+            field, _, index = field.partition("[")
+            value = getattr(records[group], field)
+            if index:
+                value = value[int(index[:-1])]
+            if name in dyn.PARAMETER_FLAGS:
+                value = 1.0 if value == dyn.PARAMETER_FLAGS[name] else 0.0
+            p[i] = -1.0 if value is None else float(value)
+        return p
 
     def reeling_constants(self) -> np.ndarray:
         """The constants of a varying tether length and of the depowered kite
         (:data:`kite_unit.dynamics.N_REEL` values, layout ``dynamics.R_*``)."""
-        k = self.kite
-        r = np.zeros(dyn.N_REEL)
-        r[dyn.R_KITE_MASS] = k.mass_kg
-        r[dyn.R_TETHER_MASS] = k.tether_density_kg_m3 * math.pi * k.tether_diameter_m**2 / 8.0
-        r[dyn.R_STIFFNESS_LENGTH] = k.tether_breaking_load_n / k.tether_breaking_strain
-        r[dyn.R_KITE_DRAG] = k.drag_coefficient
-        r[dyn.R_TETHER_DRAG] = k.tether_drag_coefficient * k.tether_diameter_m / (4.0 * k.area_m2)
-        r[dyn.R_LIFT] = k.lift_coefficient
-        r[dyn.R_LIFT_DEPOWERED] = k.depowered_lift_coefficient
-        r[dyn.R_DRAG_DEPOWERED] = k.depowered_drag_coefficient
-        pl = self.planner
-        r[dyn.R_TH_MINUS], r[dyn.R_PH_MINUS] = pl.target_minus
-        r[dyn.R_TH_PLUS], r[dyn.R_PH_PLUS] = pl.target_plus
-        r[dyn.R_TH_RETRACT] = pl.retraction_elevation_rad
-        r[dyn.R_SPAN_RETRACT] = pl.retraction_span_factor
-        return r
+        return self._reel.copy()
 
     @property
     def tether_length_m(self) -> float:
@@ -191,44 +163,19 @@ class KiteUnit:
         crosswind speed) with the tether pre-stretched to carry the matching ideal
         crosswind force, so the start-up transient is short.
         """
-        k = self.kite
-        self._packed[:] = self.constants  # the nominal length (a reeled run changes it)
+        self._packed[:] = self._nominal  # the nominal length (a reeled run changes it)
         e = np.asarray(exit_point_position, dtype=float)
         ev = np.asarray(exit_point_velocity, dtype=float)
-        th, ph, course = k.initial_elevation_rad, k.initial_azimuth_rad, k.initial_course_rad
-        speed = k.initial_speed_m_s
-        if speed is None:
-            speed = self.crosswind_speed_estimate(th)
-        force = (
-            0.5
-            * k.air_density_kg_m3
-            * k.area_m2
-            * speed**2
-            * math.hypot(k.lift_coefficient, k.equivalent_drag_coefficient)
+        dyn.initial_state(
+            self._p,
+            self._packed,
+            self.x,
+            self.ctrl,
+            self.clock,
+            (float(e[0]), float(e[1]), float(e[2])),
+            (float(ev[0]), float(ev[1]), float(ev[2])),
+            seconds_to_ns(t0_s),
         )
-        force = min(force, 0.8 * k.tether_breaking_load_n)
-        dist = k.tether_length_m + force / k.tether_stiffness_n_m
-        e_r = np.array([math.cos(th) * math.cos(ph), math.cos(th) * math.sin(ph), math.sin(th)])
-        e_th = np.array([-math.sin(th) * math.cos(ph), -math.sin(th) * math.sin(ph), math.cos(th)])
-        e_ph = np.array([-math.sin(ph), math.cos(ph), 0.0])
-        self.x[:3] = e + dist * e_r
-        self.x[3:] = ev + speed * (math.cos(course) * e_th + math.sin(course) * e_ph)
-
-        pl = self.planner
-        self.ctrl[:] = 0.0
-        self.ctrl[dyn.C_TARGET] = 1.0 if math.sin(course) >= 0.0 else -1.0
-        self.ctrl[dyn.C_PHI_PREV] = math.nan
-        self.ctrl[dyn.C_T_CROSS] = -1.0
-        v_bar = pl.initial_mean_speed_m_s
-        if v_bar is None:
-            v_bar = self.crosswind_speed_estimate(pl.target_minus[0])
-        self.ctrl[dyn.C_V_BAR] = v_bar
-        self.ctrl[dyn.C_TH_MINUS], self.ctrl[dyn.C_PH_MINUS] = pl.target_minus
-        self.ctrl[dyn.C_TH_PLUS], self.ctrl[dyn.C_PH_PLUS] = pl.target_plus
-        self.ctrl[dyn.C_SPAN] = pl.target_plus[1] - pl.target_minus[1]
-        t0 = seconds_to_ns(t0_s)
-        self.clock[dyn.K_TIME] = t0
-        self.clock[dyn.K_NEXT_SAMPLE] = t0
         self._overload_reported = False
         self._exit_point = tuple(float(v) for v in e)
 
