@@ -1,14 +1,16 @@
-"""The native (C) FMUs against the reference implementation, the Python units.
+"""The native FMUs against the reference implementation, the Python units.
 
 Each native FMU is driven through fmpy with the inputs its Python unit received in a
 coupled run of the Python units (kite_unit.KiteUnit and platform_unit.CumminsModel,
-Gauss-Seidel at the scenario's step, platform first); every output of the FMU must equal
-the unit's within 1e-9 of that output's scale (its largest magnitude over the run, so
-that a value crossing zero is compared with the size of its swing). Wave A and wave B,
-both planners. Then 600 s coupled runs of this master on the native FMUs against the
-in-process units: every summary metric within 1e-6 (a few seconds each). The reeling
+Gauss-Seidel at the scenario's step, platform first). The native kite is compiled from
+the kite unit's own numba kernels: its outputs are bit for bit those of the unit (and of
+the pythonfmu kite FMU fed the same inputs). The platform (C) must equal the unit within
+1e-9 of each output's scale (its largest magnitude over the run, so that a value crossing
+zero is compared with the size of its swing). Wave A and wave B, both planners. Then
+600 s coupled runs of this master on the native FMUs against the in-process units: every
+summary metric within 1e-6 (a few seconds each). The reeling
 kite: the native AWEKite against the Python unit over the inputs of a short pumping cycle,
-and in this master with the builtin winch.
+and in this master with the builtin winch (bit for bit).
 """
 
 from __future__ import annotations
@@ -109,10 +111,45 @@ def within_scale(got: np.ndarray, want: np.ndarray, rtol: float, names, units) -
     )
 
 
+@pytest.fixture(scope="module")
+def pythonfmu_kite(tmp_path_factory):
+    """The pythonfmu AWEKite (the kite unit in an embedded Python)."""
+    from orchestrator.interop.fmu_build import ensure_fmus
+
+    return ensure_fmus(tmp_path_factory.mktemp("pythonfmu"), names=["AWEKite"])["AWEKite"]
+
+
+def kite_fmu_outputs(path, params, e_start, kite_in, h) -> np.ndarray:
+    """A kite FMU's outputs fed the exit point of ``kite_in`` (position at the step end
+    and velocity) at every step of ``h``."""
+    kite = Fmu(path, params, e_start)
+    vr_in = [kite.vr[p] for p in kp.EXIT_POINT_PORTS]
+    vr_out = [kite.vr[p.name] for p in kp.OUTPUTS]
+    got = np.empty((kite_in.shape[0], len(vr_out)))
+    for k, e in enumerate(kite_in):
+        kite.fmu.setReal(vr_in, [*(e[:3] - e[3:] * h), *e[3:]])
+        kite.fmu.doStep(k * h, h)
+        got[k] = kite.fmu.getReal(vr_out)
+    kite.close()
+    return got
+
+
+def assert_bitwise_equal(got: np.ndarray, want: np.ndarray, names) -> None:
+    """Every value of ``got`` is the same float64 as ``want``'s (first difference named)."""
+    same = (got == want) | (np.isnan(got) & np.isnan(want))
+    if not same.all():
+        k, j = np.argwhere(~same)[0]
+        raise AssertionError(
+            f"{names[j]} differs at step {k}: {got[k, j]!r} != {want[k, j]!r} "
+            f"({(~same).sum()} values differ)"
+        )
+
+
 @pytest.mark.parametrize("wave", list(SCENARIOS))
 @pytest.mark.parametrize("planner", PLANNERS)
-def test_native_fmus_equal_python_units_60s(native_fmus, wave, planner):
-    """60 s: every output of both native FMUs within 1e-9 of the Python units'."""
+def test_native_fmus_equal_python_units_60s(native_fmus, pythonfmu_kite, wave, planner):
+    """60 s: every output of the native platform within 1e-9 of the Python unit's; every
+    output of the native kite and of the pythonfmu kite bit for bit the kite unit's."""
     sc = scenario(wave, planner)
     duration = 60.0
     rec, h = python_coupled_run(sc, duration)
@@ -136,19 +173,13 @@ def test_native_fmus_equal_python_units_60s(native_fmus, wave, planner):
 
     ref0 = CumminsModel(sc.platform, sc.waves, duration_s=duration).exit_state
     e_start = {name: ref0[i] for i, name in enumerate(kp.EXIT_POINT_PORTS)}
-    kite = Fmu(native_fmus[wave]["AWEKite"], builtin_parameters("kite", sc, duration), e_start)
-    vr_in = [kite.vr[p] for p in kp.EXIT_POINT_PORTS]
+    params = builtin_parameters("kite", sc, duration)
     names = [p.name for p in kp.OUTPUTS]
-    vr_kout = [kite.vr[p] for p in names]
-    got = np.empty((n, len(names)))
-    for k in range(n):
-        e = rec["kite_in"][k]
-        kite.fmu.setReal(vr_in, [*(e[:3] - e[3:] * h), *e[3:]])
-        kite.fmu.doStep(k * h, h)
-        got[k] = kite.fmu.getReal(vr_kout)
-    kite.close()
     # the step's outputs are those at the exit point at the step end, as the unit's row
-    within_scale(got, rec["kite_out"], RTOL_60S, names, [p.unit for p in kp.OUTPUTS])
+    native = kite_fmu_outputs(native_fmus[wave]["AWEKite"], params, e_start, rec["kite_in"], h)
+    assert_bitwise_equal(native, rec["kite_out"], names)
+    python = kite_fmu_outputs(pythonfmu_kite, params, e_start, rec["kite_in"], h)
+    assert_bitwise_equal(python, rec["kite_out"], names)
     # the kite flew figure-eights (the comparison covers switching targets)
     assert np.ptp(rec["kite_out"][:, kp.COLUMN_INDEX["active_target"]]) == 2.0
 
@@ -170,15 +201,22 @@ def test_native_fmus_validate(default_fmus, name):
 
 
 @pytest.mark.parametrize("name", ["AWEKite", "SparPlatform"])
-def test_native_fmu_has_sources_and_no_python(default_fmus, name):
-    """A source FMU (C files, the generated port header, buildDescription.xml) whose
-    binary links no Python."""
+def test_native_fmu_links_no_python(default_fmus, name):
+    """The platform is a source FMU (C files, the generated port header,
+    buildDescription.xml); the kite, compiled from the unit's numba kernels, is binary
+    only (no sources, no SourceFiles in its model description). Neither binary links
+    Python."""
     import zipfile
 
     with zipfile.ZipFile(default_fmus[name]) as z:
         files = set(z.namelist())
         lib = z.read(f"binaries/linux64/{name}.so")
-    assert {"sources/fmi2_glue.c", "sources/awe_model.h", "sources/buildDescription.xml"} <= files
+        md = z.read("modelDescription.xml")
+    sources = {"sources/fmi2_glue.c", "sources/awe_model.h", "sources/buildDescription.xml"}
+    if name == "SparPlatform":
+        assert sources <= files and b"<SourceFiles>" in md
+    else:
+        assert not any(f.startswith("sources/") for f in files) and b"SourceFiles" not in md
     assert b"libpython" not in lib and b"Py_Initialize" not in lib
 
 
@@ -252,8 +290,8 @@ def _python_kite_fixed_exit(n_steps: int, h: float) -> np.ndarray:
 @pytest.mark.slow
 def test_fresh_venv_with_only_fmpy_runs_the_native_fmus(default_fmus, tmp_path):
     """A new virtual environment with fmpy alone (no numpy of this project's choosing, no
-    numba, not this project) simulates both native FMUs; the kite's result equals the
-    Python unit's."""
+    numba, not this project) simulates both native FMUs; the kite's result is bit for bit
+    the Python unit's."""
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
     py = env_dir / "bin" / "python"
@@ -295,7 +333,7 @@ def test_fresh_venv_with_only_fmpy_runs_the_native_fmus(default_fmus, tmp_path):
     got = np.loadtxt(out)[1:]
     want = _python_kite_fixed_exit(200, 0.05)
     cols = [kp.COLUMN_INDEX["theta_rad"], kp.COLUMN_INDEX["tether_force_N"]]
-    np.testing.assert_allclose(got, want[:, cols], rtol=1e-9, atol=0)
+    assert np.array_equal(got, want[:, cols])  # (savetxt's %.18e round-trips a float64)
 
 
 @pytest.mark.parametrize("record_s", [60.0, 60.01, 64 * 0.01 * 16])
@@ -423,7 +461,8 @@ def test_cli_build_fmus_native(tmp_path, run_cli):
 
 
 def test_cli_export_flavour(tmp_path, run_cli):
-    """``export --flavour native`` packages FMUs that carry C sources and no Python."""
+    """``export --flavour native`` packages the native FMUs: the platform with its C
+    sources, the kite as a binary compiled from the kite unit."""
     import zipfile
 
     out = tmp_path / "a.ssp"
@@ -440,8 +479,12 @@ def test_cli_export_flavour(tmp_path, run_cli):
     assert code == 0
     with zipfile.ZipFile(out) as z:
         z.extract("resources/AWEKite.fmu", tmp_path)
+        z.extract("resources/SparPlatform.fmu", tmp_path)
     with zipfile.ZipFile(tmp_path / "resources" / "AWEKite.fmu") as z:
-        assert "sources/kite.c" in z.namelist()
+        assert "binaries/linux64/AWEKite.so" in z.namelist()
+        assert "numba" in z.read("resources/build_info.json").decode()
+    with zipfile.ZipFile(tmp_path / "resources" / "SparPlatform.fmu") as z:
+        assert "sources/platform.c" in z.namelist()
 
 
 # ---------------------------------------------------------------------- reeling (pumping)
@@ -513,7 +556,7 @@ def test_native_kite_equals_python_kite_over_a_pumping_cycle(default_fmus, plann
         kite.fmu.setReal(vr_reel, list(rec["reel"][k]))
         kite.fmu.doStep(k * h, h)
         got[k] = kite.fmu.getReal(vrs)
-    within_scale(got, rec["kite_out"], RTOL_60S, names, [p.unit for p in kp.OUTPUTS])
+    assert_bitwise_equal(got, rec["kite_out"], names)
     for restored in (state, kite.fmu.deSerializeFMUstate(blob)):
         kite.fmu.setFMUstate(restored)
         for k in range(middle, n):
@@ -612,13 +655,11 @@ def pumping_system_run(kite_fmu: Path | None, planner: str, duration_s: float = 
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_native_kite_with_the_builtin_winch_in_the_master(default_fmus, planner):
     """60 s of the short pumping cycle (every phase, then reel-out again), the native kite
-    with the builtin winch against both builtin units: every recorded series within 1e-9
-    of its scale. The kernels differ only in rounding (the C kite replaces sin(asin(x)) by
-    x and the like), which the closed loop carries over a minute to about 1e-13 of the
-    scale (measured); the tolerance leaves four orders of magnitude above that."""
+    with the builtin winch against both builtin units: every recorded series bit for bit
+    (the native kite is the builtin kite's kernels compiled ahead of time)."""
     a = pumping_system_run(None, planner)
     b = pumping_system_run(default_fmus["AWEKite"], planner)
     assert a["columns"] == b["columns"]
     phase = a["data"][:, a["columns"].index("winch.winch.phase")]
     assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
-    within_scale(b["data"], a["data"], 1e-9, a["columns"], a["columns"])
+    assert_bitwise_equal(b["data"], a["data"], a["columns"])
