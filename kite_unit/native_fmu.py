@@ -122,8 +122,6 @@ SIGNATURES: dict[str, str] = {
 }
 
 _N_CONST = len(dyn.KiteConstants._fields)
-_L = S_PACKED + dyn.KiteConstants._fields.index("length")
-_BREAKING = S_PACKED + dyn.KiteConstants._fields.index("breaking_load")
 
 
 def fmu_entry_points(
@@ -155,6 +153,8 @@ def fmu_entry_points(
     e0, e1, e2, v0, v1, v2 = e_vr
     f0 = out0 + OUTPUT_COLUMNS.index(FORCE_COLUMNS[0])  # magnitude, x, y, z
     n_p = dyn.N_PARAMETERS
+    length_slot = S_PACKED + dyn.KiteConstants._fields.index("length")
+    breaking_slot = S_PACKED + dyn.KiteConstants._fields.index("breaking_load")
     size = STATE_SIZE
     pi = np.pi
 
@@ -293,8 +293,8 @@ def fmu_entry_points(
         time_s = clock[dyn.K_TIME] * 1e-9
         overload = ctrl[dyn.C_OVERLOAD] != 0.0 and iv[S_OVERLOAD_REPORTED] == 0
         # KiteUnit._check_health, in its order
-        if (kernel_status != dyn.STATUS_OK or overload) and s[_L] <= 1.0:
-            message(s, 10, t, s[_L], time_s, 0.0)
+        if (kernel_status != dyn.STATUS_OK or overload) and s[length_slot] <= 1.0:
+            message(s, 10, t, s[length_slot], time_s, 0.0)
             return ERROR
         if kernel_status == dyn.STATUS_NOT_FINITE:
             message(s, 11, t, time_s, 0.0, 0.0)
@@ -306,9 +306,9 @@ def fmu_entry_points(
             iv[S_OVERLOAD_REPORTED] = 1
             f_max = ctrl[dyn.C_F_MAX]
             if iv[S_OVERLOAD_STOP] != 0:
-                message(s, 13, t, f_max / 1e3, s[_BREAKING] / 1e3, 0.0)
+                message(s, 13, t, f_max / 1e3, s[breaking_slot] / 1e3, 0.0)
                 return ERROR
-            message(s, 14, time_s, f_max / 1e3, s[_BREAKING] / 1e3, 0.0)
+            message(s, 14, time_s, f_max / 1e3, s[breaking_slot] / 1e3, 0.0)
             status = WARNING
         return status
 
