@@ -8,6 +8,11 @@ exported native SSP (``CosimExecution.from_ssp_file``, fixed step; also in a pro
 confined to one CPU, ``os.sched_setaffinity``). Real-time factors of
 the stepping only (set-up, instantiation and initialisation excluded; libcosim's first
 step, which initialises, is excluded too); median and best of ``--repeat`` runs.
+
+``--old-kite PATH``: another native AWEKite (e.g. one built from an earlier C kite) side
+by side with this one, in the same run: the kite alone (``fmi2DoStep`` through fmpy,
+fixed exit point; microseconds per 0.05 s step) and this master on it with this native
+platform. ``--kite-only`` skips the coupled cases.
 """
 
 from __future__ import annotations
@@ -120,13 +125,86 @@ def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, 
     }
 
 
+def _kite_step_us(path, n_steps: int, h: float = 0.05) -> float:
+    """Microseconds per ``fmi2DoStep`` of ``h`` of a kite FMU (fixed exit point)."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    d = extract(str(path))
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=d,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="kite",
+    )
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    t0 = time.perf_counter()
+    for k in range(n_steps):
+        fmu.doStep(k * h, h)
+    us = (time.perf_counter() - t0) / n_steps * 1e6
+    fmu.terminate()
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+    return us
+
+
+def bench_old_kite(
+    old_kite: str, duration: float, repeat: int, coupled: bool
+) -> dict[str, tuple[float, float]]:
+    """The kite alone (median and best microseconds per step) and, if ``coupled``, this
+    master's wall-clock real-time factor (median and best) with the old and the new native
+    kite, interleaved run by run."""
+    import statistics
+    import tempfile
+
+    from orchestrator.interop.native_build import build_native_fmus
+
+    fmu = _wave_a(duration, ("coupling.backend=fmu",))
+    n = round(duration / 0.05)
+    out: dict[str, list[float]] = {"kite alone, old": [], "kite alone, new": []}
+    if coupled:
+        out.update({"master, old kite": [], "master, new kite": []})
+    with tempfile.TemporaryDirectory(prefix="awe_bench_kites_") as tmp:
+        paths = build_native_fmus(tmp, scenario=fmu)
+        for _ in range(max(1, repeat)):
+            out["kite alone, old"].append(_kite_step_us(old_kite, n))
+            out["kite alone, new"].append(_kite_step_us(paths["AWEKite"], n))
+            if coupled:
+                old = {**paths, "AWEKite": old_kite}
+                out["master, old kite"].append(_master_rtf(fmu, old)[0])
+                out["master, new kite"].append(_master_rtf(fmu, paths)[0])
+    best = {True: min, False: max}
+    return {k: (statistics.median(v), best[k.startswith("kite")](v)) for k, v in out.items()}
+
+
 def main() -> None:
     """Print the native FMUs' real-time factors."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=600.0, help="simulated run [s]")
     parser.add_argument("--repeat", type=int, default=3, help="runs per case")
+    parser.add_argument("--old-kite", help="another native AWEKite FMU to compare with")
+    parser.add_argument(
+        "--kite-only", action="store_true", help="with --old-kite: only the kites' cases"
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
+    if args.old_kite:
+        kites = bench_old_kite(args.old_kite, args.duration, args.repeat, not args.kite_only)
+        print(
+            f"native AWEKite, {args.old_kite} (old) and this build (new), {args.duration:g} s "
+            f"at 0.05 s, median / best of {max(1, args.repeat)}"
+        )
+        for name, (med, best) in kites.items():
+            unit = "us per step" if name.startswith("kite") else "x real time"
+            print(f"  {name:22s} {med:8.2f} / {best:8.2f} {unit}")
+        if args.kite_only:
+            return
     res = bench_native(args.duration, args.repeat)
     print(
         f"wave A, L = 900 m, H = 0.05 s, {args.duration:g} s, stepping only; real-time "
