@@ -1,4 +1,4 @@
-"""Build the native FMUs: ``AWEKite`` and ``SparPlatform`` in C, with no Python at run time.
+"""Build the native FMUs ``AWEKite`` and ``SparPlatform``: no Python at run time.
 
 The pipeline (``docs/native_fmus.md``):
 
@@ -17,9 +17,14 @@ The pipeline (``docs/native_fmus.md``):
    parameters that enter those (the *build-fixed* parameters, :data:`PLATFORM_FIXED`)
    keep the values of the build: the FMU declares them with those start values and
    refuses other values at initialization, naming the parameter.
-4. The sources are compiled here with the system C compiler (``gcc``) into
+4. The platform's sources are compiled here with the C compiler into
    ``binaries/linux64/<model>.so`` and also shipped in ``sources/`` with a
-   ``buildDescription.xml`` (a source FMU any importer can compile).
+   ``buildDescription.xml`` (a source FMU any importer can compile). The kite is its
+   unit's numba kernels compiled ahead of time for the host
+   (:mod:`orchestrator.interop.numba_native`, :mod:`kite_unit.native_fmu`) and linked
+   with the unit-agnostic glue (``fmi2_glue.c``, ``kernel_unit.c``) and the generated
+   ``awe_kernel.h`` (state size, message texts): a binary FMU for the host's platform,
+   recording the numba and llvmlite versions that built it.
 5. ``modelDescription.xml`` goes through the same post-processing as the pythonfmu FMUs
    (:func:`orchestrator.interop.fmu_build.postprocess_model_description`: units, model
    structure, the content hash).
