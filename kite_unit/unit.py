@@ -16,7 +16,6 @@ exit-point position, so :meth:`outputs` takes it as an argument.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -143,13 +142,7 @@ class KiteUnit:
 
     def crosswind_speed_estimate(self, elevation_rad: float) -> float:
         """Ideal crosswind speed W cos(theta) C_L / C_D,eq at phi = 0 [m/s] (Loyd)."""
-        k = self.kite
-        return (
-            k.wind_speed_m_s
-            * math.cos(elevation_rad)
-            * k.lift_coefficient
-            / k.equivalent_drag_coefficient
-        )
+        return float(dyn.crosswind_speed(self._nominal, float(elevation_rad)))
 
     def reset(
         self,
