@@ -182,3 +182,18 @@ def test_kite_has_no_c_physics():
     assert not (native / "kite.c").exists()
     adapter = (native / "kernel_unit.c").read_text()
     assert "VR_" not in adapter and "kite" not in adapter.lower()
+
+
+@pytest.mark.slow
+def test_two_kite_builds_give_the_same_library(kite_fmu, tmp_path, monkeypatch):
+    """The kernels compiled again in a fresh process give the same library, byte for
+    byte (no address, time or path of the build in it)."""
+    from orchestrator.interop import native_build
+
+    monkeypatch.setattr(native_build, "_KERNEL_LIBRARIES", {})
+    again = native_build.build_native_fmu("AWEKite", tmp_path)
+    libs = []
+    for fmu in (kite_fmu, again):
+        with zipfile.ZipFile(fmu) as z:
+            libs.append(z.read("binaries/linux64/AWEKite.so"))
+    assert libs[0] == libs[1]
