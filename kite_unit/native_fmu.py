@@ -62,38 +62,39 @@ MSG_WIDTH = 5
 STATE_SIZE = S_MSG + MSG_MAX * MSG_WIDTH
 
 #: Message code -> (severity, C format of the four numbers of the record). Severity
-#: "error" fails the call (the glue prefixes the model name), "warning" is logged.
+#: "error" fails the call (the glue prefixes the model name), "warning" is logged. A
+#: parameter value is printed with 16 digits (0.4, not the 17-digit 0.40000000000000002).
 MESSAGES: dict[int, tuple[str, str]] = {
     1: (
         "error",
-        "invalid parameters: planner: target_minus[0] = %.17g rad: the elevation theta "
+        "invalid parameters: planner: target_minus[0] = %.16g rad: the elevation theta "
         "must lie in (0, pi/2) (above the horizon, below the zenith)",
     ),
     2: (
         "error",
-        "invalid parameters: planner: target_plus[0] = %.17g rad: the elevation theta "
+        "invalid parameters: planner: target_plus[0] = %.16g rad: the elevation theta "
         "must lie in (0, pi/2) (above the horizon, below the zenith)",
     ),
     3: (
         "error",
-        "invalid parameters: planner: target_minus[1] = %.17g rad: the azimuth phi must "
+        "invalid parameters: planner: target_minus[1] = %.16g rad: the azimuth phi must "
         "lie in (-pi/2, pi/2) (downwind of the exit point)",
     ),
     4: (
         "error",
-        "invalid parameters: planner: target_plus[1] = %.17g rad: the azimuth phi must "
+        "invalid parameters: planner: target_plus[1] = %.16g rad: the azimuth phi must "
         "lie in (-pi/2, pi/2) (downwind of the exit point)",
     ),
     5: (
         "error",
-        "invalid parameters: planner: target_minus azimuth %.17g must be below "
-        "target_plus azimuth %.17g (Algorithm 1 assumes phi- < phi+)",
+        "invalid parameters: planner: target_minus azimuth %.16g must be below "
+        "target_plus azimuth %.16g (Algorithm 1 assumes phi- < phi+)",
     ),
     6: ("error", "invalid parameters: planner: span_min_rad must not exceed span_max_rad"),
     7: (
         "error",
-        "invalid parameters: controller sample time %.17g s is not a multiple of the "
-        "internal step %.17g s",
+        "invalid parameters: controller sample time %.16g s is not a multiple of the "
+        "internal step %.16g s",
     ),
     8: ("error", "step from t = %.9g s failed: step size must be positive, got %g s"),
     9: (

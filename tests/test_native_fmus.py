@@ -663,3 +663,76 @@ def test_native_kite_with_the_builtin_winch_in_the_master(default_fmus, planner)
     phase = a["data"][:, a["columns"].index("winch.winch.phase")]
     assert {0.0, 1.0, 2.0, 3.0} <= set(np.unique(phase))
     assert_bitwise_equal(b["data"], a["data"], a["columns"])
+
+
+@pytest.mark.parametrize(
+    ("params", "expected"),
+    [
+        (
+            {"planner.target_minus[0]": 1.7},
+            "planner: target_minus[0] = 1.7 rad: the elevation theta must lie in (0, pi/2)",
+        ),
+        (
+            {"planner.target_plus[1]": -1.6},
+            "planner: target_plus[1] = -1.6 rad: the azimuth phi must lie in (-pi/2, pi/2)",
+        ),
+        (
+            {"planner.target_minus[1]": 0.5},
+            "target_minus azimuth 0.5 must be below target_plus azimuth 0.4",
+        ),
+        (
+            {"controller.sample_time_s": 0.015},
+            "controller sample time 0.015 s is not a multiple of the internal step 0.01 s",
+        ),
+    ],
+)
+def test_native_kite_refuses_what_the_records_refuse(default_fmus, params, expected):
+    """The set-up kernel repeats the planner record's own checks and the controller-sample
+    check of the Python unit: the initialisation fails with the message, through the FMI
+    logger (the Python side refuses the same values)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from kite_unit.parameters import ControllerParameters, PlannerParameters
+
+    with pytest.raises(ValueError):
+        planner = {"target_minus": [0.6, -0.4], "target_plus": [0.6, 0.4]}
+        for name, value in params.items():
+            if name.startswith("planner."):
+                key, i = name[len("planner.") : -3], int(name[-2])
+                planner[key][i] = value
+        KiteUnit(
+            controller=ControllerParameters(
+                sample_time_s=params.get("controller.sample_time_s", 0.05)
+            ),
+            planner=PlannerParameters(**{k: tuple(v) for k, v in planner.items()}),
+        )
+    path = str(default_fmus["AWEKite"])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = extract(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="AWEKite", instanceName="k")
+    messages = []
+    fmu.instantiate(callbacks=kept_callbacks(messages))
+    fmu.setupExperiment(startTime=0.0)
+    for name, value in params.items():
+        fmu.setReal([vr[name]], [value])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    assert expected in "\n".join(messages)
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def test_native_kite_warns_once_about_a_step_that_is_not_a_multiple(default_fmus):
+    """A caller step that is not a multiple of the internal step: one warning (as the
+    Python unit's), then the steps go on."""
+    kite = Fmu(default_fmus["AWEKite"], {})
+    for k in range(3):
+        kite.fmu.doStep(k * 0.025, 0.025)  # (fmpy raises on an error)
+    text = "\n".join(kite.messages)
+    assert text.count("step 0.025 s is not a multiple of the internal step 0.01 s") == 1
+    assert "using 3 equal internal steps" in text
+    kite.close()
