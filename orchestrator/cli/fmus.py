@@ -11,7 +11,7 @@ log = logging.getLogger(__name__)
 
 
 def cmd_build_native(args: argparse.Namespace) -> int:
-    """``build-fmus --native``: build the native (C) FMUs."""
+    """``build-fmus --native``: build the native FMUs (no Python at run time)."""
     from orchestrator.interop.fmu_build import FmuBuildError
     from orchestrator.interop.native_build import build_native_fmus, read_fixed_parameters
 
@@ -81,7 +81,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--native",
         action="store_true",
-        help="build the native C FMUs (no Python at run time) into fmus/native/build/ "
+        help="build the native FMUs (no Python at run time; the kite compiled from its "
+        "numba kernels for this machine, needs a C compiler) into fmus/native/build/ "
         "(or --out); always rebuilt",
     )
     p.add_argument(
