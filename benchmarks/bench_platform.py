@@ -29,7 +29,7 @@ def main() -> None:
     params = PlatformParameters()
     waves = WaveParameters(significant_height_m=0.5, peak_period_s=3.7, gamma=3.1, seed=1)
     t0 = time.perf_counter()
-    model = CumminsModel(params, waves, duration_s=args.duration)
+    model = CumminsModel(params, waves)
     setup = time.perf_counter() - t0
     h = args.step or params.internal_step_s
     n = round(args.duration / h)

@@ -13,9 +13,11 @@ layout come from :mod:`platform_unit.ports`.
 
 Parameters: every field of the platform and wave records, named by scenario key
 (``platform.internal_step_s``, ``waves.significant_height_m``, ``waves.seed``...), plus
-``simulation.duration_s``, the length of the wave record when ``waves.record_length_s`` is
-null (the stop time is not used, so the realisation equals the in-process one given the
-same duration). ``platform.database`` null (empty string) = the database carried in the
+``simulation.duration_s``, the run's length: the sea does not depend on it (the wave
+record is ``waves.record_length_s`` or the fixed default of
+:func:`platform_unit.waves.record_length`, so the realisation equals the in-process one
+whatever the duration); a run longer than the record is warned about (the sea repeats).
+``platform.database`` null (empty string) = the database carried in the
 FMU's resources. The physics is that of the in-process unit, viscous drag included
 (``platform.viscous_drag``, ``platform.hull_drag_coefficient``, ... are parameters too).
 State get/set copies the full internal state (integrator, wave-series position, inputs,
@@ -236,7 +238,15 @@ class SparPlatform(support.UnitSlave):
         if not duration > 0.0:
             raise ValueError(f"simulation.duration_s = {duration}: expected a value > 0 s")
         with self._logs_to_fmi():
-            model = self._pkg.cummins.CumminsModel(params, records["waves"], duration_s=duration)
+            model = self._pkg.cummins.CumminsModel(params, records["waves"])
+        record = model.waves.duration_s
+        if records["waves"].enabled and duration > record:
+            self.log(
+                f"{self.LABEL}: the run ({duration:g} s) is longer than its wave record "
+                f"({record:g} s): the sea state repeats every {record:g} s (set "
+                "waves.record_length_s for a longer record)",
+                support.Fmi2Status.warning,
+            )
         self._model = model
         self._k = 0
         self._params_changed = False

@@ -135,10 +135,9 @@ class CumminsModel:
     params : PlatformParameters
         Database, exit point, mooring overrides, radiation realisation, internal step.
     waves : WaveParameters
-        Sea state (``enabled: false`` = still water).
-    duration_s : float
-        Length of the wave record when ``waves.record_length_s`` is None [s]; a run
-        longer than the record sees it repeat.
+        Sea state (``enabled: false`` = still water) and the length of its record
+        (:func:`platform_unit.waves.record_length`, the same for every run duration); a
+        run longer than the record sees it repeat.
     db : HydroDatabase, optional
         Use this database instead of loading ``params.database``.
     """
@@ -148,7 +147,6 @@ class CumminsModel:
         params: PlatformParameters | None = None,
         waves: WaveParameters | None = None,
         *,
-        duration_s: float = 3600.0,
         db: HydroDatabase | None = None,
     ):
         self.params = params or PlatformParameters()
@@ -178,9 +176,7 @@ class CumminsModel:
         #: Exit point [m] and its velocity [m/s] now (a view, updated in place by every step).
         self.exit_state = self._ws[_kernel.WS_EXIT : _kernel.WS_EXIT + 6]
         self._build_system()
-        self.waves: WaveRecord = realise(
-            self.wave_params, self.db, duration_s=duration_s, dt=self.dt
-        )
+        self.waves: WaveRecord = realise(self.wave_params, self.db, dt=self.dt)
         self._n_rec = self.waves.n_samples
         #: Quadratic drag: its description and the wave kinematics (None: linear model).
         self.drag: np.ndarray | None = None

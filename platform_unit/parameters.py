@@ -181,9 +181,10 @@ class WaveParameters:
     record_length_s: float | None = param(
         None,
         "s",
-        "length T of the wave record (Delta_omega = 2 pi / T); null = the run "
-        "duration, at most 7200 s. The record repeats after T (a run longer than its "
-        "record is warned about in its summary).",
+        "length T of the wave record (Delta_omega = 2 pi / T); null = 7200 s, whatever "
+        "the run's duration: the seed and the sea state fix the sea, a shorter run sees "
+        "its start. The record repeats after T (a run longer than its record is warned "
+        "about in its summary).",
         min=0,
         exclusive_min=True,
     )

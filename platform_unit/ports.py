@@ -166,12 +166,15 @@ PARAMETER_TUPLE_LENGTHS: dict[str, int] = {
     "platform.mooring_damping": len(DOF),
     "platform.mooring_mass": len(DOF),
 }
-#: FMU parameters outside the records: the wave record length when
-#: ``waves.record_length_s`` is null (the FMU does not use the stop time).
+#: FMU parameters outside the records: the run's length (the FMU does not use the stop
+#: time). The sea does not depend on it (the wave record is ``waves.record_length_s`` or
+#: the fixed default, :func:`platform_unit.waves.record_length`); a run longer than the
+#: record is warned about.
 DURATION_PARAMETER = Port(
     "simulation.duration_s",
     "s",
-    "length of the wave record when waves.record_length_s is null",
+    "run length; the waves do not depend on it (the record is waves.record_length_s, "
+    "else 7200 s); a longer run repeats the record, with a warning",
     start=3600.0,
 )
 

@@ -12,10 +12,12 @@ e^{-i omega_k t} (Capytaine's convention), each evaluated on the whole record by
 inverse real FFT. Every realisation has its own m0 (Rayleigh amplitudes); only the
 expectation equals (Hs/4)^2.
 
-The record length T is ``waves.record_length_s`` or, when that is null, the run duration
-capped at :data:`DEFAULT_MAX_RECORD_S` (:func:`record_length`); a longer run sees the
-record repeat (the record is periodic in T). The cap bounds the memory of long runs (the
-record and the arrays built on it grow with T, not with the run).
+The record length T is ``waves.record_length_s`` or, when that is null, the fixed
+:data:`DEFAULT_RECORD_S` (:func:`record_length`), whatever the run's duration: a sea state
+and a seed fix the realisation, the duration only cuts it (a run of 300 s sees the first
+300 s of the sea a run of 900 s sees). A run longer than the record sees it repeat (the
+record is periodic in T). The record and the arrays built on it grow with T, not with the
+run.
 """
 
 from __future__ import annotations
@@ -28,19 +30,21 @@ import numpy as np
 from platform_unit.database import HydroDatabase
 from platform_unit.parameters import WaveParameters
 
-#: Longest wave record [s] when ``waves.record_length_s`` is null: two hours, longer than
-#: every run of the paper's study (the longest, L = 1300 m, lasts about 7000 s), within
-#: the up to about three hours a sea state is taken as stationary. A longer run repeats
-#: the record.
-DEFAULT_MAX_RECORD_S = 7200.0
+#: Length of the wave record [s] when ``waves.record_length_s`` is null, the same for every
+#: run duration: two hours, longer than every run of the paper's study (the longest,
+#: L = 1300 m, lasts about 7000 s), within the up to about three hours a sea state is taken
+#: as stationary. A shorter run sees the start of this record, a longer one sees it repeat.
+#: (The native platform FMU, fmus/native/platform.c, holds the same value.)
+DEFAULT_RECORD_S = 7200.0
 
 
-def record_length(params: WaveParameters, duration_s: float) -> float:
-    """Length T [s] of the wave record of a run of ``duration_s``: ``params.record_length_s``
-    when set, else the run duration up to :data:`DEFAULT_MAX_RECORD_S`."""
+def record_length(params: WaveParameters) -> float:
+    """Length T [s] of the wave record: ``params.record_length_s`` when set, else
+    :data:`DEFAULT_RECORD_S`. It does not depend on the run's duration: a sea state and a
+    seed fix the realisation, a run only cuts it."""
     if params.record_length_s is not None:
         return params.record_length_s
-    return duration_s if duration_s <= DEFAULT_MAX_RECORD_S else DEFAULT_MAX_RECORD_S
+    return DEFAULT_RECORD_S
 
 
 def jonswap_shape(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
@@ -177,7 +181,6 @@ def realise(
     params: WaveParameters,
     db: HydroDatabase | None,
     *,
-    duration_s: float,
     dt: float,
     excitation: bool = True,
 ) -> WaveRecord:
@@ -186,19 +189,17 @@ def realise(
     Parameters
     ----------
     params : WaveParameters
-        Sea state, heading, seed, record length and highest component.
+        Sea state, heading, seed, record length (:func:`record_length`, not the run's
+        duration) and highest component.
     db : HydroDatabase or None
         Source of X(omega, heading); None gives the elevation only (zero excitation).
-    duration_s : float
-        Run duration [s]: the record length T when ``params.record_length_s`` is None, up
-        to :data:`DEFAULT_MAX_RECORD_S` (:func:`record_length`).
     dt : float
         Sample interval [s] (the platform's internal step).
     excitation : bool
         False: the same components and elevation, the excitation left at zero (for a
         caller that needs only the waves, not their force).
     """
-    t_rec = record_length(params, duration_s)
+    t_rec = record_length(params)
     n = round(t_rec / dt)
     if n < 4:
         raise ValueError(f"wave record of {t_rec} s is too short for dt = {dt} s")
@@ -334,7 +335,7 @@ def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.nda
 
 
 __all__ = [
-    "DEFAULT_MAX_RECORD_S",
+    "DEFAULT_RECORD_S",
     "WaveRecord",
     "elevation_at",
     "excitation_coefficients",

@@ -23,4 +23,4 @@ def still_model(follows: bool = True, dt: float = 0.05):
     params = PlatformParameters(
         exit_point_follows_rotation=follows, internal_step_s=dt, viscous_drag=False
     )
-    return CumminsModel(params, WaveParameters(enabled=False), duration_s=100.0, db=default_db())
+    return CumminsModel(params, WaveParameters(enabled=False), db=default_db())

@@ -181,11 +181,8 @@ def test_c_host_runs_the_pythonfmu_platform(tmp_path_factory, host):
     # the in-process model under the same held force (the FMU's default parameters)
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
-    from platform_unit.ports import DURATION_PARAMETER
 
-    model = CumminsModel(
-        PlatformParameters(), WaveParameters(), duration_s=DURATION_PARAMETER.start
-    )
+    model = CumminsModel(PlatformParameters(), WaveParameters())
     out = model.outputs()
     ref = [[out.exit_point[0], out.exit_point[2], out.nu[0]]]
     for _ in range(200):

@@ -401,7 +401,7 @@ def _platform_reference(n_steps: int, h: float, duration: float) -> np.ndarray:
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
-    model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=duration)
+    model = CumminsModel(PlatformParameters(), WaveParameters())
     rows = []
     out = model.outputs()
     rows.append([*out.exit_point, *out.nu, out.wave_elevation])
@@ -606,7 +606,7 @@ def test_platform_off_grid_steps_warn_once_and_do_not_drift(platform_fmu, capfd)
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
-    model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=300.0)
+    model = CumminsModel(PlatformParameters(), WaveParameters())
     dt = model.dt
     ref = {0: model.outputs().exit_point.copy()}
     for k in range(1, round(t_end / dt) + 1):
@@ -648,7 +648,7 @@ e = (0.0, 0.0, 7.8475)
 unit = KiteUnit()
 unit.reset(e)
 kite = [unit.step(0.05, e).tolist() for _ in range(200)]
-model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=60.0)
+model = CumminsModel(PlatformParameters(), WaveParameters())
 platform = [model.step(0.05, (1.0e5, 0.0, 5.0e4)).exit_point.tolist() for _ in range(200)]
 print(json.dumps({"numba": [kjit.HAVE_NUMBA, pjit.HAVE_NUMBA], "kite": kite,
                   "platform": platform}))

@@ -37,7 +37,7 @@ def test_c_host_runs_the_native_platform_without_environment(fmus, host):  # noq
     sets["simulation.duration_s"] = 60.0
     names = ["platform.surge", "platform.pitch", "wave.elevation"]
     rows = run_host(host, fmus["SparPlatform"], 0.1, 300, sets, names, env={})
-    model = CumminsModel(duration_s=60.0)
+    model = CumminsModel()
     want = []
     for _ in range(300):
         out = model.step(0.1, force)

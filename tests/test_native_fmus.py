@@ -65,7 +65,7 @@ def python_coupled_run(sc, duration_s: float):
     the inputs and outputs of each unit at every step."""
     h = sc.coupling.step_s
     kite = KiteUnit(sc.kite, sc.controller, sc.planner)
-    plat = CumminsModel(sc.platform, sc.waves, duration_s=duration_s)
+    plat = CumminsModel(sc.platform, sc.waves)
     exit_state = plat.exit_state.copy()
     kite.reset(exit_state[:3], exit_state[3:])
     force = np.array(kite.tether_force(exit_state[:3])[1:])
@@ -134,7 +134,7 @@ def test_native_fmus_equal_python_units_60s(native_fmus, wave, planner):
     moor = [out_names.index(p) for p in pp.MOORING_FORCE_PORTS]
     assert np.all(np.ptp(rec["plat_out"][:, moor], axis=0) > 0.0)
 
-    ref0 = CumminsModel(sc.platform, sc.waves, duration_s=duration).exit_state
+    ref0 = CumminsModel(sc.platform, sc.waves).exit_state
     e_start = {name: ref0[i] for i, name in enumerate(kp.EXIT_POINT_PORTS)}
     kite = Fmu(native_fmus[wave]["AWEKite"], builtin_parameters("kite", sc, duration), e_start)
     vr_in = [kite.vr[p] for p in kp.EXIT_POINT_PORTS]
@@ -309,7 +309,6 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
     ref = CumminsModel(
         sc.platform,
         dataclasses.replace(sc.waves, record_length_s=record_s),
-        duration_s=60.0,
     )
     names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
     vrs = [fmu.vr[n] for n in names]

@@ -26,9 +26,7 @@ def test_integer_time_bookkeeping():
 
 
 def test_non_multiple_step_warns_and_rounds(caplog):
-    m = CumminsModel(
-        PlatformParameters(), WaveParameters(enabled=False), duration_s=50.0, db=default_db()
-    )
+    m = CumminsModel(PlatformParameters(), WaveParameters(enabled=False), db=default_db())
     with caplog.at_level(logging.WARNING):
         m.step(0.07, (0.0, 0.0, 0.0))
     assert "not a multiple" in caplog.text
@@ -98,9 +96,7 @@ def test_discretisation_is_exact_for_held_input():
 
 
 def test_state_rollback_reproduces_the_future():
-    m = CumminsModel(
-        PlatformParameters(), WaveParameters(seed=5), duration_s=400.0, db=default_db()
-    )
+    m = CumminsModel(PlatformParameters(), WaveParameters(seed=5), db=default_db())
     for _ in range(500):
         m.step(0.05, (1e5, 0.0, 5e4))
     saved = m.get_state()
@@ -113,9 +109,7 @@ def test_state_rollback_reproduces_the_future():
 
 
 def test_wave_outputs_and_acceleration():
-    m = CumminsModel(
-        PlatformParameters(), WaveParameters(seed=2), duration_s=600.0, db=default_db()
-    )
+    m = CumminsModel(PlatformParameters(), WaveParameters(seed=2), db=default_db())
     outs = [m.step(0.05, (0.0, 0.0, 0.0)) for _ in range(4000)]
     eta = np.array([o.wave_elevation for o in outs])
     assert np.array_equal(eta, m.waves.elevation[1:4001])
@@ -132,7 +126,6 @@ def test_mooring_overrides_change_the_model():
     m = CumminsModel(
         PlatformParameters(mooring_damping=(0.0,) * 6, mooring_mass=(0.0,) * 6),
         WaveParameters(enabled=False),
-        duration_s=50.0,
         db=default_db(),
     )
     assert not m.db.mooring_damping.any()
@@ -148,9 +141,11 @@ def test_caller_step_of_several_internal_steps_equals_single_steps():
     step; with ``exit_point_follows_rotation`` it is evaluated once per caller step.)
     """
     params = PlatformParameters(internal_step_s=0.01, exit_point_follows_rotation=False)
-    waves = WaveParameters(significant_height_m=2.0, peak_period_s=7.5, seed=3)
-    a = CumminsModel(params, waves, duration_s=60.0, db=default_db())
-    b = CumminsModel(params, waves, duration_s=60.0, db=default_db())
+    waves = WaveParameters(
+        significant_height_m=2.0, peak_period_s=7.5, seed=3, record_length_s=60.0
+    )
+    a = CumminsModel(params, waves, db=default_db())
+    b = CumminsModel(params, waves, db=default_db())
     rng = np.random.default_rng(0)
     for _ in range(2000):  # 100 s: across excitation blocks and the 60 s record's wrap
         force = rng.normal(0.0, 1e5, 3) + np.array([2e5, 0.0, 1e5])

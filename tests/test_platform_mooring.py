@@ -38,7 +38,7 @@ def test_steady_mooring_force_balances_the_horizontal_tether_force(follows, visc
     db = default_db()
     assert not db.hydrostatic_stiffness[0:2].any()  # (the premise)
     params = PlatformParameters(exit_point_follows_rotation=follows, viscous_drag=viscous)
-    m = CumminsModel(params, STILL, duration_s=100.0, db=db)
+    m = CumminsModel(params, STILL, db=db)
     force = np.array([250e3, -90e3, 120e3])
     early = m.step(20.0, force).mooring_force
     # not yet balanced after 20 s (the surge mode's period is about 50 s)
@@ -77,7 +77,7 @@ def test_mooring_force_uses_the_scenarios_mooring_overrides():
     damping = (5e5, 3e5, 1e4, 0.0, 0.0, 1e5)
     mass = (1e5, 1e5, 0.0, 0.0, 0.0, 0.0)
     params = PlatformParameters(mooring_damping=damping, mooring_mass=mass, viscous_drag=False)
-    m = CumminsModel(params, STILL, duration_s=100.0, db=db)
+    m = CumminsModel(params, STILL, db=db)
     assert np.array_equal(np.diag(m.db.mooring_damping), damping)
     nu, nu_dot = np.array([0.4, -0.2, 0.1, 0.01, -0.02, 0.0]), np.array([0.3, 0.2, -0.1, 0, 0, 0])
     m.reset(nu0=nu, nu_dot0=nu_dot)
@@ -135,7 +135,7 @@ def test_every_implementation_gives_the_same_mooring_force(tmp_path):
         [2e5 + 5e4 * np.sin(0.4 * t), 3e4 * np.sin(0.9 * t), 1e5 + 2e4 * np.cos(0.3 * t)]
     )
 
-    model = CumminsModel(sc.platform, sc.waves, duration_s=duration)
+    model = CumminsModel(sc.platform, sc.waves)
     assert model.db.mooring_damping[0, 0] == 2.0e5
     ref = np.empty((n, 3 + 12))
     for k in range(n):
@@ -152,7 +152,7 @@ def test_every_implementation_gives_the_same_mooring_force(tmp_path):
         atol=1e-9 * scale.max(),
     )
 
-    slave = PlatformSlave("platform", CumminsModel(sc.platform, sc.waves, duration_s=duration))
+    slave = PlatformSlave("platform", CumminsModel(sc.platform, sc.waves))
     slave.setup(0.0, {})
     slave.initialize()
     h_in = slave.prepare_inputs(list(pp.TETHER_FORCE_PORTS))
@@ -201,7 +201,7 @@ def test_coupled_run_mean_mooring_force_carries_the_mean_tether_force():
     moor = np.column_stack([cols[p.column] for p in pp.MOORING_OUTPUTS])
     nu = np.column_stack([cols[p.column] for p in pp.MOTION_OUTPUTS[:6]])
     nu_dot = np.column_stack([cols[p.column] for p in pp.MOTION_OUTPUTS[6:]])
-    db = CumminsModel(sc.platform, sc.waves, duration_s=10.0).db
+    db = CumminsModel(sc.platform, sc.waves).db
     want = -(nu @ db.mooring_stiffness.T + nu_dot @ db.mooring_damping.T)[:, :3]
     np.testing.assert_allclose(moor, want, rtol=0, atol=1e-9 * np.abs(want).max())
     w = steady_window(cols["t_s"], cols["phi_rad"], sc.simulation.transient_s)

@@ -3,6 +3,7 @@ use, and the physical mooring set."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -23,7 +24,7 @@ WAVE_B = WaveParameters(significant_height_m=2.0, peak_period_s=7.5, seed=4)
 
 
 def _record(dt: float = 0.05, duration: float = 600.0):
-    return realise(WAVE_B, default_db(), duration_s=duration, dt=dt)
+    return realise(dataclasses.replace(WAVE_B, record_length_s=duration), default_db(), dt=dt)
 
 
 def test_surface_particle_velocity_is_the_rate_of_the_elevation():
@@ -106,7 +107,7 @@ def test_pitch_moves_the_water_line_points():
 
 
 def test_incident_elevations_match_the_platform_record():
-    m = CumminsModel(PlatformParameters(), WAVE_B, duration_s=300.0, db=default_db())
+    m = CumminsModel(PlatformParameters(), WAVE_B, db=default_db())
     times = np.arange(0.0, 300.0, 0.1)
     wall, eta0 = incident_elevations(m.waves, 0.0, 5.0, times)
     recorded = []
@@ -146,7 +147,7 @@ def test_wave_a_run_is_within_validity(tmp_path, capsys):
 
 def test_physical_mooring_set():
     db = default_db()
-    m = CumminsModel(PlatformParameters(mooring_set="physical"), duration_s=20.0, db=db)
+    m = CumminsModel(PlatformParameters(mooring_set="physical"), db=db)
     design = db.settings["design"]
     assert np.allclose(np.diag(m.db.mooring_mass), design["physical_mooring_mass_diag"])
     assert np.allclose(np.diag(m.db.mooring_damping), design["physical_mooring_damping_diag"])
@@ -158,7 +159,6 @@ def test_physical_mooring_set():
     # an override still wins
     m = CumminsModel(
         PlatformParameters(mooring_set="physical", mooring_mass=(1.0,) * 6),
-        duration_s=20.0,
         db=db,
     )
     assert m.db.mooring_mass[0, 0] == 1.0
@@ -167,4 +167,4 @@ def test_physical_mooring_set():
 def test_physical_mooring_set_needs_its_values():
     old = load_database(ROOT / "tests" / "data" / "spar_lid5_unsymmetrised.nc")
     with pytest.raises(DatabaseError, match="mooring_set: physical"):
-        CumminsModel(PlatformParameters(mooring_set="physical"), duration_s=20.0, db=old)
+        CumminsModel(PlatformParameters(mooring_set="physical"), db=old)

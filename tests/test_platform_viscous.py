@@ -35,7 +35,6 @@ def test_drag_force_matches_closed_forms_in_still_water():
     m = CumminsModel(
         PlatformParameters(hull_drag_coefficient=cd, keel_drag_coefficient=ck),
         STILL,
-        duration_s=20.0,
         db=db,
     )
     # uniform surge velocity: the whole wetted hull, -0.5 rho C_D (2R) d |v| v
@@ -64,7 +63,6 @@ def test_pitch_drag_moment_converges_to_the_strip_integral():
         m = CumminsModel(
             PlatformParameters(keel_drag_coefficient=0.0, drag_strips=n),
             STILL,
-            duration_s=20.0,
             db=db,
         )
         errors.append(abs(m.drag_force(_state(m, [0, 0, 0, 0, w, 0]))[4] / exact - 1))
@@ -73,9 +71,7 @@ def test_pitch_drag_moment_converges_to_the_strip_integral():
 
 
 def test_drag_on_the_platform_velocity_only_dissipates():
-    m = CumminsModel(
-        PlatformParameters(drag_wave_kinematics=False), WAVE_B, duration_s=60.0, db=default_db()
-    )
+    m = CumminsModel(PlatformParameters(drag_wave_kinematics=False), WAVE_B, db=default_db())
     rng = np.random.default_rng(0)
     for _ in range(200):
         v = rng.normal(size=6) * [1, 1, 1, 0.1, 0.1, 0.1]
@@ -85,17 +81,15 @@ def test_drag_on_the_platform_velocity_only_dissipates():
 
 def test_wave_kinematics_enter_the_relative_velocity():
     # a platform at rest in waves feels a drag from the wave particle velocity alone
-    m = CumminsModel(PlatformParameters(), WAVE_B, duration_s=60.0, db=default_db())
+    m = CumminsModel(PlatformParameters(), WAVE_B, db=default_db())
     forces = np.array([m.drag_force(np.zeros(m.n_states), k) for k in range(0, 1200, 7)])
     assert np.abs(forces[:, 0]).max() > 0.0 and np.abs(forces[:, 2]).max() > 0.0
-    off = CumminsModel(
-        PlatformParameters(drag_wave_kinematics=False), WAVE_B, duration_s=60.0, db=default_db()
-    )
+    off = CumminsModel(PlatformParameters(drag_wave_kinematics=False), WAVE_B, db=default_db())
     assert not off.drag_force(np.zeros(off.n_states), 100).any()
 
 
 def _heave_pitch(params: PlatformParameters, duration: float, h: float = 0.2) -> np.ndarray:
-    m = CumminsModel(params, WAVE_B, duration_s=duration, db=default_db())
+    m = CumminsModel(params, WAVE_B, db=default_db())
     out = []
     for _ in range(round(duration / h)):
         o = m.step(h, (0.0, 0.0, 0.0))
@@ -130,8 +124,8 @@ def test_multi_step_caller_steps_equal_single_internal_steps():
     """The drag is evaluated at every internal step, whatever the caller step (the fixed
     lever keeps the tether moment of a held force the same in both)."""
     params = PlatformParameters(exit_point_follows_rotation=False)
-    a = CumminsModel(params, WAVE_B, duration_s=300.0, db=default_db())
-    b = CumminsModel(params, WAVE_B, duration_s=300.0, db=default_db())
+    a = CumminsModel(params, WAVE_B, db=default_db())
+    b = CumminsModel(params, WAVE_B, db=default_db())
     for _ in range(1100):  # crosses the excitation block (4096 internal steps)
         oa = a.step(0.2, (1e5, 0.0, 5e4))
         for _ in range(4):
@@ -146,13 +140,11 @@ def test_native_unit_carries_the_drag_exactly():
     from platform_unit import ports as pp
 
     h, n, force = 0.2, 2100, np.array([1e5, -2e4, 5e4])
-    slave = PlatformSlave(
-        "platform", CumminsModel(PlatformParameters(), WAVE_B, duration_s=300.0, db=default_db())
-    )
+    slave = PlatformSlave("platform", CumminsModel(PlatformParameters(), WAVE_B, db=default_db()))
     slave.setup(0.0, {})
     slave.initialize()
     slave.set_inputs(slave.prepare_inputs(list(pp.TETHER_FORCE_PORTS)), force)
-    ref = CumminsModel(PlatformParameters(), WAVE_B, duration_s=300.0, db=default_db())
+    ref = CumminsModel(PlatformParameters(), WAVE_B, db=default_db())
     for k in range(n):
         slave.do_step(k * h, h)
         out = ref.step(h, force)
@@ -181,7 +173,7 @@ def test_drag_off_is_the_previous_linear_model_bit_for_bit(monkeypatch):
     db = load_database(DATA / "spar_lid5_unsymmetrised.nc")
     ref = np.load(DATA / "linear_reference.npz")
     for h, key in ((0.05, "h50"), (0.2, "h200")):
-        m = CumminsModel(PlatformParameters(viscous_drag=False), WAVE_B, duration_s=300.0, db=db)
+        m = CumminsModel(PlatformParameters(viscous_drag=False), WAVE_B, db=db)
         rows = []
         for k in range(round(300 / h)):
             o = m.step(h, (2e5 * np.sin(0.3 * k * h), 1e4, 1e5))

@@ -38,7 +38,7 @@ def test_jonswap_gamma_one_is_pierson_moskowitz_shape():
 
 def _elevations(wave: dict, seeds: range, duration: float, dt: float) -> list[np.ndarray]:
     return [
-        realise(WaveParameters(**wave, seed=s), None, duration_s=duration, dt=dt).elevation
+        realise(WaveParameters(**wave, seed=s, record_length_s=duration), None, dt=dt).elevation
         for s in seeds
     ]
 
@@ -70,7 +70,7 @@ def test_band_integrated_spectrum_matches_jonswap():
 
 
 def test_irfft_synthesis_equals_direct_sum():
-    rec = realise(WaveParameters(**WAVE_B, seed=3), None, duration_s=200.0, dt=0.5)
+    rec = realise(WaveParameters(**WAVE_B, seed=3, record_length_s=200.0), None, dt=0.5)
     t = rec.dt * np.arange(rec.n_samples)
     direct = np.real(np.exp(-1j * np.outer(t, rec.omega)) @ rec.amplitudes)
     assert np.allclose(rec.elevation, direct, atol=1e-12)
@@ -78,7 +78,7 @@ def test_irfft_synthesis_equals_direct_sum():
 
 def test_excitation_equals_direct_sum_with_capytaine_convention():
     db = default_db()
-    rec = realise(WaveParameters(**WAVE_A, seed=4), db, duration_s=100.0, dt=0.25)
+    rec = realise(WaveParameters(**WAVE_A, seed=4, record_length_s=100.0), db, dt=0.25)
     t = rec.dt * np.arange(rec.n_samples)
     x = np.array(
         [
@@ -120,7 +120,7 @@ def test_records_synthesised_a_column_at_a_time_equal_one_transform_exactly():
 
     db = default_db()
     params = WaveParameters(**WAVE_A, seed=5, heading=30.0)
-    rec = realise(params, db, duration_s=600.0, dt=0.05)
+    rec = realise(params, db, dt=0.05)
     n, kmax = rec.n_samples, int(np.rint(rec.omega[-1] / rec.omega[0]))
     k = np.rint(rec.omega / rec.omega[0]).astype(int)
 
@@ -161,8 +161,8 @@ def test_waves_without_their_excitation_are_the_same_waves():
     elevation as the full realisation, the excitation zero."""
     db = default_db()
     params = WaveParameters(**WAVE_A, seed=3)
-    full = realise(params, db, duration_s=300.0, dt=0.05)
-    waves = realise(params, db, duration_s=300.0, dt=0.05, excitation=False)
+    full = realise(params, db, dt=0.05)
+    waves = realise(params, db, dt=0.05, excitation=False)
     assert np.array_equal(waves.omega, full.omega)
     assert np.array_equal(waves.amplitudes, full.amplitudes)
     assert np.array_equal(waves.elevation, full.elevation)
@@ -171,21 +171,19 @@ def test_waves_without_their_excitation_are_the_same_waves():
 
 def test_seed_reproducible_and_heading_rotates_force():
     db = default_db()
-    a = realise(WaveParameters(**WAVE_A, seed=7), db, duration_s=300.0, dt=0.1)
-    b = realise(WaveParameters(**WAVE_A, seed=7), db, duration_s=300.0, dt=0.1)
-    c = realise(WaveParameters(**WAVE_A, seed=8), db, duration_s=300.0, dt=0.1)
+    a = realise(WaveParameters(**WAVE_A, seed=7), db, dt=0.1)
+    b = realise(WaveParameters(**WAVE_A, seed=7), db, dt=0.1)
+    c = realise(WaveParameters(**WAVE_A, seed=8), db, dt=0.1)
     assert np.array_equal(a.elevation, b.elevation)
     assert not np.allclose(a.elevation, c.elevation)
     d = realise(
         WaveParameters(**WAVE_A, seed=7, heading=90.0, heading_unit="deg"),
         db,
-        duration_s=300.0,
         dt=0.1,
     )
     e = realise(
         WaveParameters(**WAVE_A, seed=7, heading=math.pi / 2, heading_unit="rad"),
         db,
-        duration_s=300.0,
         dt=0.1,
     )
     assert np.allclose(d.excitation, e.excitation)
@@ -195,7 +193,7 @@ def test_seed_reproducible_and_heading_rotates_force():
 
 
 def test_disabled_waves_are_still_water():
-    rec = realise(WaveParameters(enabled=False), default_db(), duration_s=100.0, dt=0.1)
+    rec = realise(WaveParameters(enabled=False, record_length_s=100.0), default_db(), dt=0.1)
     assert not rec.elevation.any() and not rec.excitation.any()
 
 

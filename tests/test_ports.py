@@ -138,7 +138,7 @@ def _platform_model(duration_s: float = 200.0):
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
-    return CumminsModel(PlatformParameters(), WaveParameters(), duration_s=duration_s)
+    return CumminsModel(PlatformParameters(), WaveParameters())
 
 
 def _slaves():

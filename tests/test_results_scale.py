@@ -359,49 +359,43 @@ def test_load_run_names_a_directory_without_a_time_series(tmp_path):
 
 
 # ---------------------------------------------------------------- wave record length
-def test_wave_record_follows_the_run_up_to_its_cap_then_repeats():
-    """Up to the cap the record is the run's own (its length and its draw as before);
-    a longer run gets the record of the cap, sample for sample, whatever its length."""
+def test_wave_record_is_fixed_whatever_the_run_and_set_by_the_user():
+    """The record is the default length or the one the user sets, never the run's: the
+    same record (sample for sample) for every duration, and a record the user sets to the
+    default length is the default record itself."""
     from platform_helpers import default_db
 
     from platform_unit.parameters import WaveParameters
-    from platform_unit.waves import DEFAULT_MAX_RECORD_S, realise, record_length
+    from platform_unit.waves import DEFAULT_RECORD_S, realise, record_length
 
-    cap = DEFAULT_MAX_RECORD_S
     waves = WaveParameters(**_wave_a())
-    assert record_length(waves, 1800.0) == 1800.0
-    assert record_length(waves, 86400.0) == cap
-    assert record_length(WaveParameters(record_length_s=7200.0), 86400.0) == 7200.0
-    assert record_length(WaveParameters(record_length_s=7200.0), 60.0) == 7200.0
+    assert record_length(waves) == DEFAULT_RECORD_S
+    assert record_length(WaveParameters(record_length_s=600.0)) == 600.0
     db = default_db()
-    short = realise(waves, db, duration_s=600.0, dt=0.05)
+    default = realise(waves, db, dt=0.05)
+    assert default.duration_s == pytest.approx(DEFAULT_RECORD_S)
+    own = realise(WaveParameters(**_wave_a(), record_length_s=DEFAULT_RECORD_S), db, dt=0.05)
+    assert np.array_equal(default.elevation, own.elevation)
+    assert np.array_equal(default.excitation, own.excitation)
+    short = realise(WaveParameters(**_wave_a(), record_length_s=600.0), db, dt=0.05)
     assert short.duration_s == pytest.approx(600.0)
-    own = realise(WaveParameters(**_wave_a(), record_length_s=600.0), db, duration_s=1.0, dt=0.05)
-    assert np.array_equal(short.elevation, own.elevation)
-    capped = realise(waves, db, duration_s=cap, dt=0.05)
-    for longer in (cap + 1.0, 10 * cap):
-        rec = realise(waves, db, duration_s=longer, dt=0.05)
-        assert rec.duration_s == pytest.approx(cap)
-        assert np.array_equal(rec.elevation, capped.elevation)
-        assert np.array_equal(rec.excitation, capped.excitation)
 
 
 def _wave_a() -> dict:
     return dict(significant_height_m=0.5, peak_period_s=3.7, gamma=3.1)
 
 
-def test_size_check_counts_the_capped_record_and_a_raised_one():
-    """The size estimate of validation holds the capped record for a long run and the
+def test_size_check_counts_the_default_record_and_a_raised_one():
+    """The size estimate of validation holds the default record for any run and the
     record the user asks for (``waves.record_length_s``), named by its YAML path."""
     from orchestrator.runs.checks import size_problems, wave_samples
-    from platform_unit.waves import DEFAULT_MAX_RECORD_S
+    from platform_unit.waves import DEFAULT_RECORD_S
 
     sc = load_scenario(SCENARIOS / "platform_wave_a.yaml")
     dt = sc.platform.internal_step_s
-    assert wave_samples(sc, 10 * DEFAULT_MAX_RECORD_S) == round(DEFAULT_MAX_RECORD_S / dt)
-    assert wave_samples(sc, 100.0) == round(100.0 / dt)
+    assert wave_samples(sc) == round(DEFAULT_RECORD_S / dt)
     raised = load_scenario(SCENARIOS / "platform_wave_a.yaml", ["waves.record_length_s=1.0e+9"])
-    assert wave_samples(raised, 100.0) == round(1.0e9 / dt)
+    assert wave_samples(raised) == round(1.0e9 / dt)
     problems = size_problems(
         raised, duration_s=100.0, duration_key="simulation.duration_s", columns=20, waves=True
     )
@@ -411,11 +405,11 @@ def test_size_check_counts_the_capped_record_and_a_raised_one():
 def test_coupled_run_longer_than_its_record_repeats_the_sea_and_says_so(
     tmp_path, run_cli, monkeypatch
 ):
-    """A run longer than the (here lowered) cap: the recorded wave elevation repeats
+    """A run longer than the (here lowered) default record: the recorded wave elevation repeats
     with the record's period, the summary gives the record length and a warning."""
     import platform_unit.waves as waves
 
-    monkeypatch.setattr(waves, "DEFAULT_MAX_RECORD_S", 200.0)
+    monkeypatch.setattr(waves, "DEFAULT_RECORD_S", 200.0)
     out = tmp_path / "run"
     sets = [
         "coupling.backend=inprocess",

@@ -27,6 +27,9 @@
 #define BREAKING_STEEPNESS (1.0 / 7.0)
 #define GRAVITY_STEEPNESS 9.80665
 #define N_QUAD 20001
+/* waves.DEFAULT_RECORD_S: the wave record [s] when waves.record_length_s is null, the same
+ * for every run duration (a seed and a sea state fix the sea; the run only cuts it) */
+#define DEFAULT_RECORD_S 7200.0
 
 /* drag description layout (kernel.D_*) */
 enum { D_NS = 0, D_NK = 1, D_COS = 2, D_SIN = 3, D_DATA = 4 };
@@ -338,7 +341,7 @@ static void free_record(platform *p) {
 /* waves.realise (and drag.wave_kinematics): eta, F_exc and the drag's particle velocities */
 static int realise(awe_instance *c, platform *p) {
     double *r = c->r;
-    double t_rec = awe_is_null(c, VR_waves_record_length_s) ? r[VR_simulation_duration_s]
+    double t_rec = awe_is_null(c, VR_waves_record_length_s) ? DEFAULT_RECORD_S
                                                             : r[VR_waves_record_length_s];
     double dt = p->dt;
     int64_t n = (int64_t)rint(t_rec / dt);
@@ -593,6 +596,12 @@ int unit_setup(awe_instance *c) {
         if (AWE_VARS[i].kind == AWE_PARAM && memcmp(&r[i], &p->params[i], sizeof(double)))
             same = 0;
     if (!same && realise(c, p) != 0) return -1;
+    double t_rec = awe_is_null(c, VR_waves_record_length_s) ? DEFAULT_RECORD_S
+                                                            : r[VR_waves_record_length_s];
+    if (!same && r[VR_waves_enabled] != 0.0 && r[VR_simulation_duration_s] > t_rec)
+        awe_log(c, fmi2Warning, "%s: the run (%g s) is longer than its wave record (%g s): the "
+                "sea state repeats every %g s (set waves.record_length_s for a longer record)",
+                AWE_MODEL_NAME, r[VR_simulation_duration_s], t_rec, t_rec);
     memset(p->x, 0, (size_t)p->n * sizeof(double));
     p->k = 0;
     p->warned_h_ns = 0;

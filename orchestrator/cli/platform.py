@@ -33,7 +33,7 @@ def _model(db_path: str | None, *, order: int = 4, method: str = "fit") -> Any:
 
     db = _load_db(db_path)
     params = PlatformParameters(database=db_path, radiation_order=order, radiation_method=method)
-    return CumminsModel(params, WaveParameters(enabled=False), duration_s=100.0, db=db)
+    return CumminsModel(params, WaveParameters(enabled=False), db=db)
 
 
 def cmd_build_db(args: argparse.Namespace) -> int:

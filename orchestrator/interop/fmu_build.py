@@ -642,8 +642,8 @@ def builtin_parameters(unit: str, scenario: Any, duration_s: float) -> dict[str,
     scenario : Scenario
         Its ``kite``/``controller``/``planner`` or ``platform``/``waves`` records are used.
     duration_s : float
-        Run length [s]; the platform's wave record length when ``waves.record_length_s``
-        is null (FMU parameter ``simulation.duration_s``).
+        Run length [s] (FMU parameter ``simulation.duration_s``; the platform's waves do
+        not depend on it, only the warning of a run longer than its record does).
     """
     if unit not in BUILTIN_PARAMETER_GROUPS:
         raise ValueError(f"unknown builtin unit {unit!r}")

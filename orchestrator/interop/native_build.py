@@ -413,7 +413,9 @@ def platform_resource(scenario: Any | None) -> bytes:
 
     params = scenario.platform if scenario is not None else PlatformParameters()
     waves = scenario.waves if scenario is not None else WaveParameters()
-    model = CumminsModel(params, waves, duration_s=max(1.0, 8 * params.internal_step_s), db=None)
+    # the matrices only: the FMU realises its own waves (a still record of 8 steps here)
+    still = WaveParameters(enabled=False, record_length_s=max(1.0, 8 * params.internal_step_s))
+    model = CumminsModel(params, still, db=None)
     db = model.db
     n = model.n_states
     x = db.excitation_at(waves.heading_rad)

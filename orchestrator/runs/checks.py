@@ -52,23 +52,18 @@ def record_rows(duration_s: float, interval_s: float) -> int:
     return math.floor(duration_s / interval_s) + 1
 
 
-def wave_record_length(scenario: Any, duration_s: float | None) -> float | None:
-    """Length [s] of the wave record of a builtin platform over a run of ``duration_s``
-    (``waves.record_length_s``, else the run up to the default cap,
-    :func:`platform_unit.waves.record_length`); None when neither is known."""
-    if scenario.waves.record_length_s is None and duration_s is None:
-        return None
+def wave_record_length(scenario: Any) -> float:
+    """Length [s] of the wave record of a builtin platform: ``waves.record_length_s``, else
+    the fixed default (:func:`platform_unit.waves.record_length`), the same for every run
+    duration (the run only cuts the record, rule (m) of docs/reliability.md)."""
     from platform_unit.waves import record_length
 
-    return record_length(scenario.waves, duration_s)
+    return record_length(scenario.waves)
 
 
-def wave_samples(scenario: Any, duration_s: float | None) -> int:
-    """Samples of the wave record of a builtin platform (0 without one)."""
-    length = wave_record_length(scenario, duration_s)
-    if length is None:
-        return 0
-    return math.ceil(length / scenario.platform.internal_step_s)
+def wave_samples(scenario: Any) -> int:
+    """Samples of the wave record of a builtin platform."""
+    return math.ceil(wave_record_length(scenario) / scenario.platform.internal_step_s)
 
 
 def wave_sample_bytes(scenario: Any) -> int:
@@ -85,8 +80,8 @@ def wave_sample_bytes(scenario: Any) -> int:
 
 def wave_repeat_warning(scenario: Any, duration_s: float) -> str | None:
     """The warning of a run longer than its wave record (the waves repeat), else None."""
-    length = wave_record_length(scenario, duration_s)
-    if not scenario.waves.enabled or length is None or duration_s <= length:
+    length = wave_record_length(scenario)
+    if not scenario.waves.enabled or duration_s <= length:
         return None
     why = "waves.record_length_s" if scenario.waves.record_length_s is not None else "default"
     return (
@@ -140,17 +135,13 @@ def size_problems(
     else:
         values = rows * columns * RECORD_COPIES
     record_mb = values * VALUE_BYTES / 2**20
-    n_wave = wave_samples(scenario, duration_s) if waves else 0
+    n_wave = wave_samples(scenario) if waves else 0
     wave_mb = n_wave * wave_sample_bytes(scenario) / 2**20
     total = record_mb + wave_mb
     if total <= limit:
         return []
     if wave_mb > record_mb:
-        key = (
-            "waves.record_length_s"
-            if scenario.waves.record_length_s is not None
-            else (duration_key)
-        )
+        key = "waves.record_length_s"  # the record's length does not follow the run
         what = f"a wave record of {n_wave:,} samples (platform.internal_step_s)"
     else:
         key = duration_key
@@ -171,8 +162,8 @@ def wave_band_problems(scenario: Any, duration_s: float | None, omega_max_db: fl
     The record of length T holds the components k 2 pi / T up to the highest frequency
     (``waves.max_frequency_rad_s``, at most the database's and the Nyquist frequency of
     the internal step); a peak outside [2 pi / T, omega_max] would be renormalised away.
-    The lower end is checked for a record length the user sets (``waves.record_length_s``);
-    a record that follows the run's length is as short as the run (a short test run).
+    The lower end is checked for a record length the user sets (``waves.record_length_s``;
+    the default record, two hours, resolves every peak period the upper end admits).
     """
     w = scenario.waves
     if not w.enabled:
@@ -193,7 +184,7 @@ def wave_band_problems(scenario: Any, duration_s: float | None, omega_max_db: fl
                 "internal step)",
             )
         )
-    length = w.record_length_s  # a record as long as a short (test) run is not refused
+    length = w.record_length_s
     if length is not None and w_p < 2.0 * math.pi / length:
         problems.append(
             Problem(

@@ -156,7 +156,7 @@ def build_system(
             scenario.platform.exit_point_m,
         )
         if spec_p.fmu == "builtin":
-            model = CumminsModel(scenario.platform, scenario.waves, duration_s=duration_s)
+            model = CumminsModel(scenario.platform, scenario.waves)
             slaves["platform"] = PlatformSlave("platform", model)
         else:
             slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
@@ -653,13 +653,12 @@ def coupled_validity(
     t: np.ndarray,
     cols: dict[str, np.ndarray],
     window: analysis.SteadyWindow,
-    duration_s: float,
 ) -> dict[str, Any]:
     """The platform's validity quantities and warnings over the steady window
     (:func:`orchestrator.runs.platform.platform_validity`); with the builtin platform the
-    incident wave at the water line is the run's own realisation (same waves, database,
-    duration and internal step), with a third-party platform only the motions are
-    checked."""
+    incident wave at the water line is the run's own realisation (same waves, database
+    and internal step: the record does not depend on the run's duration), with a
+    third-party platform only the motions are checked."""
     from orchestrator.runs.platform import platform_validity
     from platform_unit.validity import validity
 
@@ -682,7 +681,6 @@ def coupled_validity(
     record = realise(  # the waves only: the validity needs no excitation force
         scenario.waves,
         db,
-        duration_s=duration_s,
         dt=scenario.platform.internal_step_s,
         excitation=False,
     )
@@ -768,12 +766,12 @@ def run_coupled(
         t, cols["phi_rad"], scenario.simulation.transient_s, scenario.simulation.figure_eights
     )
     metrics.update(platform_metrics(t, cols, window, metrics["tether_force_y_peak_kN"]))
-    metrics.update(coupled_validity(scenario, t, cols, window, res["duration_s"]))
+    metrics.update(coupled_validity(scenario, t, cols, window))
     if "wave_hs_measured_m" in metrics:
         waves = scenario.waves
         metrics["wave_hs_target_m"] = waves.significant_height_m if waves.enabled else 0.0
     if builtin_waves:
-        metrics["wave_record_length_s"] = wave_record_length(scenario, res["duration_s"])
+        metrics["wave_record_length_s"] = wave_record_length(scenario)
         if opened.get("repeat") is not None:
             metrics.setdefault("validity_warnings", []).append(opened["repeat"])
     stats = res["stats"]

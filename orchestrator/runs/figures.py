@@ -112,7 +112,7 @@ def platform_resonances(scenario: Any) -> dict[str, float]:
     from platform_unit.parameters import WaveParameters
 
     try:
-        model = CumminsModel(scenario.platform, WaveParameters(enabled=False), duration_s=10.0)
+        model = CumminsModel(scenario.platform, WaveParameters(enabled=False))
         rep = frequency_report(model, n=800)
     except Exception:  # a figure annotation is not worth failing a run for
         return {}

@@ -138,13 +138,13 @@ def database_problems(scenario: Scenario) -> list[Problem]:
 
 
 def wave_record_problems(scenario: Scenario, duration_s: float | None) -> list[Problem]:
-    """The wave record (``waves.record_length_s``, else the run up to the default cap)
-    must hold 4 steps and represent the spectral peak
+    """The wave record (``waves.record_length_s``, else the fixed default, whatever the
+    run's duration) must hold 4 steps and represent the spectral peak
     (:func:`orchestrator.runs.checks.wave_band_problems`)."""
-    waves, dt = scenario.waves, scenario.platform.internal_step_s
-    key = "waves.record_length_s" if waves.record_length_s is not None else "simulation.duration_s"
-    length = wave_record_length(scenario, duration_s)
-    if length is not None and round(length / dt) < 4:
+    dt = scenario.platform.internal_step_s
+    key = "waves.record_length_s"
+    length = wave_record_length(scenario)
+    if round(length / dt) < 4:
         return [
             Problem(
                 key,
@@ -215,7 +215,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     if repeat is not None:
         log.warning("%s: %s", scenario.name, repeat)
     try:
-        model = CumminsModel(pp, scenario.waves, duration_s=sim.duration_s)
+        model = CumminsModel(pp, scenario.waves)
     except DatabaseError as exc:  # checked before the run; kept for direct callers
         raise UserError(str(exc)) from None
     load = scenario.tether_load

@@ -95,7 +95,7 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
         )
     from platform_unit.cummins import CumminsModel
 
-    return PlatformSlave(unit.name, CumminsModel(s["platform"], s["waves"], duration_s=duration_s))
+    return PlatformSlave(unit.name, CumminsModel(s["platform"], s["waves"]))
 
 
 def fmu_feedthrough(slave: Any) -> bool:

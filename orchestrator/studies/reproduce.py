@@ -260,7 +260,7 @@ def _resonances(out: Path) -> dict[str, Any]:
     from platform_unit.frf import frequency_report
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
-    model = CumminsModel(PlatformParameters(), WaveParameters(enabled=False), duration_s=10.0)
+    model = CumminsModel(PlatformParameters(), WaveParameters(enabled=False))
     rep = frequency_report(model)
     bode = rep.pop("bode")
     np.savez_compressed(
