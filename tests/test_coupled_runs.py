@@ -220,3 +220,28 @@ def test_coupled_validity_uses_the_runs_own_wave_record():
     )
     _, eta0 = incident_elevations(record, s.waves.heading_rad, 5.0, t)
     assert np.allclose(eta0, cols["wave_elevation_m"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(("short_s", "long_s"), [(60.0, 150.0), (90.0, 240.0)])
+def test_the_sea_of_a_coupled_run_does_not_depend_on_its_duration(short_s, long_s):
+    """One scenario and seed at two durations: the same wave elevation, platform motions
+    and tether force at every recorded sample of the shorter run, bit for bit. The seed
+    and the sea state fix the wave record (its length is not the run's), and the coupled
+    run is causal and deterministic (the same operations in the same order up to t,
+    whatever comes after), so the shorter run is the start of the longer one exactly;
+    any tolerance would hide a sea that changed with the duration."""
+
+    def run(duration: float) -> dict[str, np.ndarray]:
+        s = load_scenario(
+            SCENARIOS / "wave_a_L900.yaml",
+            ["coupling.backend=inprocess", f"simulation.duration_s={duration}"],
+        )
+        res = simulate_coupled(s)
+        return {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+
+    a, b = run(short_s), run(long_s)
+    n = a["t_s"].size
+    assert a["t_s"][-1] == pytest.approx(short_s) and b["t_s"][-1] == pytest.approx(long_s)
+    assert np.std(a["wave_elevation_m"]) > 0.05  # waves are on
+    for key in ("t_s", "wave_elevation_m", "heave_m", "pitch_rad", "surge_m", "tether_force_N"):
+        assert np.array_equal(a[key], b[key][:n]), key

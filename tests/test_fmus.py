@@ -466,6 +466,50 @@ def test_platform_state_save_restore(platform_fmu):
     assert np.array_equal(first, second)
 
 
+def _platform_fmu_waves(platform_fmu: Path, duration_s: float, t_end: float):
+    """The wave outputs (elevation, excitation) of the platform FMU with
+    ``simulation.duration_s`` = ``duration_s``, stepped up to ``t_end``, and its FMI log."""
+    from fmpy import simulate_fmu
+
+    from platform_unit.ports import EXCITATION_OUTPUTS
+
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    names = ["wave.elevation", *(p.name for p in EXCITATION_OUTPUTS)]
+    res = simulate_fmu(
+        str(platform_fmu),
+        stop_time=t_end,
+        step_size=0.05,
+        output_interval=0.05,
+        start_values={"simulation.duration_s": duration_s},
+        output=names,
+        logger=logger,
+        debug_logging=True,
+    )
+    return np.column_stack([res[n] for n in names]), messages
+
+
+@needs_platform
+def test_platform_fmu_sea_does_not_depend_on_the_run_duration(platform_fmu):
+    """simulation.duration_s of 300, 900 and 8000 s: the same wave elevation and
+    excitation at every step of the first minute, bit for bit (the record is fixed by
+    the seed and the sea state, the same numbers in the same order whatever the
+    duration); only the run longer than the 7200 s record is warned about."""
+    from platform_unit.waves import DEFAULT_RECORD_S
+
+    base, quiet = _platform_fmu_waves(platform_fmu, 300.0, 60.0)
+    assert np.ptp(base[:, 0]) > 0.1  # waves are on
+    for duration in (900.0, 8000.0):
+        got, messages = _platform_fmu_waves(platform_fmu, duration, 60.0)
+        assert np.array_equal(got, base), duration
+        warned = [m for m in messages if "longer than its wave record" in m]
+        assert len(warned) == (duration > DEFAULT_RECORD_S), (duration, messages)
+    assert not any("longer than its wave record" in m for m in quiet)
+
+
 @needs_platform
 def test_two_fmus_in_one_process_do_not_collide(kite_fmu, platform_fmu):
     """Kite and platform loaded together, coupled Gauss-Seidel (platform first)."""

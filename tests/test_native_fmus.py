@@ -324,6 +324,39 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
     within_scale(np.array(got), np.array(want), RTOL_60S, names, units)
 
 
+def test_native_platform_sea_does_not_depend_on_the_run_duration(native_fmus):
+    """simulation.duration_s of 300, 900 and 8000 s: the native platform's wave elevation
+    and excitation are the same at every step of the first 30 s, bit for bit (the record
+    is fixed by the seed and the sea state, realised by the same C code in the same
+    order), and equal the Python unit's, which has no duration at all, within the 1e-9 of
+    the 60 s comparison (a different FFT: round-off)."""
+    sc = scenario("wave_b")
+    names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
+    h, n = 0.05, 600
+    runs = []
+    for duration in (300.0, 900.0, 8000.0):
+        fmu = Fmu(
+            native_fmus["wave_b"]["SparPlatform"], builtin_parameters("platform", sc, duration)
+        )
+        vrs = [fmu.vr[x] for x in names]
+        rows = []
+        for k in range(n):
+            fmu.fmu.doStep(k * h, h)
+            rows.append(fmu.fmu.getReal(vrs))
+        fmu.close()
+        runs.append(np.array(rows))
+    assert np.ptp(runs[0][:, 0]) > 0.5  # wave B is on
+    for other in runs[1:]:
+        assert np.array_equal(other, runs[0])
+    ref = CumminsModel(sc.platform, sc.waves)
+    want = []
+    for _ in range(n):
+        out = ref.step(h, (0.0, 0.0, 0.0))
+        want.append([out.wave_elevation, *out.excitation])
+    units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
+    within_scale(runs[0], np.array(want), RTOL_60S, names, units)
+
+
 def _summary_metrics(result, transient_s: float) -> dict[str, float]:
     from orchestrator.analysis import metrics as analysis
     from orchestrator.runs.coupled import platform_metrics

@@ -381,6 +381,40 @@ def test_wave_record_is_fixed_whatever_the_run_and_set_by_the_user():
     assert short.duration_s == pytest.approx(600.0)
 
 
+def test_platform_runs_of_several_durations_see_one_sea(tmp_path, run_cli):
+    """A study over durations (as a convergence study would run it): platform runs of
+    the same scenario and seed at 200, 450 and 900 s. Each run's time series is the start
+    of the longest one, bit for bit (the record is fixed by the seed and the sea state,
+    the unit is causal and deterministic: no tolerance, which would hide a sea that
+    changed with the duration), and so each run's measured Hs is the one of the longest
+    run's series cut at its duration: the study compares one sea, cut shorter or longer."""
+    durations = (200.0, 450.0, 900.0)
+    runs = {}
+    for d in durations:
+        out = tmp_path / f"d{d:g}"
+        code, _, err = run_cli(
+            "run", SCENARIOS / "platform_wave_a.yaml", "--out", out, "--no-progress",
+            "--set", f"simulation.duration_s={d}", "--set", "simulation.transient_s=50",
+            "--set", "output.plots=false",
+        )  # fmt: skip
+        assert code == 0, err
+        runs[d] = load_run(out)
+    longest = runs[durations[-1]]
+    t_all = longest.data["t_s"].to_numpy()
+    for d in durations:
+        run = runs[d]
+        n = len(run.data)
+        assert run.summary["wave_record_length_s"] == pytest.approx(7200.0)
+        assert run.data["t_s"].iloc[-1] == pytest.approx(d)
+        for col in ("wave_elevation_m", "heave_m", "pitch_rad", "surge_m"):
+            assert np.array_equal(run.data[col].to_numpy(), longest.data[col].to_numpy()[:n]), (
+                d,
+                col,
+            )
+        eta = longest.data["wave_elevation_m"].to_numpy()[t_all <= d + 1e-9]
+        assert run.summary["wave_hs_measured_m"] == pytest.approx(4 * eta.std(), rel=1e-12)
+
+
 def _wave_a() -> dict:
     return dict(significant_height_m=0.5, peak_period_s=3.7, gamma=3.1)
 
