@@ -206,10 +206,10 @@ def test_coupled_validity_uses_the_runs_own_wave_record():
     from platform_unit.validity import incident_elevations
     from platform_unit.waves import realise
 
-    s, _, cols = coupled()
+    s, res, cols = coupled()
     t = cols["t_s"]
     window = steady_window(t, cols["phi_rad"], s.simulation.transient_s, s.simulation.figure_eights)
-    out = coupled_validity(s, t, cols, window)
+    out = coupled_validity(s, t, cols, window, res["duration_s"])
     for key in ("pitch_max_abs_deg", "roll_max_abs_deg", "heave_max_abs_m"):
         assert out[key] >= 0.0
     assert out["deck_wetting_fraction"] == 0.0 and out["validity_warnings"] == []

@@ -114,6 +114,62 @@ def test_system_run_writes_unit_columns_and_statistics(tmp_path, run_cli):
     assert summary["scenario"]["connections"][0]["from"] == "platform.exit_point.x"
 
 
+VALIDITY_KEYS = ("pitch_max_abs_deg", "roll_max_abs_deg", "heave_max_abs_m", "freeboard_m")
+
+
+def test_system_run_with_a_platform_checks_its_validity(tmp_path, run_cli):
+    """A system with the builtin platform in a sea beyond the linear model (Hs 4 m on the
+    spar's 1 m freeboard): the summary has the validity keys of a coupled run, over the
+    whole run, with warnings, and the command line prints them. The check reads the
+    platform's roll and pitch although the user records neither (they are not written)."""
+    data = example_data(waves={"significant_height_m": 4.0, "peak_period_s": 9.0, "seed": 1})
+    data["simulation"]["duration_s"] = 60.0
+    path = tmp_path / "rough.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    code, out, err = run_cli("run", path, "--out", tmp_path / "out", "--no-progress")
+    assert code == 0, err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert all(k in summary for k in VALIDITY_KEYS)
+    assert summary["freeboard_m"] == pytest.approx(1.0, abs=0.5)
+    assert summary["deck_wetting_fraction"] > 0.0  # the incident wave is checked too
+    assert summary["wave_record_length_s"] == pytest.approx(7200.0)
+    warnings = summary["validity_warnings"]
+    assert any("deck awash" in w for w in warnings)
+    assert "validity warnings:" in out and all(w in out for w in warnings)
+    cols = json.loads((tmp_path / "out" / "columns.json").read_text())
+    assert "platform.platform.pitch" not in cols and "platform.platform.roll" not in cols
+    # the largest heave is that of the recorded series (the whole run)
+    from orchestrator.analysis.results import read_timeseries, timeseries_file
+
+    heave = read_timeseries(timeseries_file(tmp_path / "out"))["platform.platform.heave"]
+    assert summary["heave_max_abs_m"] == pytest.approx(np.abs(heave).max(), rel=1e-12)
+
+
+def test_system_run_within_the_limits_has_the_keys_and_no_warnings(tmp_path, run_cli):
+    """Wave A (Hs 0.5 m), the example system: every validity key, no warning, and the
+    command line says so."""
+    path = tmp_path / "calm.yaml"
+    path.write_text(yaml.safe_dump(example_data()), encoding="utf-8")
+    code, out, err = run_cli("run", path, "--out", tmp_path / "out", "--no-progress")
+    assert code == 0, err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert all(k in summary for k in VALIDITY_KEYS)
+    assert summary["deck_wetting_fraction"] == 0.0
+    assert summary["validity_warnings"] == []
+    assert "validity warnings: none" in out
+
+
+def test_system_without_a_platform_has_no_validity_keys():
+    """A kite alone (no platform outputs): nothing to check, no keys."""
+    data = example_data()
+    data["units"] = [u for u in data["units"] if u["name"] == "kite"]
+    data["connections"] = []
+    data["coupling"]["sequence"] = ["kite"]
+    data["output"]["record"] = ["kite.kite.phi"]
+    res = simulate_system(scenario_from_data(data))
+    assert res["platform_check"] is None
+
+
 # ------------------------------------------------------------------ errors
 
 

@@ -78,12 +78,15 @@ def wave_sample_bytes(scenario: Any) -> int:
     return values * VALUE_BYTES
 
 
-def wave_repeat_warning(scenario: Any, duration_s: float) -> str | None:
-    """The warning of a run longer than its wave record (the waves repeat), else None."""
-    length = wave_record_length(scenario)
-    if not scenario.waves.enabled or duration_s <= length:
+def wave_repeat_warning(waves: Any, duration_s: float) -> str | None:
+    """The warning of a run of ``duration_s`` [s] longer than the record of ``waves`` (a
+    :class:`~platform_unit.parameters.WaveParameters`: the waves repeat), else None."""
+    from platform_unit.waves import record_length
+
+    length = record_length(waves)
+    if not waves.enabled or duration_s <= length:
         return None
-    why = "waves.record_length_s" if scenario.waves.record_length_s is not None else "default"
+    why = "waves.record_length_s" if waves.record_length_s is not None else "default"
     return (
         f"the run ({duration_s:g} s) is longer than its wave record ({length:g} s, {why}): "
         f"the sea state repeats every {length:g} s (set waves.record_length_s for a longer "

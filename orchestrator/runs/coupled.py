@@ -46,7 +46,6 @@ from orchestrator.runs.checks import (
     first_nonfinite,
     nonfinite_message,
     size_problems,
-    wave_record_length,
     wave_repeat_warning,
 )
 from orchestrator.runs.events import recorder
@@ -653,38 +652,27 @@ def coupled_validity(
     t: np.ndarray,
     cols: dict[str, np.ndarray],
     window: analysis.SteadyWindow,
+    duration_s: float,
 ) -> dict[str, Any]:
-    """The platform's validity quantities and warnings over the steady window
-    (:func:`orchestrator.runs.platform.platform_validity`); with the builtin platform the
+    """The platform's validity keys over the steady window
+    (:func:`orchestrator.runs.platform.run_validity`); with the builtin platform the
     incident wave at the water line is the run's own realisation (same waves, database
-    and internal step: the record does not depend on the run's duration), with a
-    third-party platform only the motions are checked."""
-    from orchestrator.runs.platform import platform_validity
-    from platform_unit.validity import validity
+    and internal step: the record does not depend on the run's duration) and a run of
+    ``duration_s`` [s] longer than the record is warned about; with a third-party
+    platform only the motions are checked."""
+    from orchestrator.runs.platform import run_validity
 
     if not all(k in cols for k in ("heave_m", "roll_rad", "pitch_rad")):
         return {}
     sel = slice(window.i0, window.i1)
-    part = {k: v[sel] for k, v in cols.items()}
-    if scenario.units.platform.fmu != "builtin":
-        return validity(
-            heave_m=part["heave_m"],
-            roll_rad=part["roll_rad"],
-            pitch_rad=part["pitch_rad"],
-            freeboard_m=math.inf,
-            radius_m=0.0,
-        )
-    from platform_unit.database import load_database
-    from platform_unit.waves import realise
-
-    db = load_database(scenario.platform.database)
-    record = realise(  # the waves only: the validity needs no excitation force
-        scenario.waves,
-        db,
-        dt=scenario.platform.internal_step_s,
-        excitation=False,
+    builtin = scenario.units.platform.fmu == "builtin"
+    return run_validity(
+        t[sel],
+        {k: v[sel] for k, v in cols.items()},
+        platform=scenario.platform if builtin else None,
+        waves=scenario.waves if builtin else None,
+        duration_s=duration_s,
     )
-    return platform_validity(db, scenario.waves, record, t[sel], part)
 
 
 def run_coupled(
@@ -713,9 +701,9 @@ def run_coupled(
 
     def open_sink(columns: list[str], duration_s: float) -> Callable[[np.ndarray], None]:
         if builtin_waves:
-            opened["repeat"] = wave_repeat_warning(scenario, duration_s)
-            if opened["repeat"] is not None:
-                log.warning("%s: %s", scenario.name, opened["repeat"])
+            repeat = wave_repeat_warning(scenario.waves, duration_s)
+            if repeat is not None:
+                log.warning("%s: %s", scenario.name, repeat)
         writer = TimeSeriesWriter(
             out_dir, columns, _docs(), fmt=out.timeseries, block_rows=out.block_rows
         )
@@ -766,14 +754,10 @@ def run_coupled(
         t, cols["phi_rad"], scenario.simulation.transient_s, scenario.simulation.figure_eights
     )
     metrics.update(platform_metrics(t, cols, window, metrics["tether_force_y_peak_kN"]))
-    metrics.update(coupled_validity(scenario, t, cols, window))
+    metrics.update(coupled_validity(scenario, t, cols, window, res["duration_s"]))
     if "wave_hs_measured_m" in metrics:
         waves = scenario.waves
         metrics["wave_hs_target_m"] = waves.significant_height_m if waves.enabled else 0.0
-    if builtin_waves:
-        metrics["wave_record_length_s"] = wave_record_length(scenario)
-        if opened.get("repeat") is not None:
-            metrics.setdefault("validity_warnings", []).append(opened["repeat"])
     stats = res["stats"]
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)

@@ -198,6 +198,58 @@ def platform_validity(
     )
 
 
+def run_validity(
+    t: np.ndarray,
+    cols: dict[str, np.ndarray],
+    *,
+    platform: Any | None,
+    waves: Any | None,
+    duration_s: float,
+    db: Any | None = None,
+    record: Any | None = None,
+) -> dict[str, Any]:
+    """The validity keys of the summary of any run with a platform (rule (n) of
+    docs/reliability.md): the quantities and warnings of :func:`platform_validity` from
+    the recorded motions ``cols`` (``heave_m``, ``roll_rad``, ``pitch_rad``, optionally
+    ``exit_point_z_m``) at the times ``t`` [s] of the evaluated window (the command line
+    prints the warnings with the summary).
+
+    With the builtin platform (``platform`` and ``waves`` the run's
+    :class:`~platform_unit.parameters.PlatformParameters` and
+    :class:`~platform_unit.parameters.WaveParameters`) the incident wave at the water line
+    is the run's own realisation (``record``, else realised again: the record depends on
+    the waves and the internal step, not on the duration), ``wave_record_length_s`` is
+    given and a run of ``duration_s`` [s] longer than its record is warned about. With
+    another platform (``platform`` None) only the motions are checked.
+    """
+    from platform_unit.validity import validity
+
+    if platform is None or waves is None:
+        out = validity(
+            heave_m=cols["heave_m"],
+            roll_rad=cols["roll_rad"],
+            pitch_rad=cols["pitch_rad"],
+            freeboard_m=math.inf,
+            radius_m=0.0,
+        )
+    else:
+        if db is None:
+            from platform_unit.database import load_database
+
+            db = load_database(platform.database)
+        if record is None:
+            from platform_unit.waves import realise
+
+            # the waves only: the validity needs no excitation force
+            record = realise(waves, db, dt=platform.internal_step_s, excitation=False)
+        out = platform_validity(db, waves, record, t, cols)
+        out["wave_record_length_s"] = record.duration_s
+        repeat = wave_repeat_warning(waves, duration_s)
+        if repeat is not None:
+            out["validity_warnings"].append(repeat)
+    return out
+
+
 def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> dict[str, Any]:
     """Run a platform-only scenario; write files to ``out_dir``; return the summary.
 
@@ -211,7 +263,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     dt = pp.internal_step_s
     n_total = round(sim.duration_s / dt)
     every = round(scenario.output.interval_s / dt)
-    repeat = wave_repeat_warning(scenario, sim.duration_s)
+    repeat = wave_repeat_warning(scenario.waves, sim.duration_s)
     if repeat is not None:
         log.warning("%s: %s", scenario.name, repeat)
     try:
@@ -332,10 +384,17 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     }
     cols = {name: data[steady, 1 + j] for j, name in enumerate(DOF_COLUMNS)}
     cols["exit_point_z_m"] = data[steady, _K_EXIT_Z]
-    summary["wave_record_length_s"] = model.waves.duration_s
-    summary.update(platform_validity(model.db, scenario.waves, model.waves, t[steady], cols))
-    if repeat is not None:
-        summary["validity_warnings"].append(repeat)
+    summary.update(
+        run_validity(
+            t[steady],
+            cols,
+            platform=pp,
+            waves=scenario.waves,
+            duration_s=sim.duration_s,
+            db=model.db,
+            record=model.waves,
+        )
+    )
     from orchestrator.runs.figures import TIME, WAVE, run_figures
 
     rec = {TIME: t, WAVE: data[:, _K_WAVE]}

@@ -98,6 +98,90 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
     return PlatformSlave(unit.name, CumminsModel(s["platform"], s["waves"]))
 
 
+#: The platform outputs the validity check of a system run reads (the names of
+#: :mod:`platform_unit.ports`), by the column name :func:`~orchestrator.runs.platform.run_validity`
+#: takes them under: heave, roll, pitch and the exit point height.
+VALIDITY_PORTS = {
+    "heave_m": "platform.heave",
+    "roll_rad": "platform.roll",
+    "pitch_rad": "platform.pitch",
+    "exit_point_z_m": "exit_point.z",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class PlatformCheck:
+    """The platform unit of a system whose validity a run checks.
+
+    Attributes
+    ----------
+    unit : str
+        Its name.
+    ports : dict
+        Column name of :data:`VALIDITY_PORTS` -> the unit's variable (those it has).
+    platform, waves : PlatformParameters, WaveParameters or None
+        Its parameter records when it is the builtin platform (in process or our
+        ``SparPlatform`` FMU): then the incident wave is checked too; None for another
+        platform (the motions only).
+    """
+
+    unit: str
+    ports: dict[str, str]
+    platform: Any | None
+    waves: Any | None
+
+
+def platform_check(scenario: SystemScenario, slaves: dict[str, Any]) -> PlatformCheck | None:
+    """The first unit of ``scenario`` with a platform's heave, roll and pitch outputs (the
+    names of :mod:`platform_unit.ports`), or None. For the builtin platform, in process or
+    as our ``SparPlatform`` FMU (an SSP package's), its records: the system's ``platform``
+    and ``waves`` sections with the unit's parameters (an FMU's parameters named like
+    them, null values left out as the export does); parameters that do not make records
+    leave the motions-only check."""
+    for unit in scenario.units:
+        slave = slaves[unit.name]
+        ports = {k: v for k, v in VALIDITY_PORTS.items() if v in slave.variables}
+        if not all(k in ports for k in ("heave_m", "roll_rad", "pitch_rad")):
+            continue
+        md = getattr(slave, "model_description", None)
+        if unit.builtin != "platform" and (md is None or md.modelName != "SparPlatform"):
+            return PlatformCheck(unit.name, ports, None, None)
+        values = {
+            k: v for k, v in unit.parameters.items() if k.split(".")[0] in ("platform", "waves")
+        }
+        problems: list[Problem] = []
+        as_builtin = dataclasses.replace(unit, builtin="platform", fmu=None, parameters=values)
+        try:
+            sections = apply_overrides(scenario, as_builtin, "", problems)
+        except (TypeError, ValueError) as exc:
+            problems.append(Problem(unit.name, str(exc)))
+        if problems:
+            log.info("unit %s: the validity checks the motions only (%s)", unit.name, problems[0])
+            return PlatformCheck(unit.name, ports, None, None)
+        return PlatformCheck(unit.name, ports, sections["platform"], sections["waves"])
+    return None
+
+
+def system_validity(
+    scenario: SystemScenario, check: PlatformCheck, series: np.ndarray
+) -> dict[str, Any]:
+    """The validity keys of a system run (rule (n) of docs/reliability.md) from the
+    ``series`` of its platform unit, columns the time and ``check.ports`` in order, over
+    the whole run (a system has no transient setting)."""
+    from orchestrator.runs.platform import run_validity
+
+    if series.shape[0] == 0:
+        return {}
+    cols = {name: series[:, 1 + j] for j, name in enumerate(check.ports)}
+    return run_validity(
+        series[:, 0],
+        cols,
+        platform=check.platform,
+        waves=check.waves,
+        duration_s=scenario.simulation.duration_s,
+    )
+
+
 def fmu_feedthrough(slave: Any) -> bool:
     """True if an output of an FMU depends directly on an input (FMI 2.0 ModelStructure).
 
@@ -329,13 +413,35 @@ def simulate_system(
     n_steps = round(duration / h)
     interval = scenario.output.interval_s
     every = 1 if interval is None else round(interval / h)
-    rec = Recorder(system.record, every=every, block_rows=scenario.output.block_rows)
+    # the platform's validity outputs are recorded too, also those the user does not
+    # record (kept apart from the written columns)
+    check = platform_check(scenario, system.slaves)
+    variables = {u: list(v) for u, v in system.record.items()}
+    if check is not None:
+        names = variables.setdefault(check.unit, [])
+        names.extend(v for v in check.ports.values() if v not in names)
+    rec = Recorder(variables, every=every, block_rows=scenario.output.block_rows)
+    all_columns = rec.columns()
+    columns = ["t_s"] + [f"{u}.{n}" for u, names in system.record.items() for n in names]
+    pick = [all_columns.index(c) for c in columns]
+    picked = pick != list(range(len(all_columns)))
+    checked = (
+        []
+        if check is None
+        else [0, *(all_columns.index(f"{check.unit}.{v}") for v in check.ports.values())]
+    )
+    series: list[np.ndarray] = []
     docs, units = _docs(system)
     if open_sink is not None:
         # the first non-finite output ends the run; the blocks before it are kept
-        rec.sink = finite_sink(
-            open_sink(rec.columns(), docs, units), rec.columns(), "the co-simulation"
-        )
+        user_sink = finite_sink(open_sink(columns, docs, units), columns, "the co-simulation")
+
+        def sink(block: np.ndarray) -> None:
+            if checked:
+                series.append(block[:, checked])
+            user_sink(block[:, pick] if picked else block)
+
+        rec.sink = sink
     bar = progress_bar(scenario, duration, progress)  # type: ignore[arg-type]
     observers: list[Any] = [rec]
     if progress:
@@ -370,9 +476,14 @@ def simulate_system(
     finally:
         bar.close()
         ex.terminate()
+    data = rec.data()
+    if checked:
+        series.append(data[:, checked])
     result = {
-        "data": rec.data(),
-        "columns": rec.columns(),
+        "data": data[:, pick] if picked else data,
+        "columns": columns,
+        "platform_check": check,
+        "platform_series": np.concatenate(series) if series else np.zeros((0, 1)),
         "docs": docs,
         "units": units,
         "stats": ex.stats,
@@ -473,6 +584,8 @@ def run_system(
     stats = res["stats"]
     sim_time = span[1] - span[0] if span[0] is not None else 0.0
     wall = res["wall_time_s"]
+    check = res["platform_check"]
+    validity = {} if check is None else system_validity(scenario, check, res["platform_series"])
     cycle: dict[str, Any] = {}
     series = opened["cycles"].series() if "cycles" in opened else None
     if series is not None:  # a run with a winch: the pumping-cycle metrics and plots
@@ -510,17 +623,22 @@ def run_system(
             "steps_without_convergence": stats.max_iterations_hit,
             "init_time_s": stats.init_time_s,
         },
+        **validity,
         "variables": _statistics(acc, columns),
         "scenario": scenario.to_dict(),
     }
 
 
 __all__ = [
+    "VALIDITY_PORTS",
+    "PlatformCheck",
     "System",
     "build",
     "check_system_run",
     "fmu_feedthrough",
+    "platform_check",
     "run_system",
     "simulate_system",
+    "system_validity",
     "variable_statistics",
 ]
