@@ -162,21 +162,31 @@ def _legacy_normals(seed: int, count: int) -> np.ndarray:
     return np.random.default_rng(seed).standard_normal(count)
 
 
-def test_drag_off_is_the_previous_linear_model_bit_for_bit(monkeypatch):
+def test_drag_off_is_the_previous_linear_model_to_round_off(monkeypatch):
     """With viscous_drag false the unit is the linear model of the previous release: the
-    same states, bit for bit, as that code produced on the same database
+    same states, to round-off (the matrix products go to the install's BLAS, whose
+    kernels depend on the CPU: 1e-10 of each state's scale), as that code produced on the
+    same database
     (tests/data/linear_reference.npz, written by it for this test; that release drew the
-    wave amplitudes with numpy's generator, which the test puts back)."""
+    wave amplitudes with numpy's generator, which the test puts back, and realised a
+    record as long as its 300 s run, which the test sets as waves.record_length_s)."""
+    import dataclasses
+
     from platform_unit import waves
 
     monkeypatch.setattr(waves, "standard_normals", _legacy_normals)
     db = load_database(DATA / "spar_lid5_unsymmetrised.nc")
     ref = np.load(DATA / "linear_reference.npz")
     for h, key in ((0.05, "h50"), (0.2, "h200")):
-        m = CumminsModel(PlatformParameters(viscous_drag=False), WAVE_B, db=db)
+        sea = dataclasses.replace(WAVE_B, record_length_s=300.0)
+        m = CumminsModel(PlatformParameters(viscous_drag=False), sea, db=db)
         rows = []
         for k in range(round(300 / h)):
             o = m.step(h, (2e5 * np.sin(0.3 * k * h), 1e4, 1e5))
             rows.append(np.concatenate([o._x[:12], o.exit_point, o.exit_velocity]))
         got = np.array(rows)[:: max(1, round(1 / h))]
-        assert np.array_equal(got, ref[key]), key
+        want = ref[key]
+        scale = np.abs(want).max(axis=0)
+        assert np.all(scale > 0), key  # every state moves: the bound is relative to it
+        worst = float((np.abs(got - want).max(axis=0) / scale).max())
+        assert worst < 1e-10, (key, worst)
