@@ -498,6 +498,10 @@ def test_exported_wave_a_runs_from_the_ssp_as_the_coupled_scenario(tmp_path, run
     assert summary["units"]["kite"]["feedthrough"] is True  # from the model structure
     assert summary["units"]["platform"]["feedthrough"] is False
     assert sum("[start]" in c for c in summary["connections"]) == 3
+    # the builtin platform as an FMU: its validity with the incident wave of its records
+    # (wave A is within the limits; rule (n))
+    assert summary["validity_warnings"] == [] and summary["deck_wetting_fraction"] == 0.0
+    assert summary["wave_record_length_s"] == pytest.approx(7200.0)
     coupled = load_scenario(scenario_file, [f"simulation.duration_s={DURATION}"])
     ref = simulate_coupled(coupled)
     ours = simulate_system(load_ssp(pkg, overrides))
