@@ -67,7 +67,7 @@ def python_coupled_run(sc, duration_s: float):
     the inputs and outputs of each unit at every step."""
     h = sc.coupling.step_s
     kite = KiteUnit(sc.kite, sc.controller, sc.planner)
-    plat = CumminsModel(sc.platform, sc.waves, duration_s=duration_s)
+    plat = CumminsModel(sc.platform, sc.waves)
     exit_state = plat.exit_state.copy()
     kite.reset(exit_state[:3], exit_state[3:])
     force = np.array(kite.tether_force(exit_state[:3])[1:])
@@ -171,7 +171,7 @@ def test_native_fmus_equal_python_units_60s(native_fmus, pythonfmu_kite, wave, p
     moor = [out_names.index(p) for p in pp.MOORING_FORCE_PORTS]
     assert np.all(np.ptp(rec["plat_out"][:, moor], axis=0) > 0.0)
 
-    ref0 = CumminsModel(sc.platform, sc.waves, duration_s=duration).exit_state
+    ref0 = CumminsModel(sc.platform, sc.waves).exit_state
     e_start = {name: ref0[i] for i, name in enumerate(kp.EXIT_POINT_PORTS)}
     params = builtin_parameters("kite", sc, duration)
     names = [p.name for p in kp.OUTPUTS]
@@ -347,7 +347,6 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
     ref = CumminsModel(
         sc.platform,
         dataclasses.replace(sc.waves, record_length_s=record_s),
-        duration_s=60.0,
     )
     names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
     vrs = [fmu.vr[n] for n in names]
@@ -361,6 +360,39 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
     fmu.close()
     units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
     within_scale(np.array(got), np.array(want), RTOL_60S, names, units)
+
+
+def test_native_platform_sea_does_not_depend_on_the_run_duration(native_fmus):
+    """simulation.duration_s of 300, 900 and 8000 s: the native platform's wave elevation
+    and excitation are the same at every step of the first 30 s, bit for bit (the record
+    is fixed by the seed and the sea state, realised by the same C code in the same
+    order), and equal the Python unit's, which has no duration at all, within the 1e-9 of
+    the 60 s comparison (a different FFT: round-off)."""
+    sc = scenario("wave_b")
+    names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
+    h, n = 0.05, 600
+    runs = []
+    for duration in (300.0, 900.0, 8000.0):
+        fmu = Fmu(
+            native_fmus["wave_b"]["SparPlatform"], builtin_parameters("platform", sc, duration)
+        )
+        vrs = [fmu.vr[x] for x in names]
+        rows = []
+        for k in range(n):
+            fmu.fmu.doStep(k * h, h)
+            rows.append(fmu.fmu.getReal(vrs))
+        fmu.close()
+        runs.append(np.array(rows))
+    assert np.ptp(runs[0][:, 0]) > 0.5  # wave B is on
+    for other in runs[1:]:
+        assert np.array_equal(other, runs[0])
+    ref = CumminsModel(sc.platform, sc.waves)
+    want = []
+    for _ in range(n):
+        out = ref.step(h, (0.0, 0.0, 0.0))
+        want.append([out.wave_elevation, *out.excitation])
+    units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
+    within_scale(runs[0], np.array(want), RTOL_60S, names, units)
 
 
 def _summary_metrics(result, transient_s: float) -> dict[str, float]:
