@@ -401,7 +401,7 @@ def _platform_reference(n_steps: int, h: float, duration: float) -> np.ndarray:
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
-    model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=duration)
+    model = CumminsModel(PlatformParameters(), WaveParameters())
     rows = []
     out = model.outputs()
     rows.append([*out.exit_point, *out.nu, out.wave_elevation])
@@ -464,6 +464,50 @@ def test_platform_state_save_restore(platform_fmu):
         second = run(10.0, 300)
         fmu.freeFMUstate(state)
     assert np.array_equal(first, second)
+
+
+def _platform_fmu_waves(platform_fmu: Path, duration_s: float, t_end: float):
+    """The wave outputs (elevation, excitation) of the platform FMU with
+    ``simulation.duration_s`` = ``duration_s``, stepped up to ``t_end``, and its FMI log."""
+    from fmpy import simulate_fmu
+
+    from platform_unit.ports import EXCITATION_OUTPUTS
+
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    names = ["wave.elevation", *(p.name for p in EXCITATION_OUTPUTS)]
+    res = simulate_fmu(
+        str(platform_fmu),
+        stop_time=t_end,
+        step_size=0.05,
+        output_interval=0.05,
+        start_values={"simulation.duration_s": duration_s},
+        output=names,
+        logger=logger,
+        debug_logging=True,
+    )
+    return np.column_stack([res[n] for n in names]), messages
+
+
+@needs_platform
+def test_platform_fmu_sea_does_not_depend_on_the_run_duration(platform_fmu):
+    """simulation.duration_s of 300, 900 and 8000 s: the same wave elevation and
+    excitation at every step of the first minute, bit for bit (the record is fixed by
+    the seed and the sea state, the same numbers in the same order whatever the
+    duration); only the run longer than the 7200 s record is warned about."""
+    from platform_unit.waves import DEFAULT_RECORD_S
+
+    base, quiet = _platform_fmu_waves(platform_fmu, 300.0, 60.0)
+    assert np.ptp(base[:, 0]) > 0.1  # waves are on
+    for duration in (900.0, 8000.0):
+        got, messages = _platform_fmu_waves(platform_fmu, duration, 60.0)
+        assert np.array_equal(got, base), duration
+        warned = [m for m in messages if "longer than its wave record" in m]
+        assert len(warned) == (duration > DEFAULT_RECORD_S), (duration, messages)
+    assert not any("longer than its wave record" in m for m in quiet)
 
 
 @needs_platform
@@ -606,7 +650,7 @@ def test_platform_off_grid_steps_warn_once_and_do_not_drift(platform_fmu, capfd)
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
-    model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=300.0)
+    model = CumminsModel(PlatformParameters(), WaveParameters())
     dt = model.dt
     ref = {0: model.outputs().exit_point.copy()}
     for k in range(1, round(t_end / dt) + 1):
@@ -648,7 +692,7 @@ e = (0.0, 0.0, 7.8475)
 unit = KiteUnit()
 unit.reset(e)
 kite = [unit.step(0.05, e).tolist() for _ in range(200)]
-model = CumminsModel(PlatformParameters(), WaveParameters(), duration_s=60.0)
+model = CumminsModel(PlatformParameters(), WaveParameters())
 platform = [model.step(0.05, (1.0e5, 0.0, 5.0e4)).exit_point.tolist() for _ in range(200)]
 print(json.dumps({"numba": [kjit.HAVE_NUMBA, pjit.HAVE_NUMBA], "kite": kite,
                   "platform": platform}))

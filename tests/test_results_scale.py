@@ -359,49 +359,77 @@ def test_load_run_names_a_directory_without_a_time_series(tmp_path):
 
 
 # ---------------------------------------------------------------- wave record length
-def test_wave_record_follows_the_run_up_to_its_cap_then_repeats():
-    """Up to the cap the record is the run's own (its length and its draw as before);
-    a longer run gets the record of the cap, sample for sample, whatever its length."""
+def test_wave_record_is_fixed_whatever_the_run_and_set_by_the_user():
+    """The record is the default length or the one the user sets, never the run's: the
+    same record (sample for sample) for every duration, and a record the user sets to the
+    default length is the default record itself."""
     from platform_helpers import default_db
 
     from platform_unit.parameters import WaveParameters
-    from platform_unit.waves import DEFAULT_MAX_RECORD_S, realise, record_length
+    from platform_unit.waves import DEFAULT_RECORD_S, realise, record_length
 
-    cap = DEFAULT_MAX_RECORD_S
     waves = WaveParameters(**_wave_a())
-    assert record_length(waves, 1800.0) == 1800.0
-    assert record_length(waves, 86400.0) == cap
-    assert record_length(WaveParameters(record_length_s=7200.0), 86400.0) == 7200.0
-    assert record_length(WaveParameters(record_length_s=7200.0), 60.0) == 7200.0
+    assert record_length(waves) == DEFAULT_RECORD_S
+    assert record_length(WaveParameters(record_length_s=600.0)) == 600.0
     db = default_db()
-    short = realise(waves, db, duration_s=600.0, dt=0.05)
+    default = realise(waves, db, dt=0.05)
+    assert default.duration_s == pytest.approx(DEFAULT_RECORD_S)
+    own = realise(WaveParameters(**_wave_a(), record_length_s=DEFAULT_RECORD_S), db, dt=0.05)
+    assert np.array_equal(default.elevation, own.elevation)
+    assert np.array_equal(default.excitation, own.excitation)
+    short = realise(WaveParameters(**_wave_a(), record_length_s=600.0), db, dt=0.05)
     assert short.duration_s == pytest.approx(600.0)
-    own = realise(WaveParameters(**_wave_a(), record_length_s=600.0), db, duration_s=1.0, dt=0.05)
-    assert np.array_equal(short.elevation, own.elevation)
-    capped = realise(waves, db, duration_s=cap, dt=0.05)
-    for longer in (cap + 1.0, 10 * cap):
-        rec = realise(waves, db, duration_s=longer, dt=0.05)
-        assert rec.duration_s == pytest.approx(cap)
-        assert np.array_equal(rec.elevation, capped.elevation)
-        assert np.array_equal(rec.excitation, capped.excitation)
+
+
+def test_platform_runs_of_several_durations_see_one_sea(tmp_path, run_cli):
+    """A study over durations (as a convergence study would run it): platform runs of
+    the same scenario and seed at 200, 450 and 900 s. Each run's time series is the start
+    of the longest one, bit for bit (the record is fixed by the seed and the sea state,
+    the unit is causal and deterministic: no tolerance, which would hide a sea that
+    changed with the duration), and so each run's measured Hs is the one of the longest
+    run's series cut at its duration: the study compares one sea, cut shorter or longer."""
+    durations = (200.0, 450.0, 900.0)
+    runs = {}
+    for d in durations:
+        out = tmp_path / f"d{d:g}"
+        code, _, err = run_cli(
+            "run", SCENARIOS / "platform_wave_a.yaml", "--out", out, "--no-progress",
+            "--set", f"simulation.duration_s={d}", "--set", "simulation.transient_s=50",
+            "--set", "output.plots=false",
+        )  # fmt: skip
+        assert code == 0, err
+        runs[d] = load_run(out)
+    longest = runs[durations[-1]]
+    t_all = longest.data["t_s"].to_numpy()
+    for d in durations:
+        run = runs[d]
+        n = len(run.data)
+        assert run.summary["wave_record_length_s"] == pytest.approx(7200.0)
+        assert run.data["t_s"].iloc[-1] == pytest.approx(d)
+        for col in ("wave_elevation_m", "heave_m", "pitch_rad", "surge_m"):
+            assert np.array_equal(run.data[col].to_numpy(), longest.data[col].to_numpy()[:n]), (
+                d,
+                col,
+            )
+        eta = longest.data["wave_elevation_m"].to_numpy()[t_all <= d + 1e-9]
+        assert run.summary["wave_hs_measured_m"] == pytest.approx(4 * eta.std(), rel=1e-12)
 
 
 def _wave_a() -> dict:
     return dict(significant_height_m=0.5, peak_period_s=3.7, gamma=3.1)
 
 
-def test_size_check_counts_the_capped_record_and_a_raised_one():
-    """The size estimate of validation holds the capped record for a long run and the
+def test_size_check_counts_the_default_record_and_a_raised_one():
+    """The size estimate of validation holds the default record for any run and the
     record the user asks for (``waves.record_length_s``), named by its YAML path."""
     from orchestrator.runs.checks import size_problems, wave_samples
-    from platform_unit.waves import DEFAULT_MAX_RECORD_S
+    from platform_unit.waves import DEFAULT_RECORD_S
 
     sc = load_scenario(SCENARIOS / "platform_wave_a.yaml")
     dt = sc.platform.internal_step_s
-    assert wave_samples(sc, 10 * DEFAULT_MAX_RECORD_S) == round(DEFAULT_MAX_RECORD_S / dt)
-    assert wave_samples(sc, 100.0) == round(100.0 / dt)
+    assert wave_samples(sc) == round(DEFAULT_RECORD_S / dt)
     raised = load_scenario(SCENARIOS / "platform_wave_a.yaml", ["waves.record_length_s=1.0e+9"])
-    assert wave_samples(raised, 100.0) == round(1.0e9 / dt)
+    assert wave_samples(raised) == round(1.0e9 / dt)
     problems = size_problems(
         raised, duration_s=100.0, duration_key="simulation.duration_s", columns=20, waves=True
     )
@@ -411,11 +439,11 @@ def test_size_check_counts_the_capped_record_and_a_raised_one():
 def test_coupled_run_longer_than_its_record_repeats_the_sea_and_says_so(
     tmp_path, run_cli, monkeypatch
 ):
-    """A run longer than the (here lowered) cap: the recorded wave elevation repeats
+    """A run longer than the (here lowered) default record: the recorded wave elevation repeats
     with the record's period, the summary gives the record length and a warning."""
     import platform_unit.waves as waves
 
-    monkeypatch.setattr(waves, "DEFAULT_MAX_RECORD_S", 200.0)
+    monkeypatch.setattr(waves, "DEFAULT_RECORD_S", 200.0)
     out = tmp_path / "run"
     sets = [
         "coupling.backend=inprocess",

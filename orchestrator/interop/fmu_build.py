@@ -503,10 +503,13 @@ def compile_loader(out: Path, n_vr: int, fixed_reals: Sequence[int]) -> dict[str
 # ---------------------------------------------------------------------- public API
 def read_build_info(fmu: str | Path) -> dict[str, Any] | None:
     """The ``resources/build_info.json`` of an FMU, or None if absent or unreadable."""
-    try:
-        with zipfile.ZipFile(fmu) as z:
-            return json.loads(z.read(f"resources/{BUILD_INFO}").decode("utf-8"))
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    from orchestrator.errors import UserError
+    from orchestrator.master.archives import open_archive, read_member
+
+    try:  # any FMU a user names (members checked, at most 1 MiB read)
+        with open_archive(fmu) as z:
+            return json.loads(read_member(z, f"resources/{BUILD_INFO}", fmu, 1 << 20))
+    except (UserError, KeyError, ValueError):
         return None
 
 
@@ -642,8 +645,8 @@ def builtin_parameters(unit: str, scenario: Any, duration_s: float) -> dict[str,
     scenario : Scenario
         Its ``kite``/``controller``/``planner`` or ``platform``/``waves`` records are used.
     duration_s : float
-        Run length [s]; the platform's wave record length when ``waves.record_length_s``
-        is null (FMU parameter ``simulation.duration_s``).
+        Run length [s] (FMU parameter ``simulation.duration_s``; the platform's waves do
+        not depend on it, only the warning of a run longer than its record does).
     """
     if unit not in BUILTIN_PARAMETER_GROUPS:
         raise ValueError(f"unknown builtin unit {unit!r}")

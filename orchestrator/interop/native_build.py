@@ -1,4 +1,4 @@
-"""Build the native FMUs: ``AWEKite`` and ``SparPlatform`` in C, with no Python at run time.
+"""Build the native FMUs ``AWEKite`` and ``SparPlatform``: no Python at run time.
 
 The pipeline (``docs/native_fmus.md``):
 
@@ -17,9 +17,14 @@ The pipeline (``docs/native_fmus.md``):
    parameters that enter those (the *build-fixed* parameters, :data:`PLATFORM_FIXED`)
    keep the values of the build: the FMU declares them with those start values and
    refuses other values at initialization, naming the parameter.
-4. The sources are compiled here with the system C compiler (``gcc``) into
+4. The platform's sources are compiled here with the C compiler into
    ``binaries/linux64/<model>.so`` and also shipped in ``sources/`` with a
-   ``buildDescription.xml`` (a source FMU any importer can compile).
+   ``buildDescription.xml`` (a source FMU any importer can compile). The kite is its
+   unit's numba kernels compiled ahead of time for the host
+   (:mod:`orchestrator.interop.numba_native`, :mod:`kite_unit.native_fmu`) and linked
+   with the unit-agnostic glue (``fmi2_glue.c``, ``kernel_unit.c``) and the generated
+   ``awe_kernel.h`` (state size, message texts): a binary FMU for the host's platform,
+   recording the numba and llvmlite versions that built it.
 5. ``modelDescription.xml`` goes through the same post-processing as the pythonfmu FMUs
    (:func:`orchestrator.interop.fmu_build.postprocess_model_description`: units, model
    structure, the content hash).
@@ -51,6 +56,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from kite_unit import ports as kite_ports
+from orchestrator.interop import numba_native
 from orchestrator.interop.fmu_build import (
     FmuBuildError,
     _tree_fmu_dir,
@@ -92,11 +98,23 @@ PLATFORM_EXTRA_META = {
     "platform.mooring_mass": {"min": 0.0},
 }
 
-C_SOURCES = {"AWEKite": "kite.c", "SparPlatform": "platform.c"}
+#: The native FMUs written in C (a source FMU each).
+C_SOURCES = {"SparPlatform": "platform.c"}
+#: The native FMUs compiled from their unit's numba kernels (binary only): the kernel
+#: module (its ``fmu_entry_points``, ``SIGNATURES``, ``STATE_SIZE``, ``MESSAGES``, see
+#: :mod:`kite_unit.native_fmu`) and the Python files whose code they compile.
+KERNEL_UNITS = {
+    "AWEKite": (
+        "kite_unit.native_fmu",
+        ("dynamics.py", "native_fmu.py", "ports.py", "_jit.py"),
+    ),
+}
+NATIVE_MODELS = ("AWEKite", "SparPlatform")
 COMMON_SOURCES = ("fmi2_glue.c", "awe_unit.h")
+KERNEL_GLUE = "kernel_unit.c"
 DESCRIPTIONS = {
     "AWEKite": "Pumping AWE kite (traction phase): point mass, elastic tether, controller "
-    "(native C)",
+    "(native, compiled from the kite unit's numba kernels)",
     "SparPlatform": "Moored spar buoy: Cummins equation, quadratic viscous drag, JONSWAP "
     "waves, linear mooring (native C)",
 }
@@ -306,16 +324,21 @@ def _start_text(v: Variable) -> str:
 
 
 def model_description(
-    model: str, guid: str, variables: Sequence[Variable], sources: Sequence[str]
+    model: str,
+    guid: str,
+    variables: Sequence[Variable],
+    sources: Sequence[str],
+    generation_tool: str = "offshore-awe-cosim native build",
 ) -> bytes:
-    """The raw ``modelDescription.xml`` (before :func:`postprocess_model_description`)."""
+    """The raw ``modelDescription.xml`` (before :func:`postprocess_model_description`);
+    ``sources``: the C files shipped (none: no ``SourceFiles`` element)."""
     root = ET.Element(
         "fmiModelDescription",
         {
             "fmiVersion": "2.0",
             "modelName": model,
             "guid": guid,
-            "generationTool": "offshore-awe-cosim native build",
+            "generationTool": generation_tool,
             "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "variableNamingConvention": "structured",
             "description": DESCRIPTIONS[model],
@@ -337,10 +360,11 @@ def model_description(
             "canSerializeFMUstate": "true",
         },
     )
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in sources:
-        if name.endswith(".c"):
-            ET.SubElement(files, "File", name=name)
+    if any(name.endswith(".c") for name in sources):
+        files = ET.SubElement(cs, "SourceFiles")
+        for name in sources:
+            if name.endswith(".c"):
+                ET.SubElement(files, "File", name=name)
     cats = ET.SubElement(root, "LogCategories")
     for name, text in (
         ("logStatusWarning", "Log messages with fmi2Warning status."),
@@ -413,7 +437,9 @@ def platform_resource(scenario: Any | None) -> bytes:
 
     params = scenario.platform if scenario is not None else PlatformParameters()
     waves = scenario.waves if scenario is not None else WaveParameters()
-    model = CumminsModel(params, waves, duration_s=max(1.0, 8 * params.internal_step_s), db=None)
+    # the matrices only: the FMU realises its own waves (a still record of 8 steps here)
+    still = WaveParameters(enabled=False, record_length_s=max(1.0, 8 * params.internal_step_s))
+    model = CumminsModel(params, still, db=None)
     db = model.db
     n = model.n_states
     x = db.excitation_at(waves.heading_rad)
@@ -457,9 +483,7 @@ def platform_resource(scenario: Any | None) -> bytes:
 
 # ---------------------------------------------------------------------- build
 def _compile(stage: Path, sources: Sequence[str], out: Path, model: str) -> None:
-    cc = os.environ.get("CC", "gcc")
-    if shutil.which(cc) is None:
-        raise FmuBuildError(model, f"C compiler {cc!r} not found (install gcc or set CC)")
+    cc = numba_native.find_c_compiler(model)
     cmd = [
         cc,
         "-std=c99",
@@ -486,10 +510,50 @@ def _compile(stage: Path, sources: Sequence[str], out: Path, model: str) -> None
         log.warning("%s: compiler warnings:\n%s", model, res.stderr.strip())
 
 
+def generate_kernel_header(module: Any) -> str:
+    """The C header ``awe_kernel.h`` of a unit compiled from its kernels: the size of its
+    state, where its messages are, and their texts (``module``: the kernel module)."""
+    lines = [
+        "/* Generated by orchestrator.interop.native_build: do not edit. */",
+        "#ifndef AWE_KERNEL_H",
+        "#define AWE_KERNEL_H",
+        f"#define AWE_STATE_SIZE {module.STATE_SIZE}",
+        f"#define AWE_MSG_COUNT {module.S_MSG_COUNT}",
+        f"#define AWE_MSG0 {module.S_MSG}",
+        f"#define AWE_MSG_MAX {module.MSG_MAX}",
+        f"#define AWE_MSG_WIDTH {module.MSG_WIDTH}",
+        f"#define AWE_KERNEL_ERROR {module.ERROR}",
+        "typedef struct { int code, error; const char *format; } awe_message;",
+        "static const awe_message AWE_MESSAGES[] = {",
+    ]
+    for code, (severity, fmt) in sorted(module.MESSAGES.items()):
+        lines.append(f"    {{{code}, {int(severity == 'error')}, {_c_string(fmt)}}},")
+    lines += ["};", "#endif"]
+    return "\n".join(lines) + "\n"
+
+
+#: Shared libraries compiled from kernels in this process, by content hash (a build
+#: compiles the kernels in a fresh process: a few seconds).
+_KERNEL_LIBRARIES: dict[str, bytes] = {}
+
+
+def _kernel_digest(name: str, versions: Mapping[str, str], target: Any) -> list[bytes]:
+    module, files = KERNEL_UNITS[name]
+    package = Path(importlib.util.find_spec(module.split(".")[0]).origin).parent  # type: ignore[arg-type]
+    parts = [(package / f).read_bytes() for f in files]
+    parts.append(Path(numba_native.__file__).read_bytes())
+    parts.append(json.dumps([dict(versions), dataclasses.astuple(target)]).encode())
+    return parts
+
+
 def build_native_fmu(
     name: str, out_dir: str | Path, *, scenario: Any | None = None, file_name: str | None = None
 ) -> Path:
     """Build the native ``AWEKite`` or ``SparPlatform`` FMU into ``out_dir``.
+
+    ``SparPlatform`` is C (``fmus/native/platform.c``, also shipped as sources);
+    ``AWEKite`` is the kite unit's numba kernels compiled for the host
+    (:mod:`orchestrator.interop.numba_native`) with the unit-agnostic C glue.
 
     Parameters
     ----------
@@ -505,15 +569,24 @@ def build_native_fmu(
     Path
         The FMU.
     """
-    if name not in C_SOURCES:
-        raise FmuBuildError(name, "unknown native FMU (known: " + ", ".join(C_SOURCES) + ")")
+    if name not in NATIVE_MODELS:
+        raise FmuBuildError(name, "unknown native FMU (known: " + ", ".join(NATIVE_MODELS) + ")")
     src = native_source_dir()
-    sources = [*COMMON_SOURCES, C_SOURCES[name]]
+    from_kernels = name in KERNEL_UNITS
     resources: dict[str, bytes] = {}
     fixed: dict[str, Any] = {}
-    if name == "AWEKite":
+    versions: dict[str, str] = {}
+    generated: dict[str, str] = {}
+    if from_kernels:
+        versions = numba_native.check_toolchain(name)
+        target = numba_native.host_target()
+        kernel_module = importlib.import_module(KERNEL_UNITS[name][0])
+        sources = [*COMMON_SOURCES, KERNEL_GLUE]
         variables = kite_variables()
+        generated["awe_kernel.h"] = generate_kernel_header(kernel_module)
     else:
+        target = None
+        sources = [*COMMON_SOURCES, C_SOURCES[name]]
         fixed = platform_fixed_values(scenario)
         variables = platform_variables(fixed)
         resources[PLATFORM_RESOURCE] = platform_resource(scenario)
@@ -525,20 +598,54 @@ def build_native_fmu(
     digest.update(repr([dataclasses.astuple(v) for v in variables]).encode())
     for key in sorted(resources):
         digest.update(resources[key])
+    if from_kernels:
+        for part in _kernel_digest(name, versions, target):
+            digest.update(part)
     source_hash = digest.hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"offshore-awe-cosim/{source_hash}")) + "}"
-    header = generate_header(name, guid, variables)
-    all_sources = [*sources, "awe_model.h"]
+    generated["awe_model.h"] = generate_header(name, guid, variables)
+    all_sources = [*sources, *sorted(generated)]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"awe_native_{name}_") as tmp:
         stage = Path(tmp)
         for s in sources:
             shutil.copyfile(src / s, stage / s)
-        (stage / "awe_model.h").write_text(header, encoding="utf-8")
-        so = stage / f"{name}.so"
-        _compile(stage, all_sources, so, name)
-        xml = model_description(name, guid, variables, all_sources)
+        for key, text in generated.items():
+            (stage / key).write_text(text, encoding="utf-8")
+        if from_kernels:
+            platform_dir, lib_name = target.platform, f"{name}{target.suffix}"
+            lib = stage / lib_name
+            if source_hash in _KERNEL_LIBRARIES:
+                lib.write_bytes(_KERNEL_LIBRARIES[source_hash])
+            else:
+                spec = numba_native.KernelSpec(
+                    KERNEL_UNITS[name][0],
+                    "fmu_entry_points",
+                    ([[v.name, list(v.choices)] for v in variables], len(variables)),
+                    kernel_module.SIGNATURES,
+                )
+                objects = numba_native.compile_kernels(spec, stage / "kernels", target, name)
+                numba_native.link_shared(
+                    name,
+                    [stage / s for s in sources if s.endswith(".c")],
+                    objects,
+                    [stage, fmi_headers_dir()],
+                    lib,
+                )
+                _KERNEL_LIBRARIES[source_hash] = lib.read_bytes()
+            tool = (
+                "offshore-awe-cosim native build ("
+                + ", ".join(f"{k} {v}" for k, v in versions.items())
+                + f", {target.triple}, cpu {target.cpu})"
+            )
+        else:
+            platform_dir, lib_name = "linux64", f"{name}.so"
+            lib = stage / lib_name
+            _compile(stage, all_sources, lib, name)
+            tool = "offshore-awe-cosim native build"
+        shipped = [] if from_kernels else all_sources
+        xml = model_description(name, guid, variables, shipped, generation_tool=tool)
         xml = postprocess_model_description(xml, _dependencies(name), source_hash_value=source_hash)
         info = {
             "flavour": "native",
@@ -546,13 +653,17 @@ def build_native_fmu(
             "fixed_parameters": fixed,
             "built": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         }
+        if from_kernels:
+            info["compiled_from"] = KERNEL_UNITS[name][0]
+            info["toolchain"] = {**versions, "triple": target.triple, "cpu": target.cpu}
         fmu = stage / f"{name}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
-            z.write(so, f"binaries/linux64/{name}.so")
-            for s in all_sources:
-                z.write(stage / s, f"sources/{s}")
-            z.writestr("sources/buildDescription.xml", build_description(name, all_sources))
+            z.write(lib, f"binaries/{platform_dir}/{lib_name}")
+            if shipped:
+                for s in shipped:
+                    z.write(stage / s, f"sources/{s}")
+                z.writestr("sources/buildDescription.xml", build_description(name, shipped))
             for key, data in resources.items():
                 z.writestr(f"resources/{key}", data)
             z.writestr("resources/build_info.json", json.dumps(info, indent=2, default=str))
@@ -571,10 +682,13 @@ def build_native_fmu(
 def read_fixed_parameters(fmu: str | Path) -> dict[str, Any]:
     """The build-fixed parameters a native FMU was built with (empty for the kite or a
     pythonfmu FMU)."""
-    try:
-        with zipfile.ZipFile(fmu) as z:
-            info = json.loads(z.read("resources/build_info.json").decode("utf-8"))
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    from orchestrator.errors import UserError
+    from orchestrator.master.archives import open_archive, read_member
+
+    try:  # members checked, at most 1 MiB read
+        with open_archive(fmu) as z:
+            info = json.loads(read_member(z, "resources/build_info.json", fmu, 1 << 20))
+    except (UserError, KeyError, ValueError):
         return {}
     return dict(info.get("fixed_parameters") or {})
 
@@ -602,7 +716,7 @@ def build_native_fmus(
 ) -> dict[str, Path]:
     """Build the native FMUs (``{name: path}``); see :func:`build_native_fmu`."""
     out = Path(out_dir) if out_dir is not None else default_native_dir()
-    return {n: build_native_fmu(n, out, scenario=scenario) for n in (names or list(C_SOURCES))}
+    return {n: build_native_fmu(n, out, scenario=scenario) for n in (names or list(NATIVE_MODELS))}
 
 
 __all__ = [

@@ -31,6 +31,7 @@ from orchestrator.analysis import metrics as analysis
 from orchestrator.analysis.results import TimeSeriesWriter, read_rows, stream_block_rows
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
+from orchestrator.master.archives import fmu_problem
 from orchestrator.master.connections import (
     Connection,
     CouplingSettings,
@@ -46,7 +47,6 @@ from orchestrator.runs.checks import (
     first_nonfinite,
     nonfinite_message,
     size_problems,
-    wave_record_length,
     wave_repeat_warning,
 )
 from orchestrator.runs.events import recorder
@@ -156,7 +156,7 @@ def build_system(
             scenario.platform.exit_point_m,
         )
         if spec_p.fmu == "builtin":
-            model = CumminsModel(scenario.platform, scenario.waves, duration_s=duration_s)
+            model = CumminsModel(scenario.platform, scenario.waves)
             slaves["platform"] = PlatformSlave("platform", model)
         else:
             slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
@@ -272,17 +272,22 @@ def unit_problems(
                 "monolithic needs builtin units; inprocess needs the builtin kite",
             )
         )
+    not_fmus: set[str] = set()  # files that are there and are not FMUs
     for name, spec in (("kite", spec_k), ("platform", spec_p)):
-        if spec.fmu != "builtin" and not _resolve(spec.fmu, base_dir).is_file():
-            problems.append(
-                Problem(f"units.{name}.fmu", f"FMU file not found: {_resolve(spec.fmu, base_dir)}")
-            )
+        if spec.fmu == "builtin":
+            continue
+        path = _resolve(spec.fmu, base_dir)
+        if not path.is_file():
+            problems.append(Problem(f"units.{name}.fmu", f"FMU file not found: {path}"))
+        elif (why := fmu_problem(path)) is not None:
+            not_fmus.add(name)
+            problems.append(Problem(f"units.{name}.fmu", why))
     if spec_p.fmu == "builtin":
         from orchestrator.runs.platform import database_problems, wave_record_problems
 
         problems += database_problems(scenario)
         problems += wave_record_problems(scenario, duration_s)
-    else:
+    elif "platform" not in not_fmus:  # a port map is of an FMU
         problems += port_map_problems(spec_p.ports)
     return problems
 
@@ -655,38 +660,25 @@ def coupled_validity(
     window: analysis.SteadyWindow,
     duration_s: float,
 ) -> dict[str, Any]:
-    """The platform's validity quantities and warnings over the steady window
-    (:func:`orchestrator.runs.platform.platform_validity`); with the builtin platform the
-    incident wave at the water line is the run's own realisation (same waves, database,
-    duration and internal step), with a third-party platform only the motions are
-    checked."""
-    from orchestrator.runs.platform import platform_validity
-    from platform_unit.validity import validity
+    """The platform's validity keys over the steady window
+    (:func:`orchestrator.runs.platform.run_validity`); with the builtin platform the
+    incident wave at the water line is the run's own realisation (same waves, database
+    and internal step: the record does not depend on the run's duration) and a run of
+    ``duration_s`` [s] longer than the record is warned about; with a third-party
+    platform only the motions are checked."""
+    from orchestrator.runs.platform import run_validity
 
     if not all(k in cols for k in ("heave_m", "roll_rad", "pitch_rad")):
         return {}
     sel = slice(window.i0, window.i1)
-    part = {k: v[sel] for k, v in cols.items()}
-    if scenario.units.platform.fmu != "builtin":
-        return validity(
-            heave_m=part["heave_m"],
-            roll_rad=part["roll_rad"],
-            pitch_rad=part["pitch_rad"],
-            freeboard_m=math.inf,
-            radius_m=0.0,
-        )
-    from platform_unit.database import load_database
-    from platform_unit.waves import realise
-
-    db = load_database(scenario.platform.database)
-    record = realise(  # the waves only: the validity needs no excitation force
-        scenario.waves,
-        db,
+    builtin = scenario.units.platform.fmu == "builtin"
+    return run_validity(
+        t[sel],
+        {k: v[sel] for k, v in cols.items()},
+        platform=scenario.platform if builtin else None,
+        waves=scenario.waves if builtin else None,
         duration_s=duration_s,
-        dt=scenario.platform.internal_step_s,
-        excitation=False,
     )
-    return platform_validity(db, scenario.waves, record, t[sel], part)
 
 
 def run_coupled(
@@ -715,9 +707,9 @@ def run_coupled(
 
     def open_sink(columns: list[str], duration_s: float) -> Callable[[np.ndarray], None]:
         if builtin_waves:
-            opened["repeat"] = wave_repeat_warning(scenario, duration_s)
-            if opened["repeat"] is not None:
-                log.warning("%s: %s", scenario.name, opened["repeat"])
+            repeat = wave_repeat_warning(scenario.waves, duration_s)
+            if repeat is not None:
+                log.warning("%s: %s", scenario.name, repeat)
         writer = TimeSeriesWriter(
             out_dir, columns, _docs(), fmt=out.timeseries, block_rows=out.block_rows
         )
@@ -772,10 +764,6 @@ def run_coupled(
     if "wave_hs_measured_m" in metrics:
         waves = scenario.waves
         metrics["wave_hs_target_m"] = waves.significant_height_m if waves.enabled else 0.0
-    if builtin_waves:
-        metrics["wave_record_length_s"] = wave_record_length(scenario, res["duration_s"])
-        if opened.get("repeat") is not None:
-            metrics.setdefault("validity_warnings", []).append(opened["repeat"])
     stats = res["stats"]
     summary: dict[str, Any] = {"status": "ok", "name": scenario.name, "kind": scenario.kind}
     summary.update(metrics)

@@ -90,6 +90,56 @@ def interruptible() -> Iterator[None]:
             signal.signal(s, h if h is not None else signal.SIG_DFL)
 
 
+def requesting_process() -> None:
+    """For the rest of this process's life, SIGINT and SIGTERM only request a stop.
+
+    For a worker process of a study: a signal to the whole process group (Ctrl-C in a
+    terminal) and the stop its parent forwards are one request, not the "second signal"
+    that would raise :class:`KeyboardInterrupt` in the middle of a case. Later
+    :func:`interruptible` blocks nest inside this one: they keep its handlers and do not
+    clear a stop requested before them (the worker was told to stop before its case
+    began). Call it from the main thread.
+    """
+
+    def _request(signum: int, frame: Any) -> None:
+        if _state["signum"] is None:  # the first one names the stop
+            log.debug("%s received: stopping at the next check", signal_name(signum))
+            request(signum)
+
+    for s in SIGNALS:
+        signal.signal(s, _request)
+    _state["depth"] = max(_state["depth"], 1)  # an outermost block that never ends
+
+
+@contextlib.contextmanager
+def forwarding(pool: Any, poll_s: float = 0.2) -> Iterator[None]:
+    """While the block runs, a stop requested in this process is sent on as SIGTERM to
+    the live worker processes of ``pool`` (a ``concurrent.futures.ProcessPoolExecutor``
+    whose workers called :func:`requesting_process`), once: their running cases end
+    with their partial results and the work items still queued stop at their first
+    check."""
+    import os
+
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.wait(poll_s):
+            if _state["signum"] is not None:
+                for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                    with contextlib.suppress(OSError, ValueError):
+                        if proc.is_alive():
+                            os.kill(proc.pid, signal.SIGTERM)
+                return
+
+    thread = threading.Thread(target=watch, name="stop-forwarder", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+
+
 def check(time_s: float, partial: object = None) -> None:
     """Raise :class:`~orchestrator.errors.RunInterrupted` if a stop was requested."""
     signum = _state["signum"]
@@ -97,4 +147,12 @@ def check(time_s: float, partial: object = None) -> None:
         raise RunInterrupted(signal_name(signum), time_s=time_s, partial=partial)
 
 
-__all__ = ["check", "interruptible", "request", "requested", "signal_name"]
+__all__ = [
+    "check",
+    "forwarding",
+    "interruptible",
+    "request",
+    "requested",
+    "requesting_process",
+    "signal_name",
+]
