@@ -581,6 +581,53 @@ def static_offset(
     raise RuntimeError(f"no static equilibrium within {max_iter} iterations (last step {step})")
 
 
+def surge_free_decay(
+    design: MooringDesign,
+    mass_kg: float,
+    x0_m: float,
+    duration_s: float,
+    *,
+    step_s: float = 0.05,
+    settings: MoorDynSettings | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Surge free decay of a rigid mass on the MoorDyn lines, the other DOF held.
+
+    Velocity Verlet at ``step_s``: the half-step velocity moves the fairleads over each
+    step exactly from x_k to x_{k+1} (MoorDyn moves them linearly from the state given at
+    the step's start), and the force at the step's end closes the velocity update.
+
+    Returns
+    -------
+    t : ndarray (n,)
+        Time [s].
+    x : ndarray (n,)
+        Surge [m].
+    tensions : ndarray (n, n_lines)
+        Fairlead tensions [N].
+    """
+    x, v = float(x0_m), 0.0
+    n = round(duration_s / step_s)
+    xs, tensions = np.empty(n + 1), np.empty((n + 1, design.n_lines))
+    with MoorDynMooring(design, settings) as unit:
+        f = unit.start(np.array([x, 0, 0, 0, 0, 0]))[0]
+        xs[0], tensions[0] = x, unit.tensions
+        pose, vel = np.zeros(6), np.zeros(6)
+        for k in range(n):
+            v_half = v + 0.5 * step_s * f / mass_kg
+            pose[0], vel[0] = x, v_half
+            f = unit.step(k * step_s, step_s, pose, vel)[0]
+            x += step_s * v_half
+            v = v_half + 0.5 * step_s * f / mass_kg
+            xs[k + 1], tensions[k + 1] = x, unit.tensions
+    return np.arange(n + 1) * step_s, xs, tensions
+
+
+def upward_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Times [s] where x rises through zero (linear interpolation)."""
+    i = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    return t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+
+
 def surge_period(stiffness_n_m: float, mass_kg: float) -> float:
     """Undamped period 2 pi sqrt(m / k) of a one-DOF oscillator [s]."""
     return 2.0 * math.pi * math.sqrt(mass_kg / stiffness_n_m)
@@ -597,6 +644,8 @@ __all__ = [
     "segment_crossing_time",
     "static_force",
     "static_offset",
+    "surge_free_decay",
     "surge_period",
     "tension_outputs",
+    "upward_crossings",
 ]

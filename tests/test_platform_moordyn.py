@@ -28,6 +28,8 @@ from platform_unit.moordyn_mooring import (
     segment_crossing_time,
     static_force,
     static_offset,
+    surge_free_decay,
+    upward_crossings,
 )
 from platform_unit.ports import column_name
 
@@ -177,24 +179,6 @@ def test_static_offset_under_a_steady_pull_matches_moorpy(db, design, eq_force, 
     assert q_md[0] < 0.6 * PULL_N / db.mooring_stiffness[0, 0]
 
 
-def _surge_decay(design, mass_kg, x0_m, duration_s, h=0.05, settings=None):
-    """Surge free decay of a rigid mass on the MoorDyn lines (velocity Verlet with the
-    fairleads moved exactly over each step)."""
-    x, v = x0_m, 0.0
-    with MoorDynMooring(design, settings) as unit:
-        f = unit.start(np.array([x, 0, 0, 0, 0, 0]))[0]
-        xs, tensions = [x], [unit.tensions.copy()]
-        for k in range(round(duration_s / h)):
-            v_half = v + 0.5 * h * f / mass_kg
-            pose, vel = np.array([x, 0, 0, 0, 0, 0]), np.array([v_half, 0, 0, 0, 0, 0])
-            f = unit.step(k * h, h, pose, vel)[0]
-            x += h * v_half
-            v = v_half + 0.5 * h * f / mass_kg
-            xs.append(x)
-            tensions.append(unit.tensions.copy())
-    return np.arange(len(xs)) * h, np.array(xs), np.array(tensions)
-
-
 def _linear_surge(db):
     """Undamped surge period of the linear model: hull mass plus added mass at the
     natural frequency, K_m[0, 0] (no hydrostatic surge stiffness) [s], and the mass."""
@@ -212,9 +196,8 @@ def test_surge_free_decay_period_is_the_linear_models(db, design):
     and the hardening of the catenary over the 0.5 m amplitude (about -0.5 %); the
     discretisation error of 8 segments is +0.4 %."""
     t_lin, mass = _linear_surge(db)
-    t, x, tensions = _surge_decay(design, mass, 0.5, 4.5 * t_lin)
-    i = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
-    crossings = t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+    t, x, tensions = surge_free_decay(design, mass, 0.5, 4.5 * t_lin)
+    crossings = upward_crossings(t, x)
     periods = np.diff(crossings)
     assert len(periods) >= 3
     assert periods.mean() == pytest.approx(t_lin, rel=0.03)

@@ -1,0 +1,96 @@
+"""The MoorDyn mooring unit (:mod:`platform_unit.moordyn_mooring`) as an in-process slave.
+
+Inputs are the platform's pose and velocity (``platform.<dof>``, ``platform.<dof>_rate``:
+the names of the platform's outputs, so a connection is name to name), outputs the lines'
+force and moment on the platform about the c.o.g. from the still-water equilibrium
+(``mooring.force.*``, ``mooring.moment.*``) and the fairlead tensions
+(``mooring.tension.<i>``). No direct feedthrough: a step's outputs (at t + H) follow from
+the inputs at t, which MoorDyn extrapolates linearly over the step. A
+:class:`~orchestrator.master.slaves.PythonSlave` (no compiled entry points), so a system
+with it runs on the master's Python backend.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from orchestrator.master.slaves import PythonSlave, SlaveError, VariableInfo
+from platform_unit.moordyn_mooring import MoorDynMooring, MoorDynSettings, MooringDesign
+
+
+class MoorDynSlave(PythonSlave):
+    """The MoorDyn lines of a design as a slave.
+
+    Parameters
+    ----------
+    name : str
+        Unit name in the system.
+    design : MooringDesign
+        The lines (:meth:`MooringDesign.from_database`).
+    settings : MoorDynSettings, optional
+        Discretisation and solver options.
+    """
+
+    def __init__(self, name: str, design: MooringDesign, settings: MoorDynSettings | None = None):
+        self.design = design
+        self.settings = settings or MoorDynSettings()
+        self.unit: MoorDynMooring | None = MoorDynMooring(design, self.settings)
+        ports = [(p, "input") for p in self.unit.inputs] + [
+            (p, "output") for p in self.unit.outputs
+        ]
+        self._variables = {
+            p.name: VariableInfo(p.name, causality, "Real", p.unit) for p, causality in ports
+        }
+        self._index = {p.name: i for i, (p, _) in enumerate(ports)}
+        self._n_in = len(self.unit.inputs)
+        super().__init__(name)
+
+    @property
+    def variables(self) -> Mapping[str, VariableInfo]:
+        return self._variables
+
+    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+        """Parameters named like an input are its start value (the initial pose and
+        velocity of the lines' initial condition; default 0, the still-water state)."""
+        if start_time != 0.0:
+            raise SlaveError(self.name, "setup", "the mooring unit starts at t = 0")
+        unknown = sorted(set(parameters) - set(self._index))
+        if unknown:
+            raise SlaveError(self.name, "setup", f"unknown parameters {unknown}")
+        for name, value in parameters.items():
+            self.values[self._index[name]] = float(value)
+
+    def initialize(self) -> None:
+        """The lines' initial condition at the pose set so far (at rest)."""
+        n = self._n_in
+        pose = self.values[0:6].copy()
+        try:
+            self.unit.start(pose, self.values[6:n].copy())
+        except RuntimeError as exc:
+            raise SlaveError(self.name, "initialize", str(exc)) from None
+        self.values[n:] = self.unit.output_values()
+
+    def do_step(self, t: float, h: float) -> None:
+        n = self._n_in
+        try:
+            self.unit.step(t, h, self.values[0:6], self.values[6:n])
+        except RuntimeError as exc:
+            raise SlaveError(
+                self.name, "fmi2DoStep", str(exc), time_s=t, status="fmi2Error"
+            ) from None
+        self.values[n:] = self.unit.output_values()
+
+    def terminate(self) -> None:
+        if self.unit is not None:
+            self.unit.close()
+
+    @property
+    def force(self) -> np.ndarray:
+        """The last force and moment output (6,) [N, N m]."""
+        return self.values[self._n_in : self._n_in + 6].copy()
+
+
+__all__ = ["MoorDynSlave"]
