@@ -23,6 +23,7 @@ repeatedly with h a multiple of the internal step.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from typing import Any
@@ -148,8 +149,12 @@ class CumminsModel:
         waves: WaveParameters | None = None,
         *,
         db: HydroDatabase | None = None,
+        external_mooring: bool = False,
     ):
         self.params = params or PlatformParameters()
+        #: The lines are a unit of their own: K_m, B_m and M_m are left out and the
+        #: lines' load comes in through :meth:`step` (``mooring_load``).
+        self.external_mooring = bool(external_mooring)
         self.wave_params = waves or WaveParameters()
         base = db if db is not None else load_database(self.params.database)
         if self.params.mooring_set == "physical":
@@ -164,6 +169,11 @@ class CumminsModel:
                 None if self.params.mooring_mass is None else np.asarray(self.params.mooring_mass)
             ),
         )
+        if self.external_mooring:
+            zero = np.zeros((6, 6))
+            self.db = dataclasses.replace(
+                self.db, mooring_stiffness=zero, mooring_damping=zero, mooring_mass=zero
+            )
         self.dt = float(self.params.internal_step_s)
         self.radiation = RadiationModel.cached(
             self.db, order=self.params.radiation_order, method=self.params.radiation_method
@@ -173,6 +183,7 @@ class CumminsModel:
         # work vector of the step kernel: force in, P_OK, exit state out
         self._ws = np.zeros(_kernel.WS_SIZE)
         self._ws[_kernel.WS_P_OK : _kernel.WS_P_OK + 3] = self.p_ok
+        self._ws[_kernel.WS_EXTERNAL_ON] = float(self.external_mooring)
         #: Exit point [m] and its velocity [m/s] now (a view, updated in place by every step).
         self.exit_state = self._ws[_kernel.WS_EXIT : _kernel.WS_EXIT + 6]
         self._build_system()
@@ -230,7 +241,12 @@ class CumminsModel:
         self._g0 = self._g_a - self._g_b
         self._acc_rows = np.ascontiguousarray(a[6:12])
         self.n_states = n
-        if np.any(np.linalg.eigvals(a).real >= 0):
+        poles = np.linalg.eigvals(a)
+        if self.external_mooring:
+            # without the lines, surge, sway and yaw have no restoring: poles at 0
+            if np.any(poles.real > 1e-9 * np.max(np.abs(poles))):
+                log.warning("the platform system matrix has poles with Re > 0")
+        elif np.any(poles.real >= 0):
             log.warning("the platform system matrix has poles with Re >= 0")
 
     def _excitation_block(self, start: int) -> np.ndarray:
@@ -347,7 +363,7 @@ class CumminsModel:
             ]
         )
 
-    def step(self, h: float, tether_force: Any) -> PlatformOutputs:
+    def step(self, h: float, tether_force: Any, mooring_load: Any = None) -> PlatformOutputs:
         """Advance by the caller step h [s] with the tether force held constant.
 
         Parameters
@@ -357,10 +373,17 @@ class CumminsModel:
             rounded to the nearest multiple, at least one, with a warning).
         tether_force : array-like (3,)
             Force on the platform at the exit point, inertial [N].
+        mooring_load : array-like (6,), optional
+            With ``external_mooring``: the lines' force and moment on the platform about
+            the c.o.g. from the still-water equilibrium, held over the step [N, N m].
         """
         n = self.internal_steps(h)
         ws = self._ws
         ws[0], ws[1], ws[2] = tether_force
+        if mooring_load is not None:
+            if not self.external_mooring:
+                raise ValueError("mooring_load needs a model built with external_mooring=True")
+            ws[_kernel.WS_EXTERNAL : _kernel.WS_EXTERNAL + 6] = mooring_load
         k = self._k
         u = np.empty(6)
         pg, excitation, i = self.step_plan(n)

@@ -25,7 +25,9 @@ from platform_unit._jit import njit
 WS_FORCE = 0  # tether force on the platform at the exit point, held over the step [N] (3)
 WS_P_OK = 3  # the exit point's lever at rest [m] (3)
 WS_EXIT = 6  # out: exit point [m] and its velocity [m/s] at the step end (6)
-WS_SIZE = 12
+WS_EXTERNAL = 12  # external mooring load on the DOF about the c.o.g. [N, N m] (6)
+WS_EXTERNAL_ON = 18  # nonzero: the external mooring load is added to the generalised force
+WS_SIZE = 19
 
 #: Layout of the drag description ``drag`` of :func:`drag_force` (all float64): the counts
 #: and the wave heading, then the strips (heights, coefficients) and the keel points
@@ -40,7 +42,8 @@ D_DATA = 4  # strip heights z [m] (n_s), strip coefficients 0.5 rho C_D D dz [kg
 @njit(cache=True, fastmath=True, inline="always")
 def generalised_tether_force(x, ws, follows, u):
     """u = [F; r x F] [N, N m]: the tether force F of ``ws`` at the exit point, lever r from
-    P_OK (rotated with the state ``x``, linearised, if it ``follows``)."""
+    P_OK (rotated with the state ``x``, linearised, if it ``follows``); plus the external
+    mooring load of ``ws`` when it is switched on."""
     px, py, pz = ws[WS_P_OK], ws[WS_P_OK + 1], ws[WS_P_OK + 2]
     if follows:
         lx = px + x[4] * pz - x[5] * py
@@ -53,6 +56,9 @@ def generalised_tether_force(x, ws, follows, u):
     u[3] = ly * fz - lz * fy
     u[4] = lz * fx - lx * fz
     u[5] = lx * fy - ly * fx
+    if ws[WS_EXTERNAL_ON] != 0.0:  # the lines as a unit of their own (else untouched)
+        for i in range(6):
+            u[i] += ws[WS_EXTERNAL + i]
 
 
 @njit(cache=True, fastmath=True)
@@ -232,6 +238,8 @@ __all__ = [
     "D_NS",
     "D_SIN",
     "WS_EXIT",
+    "WS_EXTERNAL",
+    "WS_EXTERNAL_ON",
     "WS_FORCE",
     "WS_P_OK",
     "WS_SIZE",

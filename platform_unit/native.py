@@ -10,11 +10,14 @@ of :meth:`CumminsModel.step` (the same kernel, :func:`platform_unit.kernel.advan
 with viscous drag :func:`platform_unit.kernel.advance_viscous`).
 
 Buffer layout (float64 slots; the header as int64): the header (``I_*``, ``HEADER``
-slots), the port values, the kernel work vector, the generalised tether force (6), the
-mooring rows [K_m | B_m][0:3] (3 x 12: the mooring force output is -rows @ [nu, nu']), the
-state vector x (n), [Phi^n | Gamma_n] (n (n + 6)), the excitation block (rows x n), the
-wave elevation at the end of each row (rows); with viscous drag also the drag description
-(``I_DRAG``, :mod:`platform_unit.drag`) and the wave kinematics block (rows x ``I_NK``).
+slots), the port values (and 6 slots after them for the external mooring load inputs of
+a platform with ``external_mooring``), the kernel work vector, the generalised tether
+force (6), the mooring rows [K_m | B_m][0:3] (3 x 12: the mooring force output is
+-rows @ [nu, nu']), the state vector x (n), [Phi^n | Gamma_n] (n (n + 6)), the excitation
+block (rows x n), the wave elevation at the end of each row (rows); with viscous drag also
+the drag description (``I_DRAG``, :mod:`platform_unit.drag`) and the wave kinematics block
+(rows x ``I_NK``).
+
 Without drag a row is one caller step; with drag the matrix is [Phi | G_a] of one internal
 step, a row is one internal step and a caller step uses ``I_PN`` rows.
 
@@ -35,6 +38,8 @@ from numba import carray, cfunc, types
 from platform_unit.cummins import CumminsModel
 from platform_unit.kernel import (
     WS_EXIT,
+    WS_EXTERNAL,
+    WS_EXTERNAL_ON,
     WS_FORCE,
     WS_SIZE,
     advance,
@@ -44,6 +49,7 @@ from platform_unit.kernel import (
 from platform_unit.ports import (
     EXIT_OFFSET,
     INPUTS,
+    MOORING_LOAD_INPUTS,
     MOORING_OFFSET,
     OUTPUTS,
     STATE_OFFSET,
@@ -52,6 +58,9 @@ from platform_unit.ports import (
 
 N_IN = len(INPUTS)
 N_VALUES = N_IN + len(OUTPUTS)
+#: The external mooring load inputs (6) follow the outputs; they are ports only of a
+#: platform with ``external_mooring`` (otherwise unused slots).
+N_LOAD = len(MOORING_LOAD_INPUTS)
 #: Offsets of the outputs in the port values: exit point and velocity (6), the state
 #: snapshot nu, nu' (12), the mooring force (3), the wave elevation.
 O_EXIT, O_STATE, O_MOOR, O_WAVE = EXIT_OFFSET, STATE_OFFSET, MOORING_OFFSET, WAVE_OFFSET
@@ -71,7 +80,7 @@ I_DRAG, I_KIN, I_NK = 13, 14, 15  # viscous drag: offsets of its description (0:
 #                                   of the kinematics block, columns of the kinematics
 HEADER = 16
 V0 = HEADER  # port values
-WS0 = V0 + N_VALUES  # kernel work vector
+WS0 = V0 + N_VALUES + N_LOAD  # kernel work vector
 U0 = WS0 + WS_SIZE  # generalised tether force (6)
 K0 = U0 + 6  # [K_m | B_m] rows 0..2 (3 x 12, row-major): the mooring force
 X0 = K0 + 36  # state vector, then the matrices
@@ -86,8 +95,9 @@ def _set_real(c, vr, n, v):
     f = carray(c, carray(c, HEADER, np.int64)[I_SIZE], np.float64)
     refs = carray(vr, n, np.uint32)
     src = carray(v, n, np.float64)
+    limit = N_VALUES + N_LOAD if f[WS0 + WS_EXTERNAL_ON] != 0.0 else N_VALUES
     for i in range(n):
-        if refs[i] >= N_VALUES:
+        if refs[i] >= limit:
             return 3
         f[V0 + refs[i]] = src[i]
     return 0
@@ -119,6 +129,9 @@ def _do_step(c, t, h, no_set_prior):
     ws = f[WS0 : WS0 + WS_SIZE]
     for j in range(3):
         ws[WS_FORCE + j] = f[V0 + j]
+    if ws[WS_EXTERNAL_ON] != 0.0:
+        for j in range(N_LOAD):
+            ws[WS_EXTERNAL + j] = f[V0 + N_VALUES + j]
     x = f[iv[I_X] : iv[I_X] + n]
     pg = f[iv[I_PG] : iv[I_PG] + n * (n + 6)].reshape((n, n + 6))
     excitation = f[iv[I_EXC] : iv[I_EXC] + rows * n].reshape((rows, n))
@@ -176,6 +189,11 @@ class NativePlatform:
 
     def __init__(self, model: CumminsModel):
         self.model = model
+        if model.external_mooring:  # the load inputs after the outputs (value order)
+            self.variables = (
+                *NativePlatform.variables,
+                *((p.name, "input", p.unit) for p in MOORING_LOAD_INPUTS),
+            )
         n = model.n_states
         _, block, _ = model.step_plan(1)
         rows = block.shape[0]
@@ -201,7 +219,7 @@ class NativePlatform:
         iv[I_FOLLOWS] = int(bool(model.params.exit_point_follows_rotation))
         self.buffer[WS0 : WS0 + WS_SIZE] = model._ws
         self.buffer[K0 : K0 + 36] = model.mooring_rows.ravel()
-        self.values = self.buffer[V0 : V0 + N_VALUES]
+        self.values = self.buffer[V0 : V0 + len(self.variables)]
         self._refs = {name: i for i, (name, _, _) in enumerate(self.variables)}
         self._pg_id: int | None = None
 

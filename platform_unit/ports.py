@@ -83,6 +83,18 @@ INPUTS: tuple[Port, ...] = (
 )
 TETHER_FORCE_PORTS: tuple[str, ...] = tuple(p.name for p in INPUTS)
 N_INPUTS = len(INPUTS)
+#: Inputs of a platform whose lines are a unit of their own (``external_mooring``; the
+#: in-process slave only, after its outputs in the value vector): the lines' force and
+#: moment on the platform about the c.o.g. from the still-water equilibrium, held over a
+#: step (the MoorDyn unit's ``mooring.force.*`` and ``mooring.moment.*``).
+MOORING_LOAD_INPUTS: tuple[Port, ...] = (
+    Port("mooring_load.surge", "N", "external mooring force x on the platform, held over a step"),
+    Port("mooring_load.sway", "N", "external mooring force y"),
+    Port("mooring_load.heave", "N", "external mooring force z"),
+    Port("mooring_load.roll", "N m", "external mooring moment x about the c.o.g."),
+    Port("mooring_load.pitch", "N m", "external mooring moment y about the c.o.g."),
+    Port("mooring_load.yaw", "N m", "external mooring moment z about the c.o.g."),
+)
 
 # ---------------------------------------------------------------------- outputs
 #: The exit point and its velocity (the ports connected to the kite).
@@ -212,6 +224,7 @@ __all__ = [
     "FORCE_VALUES",
     "INPUTS",
     "MOORING_FORCE_PORTS",
+    "MOORING_LOAD_INPUTS",
     "MOORING_OFFSET",
     "MOORING_OUTPUTS",
     "MOORING_VALUES",

@@ -91,3 +91,82 @@ def test_unknown_parameter_is_named(design):
             slave.setup(0.0, {"platform.surf": 1.0})
     finally:
         slave.terminate()
+
+
+class SteadyPull(PythonSlave):
+    """A constant horizontal tether force [N] (the kite's place)."""
+
+    _variables = {
+        f"tether_force.{a}": VariableInfo(f"tether_force.{a}", "output", "Real", "N") for a in "xyz"
+    }
+    _index = {name: i for i, name in enumerate(_variables)}
+    force_n = 10e3
+
+    def setup(self, start_time, parameters):
+        self.values[:] = (self.force_n, 0.0, 0.0)
+
+    def initialize(self):
+        pass
+
+    def do_step(self, t, h):
+        pass
+
+
+def _platform_run(design, external, duration_s=60.0, h=0.05):
+    from orchestrator.units.builtin import PlatformSlave
+    from platform_unit.cummins import CumminsModel
+    from platform_unit.parameters import PlatformParameters, WaveParameters
+    from platform_unit.ports import MOORING_LOAD_INPUTS
+
+    # the linear reference: K_m alone (no identified line inertia or damping)
+    params = PlatformParameters(
+        viscous_drag=False, mooring_damping=(0.0,) * 6, mooring_mass=(0.0,) * 6
+    )
+    model = CumminsModel(
+        params,
+        WaveParameters(enabled=False),
+        duration_s=duration_s + 10,
+        db=load_database(),
+        external_mooring=external,
+    )
+    slaves = {"pull": SteadyPull("pull"), "platform": PlatformSlave("platform", model)}
+    conns = [Connection("pull", p, "platform", p) for p in SteadyPull._variables]
+    if external:
+        slaves["lines"] = MoorDynSlave("lines", design)
+        conns += [
+            Connection("platform", p.name, "lines", p.name, mode="start") for p in MOTION_OUTPUTS
+        ]
+        sources = [f"mooring.force.{a}" for a in "xyz"] + [f"mooring.moment.{a}" for a in "xyz"]
+        conns += [
+            Connection("lines", s, "platform", p.name)
+            for s, p in zip(sources, MOORING_LOAD_INPUTS, strict=True)
+        ]
+    rec = Recorder({"platform": ["platform.surge", "platform.pitch"]}, every=1)
+    ex = Execution(
+        slaves,
+        conns,
+        CouplingSettings(scheme="jacobi", order=1),
+        h,
+        observers=[rec],
+    )
+    try:
+        ex.run(round(duration_s / h))
+    finally:
+        if external:
+            slaves["lines"].terminate()
+    return rec.data()
+
+
+def test_platform_on_moordyn_lines_follows_the_linear_mooring_at_small_offset(design):
+    """A 10 kN pull (0.37 m of linear offset, where the catenary is nearly linear): the
+    platform without K_m on the MoorDyn lines moves as the platform with K_m (and no
+    identified line inertia or damping); MoorDyn adds the lines' inertia and drag."""
+    linear = _platform_run(design, external=False)
+    coupled = _platform_run(design, external=True)
+    surge_lin, surge = linear[:, 1], coupled[:, 1]
+    peak = np.max(np.abs(surge_lin))
+    assert peak > 0.5  # the step load overshoots the static offset (about twice)
+    assert np.max(np.abs(surge - surge_lin)) < 0.05 * peak
+    # pitch: its mean (the pull's moment against K_h + K_m); its lightly damped
+    # oscillation drifts in phase between the two
+    assert coupled[:, 2].mean() == pytest.approx(linear[:, 2].mean(), rel=0.05)

@@ -59,7 +59,9 @@ class KiteSlave(NativeSlave):
 
 class PlatformSlave(NativeSlave):
     """The platform unit (Cummins model) as a slave: its compiled entry points
-    (:mod:`platform_unit.native`), no feedthrough."""
+    (:mod:`platform_unit.native`), no feedthrough. A model built with
+    ``external_mooring`` has the inputs ``mooring_load.<dof>`` as well (the lines as a
+    unit of their own, :class:`orchestrator.units.mooring.MoorDynSlave`)."""
 
     def __init__(self, name: str, model: CumminsModel):
         self.model = model
