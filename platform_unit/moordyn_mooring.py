@@ -85,10 +85,10 @@ class MoorDynSettings:
         max=200,
     )
     dt_s: float = param(
-        0.005,
+        0.0025,
         "s",
-        "MoorDyn internal step (2nd-order Runge-Kutta); must divide the coupling step "
-        "and stay below the lines' axial wave-crossing time",
+        "MoorDyn internal step (2nd-order Runge-Kutta); at most half the axial "
+        "wave-crossing time of a segment (4.6 ms at 8 segments)",
         min=0,
         exclusive_min=True,
         max=0.05,
@@ -137,8 +137,10 @@ class MoorDynSettings:
 def segment_crossing_time(design: MooringDesign, segments: int) -> float:
     """Time an axial wave takes through one segment, (L / n) / sqrt(EA / m) [s].
 
-    MoorDyn's explicit integration is unstable above about this step (measured: 16
-    segments of the design at 5 ms, crossing time 4.6 ms, end in NaN).
+    The highest axial mode of the lumped masses has the angular frequency 2 / crossing
+    time, so MoorDyn's explicit integration needs a step below about half of it
+    (measured: 8 segments at 5 ms, crossing time 9.3 ms, end in NaN once heave and pitch
+    move the fairleads; 16 segments at 5 ms at once).
     """
     return (
         design.line_length_m
@@ -353,11 +355,12 @@ class MoorDynMooring:
     def __init__(self, design: MooringDesign, settings: MoorDynSettings | None = None):
         self.design = design
         self.settings = settings or MoorDynSettings()
-        limit = segment_crossing_time(design, self.settings.segments)
-        if self.settings.dt_s > limit:
+        limit = 0.5 * segment_crossing_time(design, self.settings.segments)
+        if self.settings.dt_s > limit * (1 + 1e-9):
             raise ValueError(
-                f"dt_s = {self.settings.dt_s:g} s: expected at most the axial wave-crossing "
-                f"time of a segment, {limit:.3g} s (segments = {self.settings.segments})"
+                f"dt_s = {self.settings.dt_s:g} s: expected at most half the axial "
+                f"wave-crossing time of a segment, {limit:.3g} s "
+                f"(segments = {self.settings.segments})"
             )
         self.inputs = INPUTS
         self.outputs = (*FORCE_OUTPUTS, *tension_outputs(design.n_lines))

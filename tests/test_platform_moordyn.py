@@ -1,6 +1,6 @@
 """The MoorDyn mooring unit (platform_unit.moordyn_mooring) against MoorPy and the linear model.
 
-The default tests use the unit's default discretisation (8 segments per line, 5 ms); its
+The default tests use the unit's default discretisation (8 segments per line, 2.5 ms); its
 error against the converged lines (32 segments) is below 0.5 % in the static force and
 1 % in the surge stiffness and period (docs/platform.md, the MoorDyn mooring unit), well
 inside the tolerances here.
@@ -250,10 +250,12 @@ def test_ports_are_named_with_units(design):
     assert ("mooring.force.x", "output", "N") in variables
 
 
-def test_too_long_an_internal_step_is_refused_with_the_limit(design):
-    limit = segment_crossing_time(design, 16)
-    with pytest.raises(ValueError, match=r"dt_s = 0.005 s: expected at most .*\(segments = 16\)"):
-        MoorDynMooring(design, MoorDynSettings(segments=16, dt_s=0.005))
+@pytest.mark.parametrize("segments", [8, 16])
+def test_too_long_an_internal_step_is_refused_with_the_limit(design, segments):
+    """5 ms diverged at 8 segments (with heave and pitch moving the fairleads) and 16."""
+    limit = 0.5 * segment_crossing_time(design, segments)
+    with pytest.raises(ValueError, match=rf"dt_s = 0.005 s: .*\(segments = {segments}\)"):
+        MoorDynMooring(design, MoorDynSettings(segments=segments, dt_s=0.005))
     assert limit < 0.005
 
 

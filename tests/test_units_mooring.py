@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip("moordyn")
 
+from orchestrator.errors import ScenarioError
 from orchestrator.master.connections import Connection, CouplingSettings
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.slaves import PythonSlave, SlaveError, VariableInfo
@@ -170,3 +175,38 @@ def test_platform_on_moordyn_lines_follows_the_linear_mooring_at_small_offset(de
     # pitch: its mean (the pull's moment against K_h + K_m); its lightly damped
     # oscillation drifts in phase between the two
     assert coupled[:, 2].mean() == pytest.approx(linear[:, 2].mean(), rel=0.05)
+
+
+EXAMPLE = (
+    Path(__file__).resolve().parents[1] / "scenarios" / "examples" / "system_moordyn_wave_a.yaml"
+)
+
+
+def _example(duration_s: float) -> dict:
+    data = yaml.safe_load(EXAMPLE.read_text(encoding="utf-8"))
+    data["simulation"]["duration_s"] = duration_s
+    return data
+
+
+def test_example_system_runs_kite_platform_and_lines():
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    res = simulate_system(scenario_from_data(_example(10.0)))
+    cols = {c: res["data"][:, i] for i, c in enumerate(res["columns"])}
+    surge, force = cols["platform.platform.surge"], cols["lines.mooring.force.x"]
+    assert surge[-1] > 0.05  # the kite pulls the platform downwind
+    # the lines hold it back: their force opposes the offset
+    assert force[-1] < 0
+    assert np.all(cols["lines.mooring.tension.1"] > 0)
+
+
+def test_a_missing_mooring_extra_is_one_problem_at_its_unit(monkeypatch):
+    from orchestrator.runs.system import build
+    from orchestrator.scenario.model import scenario_from_data
+
+    monkeypatch.setitem(sys.modules, "moordyn", None)
+    with pytest.raises(ScenarioError) as exc:
+        build(scenario_from_data(_example(1.0)))
+    text = str(exc.value)
+    assert "units[2].builtin" in text and "pip install -e '.[mooring]'" in text

@@ -93,9 +93,16 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
         return KiteSlave(
             unit.name, s["kite"], s["controller"], s["planner"], scenario.platform.exit_point_m
         )
+    if unit.builtin == "mooring":
+        from orchestrator.units.mooring import mooring_slave
+
+        return mooring_slave(unit.name, scenario.platform.database)
     from platform_unit.cummins import CumminsModel
 
-    return PlatformSlave(unit.name, CumminsModel(s["platform"], s["waves"]))
+    # the lines as a unit of their own (builtin: mooring) replace the linear mooring
+    external = any(u.builtin == "mooring" for u in scenario.units)
+    model = CumminsModel(s["platform"], s["waves"], external_mooring=external)
+    return PlatformSlave(unit.name, model)
 
 
 #: The platform outputs the validity check of a system run reads (the names of
@@ -225,7 +232,11 @@ def build(
     try:
         for i, unit in enumerate(scenario.units):
             if unit.builtin is not None:
-                slaves[unit.name] = _builtin_slave(scenario, unit, duration)
+                try:
+                    slaves[unit.name] = _builtin_slave(scenario, unit, duration)
+                except ImportError as exc:  # an optional extra (mooring) not installed
+                    problems.append(Problem(f"units[{i}].builtin", str(exc)))
+                    continue
                 feedthrough[unit.name] = (
                     unit.builtin == "kite" if unit.feedthrough is None else unit.feedthrough
                 )

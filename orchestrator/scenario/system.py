@@ -47,6 +47,7 @@ BUILTIN_SECTIONS: dict[str, dict[str, type]] = {
     },
     "platform": {"platform": PlatformParameters, "waves": WaveParameters},
     "winch": {"winch": WinchParameters},
+    "mooring": {},  # the lines of the platform's database, MoorDyn's default discretisation
 }
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
@@ -68,10 +69,12 @@ class SystemUnit:
     fmu: str | None = param(
         None, "-", "path to an FMI 2.0 co-simulation FMU (relative to the scenario file)"
     )
-    builtin: Literal["kite", "platform", "winch"] | None = param(
+    builtin: Literal["kite", "platform", "winch", "mooring"] | None = param(
         None,
         "-",
-        "a builtin unit run in process, with the parameter sections of a coupled scenario",
+        "a builtin unit run in process, with the parameter sections of a coupled scenario; "
+        "mooring: the MoorDyn lines of the platform's database (the mooring extra), whose "
+        "system's builtin platforms leave K_m, B_m, M_m out and take mooring_load.<dof>",
     )
     parameters: dict[str, Value] = field(
         default_factory=dict,
@@ -353,7 +356,7 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
         if unit.builtin is None:
             continue
         sections = apply_overrides(scenario, unit, f"{where}.parameters", problems)
-        if any(s is None for s in sections.values()):
+        if any(s is None for s in sections.values()) or unit.builtin == "mooring":
             continue
         if unit.builtin == "kite":
             dt = sections["kite"].internal_step_s

@@ -93,4 +93,17 @@ class MoorDynSlave(PythonSlave):
         return self.values[self._n_in : self._n_in + 6].copy()
 
 
-__all__ = ["MoorDynSlave"]
+def mooring_slave(name: str, database: str | None = None) -> MoorDynSlave:
+    """The MoorDyn lines of a database's design (default: the committed one) as a slave.
+
+    Raises
+    ------
+    ImportError
+        The ``mooring`` extra is not installed (one line).
+    """
+    from platform_unit.database import load_database
+
+    return MoorDynSlave(name, MooringDesign.from_database(load_database(database)))
+
+
+__all__ = ["MoorDynSlave", "mooring_slave"]
