@@ -210,3 +210,18 @@ def test_a_missing_mooring_extra_is_one_problem_at_its_unit(monkeypatch):
         build(scenario_from_data(_example(1.0)))
     text = str(exc.value)
     assert "units[2].builtin" in text and "pip install -e '.[mooring]'" in text
+
+
+def test_pumping_example_is_the_linear_one_with_the_lines_added():
+    from orchestrator.scenario.model import load_scenario
+
+    root = Path(__file__).resolve().parents[1] / "scenarios"
+    moordyn = load_scenario(root / "examples" / "pumping_moordyn_wave_a.yaml")
+    linear = load_scenario(root / "pumping_wave_a.yaml")
+    assert [u.builtin for u in moordyn.units] == [u.builtin for u in linear.units] + ["mooring"]
+    added = {(c.source, c.target) for c in moordyn.connections} - {
+        (c.source, c.target) for c in linear.connections
+    }
+    assert len(added) == 18  # 12 pose and velocity to the lines, 6 load components back
+    for section in ("kite", "planner", "winch", "platform", "waves"):
+        assert getattr(moordyn, section) == getattr(linear, section), section
