@@ -225,3 +225,24 @@ def test_pumping_example_is_the_linear_one_with_the_lines_added():
     assert len(added) == 18  # 12 pose and velocity to the lines, 6 load components back
     for section in ("kite", "planner", "winch", "platform", "waves"):
         assert getattr(moordyn, section) == getattr(linear, section), section
+
+
+def test_mooring_settings_come_from_the_scenario_and_are_checked():
+    from orchestrator.runs.system import build
+    from orchestrator.scenario.model import scenario_from_data
+
+    data = _example(1.0)
+    data["mooring"] = {"segments": 16}
+    data["units"][2]["parameters"] = {"mooring.dt_s": 0.005}
+    with pytest.raises(ScenarioError) as exc:
+        build(scenario_from_data(data))
+    assert "units[2] (mooring)" in str(exc.value)
+    assert "(segments = 16)" in str(exc.value)
+    data["units"][2]["parameters"] = {"mooring.dt_s": 0.002}
+    system = build(scenario_from_data(data))
+    try:
+        lines = system.slaves["lines"]
+        assert (lines.settings.segments, lines.settings.dt_s) == (16, 0.002)
+    finally:
+        for slave in system.slaves.values():
+            slave.terminate()

@@ -96,7 +96,7 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
     if unit.builtin == "mooring":
         from orchestrator.units.mooring import mooring_slave
 
-        return mooring_slave(unit.name, scenario.platform.database)
+        return mooring_slave(unit.name, scenario.platform.database, s["mooring"])
     from platform_unit.cummins import CumminsModel
 
     # the lines as a unit of their own (builtin: mooring) replace the linear mooring
@@ -236,6 +236,12 @@ def build(
                     slaves[unit.name] = _builtin_slave(scenario, unit, duration)
                 except ImportError as exc:  # an optional extra (mooring) not installed
                     problems.append(Problem(f"units[{i}].builtin", str(exc)))
+                    continue
+                except ValueError as exc:
+                    if unit.builtin != "mooring":
+                        raise
+                    # the discretisation against the design (the internal step limit)
+                    problems.append(Problem(f"units[{i}] (mooring)", str(exc)))
                     continue
                 feedthrough[unit.name] = (
                     unit.builtin == "kite" if unit.feedthrough is None else unit.feedthrough

@@ -36,6 +36,7 @@ from kite_unit.parameters import (
 from orchestrator.errors import Problem, ScenarioError
 from orchestrator.scenario.model import CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
+from platform_unit.moordyn_mooring import MoorDynSettings
 from platform_unit.parameters import PlatformParameters, WaveParameters
 
 #: Scenario sections behind each builtin unit's parameters (as the builtin FMUs').
@@ -47,7 +48,7 @@ BUILTIN_SECTIONS: dict[str, dict[str, type]] = {
     },
     "platform": {"platform": PlatformParameters, "waves": WaveParameters},
     "winch": {"winch": WinchParameters},
-    "mooring": {},  # the lines of the platform's database, MoorDyn's default discretisation
+    "mooring": {"mooring": MoorDynSettings},  # the lines of the platform's database
 }
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
@@ -194,6 +195,7 @@ class SystemScenario:
     platform: PlatformParameters = field(default_factory=PlatformParameters)
     waves: WaveParameters = field(default_factory=WaveParameters)
     winch: WinchParameters = field(default_factory=WinchParameters)
+    mooring: MoorDynSettings = field(default_factory=MoorDynSettings)
 
     @property
     def unit_names(self) -> list[str]:

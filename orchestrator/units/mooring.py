@@ -93,17 +93,21 @@ class MoorDynSlave(PythonSlave):
         return self.values[self._n_in : self._n_in + 6].copy()
 
 
-def mooring_slave(name: str, database: str | None = None) -> MoorDynSlave:
+def mooring_slave(
+    name: str, database: str | None = None, settings: MoorDynSettings | None = None
+) -> MoorDynSlave:
     """The MoorDyn lines of a database's design (default: the committed one) as a slave.
 
     Raises
     ------
     ImportError
         The ``mooring`` extra is not installed (one line).
+    ValueError
+        The settings do not fit the design (an internal step above the stability limit).
     """
     from platform_unit.database import load_database
 
-    return MoorDynSlave(name, MooringDesign.from_database(load_database(database)))
+    return MoorDynSlave(name, MooringDesign.from_database(load_database(database)), settings)
 
 
 __all__ = ["MoorDynSlave", "mooring_slave"]
