@@ -32,6 +32,7 @@ Physics only: no FMI, no orchestrator.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 import shutil
@@ -79,8 +80,8 @@ class MoorDynSettings:
     segments: int = param(
         8,
         "-",
-        "segments per line (lumped-mass discretisation; 8 is within 0.5 % of the "
-        "converged static force and surge stiffness, docs/platform.md)",
+        "segments per line (lumped-mass discretisation; 8 are within 0.4 % of the "
+        "converged static force, 0.7 % of the surge stiffness, docs/platform.md)",
         min=2,
         max=200,
     )
@@ -313,6 +314,14 @@ def tension_outputs(n_lines: int) -> tuple[Port, ...]:
     )
 
 
+@functools.cache
+def _libc() -> Any:
+    """The C library of this process (for ``fflush``), loaded once."""
+    import ctypes
+
+    return ctypes.CDLL(None)
+
+
 @contextlib.contextmanager
 def _stdout_to(path: str) -> Iterator[None]:
     """Redirect file descriptor 1 to ``path`` (appending) around a library call.
@@ -320,10 +329,8 @@ def _stdout_to(path: str) -> Iterator[None]:
     Python's and C's buffers are flushed before and after, so nothing written before
     the call lands in the file and nothing the library wrote reaches the caller's stdout.
     """
-    import ctypes
-
     sys.stdout.flush()
-    libc = ctypes.CDLL(None)
+    libc = _libc()
     libc.fflush(None)
     saved = os.dup(1)
     target = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
