@@ -471,6 +471,22 @@ class MoorDynMooring:
         self.time_s = t + h
         return self.force
 
+    def get_state(self) -> tuple[bytes, float, np.ndarray, np.ndarray]:
+        """A copy of the whole state: MoorDyn's serialised system and the last outputs."""
+        if not self._started:
+            raise RuntimeError("start the mooring unit before saving its state")
+        with _stdout_to(self._null):
+            data = self._md.Serialize(self._system)
+        return bytes(data), self.time_s, self.total_force.copy(), self.tensions.copy()
+
+    def set_state(self, state: tuple[bytes, float, np.ndarray, np.ndarray]) -> None:
+        """Restore a state of :meth:`get_state` (of this unit)."""
+        data, self.time_s, force, tensions = state
+        with _stdout_to(self._null):
+            self._md.Deserialize(self._system, data)
+        self.total_force[:] = force
+        self.tensions[:] = tensions
+
     @property
     def force(self) -> np.ndarray:
         """Force and moment (6,) on the platform about the c.o.g., from equilibrium [N, N m]."""

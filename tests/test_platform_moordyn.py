@@ -281,3 +281,19 @@ def test_close_removes_the_private_directory(design):
     unit.close()
     unit.close()
     assert not os.path.exists(os.path.dirname(path))
+
+
+def test_a_restored_state_steps_as_the_original(design):
+    pose, vel = np.array([0.3, 0, 0, 0, 0.01, 0]), np.array([0.1, 0, 0, 0, 0.001, 0])
+    with MoorDynMooring(design) as unit:
+        unit.start()
+        unit.step(0.0, 0.05, pose, vel)
+        saved = unit.get_state()
+        first = [unit.step(0.05 * k, 0.05, pose, vel).copy() for k in (1, 2)]
+        tensions = unit.tensions.copy()
+        unit.set_state(saved)
+        np.testing.assert_array_equal(unit.force, saved[2] - unit.equilibrium_force)
+        again = [unit.step(0.05 * k, 0.05, pose, vel).copy() for k in (1, 2)]
+        np.testing.assert_array_equal(unit.tensions, tensions)
+    np.testing.assert_array_equal(np.array(first), np.array(again))
+    assert np.abs(first[1] - first[0]).max() > 0  # the steps did move the lines

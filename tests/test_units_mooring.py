@@ -50,13 +50,24 @@ class SurgeMass(PythonSlave):
         self.v += h * a
         self._out()
 
+    def get_state(self):
+        return self.x, self.v
+
+    def set_state(self, state):
+        self.x, self.v = state
+        self._out()
+
+    @property
+    def can_rollback(self):
+        return True
+
 
 @pytest.fixture(scope="module")
 def design():
     return MooringDesign.from_database(load_database())
 
 
-def _cosim(design, duration_s, h=0.05):
+def _cosim(design, duration_s, h=0.05, scheme="gauss_seidel"):
     names = [p.name for p in MOTION_OUTPUTS]
     connections = [Connection("hull", n, "lines", n, mode="start") for n in names]
     connections.append(Connection("lines", "mooring.force.x", "hull", "mooring.force.x"))
@@ -64,7 +75,9 @@ def _cosim(design, duration_s, h=0.05):
     ex = Execution(
         {"hull": SurgeMass("hull"), "lines": MoorDynSlave("lines", design)},
         connections,
-        CouplingSettings(scheme="gauss_seidel", order=1, sequence=("lines", "hull")),
+        CouplingSettings(
+            scheme=scheme, order=1, sequence=("lines", "hull"), max_iterations=20, tolerance=1e-6
+        ),
         h,
         parameters={"lines": {"platform.surge": X0_M}},
         observers=[rec],
@@ -87,6 +100,18 @@ def test_master_runs_the_lines_as_a_slave_with_the_direct_period(design):
     assert periods.mean() == pytest.approx(ref.mean(), rel=0.005)
     assert np.max(np.abs(x)) <= X0_M * 1.001  # the lines take energy, never give it
     assert np.all(data[:, 2] > 0)  # fairlead tension recorded, the chain in tension
+
+
+def test_iterative_scheme_rolls_the_lines_back(design):
+    """The iterative scheme repeats each step from MoorDyn's serialised state: the
+    converged coupling has the direct one's period."""
+    data = _cosim(design, 100.0, scheme="iterative")
+    t, x = data[:, 0], data[:, 1]
+    t_ref, x_ref, _ = surge_free_decay(design, MASS_KG, X0_M, 100.0)
+    period = np.diff(upward_crossings(t, x))
+    ref = np.diff(upward_crossings(t_ref, x_ref))
+    assert len(period) == len(ref) >= 1
+    assert period.mean() == pytest.approx(ref.mean(), rel=0.005)
 
 
 def test_unknown_parameter_is_named(design):

@@ -83,6 +83,17 @@ class MoorDynSlave(PythonSlave):
             ) from None
         self.values[n:] = self.unit.output_values()
 
+    def get_state(self) -> Any:
+        return self.unit.get_state(), self.values.copy()
+
+    def set_state(self, state: Any) -> None:
+        self.unit.set_state(state[0])
+        self.values[:] = state[1]
+
+    @property
+    def can_rollback(self) -> bool:
+        return True
+
     def terminate(self) -> None:
         if self.unit is not None:
             self.unit.close()
