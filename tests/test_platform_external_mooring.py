@@ -20,7 +20,6 @@ def _model(external: bool) -> CumminsModel:
     return CumminsModel(
         PlatformParameters(viscous_drag=False),
         WaveParameters(enabled=False),
-        duration_s=60.0,
         db=default_db(),
         external_mooring=external,
     )
@@ -44,7 +43,6 @@ def test_a_mooring_load_is_a_generalised_force_on_the_dof(external):
     linear = CumminsModel(
         PlatformParameters(viscous_drag=False, mooring_damping=(0.0,) * 6, mooring_mass=(0.0,) * 6),
         WaveParameters(enabled=False),
-        duration_s=60.0,
         db=default_db(),
     )
     km = default_db().mooring_stiffness

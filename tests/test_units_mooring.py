@@ -155,7 +155,6 @@ def _platform_run(design, external, duration_s=60.0, h=0.05):
     model = CumminsModel(
         params,
         WaveParameters(enabled=False),
-        duration_s=duration_s + 10,
         db=load_database(),
         external_mooring=external,
     )
