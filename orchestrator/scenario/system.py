@@ -36,6 +36,7 @@ from kite_unit.parameters import (
 from orchestrator.errors import Problem, ScenarioError
 from orchestrator.scenario.model import CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
+from platform_unit.moordyn_mooring import MoorDynSettings
 from platform_unit.parameters import PlatformParameters, WaveParameters
 
 #: Scenario sections behind each builtin unit's parameters (as the builtin FMUs').
@@ -47,6 +48,7 @@ BUILTIN_SECTIONS: dict[str, dict[str, type]] = {
     },
     "platform": {"platform": PlatformParameters, "waves": WaveParameters},
     "winch": {"winch": WinchParameters},
+    "mooring": {"mooring": MoorDynSettings},  # the lines of the platform's database
 }
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
@@ -68,10 +70,12 @@ class SystemUnit:
     fmu: str | None = param(
         None, "-", "path to an FMI 2.0 co-simulation FMU (relative to the scenario file)"
     )
-    builtin: Literal["kite", "platform", "winch"] | None = param(
+    builtin: Literal["kite", "platform", "winch", "mooring"] | None = param(
         None,
         "-",
-        "a builtin unit run in process, with the parameter sections of a coupled scenario",
+        "a builtin unit run in process, with the parameter sections of a coupled scenario; "
+        "mooring: the MoorDyn lines of the platform's database (the mooring extra), whose "
+        "system's builtin platforms leave K_m, B_m, M_m out and take mooring_load.<dof>",
     )
     parameters: dict[str, Value] = field(
         default_factory=dict,
@@ -191,6 +195,7 @@ class SystemScenario:
     platform: PlatformParameters = field(default_factory=PlatformParameters)
     waves: WaveParameters = field(default_factory=WaveParameters)
     winch: WinchParameters = field(default_factory=WinchParameters)
+    mooring: MoorDynSettings = field(default_factory=MoorDynSettings)
 
     @property
     def unit_names(self) -> list[str]:
@@ -353,7 +358,7 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
         if unit.builtin is None:
             continue
         sections = apply_overrides(scenario, unit, f"{where}.parameters", problems)
-        if any(s is None for s in sections.values()):
+        if any(s is None for s in sections.values()) or unit.builtin == "mooring":
             continue
         if unit.builtin == "kite":
             dt = sections["kite"].internal_step_s
