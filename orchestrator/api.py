@@ -141,7 +141,7 @@ def run_scenario(
     source = str(scenario) if isinstance(scenario, str | Path) else "<scenario>"
     base_dir = Path(scenario).parent if isinstance(scenario, str | Path) else Path(".")
     sc = load_scenario(scenario, overrides)
-    check_scenario(sc, source=source, base_dir=base_dir)
+    check_scenario(sc, source=source, base_dir=base_dir, out_dir=Path(out))
     held = output_dir(out, kind="run", force=force)
     try:
         path = held.__enter__()

@@ -57,6 +57,17 @@ FIXED_LENGTH_FIGURE_EIGHTS = 100
 WAVE_BAND_HZ = (0.1, 0.3)
 
 
+#: Most columns :class:`CycleRecorder` keeps of every row (the time and the columns of
+#: :func:`cycle_columns`).
+CYCLE_HELD_COLUMNS = (
+    2
+    + len(WINCH_VARIABLES)
+    + len(PLATFORM_VARIABLES)
+    + len(KITE_VARIABLES)
+    + len(MOORING_VARIABLES)
+)
+
+
 def cycle_columns(columns: list[str]) -> dict[str, str] | None:
     """The recorded columns the analysis needs (key -> column), or None if the run has no
     winch (no ``*.winch.phase`` column) or misses one of them."""

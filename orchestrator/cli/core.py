@@ -102,7 +102,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = dataclasses.replace(scenario, name=name)
     source, base_dir = str(args.scenario), Path(args.scenario).parent
     # every check before the output directory is touched (--force would empty it)
-    check_scenario(scenario, source=source, base_dir=base_dir)
+    check_scenario(scenario, source=source, base_dir=base_dir, out_dir=Path(args.out))
     out = prepare_out_dir(args.out, force=args.force, kind="run")
     summary = run_scenario(
         scenario,
@@ -153,7 +153,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from orchestrator.scenario.model import scenario_warnings
 
     scenario: Scenario = _load(args.scenario, args.overrides, strict=args.strict)
-    check_scenario(scenario, source=str(args.scenario), base_dir=Path(args.scenario).parent)
+    out_dir = Path(args.out) if args.out is not None else None
+    check_scenario(
+        scenario, source=str(args.scenario), base_dir=Path(args.scenario).parent, out_dir=out_dir
+    )
     extra = ""
     if scenario.kind == "coupled":
         from orchestrator.runs.coupled import connections
@@ -254,6 +257,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     _add_scenario_args(p)
+    p.add_argument(
+        "--out",
+        help="the output folder the run would write into: its file system must have room "
+        "for the time series (as `run` checks)",
+    )
     p.set_defaults(func=cmd_validate)
 
     p = add_command(

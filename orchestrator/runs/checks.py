@@ -1,19 +1,33 @@
 """Checks shared by the runners: the size of a run, the wave band, finite outputs.
 
 The size of a run is estimated before it starts (:func:`size_problems`, called by every
-kind's check, hence by ``validate`` and ``run`` alike): the recorded rows, the wave record
-and the arrays built from them, in bytes, against ``simulation.max_memory_mb`` (default a
-quarter of the machine's memory, :func:`memory_limit_mb`). A run above the limit is
-refused with the YAML path of the setting that makes it large; the user can raise the
-limit. The estimates are deliberately generous (copies included): a refused run would not
-have fitted, an accepted one fits with margin.
+kind's check, hence by ``validate`` and ``run`` alike), in three measures, each against a
+limit the user can raise:
+
+* memory: the recorded rows, the wave record and the arrays built from them, in bytes,
+  against ``simulation.max_memory_mb`` (default a quarter of the machine's memory,
+  :func:`memory_limit_mb`);
+* output disk: rows x columns x bytes per value of the chosen ``output.timeseries``
+  format (:data:`FORMAT_VALUE_BYTES`), against ``simulation.max_output_mb`` (default
+  :data:`DEFAULT_MAX_OUTPUT_MB`) and, given the output folder (``run``), the free space of
+  its file system;
+* wall time: the steps of the run at a conservative rate per kind of step
+  (:data:`STEPS_PER_S`), against ``simulation.max_wall_time_h`` (default
+  :data:`DEFAULT_MAX_WALL_TIME_H`).
+
+A run above a limit is refused with the YAML path of the setting that makes it large, the
+limit and how to raise it. The estimates are deliberately generous (copies included, the
+slow end of the stepping rates): a refused run would not have fitted, an accepted one fits
+with margin.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+import shutil
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -104,6 +118,69 @@ HEAD_S_PER_FIGURE_EIGHT = 100.0
 STREAMED_FORMATS = ("parquet", "csv")
 
 
+#: Bytes per recorded value in the file of each ``output.timeseries`` format, an upper
+#: bound: Parquet float64 before compression; CSV text of 9 significant digits (sign,
+#: point, exponent and separator: 17 characters); npz float32 before compression; none.
+FORMAT_VALUE_BYTES: dict[str, int] = {"parquet": 8, "csv": 17, "npz": 4, "none": 0}
+#: Default of ``simulation.max_output_mb`` [MB]: 10 GB, about thirty times the time
+#: series of a 24-hour coupled run recorded every 0.1 s (864,000 rows of about 50 values
+#: as Parquet, 350 MB); a larger file is more likely a mistyped length than a plan.
+DEFAULT_MAX_OUTPUT_MB = 10000.0
+#: Default of ``simulation.max_wall_time_h`` [h]: a day; the longest study runs take
+#: minutes, so a run expected to step for more than a day is more likely a mistyped
+#: length or step than a plan.
+DEFAULT_MAX_WALL_TIME_H = 24.0
+#: Conservative stepping rates [steps per wall-clock second] of each kind of step, the
+#: slow end of what one core of a shared 2-core machine reaches (the estimate of a run's
+#: wall time is an upper bound): the kite's RK4 step (about 140,000 per second measured in
+#: compiled batches), the platform's step (about 4,000 per second in the platform
+#: runner's Python loop, far more in a compiled coupled loop), the winch's step, one
+#: unit's communication step through the master (about 12,000 per second for the builtin
+#: FMUs through fmpy, more in process) and a recorded row written.
+STEPS_PER_S: dict[str, float] = {
+    "kite": 30_000.0,
+    "platform": 1_000.0,
+    "winch": 30_000.0,
+    "exchange": 2_000.0,
+    "row": 50_000.0,
+}
+_STEP_WHAT = {
+    "kite": "kite steps (kite.internal_step_s)",
+    "platform": "platform steps (platform.internal_step_s)",
+    "winch": "winch steps (winch.internal_step_s)",
+    "exchange": "unit communication steps (coupling.step_s)",
+    "row": "recorded rows (output.interval_s)",
+}
+
+
+def output_limit_mb(max_output_mb: float | None) -> float:
+    """The output limit of a run [MB]: ``simulation.max_output_mb`` or its default."""
+    return DEFAULT_MAX_OUTPUT_MB if max_output_mb is None else float(max_output_mb)
+
+
+def wall_time_limit_h(max_wall_time_h: float | None) -> float:
+    """The wall-time limit of a run [h]: ``simulation.max_wall_time_h`` or its default."""
+    return DEFAULT_MAX_WALL_TIME_H if max_wall_time_h is None else float(max_wall_time_h)
+
+
+def free_disk_mb(path: str | Path) -> float | None:
+    """Free space [MB] of the file system that holds ``path`` (its nearest existing
+    parent when it does not exist yet); None if the system does not say."""
+    p = Path(path).absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        return shutil.disk_usage(p).free / 2**20
+    except OSError:
+        return None
+
+
+def wall_time_s(steps: Iterable[tuple[str, float]]) -> float:
+    """Expected wall time [s] of ``steps`` ((kind of step, number) pairs, kinds of
+    :data:`STEPS_PER_S`) at the conservative rates."""
+    return sum(n / STEPS_PER_S[kind] for kind, n in steps)
+
+
 def size_problems(
     scenario: Any,
     *,
@@ -113,11 +190,21 @@ def size_problems(
     waves: bool,
     held_columns: int = 0,
     kite: bool = True,
+    interval_s: float | None = None,
+    wave_units: Sequence[Any] | None = None,
+    steps: Iterable[tuple[str, float]] = (),
+    out_dir: str | Path | None = None,
 ) -> list[Problem]:
-    """The run of ``scenario`` over ``duration_s`` must fit the memory limit.
+    """The run of ``scenario`` over ``duration_s`` must fit the memory, output and
+    wall-time limits (``simulation.max_memory_mb``, ``max_output_mb``, ``max_wall_time_h``).
 
-    ``columns``: recorded values per row; ``waves``: whether a builtin platform
-    synthesises a wave record; ``duration_key``: the YAML path that sets the length.
+    ``columns``: recorded values per row (every ``interval_s``, default
+    ``output.interval_s``); ``waves``: whether a builtin platform synthesises a wave
+    record (``wave_units``: the records with ``platform`` and ``waves`` sections of each
+    such unit, default the scenario's own); ``duration_key``: the YAML path that sets the
+    length; ``steps``: the (kind of step, number) pairs the stepping makes
+    (:data:`STEPS_PER_S`; the recorded rows are added); ``out_dir``: the output folder,
+    whose file system must have room for the time series.
     A run streamed to its file (``output.timeseries`` parquet or csv) holds a block of
     ``output.block_rows`` rows, the head of a kite run (``kite``: up to the end of the
     steady window, :data:`HEAD_S_PER_FIGURE_EIGHT` per figure-eight after the transient)
@@ -126,13 +213,78 @@ def size_problems(
     """
     if duration_s is None:
         return []
+    sim, out = scenario.simulation, scenario.output
+    interval = out.interval_s if interval_s is None else interval_s
+    rows = record_rows(duration_s, interval)
+    problems = _memory_problems(
+        scenario,
+        duration_s,
+        duration_key,
+        rows,
+        columns,
+        held_columns,
+        kite,
+        wave_units if wave_units is not None else ([scenario] if waves else []),
+    )
+    fmt = out.timeseries
+    file_mb = rows * columns * FORMAT_VALUE_BYTES.get(fmt, 8) / 2**20
+    limit = output_limit_mb(sim.max_output_mb)
+    what = f"{rows:,} rows of {columns} values as {fmt}"
+    if file_mb > limit:
+        problems.append(
+            Problem(
+                duration_key,
+                f"the run would write about {file_mb:,.0f} MB of time series ({what}), "
+                f"above simulation.max_output_mb = {limit:,.0f} MB; shorten it, record "
+                "less often (output.interval_s), choose output.timeseries: none or raise "
+                "simulation.max_output_mb",
+            )
+        )
+    elif out_dir is not None and file_mb > 0:
+        free = free_disk_mb(out_dir)
+        if free is not None and file_mb > free:
+            problems.append(
+                Problem(
+                    duration_key,
+                    f"the run would write about {file_mb:,.0f} MB of time series ({what}), "
+                    f"more than the {free:,.0f} MB free on the file system of {out_dir}; "
+                    "shorten it, record less often (output.interval_s) or write elsewhere",
+                )
+            )
+    work = [*steps, ("row", rows)]
+    hours = wall_time_s(work) / 3600.0
+    limit_h = wall_time_limit_h(sim.max_wall_time_h)
+    if hours > limit_h:
+        kind, n = max(work, key=lambda kn: kn[1] / STEPS_PER_S[kn[0]])
+        problems.append(
+            Problem(
+                duration_key,
+                f"the run would step for about {hours:,.3g} h ({n:,.0f} "
+                f"{_STEP_WHAT[kind]} at a conservative {STEPS_PER_S[kind]:,.0f} per second), "
+                f"above simulation.max_wall_time_h = {limit_h:g} h; shorten it or raise "
+                "simulation.max_wall_time_h",
+            )
+        )
+    return problems
+
+
+def _memory_problems(
+    scenario: Any,
+    duration_s: float,
+    duration_key: str,
+    rows: int,
+    columns: int,
+    held_columns: int,
+    kite: bool,
+    wave_units: Sequence[Any],
+) -> list[Problem]:
+    """The memory part of :func:`size_problems`."""
     limit = memory_limit_mb(scenario.simulation.max_memory_mb)
     out = scenario.output
-    rows = record_rows(duration_s, out.interval_s)
     if out.timeseries in STREAMED_FORMATS:
-        sim = scenario.simulation
         head_rows = 0
         if kite:
+            sim = scenario.simulation
             head_s = sim.transient_s + HEAD_S_PER_FIGURE_EIGHT * (sim.figure_eights + 1)
             head_rows = record_rows(min(duration_s, head_s), out.interval_s)
         values = (min(rows, out.block_rows) * RECORD_COPIES + head_rows) * columns
@@ -140,17 +292,18 @@ def size_problems(
     else:
         values = rows * columns * RECORD_COPIES
     record_mb = values * VALUE_BYTES / 2**20
-    n_wave = wave_samples(scenario, duration_s) if waves else 0
-    wave_mb = n_wave * wave_sample_bytes(scenario) / 2**20
+    n_wave, wave_mb, wave_key = 0, 0.0, duration_key
+    for unit in wave_units:
+        n = wave_samples(unit, duration_s)
+        n_wave += n
+        wave_mb += n * wave_sample_bytes(unit) / 2**20
+        if unit.waves.record_length_s is not None:
+            wave_key = "waves.record_length_s"
     total = record_mb + wave_mb
     if total <= limit:
         return []
     if wave_mb > record_mb:
-        key = (
-            "waves.record_length_s"
-            if scenario.waves.record_length_s is not None
-            else (duration_key)
-        )
+        key = wave_key
         what = f"a wave record of {n_wave:,} samples (platform.internal_step_s)"
     else:
         key = duration_key
@@ -253,13 +406,21 @@ def finite_sink(
 
 
 __all__ = [
+    "DEFAULT_MAX_OUTPUT_MB",
+    "DEFAULT_MAX_WALL_TIME_H",
+    "FORMAT_VALUE_BYTES",
+    "STEPS_PER_S",
     "finite_sink",
     "first_nonfinite",
+    "free_disk_mb",
     "machine_memory_mb",
     "memory_limit_mb",
     "nonfinite_message",
+    "output_limit_mb",
     "record_rows",
     "size_problems",
+    "wall_time_limit_h",
+    "wall_time_s",
     "wave_band_problems",
     "wave_record_length",
     "wave_repeat_warning",

@@ -288,9 +288,14 @@ def unit_problems(
 
 
 def check_coupled(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check a coupled run makes on the scenario's values (before it runs).
+    """Every check a coupled run makes on the scenario's values (before it runs);
+    ``out_dir``: the output folder, whose file system must hold the time series.
 
     The run length (:func:`orchestrator.runs.onshore.run_length_problems`) and
     :func:`unit_problems`; then the units that are FMUs are loaded to check every
@@ -317,6 +322,12 @@ def check_coupled(
         else "simulation.max_duration_s",
         columns=len(OUTPUT_COLUMNS) + len(PLATFORM_COLUMNS),
         waves=scenario.units.platform.fmu == "builtin",
+        steps=[
+            ("kite", length / scenario.kite.internal_step_s),
+            ("platform", length / scenario.platform.internal_step_s),
+            ("exchange", 2 * length / h),
+        ],
+        out_dir=out_dir,
     )
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
     all_builtin = spec_k.fmu == spec_p.fmu == "builtin"

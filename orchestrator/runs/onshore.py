@@ -69,14 +69,25 @@ def run_length_problems(scenario: Scenario) -> list[Problem]:
 
 
 def check_onshore(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check an onshore run makes on the scenario's values (before it runs)."""
+    """Every check an onshore run makes on the scenario's values (before it runs);
+    ``out_dir``: the output folder, whose file system must hold the time series."""
     sim = scenario.simulation
     key = "simulation.duration_s" if sim.duration_s is not None else "simulation.max_duration_s"
     length = sim.duration_s if sim.duration_s is not None else sim.max_duration_s
     return run_length_problems(scenario) + size_problems(
-        scenario, duration_s=length, duration_key=key, columns=len(OUTPUT_COLUMNS), waves=False
+        scenario,
+        duration_s=length,
+        duration_key=key,
+        columns=len(OUTPUT_COLUMNS),
+        waves=False,
+        steps=[("kite", length / scenario.kite.internal_step_s)],
+        out_dir=out_dir,
     )
 
 

@@ -78,9 +78,14 @@ CSV_DIGITS = 9
 
 
 def check_platform(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check a platform run makes on the scenario's values (before it runs)."""
+    """Every check a platform run makes on the scenario's values (before it runs);
+    ``out_dir``: the output folder, whose file system must hold the time series."""
     sim, pp = scenario.simulation, scenario.platform
     dt, interval = pp.internal_step_s, scenario.output.interval_s
     problems: list[Problem] = []
@@ -122,6 +127,8 @@ def check_platform(
         waves=True,
         held_columns=len(_KEPT),
         kite=False,
+        steps=[("platform", (sim.duration_s or 0.0) / dt)],
+        out_dir=out_dir,
     )
     return problems
 

@@ -2,7 +2,7 @@
 
 A registry maps a scenario ``kind`` to a runner function
 ``runner(scenario, out_dir, *, progress) -> summary dict`` and to a check function
-``check(scenario, *, source, base_dir) -> list[Problem]``. The check makes every test of
+``check(scenario, *, source, base_dir, out_dir) -> list[Problem]``. The check makes every test of
 the scenario's values the run would make (step multiples, durations, files, port maps,
 FMU interfaces); ``awe-cosim validate`` and :func:`run_scenario` both call it through
 :func:`check_scenario` before anything runs. The runner writes its time series and plots
@@ -71,12 +71,17 @@ def get_runner(kind: str) -> Runner:
 
 
 def check_scenario(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> None:
     """Make every check a run of ``scenario`` makes on its values, without running it.
 
     ``source`` (the scenario file) names the problems; ``base_dir`` is where relative FMU
-    paths start.
+    paths start; ``out_dir`` (the output folder, when known) must be on a file system
+    with room for the run's time series.
 
     Raises
     ------
@@ -85,7 +90,8 @@ def check_scenario(
     """
     if scenario.kind not in CHECKS:
         return
-    problems = _load(CHECKS, scenario.kind, "check")(scenario, source=source, base_dir=base_dir)
+    check = _load(CHECKS, scenario.kind, "check")
+    problems = check(scenario, source=source, base_dir=base_dir, out_dir=out_dir)
     if problems:
         raise ScenarioError(source, problems)
 

@@ -18,11 +18,13 @@ import logging
 import time
 from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from orchestrator.analysis.cycle import (
+    CYCLE_HELD_COLUMNS,
     FIXED_LENGTH_TRANSIENT_S,
     CycleRecorder,
     cycle_metrics,
@@ -36,7 +38,12 @@ from orchestrator.master.connections import Connection, CouplingSettings, check_
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.slaves import SlaveError
 from orchestrator.runs import interrupt
-from orchestrator.runs.checks import finite_sink, first_nonfinite, nonfinite_message
+from orchestrator.runs.checks import (
+    finite_sink,
+    first_nonfinite,
+    nonfinite_message,
+    size_problems,
+)
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.system import SystemScenario, SystemUnit, apply_overrides
 
@@ -230,14 +237,63 @@ def _recorded(
 
 
 def check_system_run(
-    scenario: SystemScenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: SystemScenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check a run makes (FMUs load, connections, parameters), without running."""
+    """Every check a run makes (its size first, then the FMUs load, connections,
+    parameters), without running; ``out_dir``: the output folder, whose file system must
+    hold the time series."""
+    problems = system_size_problems(scenario, out_dir=out_dir)
+    if problems:  # a unit too large to build (a wave record) is not built
+        return problems
     try:
         build(scenario, source=source, base_dir=base_dir).terminate()
     except ScenarioError as exc:
         return list(exc.problems)
     return []
+
+
+def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = None) -> list[Problem]:
+    """The size of a system run (:func:`orchestrator.runs.checks.size_problems`), from the
+    scenario alone (before any unit is built): the recorded columns (``output.record``,
+    else every connected output), the wave record of each builtin platform, the steps of
+    each builtin unit and the communication steps of every unit."""
+    sim, out, h = scenario.simulation, scenario.output, scenario.coupling.step_s
+    duration = sim.duration_s
+    if out.record is not None:
+        columns = 1 + len(out.record)
+    else:
+        columns = 1 + len({c.from_ for c in scenario.connections})
+    steps: list[tuple[str, float]] = [("exchange", len(scenario.units) * duration / h)]
+    wave_units = []
+    quiet: list[Problem] = []  # the sections' own problems are check_system's
+    for unit in scenario.units:
+        if unit.builtin is None:
+            continue
+        sections = apply_overrides(scenario, unit, "", quiet)
+        section = sections.get(unit.builtin)
+        if section is None:
+            continue
+        steps.append((unit.builtin, duration / section.internal_step_s))
+        if unit.builtin == "platform" and sections.get("waves") is not None:
+            wave_units.append(SimpleNamespace(platform=section, waves=sections["waves"]))
+    held = min(columns, CYCLE_HELD_COLUMNS)  # CycleRecorder: a few columns of every row
+    return size_problems(
+        scenario,
+        duration_s=duration,
+        duration_key="simulation.duration_s",
+        columns=columns,
+        waves=bool(wave_units),
+        held_columns=held,
+        kite=False,
+        interval_s=out.interval_s if out.interval_s is not None else h,
+        wave_units=wave_units,
+        steps=steps,
+        out_dir=out_dir,
+    )
 
 
 def settings(scenario: SystemScenario) -> CouplingSettings:
@@ -522,5 +578,6 @@ __all__ = [
     "fmu_feedthrough",
     "run_system",
     "simulate_system",
+    "system_size_problems",
     "variable_statistics",
 ]

@@ -28,6 +28,36 @@ from platform_unit.parameters import PlatformParameters, TetherLoadParameters, W
 log = logging.getLogger(__name__)
 
 
+#: The size limits of a run (``simulation.*`` of every kind, system scenarios too),
+#: checked before it starts (:func:`orchestrator.runs.checks.size_problems`).
+LIMITS: dict[str, dict[str, Any]] = {
+    "max_memory_mb": {
+        "unit": "MB",
+        "doc": "largest memory a run may need (recorded rows, wave record), estimated "
+        "before it starts; a larger run is refused. null = a quarter of this machine's memory",
+        "min": 0,
+        "exclusive_min": True,
+    },
+    "max_output_mb": {
+        "unit": "MB",
+        "doc": "largest time-series file a run may write (rows x columns x bytes per value "
+        "of output.timeseries), estimated before it starts; a larger run, or one larger "
+        "than the free space of the output folder's file system, is refused. null = "
+        "10000 MB (about thirty times a 24-hour coupled run)",
+        "min": 0,
+        "exclusive_min": True,
+    },
+    "max_wall_time_h": {
+        "unit": "h",
+        "doc": "longest a run may be expected to step (its steps at a conservative rate "
+        "per kind of step), estimated before it starts; a longer run is refused. "
+        "null = 24 h",
+        "min": 0,
+        "exclusive_min": True,
+    },
+}
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
     """Run length, transient and the metrics window (docs/model.md, metrics)."""
@@ -58,14 +88,9 @@ class SimulationSettings:
     exit_point_m: tuple[float, float, float] = param(
         (0.0, 0.0, 7.8475), "m", "fixed tether exit point for onshore runs, P_OK (paper)"
     )
-    max_memory_mb: float | None = param(
-        None,
-        "MB",
-        "largest memory a run may need (recorded rows, wave record), estimated before it "
-        "starts; a larger run is refused. null = a quarter of this machine's memory",
-        min=0,
-        exclusive_min=True,
-    )
+    max_memory_mb: float | None = field(default=None, metadata=LIMITS["max_memory_mb"])
+    max_output_mb: float | None = field(default=None, metadata=LIMITS["max_output_mb"])
+    max_wall_time_h: float | None = field(default=None, metadata=LIMITS["max_wall_time_h"])
 
 
 @dataclass(frozen=True)

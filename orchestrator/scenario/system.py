@@ -34,7 +34,7 @@ from kite_unit.parameters import (
     param,
 )
 from orchestrator.errors import Problem, ScenarioError
-from orchestrator.scenario.model import CouplingConfig
+from orchestrator.scenario.model import LIMITS, CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
 from platform_unit.parameters import PlatformParameters, WaveParameters
 
@@ -144,6 +144,9 @@ class SystemSimulation:
         metadata={"unit": "s", "doc": "simulated time", "min": 0, "exclusive_min": True}
     )
     start_s: float = param(0.0, "s", "start time t0 (builtin platform units start at 0)")
+    max_memory_mb: float | None = field(default=None, metadata=LIMITS["max_memory_mb"])
+    max_output_mb: float | None = field(default=None, metadata=LIMITS["max_output_mb"])
+    max_wall_time_h: float | None = field(default=None, metadata=LIMITS["max_wall_time_h"])
 
 
 @dataclass(frozen=True)
