@@ -6,7 +6,7 @@ Usage: ``python benchmarks/bench_results.py [--base COMMIT] [--hours 2,24,72]
 Runs ``awe-cosim run scenarios/wave_a_L900.yaml --set simulation.duration_s=... --set
 coupling.backend=inprocess`` (output every 0.1 s, plots on, the default time-series file)
 for each duration, each in its own process, and prints the process's wall time, its peak
-resident memory (``ru_maxrss`` of that child), the stepping time (``wall_time_s`` of the
+resident memory (``ru_maxrss`` of that child), the stepping time (``stepping_time_s`` of the
 summary: the master's loop with the recorder) and the ratio of the wall time to the
 stepping time (of the base's run when there is one: its loop records into memory and
 writes nothing, the simulation itself; ``wall/own``: over the run's own stepping time).
@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SKIP = ("wall_time", "realtime", "init_time", "scenario", "database")
+SKIP = ("wall_time", "realtime", "init_time", "setup_time", "stepping_time", "scenario", "database")
 
 
 def run(tree: Path, hours: float, out: Path, sets: list[str] = ()) -> dict[str, float]:
@@ -75,7 +75,8 @@ def run(tree: Path, hours: float, out: Path, sets: list[str] = ()) -> dict[str, 
     return {
         "wall_s": wall,
         "peak_mb": usage.ru_maxrss / 1024.0,
-        "stepping_s": summary["wall_time_s"],
+        # (an earlier tree's summary has no stepping_time_s: its wall_time_s was the stepping)
+        "stepping_s": summary.get("stepping_time_s", summary["wall_time_s"]),
         "summary": summary,
     }
 

@@ -56,6 +56,7 @@ import math
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -624,6 +625,38 @@ def _finite(o: Any) -> Any:
     if isinstance(o, float) and not math.isfinite(o):
         return None
     return o
+
+
+def run_times(
+    started: float, stepping_started: float, stepping_time_s: float, sim_time_s: float
+) -> dict[str, float]:
+    """The times of a run's summary.
+
+    Parameters
+    ----------
+    started, stepping_started : float
+        :func:`time.perf_counter` [s] when the runner started and when its first step
+        began.
+    stepping_time_s : float
+        Wall time of the stepping [s] (the units' steps, the master's exchanges and the
+        streamed writing; not the units' set-up).
+    sim_time_s : float
+        Simulated time [s].
+
+    Returns
+    -------
+    dict
+        ``setup_time_s`` (building, instantiating and initialising the units, opening
+        the files [s]), ``stepping_time_s`` [s], ``wall_time_s`` (the runner's whole time
+        up to this call: set-up, stepping, metrics and figures [s]) and
+        ``realtime_factor`` = simulated time / stepping time [-].
+    """
+    return {
+        "setup_time_s": max(0.0, stepping_started - started),
+        "stepping_time_s": stepping_time_s,
+        "wall_time_s": time.perf_counter() - started,
+        "realtime_factor": sim_time_s / stepping_time_s if stepping_time_s > 0 else math.inf,
+    }
 
 
 def failed_summary(

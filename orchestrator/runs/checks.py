@@ -138,9 +138,9 @@ DEFAULT_MAX_WALL_TIME_H = 24.0
 #: unit's communication step through the master (about 12,000 per second for the builtin
 #: FMUs through fmpy, more in process) and a recorded row written.
 STEPS_PER_S: dict[str, float] = {
-    "kite": 30_000.0,
+    "kite": 20_000.0,
     "platform": 1_000.0,
-    "winch": 30_000.0,
+    "winch": 20_000.0,
     "exchange": 2_000.0,
     "row": 50_000.0,
 }

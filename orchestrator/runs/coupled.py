@@ -28,7 +28,12 @@ import numpy as np
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis.results import TimeSeriesWriter, read_rows, stream_block_rows
+from orchestrator.analysis.results import (
+    TimeSeriesWriter,
+    read_rows,
+    run_times,
+    stream_block_rows,
+)
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
 from orchestrator.master.connections import (
@@ -596,6 +601,9 @@ def simulate_coupled(
         "columns": columns,
         "stats": ex.stats,
         "wall_time_s": wall,
+        # the stepping alone: the units' instantiation and initialisation are set-up
+        "stepping_started_s": t_wall + ex.stats.init_time_s,
+        "stepping_time_s": max(0.0, ex.stats.wall_time_s - ex.stats.init_time_s),
         "duration_s": duration,
         "step_s": h,
         "n_steps": n_steps,
@@ -720,6 +728,7 @@ def run_coupled(
     RunError
         If a unit failed (the time series computed so far is written).
     """
+    started = time.perf_counter()
     out = scenario.output
     opened: dict[str, Any] = {}
     builtin_waves = scenario.units.platform.fmu == "builtin"
@@ -793,8 +802,7 @@ def run_coupled(
     summary.update(
         {
             "sim_time_s": t_end,
-            "wall_time_s": res["wall_time_s"],
-            "realtime_factor": t_end / res["wall_time_s"],
+            **run_times(started, res["stepping_started_s"], res["stepping_time_s"], t_end),
             "tether_length_m": scenario.kite.tether_length_m,
             "planner": scenario.planner.name,
             "coupling": {
@@ -813,6 +821,7 @@ def run_coupled(
     summary["spectra"], _ = run_figures(
         out_dir, cols, scenario, metrics, whole=whole, plot=out.plots, keep=False
     )
+    summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = scenario.to_dict()
     return summary
 

@@ -8,7 +8,6 @@ with a progress bar. With ``simulation.duration_s: null`` the run stops once
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -25,7 +24,7 @@ from kite_unit.unit import (
     TetherOverloadError,
 )
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError
 from orchestrator.runs import interrupt
@@ -318,6 +317,7 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     RunError
         If the run stopped early (the time series computed so far is written).
     """
+    started = time.perf_counter()
     sim, out = scenario.simulation, scenario.output
     duration = sim.max_duration_s if sim.duration_s is None else sim.duration_s
     if sim.duration_s is None:  # the envelopes' span doubles as needed
@@ -334,10 +334,11 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
         events.add(block)
 
     try:
-        _, wall = simulate_onshore(scenario, progress=progress, sink=sink)
+        _, stepping = simulate_onshore(scenario, progress=progress, sink=sink)
     except BaseException:  # failed or interrupted: the blocks so far are kept
         writer.close(failed=True)
         raise
+    stepping_started = time.perf_counter() - stepping
     writer.close()
     t_end = float(digest.last[0])
     try:
@@ -349,8 +350,7 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     summary.update(
         {
             "sim_time_s": t_end,
-            "wall_time_s": wall,
-            "realtime_factor": t_end / wall if wall > 0 else math.inf,
+            **run_times(started, stepping_started, stepping, t_end),
             "tether_length_m": scenario.kite.tether_length_m,
             "planner": scenario.planner.name,
         }
@@ -358,6 +358,7 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     summary["spectra"] = write_kite_plots(
         out_dir, digest.head, scenario, metrics, overview=digest, plot=out.plots
     )
+    summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = scenario.to_dict()
     return summary
 

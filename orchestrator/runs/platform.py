@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from kite_unit import ports as kite_ports
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.vocabulary import stat_key
 from orchestrator.errors import Problem, RunError, UserError
 from orchestrator.runs import interrupt
@@ -213,6 +213,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     from platform_unit.cummins import CumminsModel
     from platform_unit.database import DatabaseError
 
+    started = time.perf_counter()
     sim = scenario.simulation
     pp = scenario.platform
     dt = pp.internal_step_s
@@ -326,8 +327,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         "name": scenario.name,
         "kind": "platform",
         "sim_time_s": float(t[-1]),
-        "wall_time_s": wall,
-        "realtime_factor": float(t[-1] / wall) if wall > 0 else math.inf,
+        **run_times(started, t0, wall, float(t[-1])),
         "wave_hs_measured_m": hs_measured,
         "wave_hs_target_m": scenario.waves.significant_height_m if scenario.waves.enabled else 0.0,
         "internal_step_s": dt,
@@ -355,5 +355,6 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         plot=scenario.output.plots,
         keep=False,
     )
+    summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = scenario.to_dict()
     return summary

@@ -31,7 +31,7 @@ from orchestrator.analysis.cycle import (
     cycle_plots,
     fixed_length_metrics,
 )
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.stream import ColumnStatistics
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
 from orchestrator.master.connections import Connection, CouplingSettings, check_connections
@@ -433,6 +433,9 @@ def simulate_system(
         "units": units,
         "stats": ex.stats,
         "wall_time_s": time.perf_counter() - t_wall,
+        # the stepping alone: the units' instantiation and initialisation are set-up
+        "stepping_started_s": t_wall + ex.stats.init_time_s,
+        "stepping_time_s": max(0.0, ex.stats.wall_time_s - ex.stats.init_time_s),
         "step_s": h,
         "n_steps": n_steps,
         "feedthrough": system.feedthrough,
@@ -489,6 +492,7 @@ def run_system(
 ) -> dict[str, Any]:
     """Run a system; stream the time series to its file; return the summary (the
     statistics of every variable accumulated block by block)."""
+    started = time.perf_counter()
     out = scenario.output
     opened: dict[str, Any] = {}
     acc = ColumnStatistics()
@@ -528,7 +532,6 @@ def run_system(
     columns = res["columns"]
     stats = res["stats"]
     sim_time = span[1] - span[0] if span[0] is not None else 0.0
-    wall = res["wall_time_s"]
     cycle: dict[str, Any] = {}
     series = opened["cycles"].series() if "cycles" in opened else None
     if series is not None:  # a run with a winch: the pumping-cycle metrics and plots
@@ -540,14 +543,13 @@ def run_system(
                 cycle.update(fixed_length_metrics(*series))
             except ValueError as exc:  # too short for a figure-eight after the transient
                 log.warning("no fixed-length metrics: %s", exc)
-    return {
+    summary = {
         "status": "ok",
         "name": scenario.name,
         "kind": scenario.kind,
         **cycle,
         "sim_time_s": sim_time,
-        "wall_time_s": wall,
-        "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
+        **run_times(started, res["stepping_started_s"], res["stepping_time_s"], sim_time),
         "units": {
             u.name: {
                 **({"fmu": u.fmu} if u.fmu is not None else {"builtin": u.builtin}),
@@ -569,6 +571,8 @@ def run_system(
         "variables": _statistics(acc, columns),
         "scenario": scenario.to_dict(),
     }
+    summary["wall_time_s"] = time.perf_counter() - started
+    return summary
 
 
 __all__ = [

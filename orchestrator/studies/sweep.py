@@ -581,6 +581,8 @@ TABLE_METRICS = (
     "heave_std_m",
     "n_figure_eights",
     "sim_time_s",
+    "setup_time_s",
+    "stepping_time_s",
     "wall_time_s",
     "realtime_factor",
     "error",
