@@ -228,6 +228,178 @@ def test_memory_limit_can_be_raised_and_lowered(run_cli):
     assert code == 0
 
 
+PUMPING = ROOT / "scenarios" / "pumping_onshore.yaml"
+SYSTEM_WAVES = ROOT / "scenarios" / "examples" / "system_wave_a.yaml"
+
+
+@pytest.mark.parametrize(
+    ("scenario", "overrides", "path", "limits"),
+    [
+        # a system's wave record is refused before its platform is built
+        (SYSTEM_WAVES, ["waves.record_length_s=1.0e+11"], "waves.record_length_s", ["memory"]),
+        (
+            PUMPING,
+            ["simulation.duration_s=1.0e+10"],
+            "simulation.duration_s",
+            ["memory", "output", "wall_time"],
+        ),
+        # streamed: the memory is bounded, the file and the time are not
+        (
+            ONSHORE,
+            ["simulation.duration_s=1.0e+12"],
+            "simulation.duration_s",
+            ["output", "wall_time"],
+        ),
+        (
+            COUPLED,
+            ["simulation.duration_s=1.0e+12", "coupling.backend=inprocess"],
+            "simulation.duration_s",
+            ["output", "wall_time"],
+        ),
+        (
+            PLATFORM,
+            ["simulation.duration_s=1.0e+9", "simulation.max_memory_mb=1.0e+9"],
+            "simulation.duration_s",
+            ["output", "wall_time"],
+        ),
+    ],
+)
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_every_kind_is_sized_before_it_starts(
+    run_cli, tmp_path, scenario, overrides, path, limits, command
+):
+    """Memory, time-series file and wall time of every kind of run are estimated before
+    anything is built or written: one line per exceeded limit naming the field and the
+    limit, exit 2, the output folder never created."""
+    sets = [a for o in overrides for a in ("--set", o)]
+    out = tmp_path / "out"
+    extra = ["--out", out] if command == "run" else []
+    t0 = time.perf_counter()
+    code, _, err = run_cli(command, scenario, *sets, *extra)
+    assert time.perf_counter() - t0 < 30
+    assert code == 2, err
+    assert "Traceback" not in err and not out.exists()
+    lines = err.strip().splitlines()
+    assert len(lines) == len(limits), err
+    for line, limit in zip(lines, limits, strict=True):
+        assert line.startswith(f"error: {scenario}: {path}: the run would "), line
+        assert f"simulation.max_{limit}" in line and f"raise simulation.max_{limit}" in line
+
+
+def test_output_and_wall_time_limits_can_be_raised_and_lowered(run_cli):
+    """An onshore run of 10^7 s (10^8 rows of 28 values: 21 GB as Parquet, 10^9 kite
+    steps) exceeds the default output limit (10 GB) only; raised, it passes (its memory
+    is a block); a wall-time limit of an hour refuses it, a CSV file is twice as large; unwritten
+    (none) it is held in memory."""
+    long = ["--set", "simulation.duration_s=10000000"]
+    code, _, err = run_cli("validate", ONSHORE, *long)
+    assert code == 2 and "simulation.max_output_mb = 10,000 MB" in err
+    assert "max_wall_time_h" not in err
+    raised = [*long, "--set", "simulation.max_output_mb=30000"]
+    code, _, err = run_cli("validate", ONSHORE, *raised)
+    assert code == 0, err
+    code, _, err = run_cli("validate", ONSHORE, *raised, "--set", "output.timeseries=csv")
+    assert code == 2 and "as csv" in err
+    code, _, err = run_cli("validate", ONSHORE, *raised, "--set", "simulation.max_wall_time_h=1")
+    assert code == 2 and "simulation.max_wall_time_h = 1 h" in err, err
+    code, _, err = run_cli("validate", ONSHORE, *long, "--set", "output.timeseries=none")
+    # nothing written: no output limit, but the record is held in memory
+    assert code == 2 and "max_output_mb" not in err and "simulation.max_memory_mb" in err
+
+
+def test_output_larger_than_the_free_disk_is_refused(run_cli, tmp_path, monkeypatch):
+    """The time series must fit the free space of the output folder's file system (its
+    nearest existing parent): `run` and `validate --out` check it, nothing is written."""
+    import collections
+    import shutil as shutil_mod
+
+    from orchestrator.runs import checks
+
+    real = shutil_mod.disk_usage
+    seen = []
+
+    def small_disk(path):
+        seen.append(Path(path))
+        usage = collections.namedtuple("usage", "total used free")
+        return usage(real(path).total, 0, 2 * 2**20)  # 2 MB free
+
+    monkeypatch.setattr(checks.shutil, "disk_usage", small_disk)
+    out = tmp_path / "new" / "out"
+    sets = ["--set", "simulation.duration_s=2000"]  # 20,001 rows of 28 values: 4.3 MB
+    code, _, err = run_cli("run", ONSHORE, *sets, "--out", out)
+    assert code == 2 and "MB free on the file system of" in err, err
+    assert not out.exists() and seen[-1] == tmp_path
+    code, _, err = run_cli("validate", ONSHORE, *sets, "--out", out)
+    assert code == 2 and str(out) in err
+    code, _, err = run_cli("validate", ONSHORE, *sets)  # no output folder named
+    assert code == 0, err
+    code, _, err = run_cli("validate", ONSHORE, "--set", "simulation.duration_s=450", "--out", out)
+    assert code == 0, err  # 4,501 rows: 1.0 MB fits
+
+
+@pytest.mark.parametrize(
+    ("scenario", "overrides", "slow"),
+    [
+        (
+            ONSHORE,
+            ["simulation.duration_s=300", "simulation.transient_s=100"],
+            "kite_unit.unit.KiteUnit.reset",
+        ),
+        (
+            PLATFORM,
+            ["simulation.duration_s=120", "simulation.transient_s=10"],
+            "platform_unit.cummins.CumminsModel.__init__",
+        ),
+        (
+            COUPLED,
+            [
+                "simulation.duration_s=200",
+                "simulation.transient_s=100",
+                "coupling.backend=inprocess",
+            ],
+            "orchestrator.master.execution.Execution.initialize",
+        ),
+        (
+            PUMPING,
+            ["simulation.duration_s=60"],
+            "orchestrator.master.execution.Execution.initialize",
+        ),
+    ],
+)
+def test_realtime_factor_is_the_steppings_not_the_set_up(
+    run_cli, tmp_path, monkeypatch, scenario, overrides, slow
+):
+    """A set-up that takes 1.5 s (the units built and initialised) is reported as
+    set-up, not as stepping: realtime_factor = simulated time / stepping time, and the
+    set-up, the stepping and the rest add up to the wall time."""
+    import importlib
+
+    module, cls, name = slow.rsplit(".", 2)
+    owner = getattr(importlib.import_module(module), cls)
+    original = getattr(owner, name)
+    calls = []
+
+    def slowed(self, *args, **kwargs):
+        if not calls:
+            time.sleep(1.5)
+        calls.append(1)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(owner, name, slowed)
+    sets = [a for o in overrides for a in ("--set", o)]
+    out = tmp_path / "out"
+    if scenario != PUMPING:  # (a system run has no plots but its cycles')
+        sets += ["--set", "output.plots=false"]
+    code, _, err = run_cli("run", scenario, *sets, "--out", out)
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert calls
+    assert s["setup_time_s"] >= 1.5
+    assert s["realtime_factor"] == pytest.approx(s["sim_time_s"] / s["stepping_time_s"])
+    assert s["setup_time_s"] + s["stepping_time_s"] <= s["wall_time_s"]
+    assert s["stepping_time_s"] < s["wall_time_s"] - 1.5
+
+
 # ---------------------------------------------------------------- bounded messages
 def test_alias_chain_gives_a_short_message(run_cli, tmp_path):
     lines = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
