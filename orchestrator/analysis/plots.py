@@ -60,6 +60,7 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120, *, notes: Sequence[str]
         y = (FOOT_PAD_IN + i * FOOT_LINE_IN) / height
         fig.text(0.005, y, text, fontsize=6, color="0.35", ha="left", va="bottom")
     bottom = (FOOT_PAD_IN + len(lines) * FOOT_LINE_IN) / height if lines else 0.0
+    _literal_texts(fig)
     _unicode_log_labels(fig)
     fig.set_dpi(dpi)  # the layout at the resolution written
     _wrap_titles(fig)
@@ -81,6 +82,27 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120, *, notes: Sequence[str]
     finally:
         fig.set_layout_engine(engine)
     return fig
+
+
+def _literal_texts(fig: Figure) -> None:
+    """Show the texts this project sets (titles, axis labels, legends, notes, footers,
+    annotations) as written: a run's name or a column like ``cost_$5$`` is never read as
+    matplotlib mathtext (an unbalanced ``$`` would fail the drawing, a balanced pair
+    would be typeset). The tick labels, which matplotlib's formatters write in mathtext,
+    keep it."""
+    texts = [*fig.texts]
+    if fig._suptitle is not None:
+        texts.append(fig._suptitle)
+    legends = [*fig.legends]
+    for ax in fig.axes:
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        texts += ax.texts
+        if ax.get_legend() is not None:
+            legends.append(ax.get_legend())
+    for legend in legends:
+        texts += [*legend.get_texts(), legend.get_title()]
+    for t in texts:
+        t.set_parse_math(False)
 
 
 def _write_png(fig: Figure, path: Path, dpi: int) -> None:

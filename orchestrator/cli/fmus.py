@@ -33,6 +33,8 @@ def cmd_build_native(args: argparse.Namespace) -> int:
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     """Build the FMUs that are missing or stale (all of them with ``--force``)."""
+    if args.out is not None and args.out.strip() == "":  # an unset shell variable
+        raise UserError("--out: empty path (expected the folder of the FMUs)")
     if args.native:
         return cmd_build_native(args)
     if args.scenario:

@@ -90,8 +90,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         release_held()
 
 
+#: Exit code of a command whose output's reader closed the pipe: 128 + SIGPIPE, as the
+#: shell reports a command that the signal ended.
+BROKEN_PIPE_EXIT = 141
+
+
 def console() -> None:
-    """The ``awe-cosim`` console script: :func:`main`, then exit with its code.
+    """The ``awe-cosim`` console script: :func:`main`, then exit with its code (a reader
+    that closes the output pipe early ends the command quietly, exit code
+    :data:`BROKEN_PIPE_EXIT`, whatever the command).
 
     The objects alive at the exit are first moved out of the garbage collector's reach
     (:func:`gc.freeze`): the interpreter's last collections would otherwise walk every
@@ -99,7 +106,17 @@ def console() -> None:
     command. The exit is otherwise the usual one (atexit handlers, files, logging)."""
     import gc
 
-    code = main()
+    try:
+        code = main()
+        sys.stdout.flush()  # (a closed reader shows here, not at the interpreter's exit)
+    except BrokenPipeError:
+        # the reader of the output went away (``awe-cosim params | head``): stop quietly,
+        # as a command killed by SIGPIPE; what is left to print goes nowhere
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        code = BROKEN_PIPE_EXIT
     gc.freeze()
     sys.exit(code)
 

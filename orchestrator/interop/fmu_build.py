@@ -680,6 +680,29 @@ def _cache_lock(out: Path, name: str) -> Any:
     return FileLock(str(out / f".{name}.fmu.lock"), timeout=BUILD_LOCK_TIMEOUT_S)
 
 
+def fmu_out_dir(out_dir: str | Path, name: str) -> Path:
+    """The folder ``out_dir`` of the FMU ``name``, created if missing.
+
+    Raises
+    ------
+    FmuBuildError
+        One line: ``out_dir`` is a file (or under one), cannot be created or is not
+        writable; checked before anything is built.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise FmuBuildError(name, f"{out}: exists and is not a directory (expected a folder)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FmuBuildError(
+            name, f"{out}: cannot create the folder ({exc.strerror or exc})"
+        ) from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise FmuBuildError(name, f"{out}: the folder is not writable")
+    return out
+
+
 def ensure_fmus(
     out_dir: str | Path | None = None,
     *,
@@ -730,6 +753,7 @@ def ensure_fmus(
         path = out / f"{name}.fmu"
         status = "forced" if force else fmu_status(spec, path)
         if status != "fresh":
+            fmu_out_dir(out, name)  # (a fresh FMU is used from a read-only folder)
             # one build per cache entry at a time: a second process waits, then finds the
             # FMU fresh and uses it
             with _cache_lock(out, name):
@@ -754,6 +778,7 @@ __all__ = [
     "default_out_dir",
     "ensure_fmus",
     "flatten_parameters",
+    "fmu_out_dir",
     "fmu_status",
     "parse_unit",
     "postprocess_model_description",

@@ -55,6 +55,7 @@ from orchestrator.interop.fmu_build import (
     FmuBuildError,
     _tree_fmu_dir,
     default_out_dir,
+    fmu_out_dir,
     fmu_source_dir,
     postprocess_model_description,
 )
@@ -529,8 +530,7 @@ def build_native_fmu(
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"offshore-awe-cosim/{source_hash}")) + "}"
     header = generate_header(name, guid, variables)
     all_sources = [*sources, "awe_model.h"]
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = fmu_out_dir(out_dir, name)
     with tempfile.TemporaryDirectory(prefix=f"awe_native_{name}_") as tmp:
         stage = Path(tmp)
         for s in sources:
@@ -557,13 +557,17 @@ def build_native_fmu(
                 z.writestr(f"resources/{key}", data)
             z.writestr("resources/build_info.json", json.dumps(info, indent=2, default=str))
         final = out / (file_name or f"{name}.fmu")
-        fd, partial = tempfile.mkstemp(prefix=f".{name}.", suffix=".fmu.partial", dir=out)
-        os.close(fd)
+        partial = None
         try:
+            fd, partial = tempfile.mkstemp(prefix=f".{name}.", suffix=".fmu.partial", dir=out)
+            os.close(fd)
             shutil.copyfile(fmu, partial)
             os.replace(partial, final)
+        except OSError as exc:  # a full disk, a folder made read-only meanwhile
+            raise FmuBuildError(name, f"cannot write {final} ({exc.strerror or exc})") from None
         finally:
-            Path(partial).unlink(missing_ok=True)
+            if partial is not None:
+                Path(partial).unlink(missing_ok=True)
     log.info("built native %s (%s)", final, source_hash[:12])
     return final
 
@@ -601,8 +605,12 @@ def build_native_fmus(
     scenario: Any | None = None,
 ) -> dict[str, Path]:
     """Build the native FMUs (``{name: path}``); see :func:`build_native_fmu`."""
+    names = list(names or C_SOURCES)
+    if out_dir is not None and str(out_dir).strip() == "":  # (Path("") is the working dir)
+        raise FmuBuildError(names[0], "--out: empty path (expected the folder of the FMUs)")
     out = Path(out_dir) if out_dir is not None else default_native_dir()
-    return {n: build_native_fmu(n, out, scenario=scenario) for n in (names or list(C_SOURCES))}
+    fmu_out_dir(out, names[0] if names else "native FMUs")  # before the first build
+    return {n: build_native_fmu(n, out, scenario=scenario) for n in names}
 
 
 __all__ = [

@@ -290,10 +290,12 @@ def parse_override(text: str) -> tuple[str, Any]:
     except (yaml.YAMLError, RecursionError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise UserError(f"--set {key}: cannot parse value {schema_show(raw)} ({first})") from None
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        raise UserError(f"--set {key}: value {schema_show(raw)} has too many digits") from None
     if raw.strip() == "":
         raise UserError(f"--set {key}: empty value")
     if isinstance(value, float) and not math.isfinite(value):
-        raise UserError(f"--set {key}: value {raw!r} is not finite")
+        raise UserError(f"--set {key}: value {schema_show(raw)} is not finite")
     return key, value
 
 
@@ -345,6 +347,8 @@ def load_yaml_text(text: str, source: str) -> Any:
         raise UserError(f"{source}: invalid YAML{where}: {problem}") from None
     except RecursionError:
         raise UserError(f"{source}: invalid YAML: nested too deeply") from None
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        raise UserError(f"{source}: invalid YAML: a number with too many digits") from None
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

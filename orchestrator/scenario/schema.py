@@ -203,6 +203,9 @@ def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], proble
         if isinstance(value, bool) or not isinstance(value, int):
             problems.append(Problem(path, f"got {show(value)}, expected an integer"))
             return _MISSING
+        if not -(2**63) <= value < 2**63:  # beyond every array and FMI integer
+            problems.append(Problem(path, f"got {show(value)}, expected an integer below 2^63"))
+            return _MISSING
         _check_range(value, meta, path, problems)
         return value
     if tp is float:
@@ -210,7 +213,11 @@ def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], proble
             hint = _yaml_hint(value)
             problems.append(Problem(path, f"got {show(value)}, expected a number{hint}"))
             return _MISSING
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer of more than 308 digits
+            problems.append(Problem(path, f"got {show(value)}, expected a finite number"))
+            return _MISSING
         if value != value or value in (float("inf"), float("-inf")):
             problems.append(Problem(path, f"got {show(value)}, expected a finite number"))
             return _MISSING
