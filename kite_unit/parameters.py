@@ -30,8 +30,9 @@ class KiteParameters:
     tether_length_m: float = param(
         900.0,
         "m",
-        "nominal (unstretched) tether length L, constant in a run (paper: 600-1300)",
-        min=0,
+        "nominal (unstretched) tether length L, constant in a run (paper: 600-1300); "
+        "the unit stops at 1 m",
+        min=1.0,
         exclusive_min=True,
     )
     tether_diameter_m: float = param(
@@ -58,7 +59,13 @@ class KiteParameters:
     air_density_kg_m3: float = param(
         1.2, "kg/m^3", "air density (cited kite model's value)", min=0, exclusive_min=True
     )
-    lift_coefficient: float = param(0.6466, "-", "kite lift coefficient C_L (calibrated)", min=0)
+    lift_coefficient: float = param(
+        0.6466,
+        "-",
+        "kite lift coefficient C_L (calibrated; the turn-rate law divides by it)",
+        min=0,
+        exclusive_min=True,
+    )
     drag_coefficient: float = param(
         0.08645,
         "-",
@@ -374,8 +381,9 @@ class WinchParameters:
     min_length_m: float = param(
         600.0,
         "m",
-        "tether length L_min at which reel-in ends (paper's shortest length)",
-        min=0,
+        "tether length L_min at which reel-in ends (paper's shortest length; the kite "
+        "unit stops at 1 m)",
+        min=1.0,
         exclusive_min=True,
     )
     max_length_m: float = param(

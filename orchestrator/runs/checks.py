@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -318,6 +318,29 @@ def _memory_problems(
     ]
 
 
+def setup_problems(
+    records: Mapping[str, Any], start: Callable[..., Any], what: str
+) -> list[Problem]:
+    """A unit must start with its parameter sections ``records`` (section -> record):
+    ``start(*records.values())`` makes the unit. A value too small or too large for its
+    set-up (an overflow, a division by zero) is one problem named by its YAML path
+    (:func:`orchestrator.scenario.schema.arithmetic_problem`); ``what`` names the set-up."""
+    try:
+        start(*records.values())
+    except ArithmeticError as exc:
+        from dataclasses import fields
+
+        from orchestrator.scenario.schema import arithmetic_problem
+
+        def trial(values: dict[str, dict[str, Any]]) -> Any:
+            return start(*(type(r)(**values[k]) for k, r in records.items()))
+
+        values = {k: {f.name: getattr(r, f.name) for f in fields(r)} for k, r in records.items()}
+        defaults = {k: {f.name: f.default for f in fields(r)} for k, r in records.items()}
+        return [arithmetic_problem(trial, values, defaults, exc, what)]
+    return []
+
+
 def wave_band_problems(scenario: Any, duration_s: float | None, omega_max_db: float | None):
     """The peak of the wave spectrum must lie inside the band the record represents.
 
@@ -418,6 +441,7 @@ __all__ = [
     "nonfinite_message",
     "output_limit_mb",
     "record_rows",
+    "setup_problems",
     "size_problems",
     "wall_time_limit_h",
     "wall_time_s",

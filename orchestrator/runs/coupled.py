@@ -58,6 +58,7 @@ from orchestrator.runs.events import recorder
 from orchestrator.runs.onshore import (
     digest_metrics,
     kite_digest,
+    kite_setup_problems,
     run_length_problems,
 )
 from orchestrator.runs.registry import progress_bar
@@ -309,6 +310,8 @@ def check_coupled(
     """
     problems = run_length_problems(scenario)
     problems += unit_problems(scenario, scenario.simulation.duration_s, base_dir=base_dir)
+    if scenario.units.kite.fmu == "builtin":
+        problems += kite_setup_problems(scenario.kite, scenario.controller, scenario.planner)
     sim = scenario.simulation
     h = communication_step(scenario)
     if sim.duration_s is not None and sim.duration_s < h:

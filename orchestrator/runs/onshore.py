@@ -28,7 +28,7 @@ from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError
 from orchestrator.runs import interrupt
-from orchestrator.runs.checks import size_problems
+from orchestrator.runs.checks import setup_problems, size_problems
 from orchestrator.runs.events import recorder
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.model import Scenario
@@ -67,6 +67,16 @@ def run_length_problems(scenario: Scenario) -> list[Problem]:
     return problems
 
 
+def kite_setup_problems(kite: Any, controller: Any, planner: Any) -> list[Problem]:
+    """The kite unit must start with these sections (its initial speed and force, the
+    tether's mass): :func:`orchestrator.runs.checks.setup_problems`."""
+    return setup_problems(
+        {"kite": kite, "controller": controller, "planner": planner},
+        KiteUnit,
+        "the kite unit's set-up",
+    )
+
+
 def check_onshore(
     scenario: Scenario,
     *,
@@ -79,7 +89,9 @@ def check_onshore(
     sim = scenario.simulation
     key = "simulation.duration_s" if sim.duration_s is not None else "simulation.max_duration_s"
     length = sim.duration_s if sim.duration_s is not None else sim.max_duration_s
-    return run_length_problems(scenario) + size_problems(
+    problems = run_length_problems(scenario)
+    problems += kite_setup_problems(scenario.kite, scenario.controller, scenario.planner)
+    return problems + size_problems(
         scenario,
         duration_s=length,
         duration_key=key,

@@ -161,7 +161,13 @@ def run_scenario(
         events_mod.collecting() as recorders,
     ):
         try:
-            summary = runner(scenario, out_dir, **kwargs)
+            try:
+                summary = runner(scenario, out_dir, **kwargs)
+            except ArithmeticError as exc:  # a unit's value overflowed or divided by zero
+                raise RunError(
+                    f"a unit's arithmetic failed ({type(exc).__name__}: {exc}); a parameter "
+                    "is probably too small or too large"
+                ) from exc
         except RunError as exc:
             summary = failed_summary(
                 exc,

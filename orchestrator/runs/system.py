@@ -42,6 +42,7 @@ from orchestrator.runs.checks import (
     finite_sink,
     first_nonfinite,
     nonfinite_message,
+    setup_problems,
     size_problems,
 )
 from orchestrator.runs.registry import progress_bar
@@ -236,6 +237,22 @@ def _recorded(
     return {u: v for u, v in record.items() if v}
 
 
+def _start_kite(kite: Any, controller: Any, planner: Any) -> Any:
+    from kite_unit.unit import KiteUnit
+
+    return KiteUnit(kite, controller, planner)
+
+
+def _start_winch(winch: Any) -> Any:
+    from kite_unit.winch import WinchUnit
+
+    return WinchUnit(winch)
+
+
+#: How the set-up of a builtin unit is tried by the check (its sections in order).
+_SETUP = {"kite": _start_kite, "winch": _start_winch}
+
+
 def check_system_run(
     scenario: SystemScenario,
     *,
@@ -247,6 +264,13 @@ def check_system_run(
     parameters), without running; ``out_dir``: the output folder, whose file system must
     hold the time series."""
     problems = system_size_problems(scenario, out_dir=out_dir)
+    for unit in scenario.units:  # the builtin kite and winch start with their sections
+        if unit.builtin in ("kite", "winch"):
+            sections = apply_overrides(scenario, unit, "", [])
+            if all(v is not None for v in sections.values()):
+                problems += setup_problems(
+                    sections, _SETUP[unit.builtin], f"the builtin {unit.builtin}'s set-up"
+                )
     if problems:  # a unit too large to build (a wave record) is not built
         return problems
     try:

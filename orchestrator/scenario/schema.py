@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import reprlib
 import types
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
 from orchestrator.errors import Problem
@@ -264,6 +264,58 @@ def parse_record(cls: type[T], data: Mapping[str, Any], path: str, problems: lis
     except ValueError as exc:
         problems.append(Problem(path, str(exc)))
         return None  # type: ignore[return-value]
+    except ArithmeticError as exc:  # a derived quantity overflows or divides by zero
+        defaults = {f.name: f.default for f in fields.values()}
+        problems.append(
+            arithmetic_problem(
+                lambda v: cls(**v[path]),
+                {path: kwargs},
+                {path: defaults},
+                exc,
+                f"the {path} section" if path else "the scenario",
+            )
+        )
+        return None  # type: ignore[return-value]
+
+
+def arithmetic_problem(
+    build: Callable[[dict[str, dict[str, Any]]], Any],
+    values: Mapping[str, Mapping[str, Any]],
+    defaults: Mapping[str, Mapping[str, Any]],
+    exc: ArithmeticError,
+    what: str,
+) -> Problem:
+    """The problem of values with which ``build`` overflows or divides by zero (``exc``).
+
+    ``values``: section path -> field -> value, what ``build`` is called with;
+    ``defaults`` alike. The value blamed is the first number whose default in its place
+    lets ``build`` pass the arithmetic: its YAML path names the problem; ``what`` says
+    what failed ("the kite unit's set-up"). Without such a value the sections are named.
+    """
+    for section, record in values.items():
+        for name, value in record.items():
+            default = defaults.get(section, {}).get(name, dataclasses.MISSING)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                continue
+            if default is dataclasses.MISSING or default == value:
+                continue
+            trial = {s: dict(v) for s, v in values.items()}
+            trial[section][name] = default
+            try:
+                build(trial)
+            except ArithmeticError:
+                continue
+            except Exception:  # another problem: this value is the culprit
+                pass
+            return Problem(
+                _join(section, name),
+                f"got {show(value)}, too small or too large: {what} overflows or divides by "
+                f"zero with it ({type(exc).__name__}: {exc}); expected a value of physical size",
+            )
+    return Problem(
+        ", ".join(k for k in values if k) or "",
+        f"{what} overflows or divides by zero with these values ({type(exc).__name__}: {exc})",
+    )
 
 
 def to_plain(obj: Any) -> Any:
@@ -350,6 +402,7 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
 
 __all__ = [
     "allowed_values",
+    "arithmetic_problem",
     "describe",
     "parse_record",
     "set_dotted",
