@@ -316,3 +316,118 @@ def test_onshore_progress_bar_ends_near_the_last_figure_eight():
         bar, rec, 1, 8.0, SimpleNamespace(figure_eights=10**6, transient_s=400.0), 20000.0
     )
     assert bar.total == 20000  # never beyond the cap
+
+
+# ------------------------------------------------ one clear line instead of a traceback
+@pytest.mark.parametrize("command", [["params"], ["params", "--markdown"], ["--help"]])
+def test_a_closed_output_pipe_ends_a_command_quietly(command):
+    """`awe-cosim params | head -1`: the reader closes the pipe; the command stops with
+    128 + SIGPIPE and prints no traceback (once, in the console entry point)."""
+    import sys
+
+    code = (
+        "import sys; from orchestrator.cli.main import console; "
+        "sys.argv[0] = 'awe-cosim'; console()"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *command],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:  # a pipe of one page (Linux): the output (15 kB) cannot fit it before the close
+        import fcntl
+
+        fcntl.fcntl(proc.stdout.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 4096)
+    except (ImportError, OSError):
+        pass
+    assert proc.stdout.readline()  # the first line, as `head -1` reads it
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    assert proc.returncode in (0, 141)  # (a --help small enough for the pipe ends first)
+    if command[0] == "params":
+        assert proc.returncode == 141
+
+
+@pytest.mark.parametrize("digits", [400, 5000])
+def test_numbers_with_hundreds_of_digits_are_one_line(run_cli, tmp_path, digits):
+    """A number beyond a float (or beyond what Python converts from text) in --set and
+    in the file, for a float and for an integer field: one short line naming it."""
+    big = "9" * digits
+    path = tmp_path / "big.yaml"
+    for key in ("kite.tether_length_m", "simulation.figure_eights", "waves.seed"):
+        section, name = key.split(".")
+        path.write_text(f"kind: onshore\n{section}:\n  {name}: {big}\n")
+        for args in (["validate", ONSHORE, "--set", f"{key}={big}"], ["validate", path]):
+            code, _, err = run_cli(*args)
+            assert code == 2, (key, err)
+            lines = err.strip().splitlines()
+            assert len(lines) == 1 and len(lines[0]) < 400, err
+            assert "Traceback" not in err
+            if digits == 400 and args[1] == path:
+                assert f"{key}: got 9999" in err
+
+
+def test_names_with_dollar_signs_are_shown_literally(run_cli, tmp_path):
+    """A run name is text: `$...$` is not matplotlib mathtext in titles, legends and the
+    footer (an unbalanced `$\\frac{` would fail the drawing, `$5$` would be typeset)."""
+    from orchestrator.analysis import plots
+
+    name = r"cost_$5$ and $\frac{"
+    out = tmp_path / "run"
+    code, _, err = run_cli("run", ONSHORE, *QUICK, "--out", out, "--no-progress", "--name", name)
+    assert code == 0, err
+    assert _summary(out)["name"] == name
+    for png in ("tether_force.png", "kite_path.png"):
+        assert (out / png).stat().st_size > 10_000
+    fig = plots.new_figure()
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1], label=name)
+    ax.legend()
+    ax.set_title(name)
+    ax.set_xlabel("$x$ [m]")
+    fig.text(0.1, 0.1, name)
+    plots.save_figure(fig, tmp_path / "a.png")
+    texts = [ax.title, ax.xaxis.label, *fig.texts, *ax.get_legend().get_texts()]
+    assert all(not t.get_parse_math() for t in texts)
+    r = fig.canvas.get_renderer()
+    # drawn literally: as wide as the same characters without any mathtext meaning
+    probe = fig.text(0.1, 0.5, name.replace("$", "S"), parse_math=False)
+    same = fig.text(0.1, 0.6, name, parse_math=False)
+    assert same.get_window_extent(r).width == pytest.approx(
+        probe.get_window_extent(r).width, rel=0.05
+    )
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_fmu_output_folder_that_cannot_be_one_is_one_line(run_cli, tmp_path, monkeypatch, native):
+    """`build-fmus [--native] --out X`: a file, a path under a file, a folder that cannot
+    be created or written, an empty path: one line, exit 2, before anything is built."""
+    import os
+
+    from orchestrator.interop import fmu_build
+
+    native_flag = ["--native"] if native else []
+    a_file = tmp_path / "a_file"
+    a_file.write_text("user data")
+    read_only = tmp_path / "read_only"
+    read_only.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(
+        fmu_build.os,
+        "access",
+        lambda p, mode, **kw: Path(p) != read_only and real_access(p, mode, **kw),
+    )
+    for out, expected in (
+        (a_file, "exists and is not a directory"),
+        (a_file / "sub", "cannot create the folder"),
+        ("/proc/awe-cosim-test/fmus", "cannot create the folder"),
+        (read_only, "is not writable"),
+        ("", "empty path"),
+    ):
+        code, _, err = run_cli("build-fmus", *native_flag, "--out", out, "AWEKite")
+        assert code == 2, (out, err)
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and expected in lines[0], (out, err)
+    assert a_file.read_text() == "user data" and not any(read_only.iterdir())

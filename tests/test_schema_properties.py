@@ -121,3 +121,101 @@ def test_validate_of_a_mutated_scenario_is_ok_or_one_line_per_problem(case, run_
             assert line.startswith(f"error: {path}: "), line
             rest = line[len(f"error: {path}: ") :]
             assert rest.strip(), line
+
+
+# ------------------------------------------- extreme values of the units' parameters
+#: The sections of each unit's parameters, with the scenario a short run of them uses.
+UNIT_SECTIONS = {
+    "kite": "onshore_L900.yaml",
+    "controller": "onshore_L900.yaml",
+    "planner": "onshore_L900.yaml",
+    "platform": "platform_wave_a.yaml",
+    "waves": "platform_wave_a.yaml",
+    "tether_load": "platform_wave_a.yaml",
+    "winch": "pumping_onshore.yaml",
+}
+#: Overrides that make each short run a few seconds of simulated time.
+SHORT = {
+    "onshore_L900.yaml": {
+        "simulation": {"duration_s": 30.0, "transient_s": 10.0},
+        "output": {"plots": False},
+    },
+    "platform_wave_a.yaml": {
+        "simulation": {"duration_s": 30.0, "transient_s": 10.0},
+        "output": {"plots": False},
+    },
+    "pumping_onshore.yaml": {"simulation": {"duration_s": 5.0}},
+}
+#: Values that reach a division, a logarithm, a square or an integer conversion badly.
+EXTREMES = [0, 0.0, -1.0, 1e-300, 1e-12, -1e-12, 1e12, 1e300, -1e300, 10**400, 2**63, -(2**70)]
+
+
+def _numeric_fields() -> list[tuple[str, str, int | None]]:
+    """(section, field, list index or None) of every numeric parameter of the units."""
+    from orchestrator.scenario.model import Scenario
+    from orchestrator.scenario.schema import describe
+    from orchestrator.scenario.system import SystemScenario
+
+    out = []
+    for r in [*describe(Scenario), *describe(SystemScenario)]:
+        section, _, name = r["path"].partition(".")
+        if section not in UNIT_SECTIONS or "." in name or (section, name, None) in out:
+            continue
+        allowed, default = r["allowed"], r["default"]
+        if isinstance(default, list) and "number" in allowed:
+            out += [(section, name, i) for i in range(len(default))]
+        elif "number" in allowed or "integer" in allowed:
+            out.append((section, name, None))
+    return out
+
+
+@st.composite
+def extreme_parameters(draw):
+    section, name, index = draw(st.sampled_from(_numeric_fields()))
+    return section, name, index, draw(st.sampled_from(EXTREMES))
+
+
+@settings(
+    max_examples=max(10, EXAMPLES // 4),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(case=extreme_parameters())
+def test_extreme_unit_parameters_are_refused_or_run_never_a_traceback(case, run_cli, tmp_path):
+    """Zero, tiny, huge, negative and out-of-range values of every numeric parameter of
+    the kite, controller, planner, platform, waves, tether load and winch: `validate`
+    refuses them in one line naming the field, or a short run ends (ok, or failed with
+    one line, exit 3); never a traceback (a division by zero, an overflow)."""
+    import uuid
+
+    section, name, index, value = case
+    scenario = UNIT_SECTIONS[section]
+    data = yaml.safe_load((ROOT / "scenarios" / scenario).read_text(encoding="utf-8"))
+    for key, sub in SHORT[scenario].items():
+        data.setdefault(key, {}).update(sub)
+    node = data.setdefault(section, {})
+    if index is None:
+        node[name] = value
+    else:
+        from orchestrator.scenario.model import Scenario
+        from orchestrator.scenario.schema import to_plain
+
+        default = to_plain(getattr(Scenario(), section))[name]
+        items = list(node.get(name, default))
+        items[index] = value
+        node[name] = items
+    path = tmp_path / f"{uuid.uuid4().hex}.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    code, _, err = run_cli("validate", path)
+    assert "Traceback" not in err and code in (0, 2), err
+    if code == 2:
+        for line in err.strip().splitlines():
+            assert line.startswith(f"error: {path}: "), line
+        assert f"{section}." in err or section in err, err
+        return
+    out = tmp_path / f"run-{path.stem}"
+    code, _, err = run_cli("run", path, "--out", out, "--no-progress")
+    assert "Traceback" not in err and code in (0, 3), (case, err)
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == (1 if code == 3 else 0), err
+    assert (out / "summary.json").is_file()

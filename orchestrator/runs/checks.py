@@ -46,6 +46,11 @@ DEFAULT_MEMORY_FRACTION = 0.25
 _FALLBACK_MEMORY_MB = 4096.0
 
 
+#: Cap of the counts estimated (rows, samples): a ratio of a huge length to a tiny step
+#: overflows to infinity, which has no integer.
+_MANY = 1e300
+
+
 def machine_memory_mb() -> float:
     """The physical memory of this machine [MB] (4096 MB if the system does not say)."""
     try:
@@ -63,7 +68,7 @@ def memory_limit_mb(max_memory_mb: float | None) -> float:
 
 def record_rows(duration_s: float, interval_s: float) -> int:
     """Rows recorded over ``duration_s`` every ``interval_s`` (the start included)."""
-    return math.floor(duration_s / interval_s) + 1
+    return math.floor(min(duration_s / interval_s, _MANY)) + 1
 
 
 def wave_record_length(scenario: Any, duration_s: float | None) -> float | None:
@@ -82,7 +87,7 @@ def wave_samples(scenario: Any, duration_s: float | None) -> int:
     length = wave_record_length(scenario, duration_s)
     if length is None:
         return 0
-    return math.ceil(length / scenario.platform.internal_step_s)
+    return math.ceil(min(length / scenario.platform.internal_step_s, _MANY))
 
 
 def wave_sample_bytes(scenario: Any) -> int:
@@ -151,6 +156,12 @@ _STEP_WHAT = {
     "exchange": "unit communication steps (coupling.step_s)",
     "row": "recorded rows (output.interval_s)",
 }
+
+
+def _amount(x: float) -> str:
+    """A count or size for a message: digits with thousands separators, or three
+    significant digits beyond 10^15 (a mistyped length makes numbers of 300 digits)."""
+    return f"{x:,.0f}" if abs(x) < 1e15 else f"{x:.3g}"
 
 
 def output_limit_mb(max_output_mb: float | None) -> float:
@@ -229,13 +240,13 @@ def size_problems(
     fmt = out.timeseries
     file_mb = rows * columns * FORMAT_VALUE_BYTES.get(fmt, 8) / 2**20
     limit = output_limit_mb(sim.max_output_mb)
-    what = f"{rows:,} rows of {columns} values as {fmt}"
+    what = f"{_amount(rows)} rows of {columns} values as {fmt}"
     if file_mb > limit:
         problems.append(
             Problem(
                 duration_key,
-                f"the run would write about {file_mb:,.0f} MB of time series ({what}), "
-                f"above simulation.max_output_mb = {limit:,.0f} MB; shorten it, record "
+                f"the run would write about {_amount(file_mb)} MB of time series ({what}), "
+                f"above simulation.max_output_mb = {_amount(limit)} MB; shorten it, record "
                 "less often (output.interval_s), choose output.timeseries: none or raise "
                 "simulation.max_output_mb",
             )
@@ -246,8 +257,8 @@ def size_problems(
             problems.append(
                 Problem(
                     duration_key,
-                    f"the run would write about {file_mb:,.0f} MB of time series ({what}), "
-                    f"more than the {free:,.0f} MB free on the file system of {out_dir}; "
+                    f"the run would write about {_amount(file_mb)} MB of time series ({what}), "
+                    f"more than the {_amount(free)} MB free on the file system of {out_dir}; "
                     "shorten it, record less often (output.interval_s) or write elsewhere",
                 )
             )
@@ -259,7 +270,7 @@ def size_problems(
         problems.append(
             Problem(
                 duration_key,
-                f"the run would step for about {hours:,.3g} h ({n:,.0f} "
+                f"the run would step for about {hours:.3g} h ({_amount(n)} "
                 f"{_STEP_WHAT[kind]} at a conservative {STEPS_PER_S[kind]:,.0f} per second), "
                 f"above simulation.max_wall_time_h = {limit_h:g} h; shorten it or raise "
                 "simulation.max_wall_time_h",
@@ -304,15 +315,18 @@ def _memory_problems(
         return []
     if wave_mb > record_mb:
         key = wave_key
-        what = f"a wave record of {n_wave:,} samples (platform.internal_step_s)"
+        what = f"a wave record of {_amount(n_wave)} samples (platform.internal_step_s)"
     else:
         key = duration_key
-        what = f"{rows:,} recorded rows of {columns} values (output.interval_s, output.timeseries)"
+        what = (
+            f"{_amount(rows)} recorded rows of {columns} values "
+            "(output.interval_s, output.timeseries)"
+        )
     return [
         Problem(
             key,
-            f"the run would need about {total:,.0f} MB ({what}), above "
-            f"simulation.max_memory_mb = {limit:,.0f} MB; shorten it, record less often "
+            f"the run would need about {_amount(total)} MB ({what}), above "
+            f"simulation.max_memory_mb = {_amount(limit)} MB; shorten it, record less often "
             "or raise simulation.max_memory_mb",
         )
     ]

@@ -230,13 +230,13 @@ class Scenario:
 
     def __post_init__(self) -> None:
         ratio = self.controller.sample_time_s / self.kite.internal_step_s
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ValueError(
                 f"controller.sample_time_s = {self.controller.sample_time_s} s must be an "
                 f"integer multiple of kite.internal_step_s = {self.kite.internal_step_s} s"
             )
         ratio = self.output.interval_s / self.kite.internal_step_s
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ValueError(
                 f"output.interval_s = {self.output.interval_s} s must be an integer multiple "
                 f"of kite.internal_step_s = {self.kite.internal_step_s} s"
