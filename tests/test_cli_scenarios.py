@@ -194,7 +194,7 @@ def test_validate_and_params(run_cli):
     assert code == 0 and "ok" in out
     code, out, _ = run_cli("params", "--markdown")
     assert code == 0
-    assert "`kite.tether_length_m` | m | `900.0` | a number > 0 |" in out
+    assert "`kite.tether_length_m` | m | `900.0` | a number > 1 |" in out
 
 
 def test_parameter_docs_are_in_sync(run_cli):

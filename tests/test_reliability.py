@@ -379,9 +379,8 @@ def test_realtime_factor_is_the_steppings_not_the_set_up(
     original = getattr(owner, name)
     calls = []
 
-    def slowed(self, *args, **kwargs):
-        if not calls:
-            time.sleep(1.5)
+    def slowed(self, *args, **kwargs):  # (the checks before the run may set up too)
+        time.sleep(1.5)
         calls.append(1)
         return original(self, *args, **kwargs)
 
