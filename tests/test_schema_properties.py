@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,6 +181,13 @@ def extreme_parameters(draw):
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
 @given(case=extreme_parameters())
+# values that once reached a division, a square or a step count unchecked
+@example(case=("kite", "lift_coefficient", None, 0))
+@example(case=("kite", "wind_speed_m_s", None, 1e300))
+@example(case=("kite", "tether_length_m", None, 1e-300))
+@example(case=("controller", "sample_time_s", None, 1e-300))
+@example(case=("waves", "peak_period_s", None, 1e-300))
+@example(case=("winch", "drum_radius_m", None, 1e-300))
 def test_extreme_unit_parameters_are_refused_or_run_never_a_traceback(case, run_cli, tmp_path):
     """Zero, tiny, huge, negative and out-of-range values of every numeric parameter of
     the kite, controller, planner, platform, waves, tether load and winch: `validate`
@@ -211,7 +218,7 @@ def test_extreme_unit_parameters_are_refused_or_run_never_a_traceback(case, run_
     if code == 2:
         for line in err.strip().splitlines():
             assert line.startswith(f"error: {path}: "), line
-        assert f"{section}." in err or section in err, err
+        assert f"{section}.{name}" in err or section in err, err
         return
     out = tmp_path / f"run-{path.stem}"
     code, _, err = run_cli("run", path, "--out", out, "--no-progress")
