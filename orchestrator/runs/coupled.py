@@ -28,7 +28,12 @@ import numpy as np
 
 from kite_unit.unit import OUTPUT_COLUMNS, OUTPUT_DOCS
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis.results import TimeSeriesWriter, read_rows, stream_block_rows
+from orchestrator.analysis.results import (
+    TimeSeriesWriter,
+    read_rows,
+    run_times,
+    stream_block_rows,
+)
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
 from orchestrator.master.archives import fmu_problem
@@ -53,6 +58,7 @@ from orchestrator.runs.events import recorder
 from orchestrator.runs.onshore import (
     digest_metrics,
     kite_digest,
+    kite_setup_problems,
     run_length_problems,
 )
 from orchestrator.runs.registry import progress_bar
@@ -293,9 +299,14 @@ def unit_problems(
 
 
 def check_coupled(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check a coupled run makes on the scenario's values (before it runs).
+    """Every check a coupled run makes on the scenario's values (before it runs);
+    ``out_dir``: the output folder, whose file system must hold the time series.
 
     The run length (:func:`orchestrator.runs.onshore.run_length_problems`) and
     :func:`unit_problems`; then the units that are FMUs are loaded to check every
@@ -304,6 +315,8 @@ def check_coupled(
     """
     problems = run_length_problems(scenario)
     problems += unit_problems(scenario, scenario.simulation.duration_s, base_dir=base_dir)
+    if scenario.units.kite.fmu == "builtin":
+        problems += kite_setup_problems(scenario.kite, scenario.controller, scenario.planner)
     sim = scenario.simulation
     h = communication_step(scenario)
     if sim.duration_s is not None and sim.duration_s < h:
@@ -322,6 +335,12 @@ def check_coupled(
         else "simulation.max_duration_s",
         columns=len(OUTPUT_COLUMNS) + len(PLATFORM_COLUMNS),
         waves=scenario.units.platform.fmu == "builtin",
+        steps=[
+            ("kite", length / scenario.kite.internal_step_s),
+            ("platform", length / scenario.platform.internal_step_s),
+            ("exchange", 2 * length / h),
+        ],
+        out_dir=out_dir,
     )
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
     all_builtin = spec_k.fmu == spec_p.fmu == "builtin"
@@ -590,6 +609,9 @@ def simulate_coupled(
         "columns": columns,
         "stats": ex.stats,
         "wall_time_s": wall,
+        # the stepping alone: the units' instantiation and initialisation are set-up
+        "stepping_started_s": t_wall + ex.stats.init_time_s,
+        "stepping_time_s": max(0.0, ex.stats.wall_time_s - ex.stats.init_time_s),
         "duration_s": duration,
         "step_s": h,
         "n_steps": n_steps,
@@ -701,6 +723,7 @@ def run_coupled(
     RunError
         If a unit failed (the time series computed so far is written).
     """
+    started = time.perf_counter()
     out = scenario.output
     opened: dict[str, Any] = {}
     builtin_waves = scenario.units.platform.fmu == "builtin"
@@ -770,8 +793,7 @@ def run_coupled(
     summary.update(
         {
             "sim_time_s": t_end,
-            "wall_time_s": res["wall_time_s"],
-            "realtime_factor": t_end / res["wall_time_s"],
+            **run_times(started, res["stepping_started_s"], res["stepping_time_s"], t_end),
             "tether_length_m": scenario.kite.tether_length_m,
             "planner": scenario.planner.name,
             "coupling": {
@@ -790,6 +812,7 @@ def run_coupled(
     summary["spectra"], _ = run_figures(
         out_dir, cols, scenario, metrics, whole=whole, plot=out.plots, keep=False
     )
+    summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = scenario.to_dict()
     return summary
 

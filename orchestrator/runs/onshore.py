@@ -8,7 +8,6 @@ with a progress bar. With ``simulation.duration_s: null`` the run stops once
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -25,11 +24,11 @@ from kite_unit.unit import (
     TetherOverloadError,
 )
 from orchestrator.analysis import metrics as analysis
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.stream import RunDigest
 from orchestrator.errors import Problem, RunError
 from orchestrator.runs import interrupt
-from orchestrator.runs.checks import size_problems
+from orchestrator.runs.checks import setup_problems, size_problems
 from orchestrator.runs.events import recorder
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.model import Scenario
@@ -68,15 +67,38 @@ def run_length_problems(scenario: Scenario) -> list[Problem]:
     return problems
 
 
+def kite_setup_problems(kite: Any, controller: Any, planner: Any) -> list[Problem]:
+    """The kite unit must start with these sections (its initial speed and force, the
+    tether's mass): :func:`orchestrator.runs.checks.setup_problems`."""
+    return setup_problems(
+        {"kite": kite, "controller": controller, "planner": planner},
+        KiteUnit,
+        "the kite unit's set-up",
+    )
+
+
 def check_onshore(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check an onshore run makes on the scenario's values (before it runs)."""
+    """Every check an onshore run makes on the scenario's values (before it runs);
+    ``out_dir``: the output folder, whose file system must hold the time series."""
     sim = scenario.simulation
     key = "simulation.duration_s" if sim.duration_s is not None else "simulation.max_duration_s"
     length = sim.duration_s if sim.duration_s is not None else sim.max_duration_s
-    return run_length_problems(scenario) + size_problems(
-        scenario, duration_s=length, duration_key=key, columns=len(OUTPUT_COLUMNS), waves=False
+    problems = run_length_problems(scenario)
+    problems += kite_setup_problems(scenario.kite, scenario.controller, scenario.planner)
+    return problems + size_problems(
+        scenario,
+        duration_s=length,
+        duration_key=key,
+        columns=len(OUTPUT_COLUMNS),
+        waves=False,
+        steps=[("kite", length / scenario.kite.internal_step_s)],
+        out_dir=out_dir,
     )
 
 
@@ -307,6 +329,7 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     RunError
         If the run stopped early (the time series computed so far is written).
     """
+    started = time.perf_counter()
     sim, out = scenario.simulation, scenario.output
     duration = sim.max_duration_s if sim.duration_s is None else sim.duration_s
     if sim.duration_s is None:  # the envelopes' span doubles as needed
@@ -323,10 +346,11 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
         events.add(block)
 
     try:
-        _, wall = simulate_onshore(scenario, progress=progress, sink=sink)
+        _, stepping = simulate_onshore(scenario, progress=progress, sink=sink)
     except BaseException:  # failed or interrupted: the blocks so far are kept
         writer.close(failed=True)
         raise
+    stepping_started = time.perf_counter() - stepping
     writer.close()
     t_end = float(digest.last[0])
     try:
@@ -338,8 +362,7 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     summary.update(
         {
             "sim_time_s": t_end,
-            "wall_time_s": wall,
-            "realtime_factor": t_end / wall if wall > 0 else math.inf,
+            **run_times(started, stepping_started, stepping, t_end),
             "tether_length_m": scenario.kite.tether_length_m,
             "planner": scenario.planner.name,
         }
@@ -347,6 +370,7 @@ def run_onshore(scenario: Scenario, out_dir: Path, *, progress: bool = True) -> 
     summary["spectra"] = write_kite_plots(
         out_dir, digest.head, scenario, metrics, overview=digest, plot=out.plots
     )
+    summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = scenario.to_dict()
     return summary
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from kite_unit import ports as kite_ports
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.vocabulary import stat_key
 from orchestrator.errors import Problem, RunError, UserError
 from orchestrator.runs import interrupt
@@ -78,9 +78,14 @@ CSV_DIGITS = 9
 
 
 def check_platform(
-    scenario: Scenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: Scenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check a platform run makes on the scenario's values (before it runs)."""
+    """Every check a platform run makes on the scenario's values (before it runs);
+    ``out_dir``: the output folder, whose file system must hold the time series."""
     sim, pp = scenario.simulation, scenario.platform
     dt, interval = pp.internal_step_s, scenario.output.interval_s
     problems: list[Problem] = []
@@ -122,6 +127,8 @@ def check_platform(
         waves=True,
         held_columns=len(_KEPT),
         kite=False,
+        steps=[("platform", (sim.duration_s or 0.0) / dt)],
+        out_dir=out_dir,
     )
     return problems
 
@@ -258,6 +265,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
     from platform_unit.cummins import CumminsModel
     from platform_unit.database import DatabaseError
 
+    started = time.perf_counter()
     sim = scenario.simulation
     pp = scenario.platform
     dt = pp.internal_step_s
@@ -371,8 +379,7 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         "name": scenario.name,
         "kind": "platform",
         "sim_time_s": float(t[-1]),
-        "wall_time_s": wall,
-        "realtime_factor": float(t[-1] / wall) if wall > 0 else math.inf,
+        **run_times(started, t0, wall, float(t[-1])),
         "wave_hs_measured_m": hs_measured,
         "wave_hs_target_m": scenario.waves.significant_height_m if scenario.waves.enabled else 0.0,
         "internal_step_s": dt,
@@ -407,5 +414,6 @@ def run_platform(scenario: Scenario, out_dir: Path, *, progress: bool = True) ->
         plot=scenario.output.plots,
         keep=False,
     )
+    summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = scenario.to_dict()
     return summary

@@ -18,25 +18,33 @@ import logging
 import time
 from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from orchestrator.analysis.cycle import (
+    CYCLE_HELD_COLUMNS,
     FIXED_LENGTH_TRANSIENT_S,
     CycleRecorder,
     cycle_metrics,
     cycle_plots,
     fixed_length_metrics,
 )
-from orchestrator.analysis.results import TimeSeriesWriter
+from orchestrator.analysis.results import TimeSeriesWriter, run_times
 from orchestrator.analysis.stream import ColumnStatistics
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
 from orchestrator.master.connections import Connection, CouplingSettings, check_connections
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.slaves import SlaveError
 from orchestrator.runs import interrupt
-from orchestrator.runs.checks import finite_sink, first_nonfinite, nonfinite_message
+from orchestrator.runs.checks import (
+    finite_sink,
+    first_nonfinite,
+    nonfinite_message,
+    setup_problems,
+    size_problems,
+)
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.system import SystemScenario, SystemUnit, apply_overrides
 
@@ -330,15 +338,87 @@ def _recorded(
     return {u: v for u, v in record.items() if v}
 
 
+def _start_kite(kite: Any, controller: Any, planner: Any) -> Any:
+    from kite_unit.unit import KiteUnit
+
+    return KiteUnit(kite, controller, planner)
+
+
+def _start_winch(winch: Any) -> Any:
+    from kite_unit.winch import WinchUnit
+
+    return WinchUnit(winch)
+
+
+#: How the set-up of a builtin unit is tried by the check (its sections in order).
+_SETUP = {"kite": _start_kite, "winch": _start_winch}
+
+
 def check_system_run(
-    scenario: SystemScenario, *, source: str = "<scenario>", base_dir: Path | None = None
+    scenario: SystemScenario,
+    *,
+    source: str = "<scenario>",
+    base_dir: Path | None = None,
+    out_dir: Path | None = None,
 ) -> list[Problem]:
-    """Every check a run makes (FMUs load, connections, parameters), without running."""
+    """Every check a run makes (its size first, then the FMUs load, connections,
+    parameters), without running; ``out_dir``: the output folder, whose file system must
+    hold the time series."""
+    problems = system_size_problems(scenario, out_dir=out_dir)
+    for unit in scenario.units:  # the builtin kite and winch start with their sections
+        if unit.builtin in ("kite", "winch"):
+            sections = apply_overrides(scenario, unit, "", [])
+            if all(v is not None for v in sections.values()):
+                problems += setup_problems(
+                    sections, _SETUP[unit.builtin], f"the builtin {unit.builtin}'s set-up"
+                )
+    if problems:  # a unit too large to build (a wave record) is not built
+        return problems
     try:
         build(scenario, source=source, base_dir=base_dir).terminate()
     except ScenarioError as exc:
         return list(exc.problems)
     return []
+
+
+def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = None) -> list[Problem]:
+    """The size of a system run (:func:`orchestrator.runs.checks.size_problems`), from the
+    scenario alone (before any unit is built): the recorded columns (``output.record``,
+    else every connected output), the wave record of each builtin platform, the steps of
+    each builtin unit and the communication steps of every unit."""
+    sim, out, h = scenario.simulation, scenario.output, scenario.coupling.step_s
+    duration = sim.duration_s
+    if out.record is not None:
+        columns = 1 + len(out.record)
+    else:
+        columns = 1 + len({c.from_ for c in scenario.connections})
+    steps: list[tuple[str, float]] = [("exchange", len(scenario.units) * duration / h)]
+    wave_units = []
+    quiet: list[Problem] = []  # the sections' own problems are check_system's
+    for unit in scenario.units:
+        if unit.builtin is None:
+            continue
+        sections = apply_overrides(scenario, unit, "", quiet)
+        section = sections.get(unit.builtin)
+        if section is None:
+            continue
+        steps.append((unit.builtin, duration / section.internal_step_s))
+        if unit.builtin == "platform" and sections.get("waves") is not None:
+            wave_units.append(SimpleNamespace(platform=section, waves=sections["waves"]))
+    held = min(columns, CYCLE_HELD_COLUMNS)  # CycleRecorder: a few columns of every row
+    return size_problems(
+        scenario,
+        duration_s=duration,
+        duration_key="simulation.duration_s",
+        columns=columns,
+        waves=bool(wave_units),
+        held_columns=held,
+        kite=False,
+        interval_s=out.interval_s if out.interval_s is not None else h,
+        wave_units=wave_units,
+        steps=steps,
+        out_dir=out_dir,
+    )
 
 
 def settings(scenario: SystemScenario) -> CouplingSettings:
@@ -505,6 +585,9 @@ def simulate_system(
         "units": units,
         "stats": ex.stats,
         "wall_time_s": time.perf_counter() - t_wall,
+        # the stepping alone: the units' instantiation and initialisation are set-up
+        "stepping_started_s": t_wall + ex.stats.init_time_s,
+        "stepping_time_s": max(0.0, ex.stats.wall_time_s - ex.stats.init_time_s),
         "step_s": h,
         "n_steps": n_steps,
         "feedthrough": system.feedthrough,
@@ -561,6 +644,7 @@ def run_system(
 ) -> dict[str, Any]:
     """Run a system; stream the time series to its file; return the summary (the
     statistics of every variable accumulated block by block)."""
+    started = time.perf_counter()
     out = scenario.output
     opened: dict[str, Any] = {}
     acc = ColumnStatistics()
@@ -600,7 +684,6 @@ def run_system(
     columns = res["columns"]
     stats = res["stats"]
     sim_time = span[1] - span[0] if span[0] is not None else 0.0
-    wall = res["wall_time_s"]
     check = res["platform_check"]
     validity = {} if check is None else system_validity(scenario, check, res["platform_series"])
     cycle: dict[str, Any] = {}
@@ -614,14 +697,13 @@ def run_system(
                 cycle.update(fixed_length_metrics(*series))
             except ValueError as exc:  # too short for a figure-eight after the transient
                 log.warning("no fixed-length metrics: %s", exc)
-    return {
+    summary = {
         "status": "ok",
         "name": scenario.name,
         "kind": scenario.kind,
         **cycle,
         "sim_time_s": sim_time,
-        "wall_time_s": wall,
-        "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
+        **run_times(started, res["stepping_started_s"], res["stepping_time_s"], sim_time),
         "units": {
             u.name: {
                 **({"fmu": u.fmu} if u.fmu is not None else {"builtin": u.builtin}),
@@ -644,6 +726,8 @@ def run_system(
         "variables": _statistics(acc, columns),
         "scenario": scenario.to_dict(),
     }
+    summary["wall_time_s"] = time.perf_counter() - started
+    return summary
 
 
 __all__ = [
@@ -656,6 +740,7 @@ __all__ = [
     "platform_check",
     "run_system",
     "simulate_system",
+    "system_size_problems",
     "system_validity",
     "variable_statistics",
 ]

@@ -28,6 +28,36 @@ from platform_unit.parameters import PlatformParameters, TetherLoadParameters, W
 log = logging.getLogger(__name__)
 
 
+#: The size limits of a run (``simulation.*`` of every kind, system scenarios too),
+#: checked before it starts (:func:`orchestrator.runs.checks.size_problems`).
+LIMITS: dict[str, dict[str, Any]] = {
+    "max_memory_mb": {
+        "unit": "MB",
+        "doc": "largest memory a run may need (recorded rows, wave record), estimated "
+        "before it starts; a larger run is refused. null = a quarter of this machine's memory",
+        "min": 0,
+        "exclusive_min": True,
+    },
+    "max_output_mb": {
+        "unit": "MB",
+        "doc": "largest time-series file a run may write (rows x columns x bytes per value "
+        "of output.timeseries), estimated before it starts; a larger run, or one larger "
+        "than the free space of the output folder's file system, is refused. null = "
+        "10000 MB (about thirty times a 24-hour coupled run)",
+        "min": 0,
+        "exclusive_min": True,
+    },
+    "max_wall_time_h": {
+        "unit": "h",
+        "doc": "longest a run may be expected to step (its steps at a conservative rate "
+        "per kind of step), estimated before it starts; a longer run is refused. "
+        "null = 24 h",
+        "min": 0,
+        "exclusive_min": True,
+    },
+}
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
     """Run length, transient and the metrics window (docs/model.md, metrics)."""
@@ -58,14 +88,9 @@ class SimulationSettings:
     exit_point_m: tuple[float, float, float] = param(
         (0.0, 0.0, 7.8475), "m", "fixed tether exit point for onshore runs, P_OK (paper)"
     )
-    max_memory_mb: float | None = param(
-        None,
-        "MB",
-        "largest memory a run may need (recorded rows, wave record), estimated before it "
-        "starts; a larger run is refused. null = a quarter of this machine's memory",
-        min=0,
-        exclusive_min=True,
-    )
+    max_memory_mb: float | None = field(default=None, metadata=LIMITS["max_memory_mb"])
+    max_output_mb: float | None = field(default=None, metadata=LIMITS["max_output_mb"])
+    max_wall_time_h: float | None = field(default=None, metadata=LIMITS["max_wall_time_h"])
 
 
 @dataclass(frozen=True)
@@ -205,13 +230,13 @@ class Scenario:
 
     def __post_init__(self) -> None:
         ratio = self.controller.sample_time_s / self.kite.internal_step_s
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ValueError(
                 f"controller.sample_time_s = {self.controller.sample_time_s} s must be an "
                 f"integer multiple of kite.internal_step_s = {self.kite.internal_step_s} s"
             )
         ratio = self.output.interval_s / self.kite.internal_step_s
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ValueError(
                 f"output.interval_s = {self.output.interval_s} s must be an integer multiple "
                 f"of kite.internal_step_s = {self.kite.internal_step_s} s"
@@ -265,10 +290,12 @@ def parse_override(text: str) -> tuple[str, Any]:
     except (yaml.YAMLError, RecursionError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise UserError(f"--set {key}: cannot parse value {schema_show(raw)} ({first})") from None
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        raise UserError(f"--set {key}: value {schema_show(raw)} has too many digits") from None
     if raw.strip() == "":
         raise UserError(f"--set {key}: empty value")
     if isinstance(value, float) and not math.isfinite(value):
-        raise UserError(f"--set {key}: value {raw!r} is not finite")
+        raise UserError(f"--set {key}: value {schema_show(raw)} is not finite")
     return key, value
 
 
@@ -320,6 +347,8 @@ def load_yaml_text(text: str, source: str) -> Any:
         raise UserError(f"{source}: invalid YAML{where}: {problem}") from None
     except RecursionError:
         raise UserError(f"{source}: invalid YAML: nested too deeply") from None
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        raise UserError(f"{source}: invalid YAML: a number with too many digits") from None
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
