@@ -30,6 +30,23 @@
  *    libcosim's time per step). The first call of such a thread creates one and releases
  *    the GIL at once (PyGILState_Ensure, PyEval_SaveThread); pythonfmu's calls then reuse
  *    it. (One thread state per thread stays until the interpreter ends.)
+ * 6. releases pythonfmu's Python state at the exit, before pythonfmu's library would
+ *    release it twice. That library keeps the state in a global std::shared_ptr
+ *    (pythonfmu 0.7) and releases it in two places: the C++ destructor of the global,
+ *    an exit handler registered when the library is loaded, and the library's destructor
+ *    function (finalizePythonInterpreter), run by the dynamic loader after every exit
+ *    handler. The first frees the state; the second assigns nullptr to the destroyed
+ *    shared_ptr, which still holds the freed pointer, and so decrements a count inside
+ *    the freed block: a write into the heap's free lists, found later (at the exit, by
+ *    whoever frees next: "corrupted double-linked list", SIGABRT) in some runs and
+ *    silent in the others. The library is never unloaded before the exit (it has
+ *    unique C++ symbols), so it always runs that way. This library calls
+ *    finalizePythonInterpreter itself from an exit handler registered after pythonfmu's
+ *    library is loaded, hence run before the C++ destructor: the state is released
+ *    once, while the global is alive, and both later releases find it empty. So that
+ *    the handler is still there at the exit, this library stays loaded once it has
+ *    loaded pythonfmu's (a host's dlclose, which fmpy makes after fmi2FreeInstance,
+ *    leaves it).
  *
  * The build defines AWE_LIBPYTHON (absolute path), AWE_LIBPYTHON_SONAME, AWE_PYTHONHOME,
  * AWE_PYTHONPATH, PYTHONFMU_LIBRARY (file name), AWE_N_VR (number of value references)
@@ -44,6 +61,15 @@
 #include "fmi2Functions.h"
 
 static void *lib = NULL;
+static void (*p_release_python_state)(void) = NULL; /* pythonfmu's finalizePythonInterpreter */
+
+/* The exit handler of item 6 of the header comment. */
+static void release_python_state(void)
+{
+    if (p_release_python_state != NULL) {
+        p_release_python_state();
+    }
+}
 static char error[8192];
 
 /* One instance: pythonfmu's, the host's callbacks, the logging switch, the kept values. */
@@ -252,6 +278,12 @@ static int load(void)
     RESOLVE(fmi2GetIntegerStatus)
     RESOLVE(fmi2GetBooleanStatus)
     RESOLVE(fmi2GetStringStatus)
+    /* item 6 of the header comment (absent from a pythonfmu without the global state) */
+    p_release_python_state = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
+    if (p_release_python_state != NULL &&
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) != NULL) {
+        atexit(release_python_state);
+    }
     return 1;
 }
 

@@ -236,6 +236,46 @@ class DirectSlave(Slave):
 _KEPT_CALLBACKS: list[Any] = []
 #: Messages logged by FMU instances, by instance name (read by :meth:`FMUSlave.reasons`).
 _FMU_MESSAGES: dict[str, collections.deque[tuple[int, str]]] = {}
+#: Libraries whose Python state :func:`release_pythonfmu_state_at_exit` releases at the
+#: exit, by path (each held open, so that it is still loaded then).
+_PYTHONFMU_LIBRARIES: dict[str, Any] = {}
+
+
+def release_pythonfmu_state_at_exit(dll: Any) -> bool:
+    """If the loaded FMU library ``dll`` (a :class:`ctypes.CDLL`) is pythonfmu's own (an
+    FMU built by pythonfmu without this project's loader), release its Python state once
+    at the exit of the interpreter, before the library would release it twice; return
+    whether it is.
+
+    pythonfmu's library (0.7) keeps that state in a global ``std::shared_ptr`` released
+    both by the C++ destructor of the global (a C exit handler) and, after it, by the
+    library's destructor function ``finalizePythonInterpreter``, which then decrements a
+    count inside the freed block: a write into the heap's free lists that aborts some
+    processes at their exit ("corrupted double-linked list") after a completed run. The
+    library is never unloaded before the exit (it has unique C++ symbols). Calling
+    ``finalizePythonInterpreter`` from an :mod:`atexit` handler (run while the
+    interpreter finalises, before every C exit handler) releases the state while the
+    global is alive; both later releases find it empty. (In a Python host the state is
+    only a thread that has ended: nothing else happens. The builtin FMUs' loader does
+    the same for any host, ``fmus/pythonfmu_loader.c``.)
+    """
+    library = str(dll._name)
+    if library in _PYTHONFMU_LIBRARIES:
+        return True
+    if not hasattr(dll, "finalizePythonInterpreter"):
+        return False
+    import atexit
+
+    try:
+        lib = ctypes.CDLL(library)  # a reference of our own: loaded until the exit
+        release = lib.finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return False
+    release.restype = None
+    release.argtypes = []
+    _PYTHONFMU_LIBRARIES[library] = lib
+    atexit.register(release)
+    return True
 
 
 class FMUSlave(DirectSlave):
@@ -376,6 +416,7 @@ class FMUSlave(DirectSlave):
             instanceName=self.name,
         )
         self._time = start_time
+        release_pythonfmu_state_at_exit(self._fmu.dll)
         self._callbacks = self._logger_callbacks()
         self._check(
             "fmi2Instantiate",
