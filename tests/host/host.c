@@ -12,11 +12,13 @@
  * a usage error, 2 when a library or symbol cannot be loaded, 3 when an FMI call fails.
  *
  * fast-exit: after fmi2FreeInstance, end with _exit(0) instead of returning from main,
- * skipping the shared libraries' exit-time destructors. pythonfmu's library finalises
- * the embedded Python interpreter in such a destructor (finalizePythonInterpreter);
- * with numpy loaded, valgrind shows it reading freed memory and glibc then aborts in
- * libgfortran's close_units ("free(): corrupted unsorted chunks"), after all results
- * were written. A host that loads pythonfmu FMUs should end this way.
+ * skipping the shared libraries' exit-time destructors. pythonfmu's library (0.7)
+ * releases its global Python state twice there: the C++ destructor of the global frees
+ * it, then its destructor function finalizePythonInterpreter decrements a count inside
+ * the freed block (valgrind shows the access), and glibc may then abort whoever frees
+ * memory next ("free(): corrupted unsorted chunks"), after all results were written
+ * (docs/reliability.md, rule (k)). The builtin FMUs' loader releases the state once
+ * before both; a plain pythonfmu FMU in a C host should end this way.
  */
 
 #include <dlfcn.h>
