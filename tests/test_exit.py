@@ -33,6 +33,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 COUPLED = ROOT / "scenarios" / "wave_a_L900.yaml"
+#: Runs per backend of the slow test.
+RUNS = 200
 
 needs_valgrind = pytest.mark.skipif(
     shutil.which("valgrind") is None, reason="valgrind is not installed"
@@ -284,12 +286,12 @@ def test_the_figures_forked_copy_runs_none_of_the_parents_exit_code(tmp_path):
 @pytest.mark.fmu
 @pytest.mark.parametrize("backend", ["inprocess", "fmu"])
 def test_every_completed_coupled_run_exits_0(tmp_path, backend):
-    """200 short coupled runs, each in a new process with the user's environment: each
+    """:data:`RUNS` short coupled runs, each in a new process with the user's environment: each
     must complete and exit 0 (before the fix about one FMU run in 7 to 20 aborted after
     its summary)."""
     codes: dict[int, int] = {}
     failures = []
-    for i in range(200):
+    for i in range(RUNS):
         out = tmp_path / "run"
         args = ["run", str(COUPLED), "--out", str(out), "--force"]
         args += ["--set", f"coupling.backend={backend}", "--set", "simulation.duration_s=300"]
