@@ -702,7 +702,7 @@ print(json.dumps({"numba": [kjit.HAVE_NUMBA, pjit.HAVE_NUMBA], "kite": kite,
 def test_units_run_without_numba(tmp_path):
     """With numba hidden both units run their kernels as plain Python and give the compiled
     kernels' outputs to round-off (10 s of kite flight, 10 s of platform motion)."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     plain = _run_python(["-c", NO_NUMBA + UNITS_RUN], env, tmp_path)
     compiled = _run_python(["-c", UNITS_RUN], env, tmp_path)
     assert plain["numba"] == [False, False] and compiled["numba"] == [True, True]

@@ -131,10 +131,7 @@ def test_plots_keep_the_backend_and_never_import_pyplot(tmp_path):
         capture_output=True,
         text=True,
         cwd=tmp_path,
-        env={
-            **{k: v for k, v in os.environ.items() if k != "MPLBACKEND"},
-            "OPENBLAS_NUM_THREADS": "1",
-        },
+        env={k: v for k, v in os.environ.items() if k != "MPLBACKEND"},
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-4000:]

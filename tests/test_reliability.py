@@ -32,7 +32,7 @@ QUICK = ["--set", "simulation.figure_eights=3", "--set", "simulation.transient_s
 
 
 def _env() -> dict[str, str]:
-    return dict(os.environ, PYTHONPATH=str(ROOT), OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    return dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")  # the user's environment
 
 
 def _cli(*args: str | Path, cwd: Path | None = None) -> subprocess.Popen:

@@ -154,7 +154,7 @@ def test_killed_run_leaves_a_readable_file_up_to_its_last_block(tmp_path):
     """SIGKILL during a long onshore run: the complete blocks are read back."""
     out = tmp_path / "killed"
     block = 2000
-    env = dict(os.environ, PYTHONPATH=str(ROOT), OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     code = "import sys; from orchestrator.cli.main import main; sys.exit(main(sys.argv[1:]))"
     proc = subprocess.Popen(
         [
