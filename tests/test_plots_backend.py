@@ -95,7 +95,7 @@ SCRIPT = textwrap.dedent(
         ("wave_a", "frequency_targeting", 1100): coupled,
     }.items():
         case_dir[tag] = d
-        by_tag[tag] = {"window_start_s": window}
+        by_tag[tag] = {"status": "ok", "window_start_s": window}
     figures = reproduce._figures(study, case_dir, by_tag, {})
 
     print(json.dumps({
