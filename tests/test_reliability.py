@@ -35,7 +35,9 @@ def _env() -> dict[str, str]:
     return dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")  # the user's environment
 
 
-def _cli(*args: str | Path, cwd: Path | None = None) -> subprocess.Popen:
+def _cli(*args: str | Path, cwd: Path | None = None, group: bool = False) -> subprocess.Popen:
+    """The command in a new process; with ``group`` in a process group of its own (as a
+    terminal starts a command, so that a signal can reach it and its workers together)."""
     return subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli.main", *map(str, args)],
         cwd=cwd,
@@ -43,6 +45,7 @@ def _cli(*args: str | Path, cwd: Path | None = None) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=group,
     )
 
 
@@ -771,18 +774,6 @@ def test_sweep_workers_die_with_the_sweep(tmp_path, sig):
         assert statuses and set(statuses) == {"interrupted"}
 
 
-def _cli_group(*args: str | Path) -> subprocess.Popen:
-    """:func:`_cli` in a process group of its own (as a terminal starts a command)."""
-    return subprocess.Popen(
-        [sys.executable, "-m", "orchestrator.cli.main", *map(str, args)],
-        env=_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-
-
 @pytest.mark.parametrize("workers", [1, 2])
 def test_ctrl_c_of_a_sweep_ends_its_cases_and_writes_the_tables(tmp_path, workers):
     """SIGINT to the whole process group (Ctrl-C: the workers get it too, then the
@@ -795,7 +786,7 @@ def test_ctrl_c_of_a_sweep_ends_its_cases_and_writes_the_tables(tmp_path, worker
     sweep = tmp_path / "sweep.yaml"
     sweep.write_text("base: base.yaml\ngrid:\n  kite.tether_length_m: [600, 700, 800]\n")
     out = tmp_path / "out"
-    proc = _cli_group("sweep", sweep, "--out", out, "--workers", workers, "--no-progress")
+    proc = _cli("sweep", sweep, "--out", out, "--workers", workers, "--no-progress", group=True)
     t_end = time.monotonic() + 120
     while len(list(out.glob("cases/*/.started"))) < workers:
         assert time.monotonic() < t_end and proc.poll() is None, proc.communicate()
