@@ -14,7 +14,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -816,33 +815,27 @@ def stop_state(monkeypatch):
     return interrupt
 
 
-def _stop_when(folder: Path, pattern: str, sig: int) -> threading.Thread:
-    """A thread that sends ``sig`` to this process once ``folder.glob(pattern)`` matches."""
-
-    def watch() -> None:
-        t_end = time.monotonic() + 120
-        while not list(folder.glob(pattern)) and time.monotonic() < t_end:
-            time.sleep(0.05)
-        os.kill(os.getpid(), sig)
-
-    thread = threading.Thread(target=watch, daemon=True)
-    thread.start()
-    return thread
-
-
 def test_sigterm_of_reproduce_writes_its_report_and_exits_143(
     run_cli, tmp_path, monkeypatch, stop_state
 ):
     """SIGTERM while the study's first case runs: that case is an interrupted run with
     its summary, the others not started, the report lists them; exit 143 (not 3)."""
+    from orchestrator.runs import registry
     from orchestrator.studies import reproduce
 
     # (the platform's frequency analysis of the report takes long and is not under test)
     monkeypatch.setattr(reproduce, "_resonances", lambda out: {"surge_hz": 0.01})
+    real = registry.run_scenario
+
+    def run_scenario(*args, **kwargs):
+        # the signal as the first case's run starts (a watcher of its folder could come
+        # after a short case has already completed)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(registry, "run_scenario", run_scenario)
     out = tmp_path / "study"
-    watcher = _stop_when(out, "cases/*/.started", signal.SIGTERM)
     code, _, err = run_cli("reproduce", "--quick", "--out", out, "--workers", "1", "--no-progress")
-    watcher.join()
     assert code == 143, err
     assert "Traceback" not in err and "1 stopped, 19 not started" in err
     (summary,) = [json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")]
