@@ -223,3 +223,64 @@ def test_quick_start_reader_fails_loudly(tmp_path):
     readme.write_text("# x\n", encoding="utf-8")
     with pytest.raises(SystemExit, match="no line"):
         _ci_quickstart().quickstart_commands(readme)
+
+
+# ---------------------------------------------------------------- quoted defaults
+#: "`section.field` = VALUE" or "`section.field` (default VALUE" in prose: a default
+#: quoted by the docs.
+_QUOTED_DEFAULT = re.compile(
+    r"`(?P<key>[a-z_]+\.[a-z_0-9]+)`\s*(?:\(\s*default\s+|=\s*)\$?(?P<value>-?\d[\d,]*(?:\.\d+)?(?:[eE][+-]?\d+)?)"
+)
+
+
+def _scenario_default(key: str) -> object:
+    from orchestrator.scenario.model import Scenario
+
+    node: object = Scenario().to_dict()
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return KeyError
+        node = node[part]
+    return node
+
+
+def quoted_default_mismatches(text: str, where: str) -> list[str]:
+    """Defaults the text quotes (:data:`_QUOTED_DEFAULT`) that differ from the scenario's.
+
+    A quoted number is compared to its printed digits (0.6466 quotes 0.64660 but not
+    0.6465); keys that are not scenario parameters, and parameters whose default is not
+    a number (null: a computed default), are left alone.
+    """
+    out = []
+    for m in _QUOTED_DEFAULT.finditer(_FENCE.sub("", text)):
+        value = _scenario_default(m.group("key"))
+        if value is KeyError or isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        quoted = m.group("value").replace(",", "")
+        decimals = len(quoted.split(".")[1]) if "." in quoted and "e" not in quoted.lower() else 0
+        if "e" in quoted.lower():
+            same = abs(float(quoted) - value) <= 1e-9 * abs(value)
+        else:
+            same = abs(float(quoted) - value) <= 0.5 * 10.0**-decimals * (1 + 1e-12)
+        if not same:
+            out.append(f"{where}: `{m.group('key')}` quoted as {quoted}, default {value!r}")
+    return out
+
+
+def test_quoted_defaults_checker_finds_a_drifted_number():
+    text = (
+        "gain `planner.frequency_feedback_gain` (default 0.5; zero is the paper's law),\n"
+        "`kite.lift_coefficient` = 0.6466 and `kite.lift_coefficient` = 0.6465, "
+        "`simulation.max_output_mb` = 5 (null by default), `not.a_key` = 3"
+    )
+    problems = quoted_default_mismatches(text, "t.md")
+    assert len(problems) == 2, problems
+    assert "frequency_feedback_gain` quoted as 0.5" in problems[0]
+    assert "quoted as 0.6465" in problems[1]
+
+
+@pytest.mark.parametrize("path", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_docs_quote_the_code_defaults(path: Path):
+    """Every default the docs quote is the code's (numbers in prose cannot drift)."""
+    where = str(path.relative_to(ROOT))
+    assert quoted_default_mismatches(path.read_text(encoding="utf-8"), where) == []
