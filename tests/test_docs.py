@@ -284,3 +284,40 @@ def test_docs_quote_the_code_defaults(path: Path):
     """Every default the docs quote is the code's (numbers in prose cannot drift)."""
     where = str(path.relative_to(ROOT))
     assert quoted_default_mismatches(path.read_text(encoding="utf-8"), where) == []
+
+
+# ---------------------------------------------------------------- the site
+def test_docs_site_builds_in_strict_mode(tmp_path):
+    """mkdocs.yml builds the site with no warning: every page in the navigation, every
+    link and anchor resolves (the ``docs`` extra, part of ``all``)."""
+    pytest.importorskip("mkdocs", reason="the docs extra is not installed")
+    pytest.importorskip("material", reason="the docs extra is not installed")
+    res = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (tmp_path / "site" / "model" / "index.html").is_file()
+
+
+def test_every_doc_page_is_in_the_site_navigation():
+    import yaml
+
+    def pages(node):
+        if isinstance(node, str):
+            yield node
+        elif isinstance(node, list):
+            for item in node:
+                yield from pages(item)
+        elif isinstance(node, dict):
+            for value in node.values():
+                yield from pages(value)
+
+    nav = set(pages(yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))["nav"]))
+    on_disk = {p.name for p in (ROOT / "docs").glob("*.md")}
+    assert on_disk - nav == set(), "pages missing from mkdocs.yml's nav"
+    assert nav - on_disk == set(), "nav entries without a page"
