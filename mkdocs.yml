@@ -55,3 +55,4 @@ nav:
       - Scenario parameters: parameters.md
       - Architecture: architecture.md
       - Reliability: reliability.md
+      - Glossary: glossary.md
