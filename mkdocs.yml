@@ -24,6 +24,14 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight
   - pymdownx.inlinehilite
+plugins:
+  - search
+  # the tutorials (jupytext scripts) as pages; `AWE_DOCS_EXECUTE=true mkdocs build` runs
+  # them and shows their output and figures (a few minutes), the default shows the code
+  - mkdocs-jupyter:
+      include: ["tutorials/*.py"]
+      execute: !ENV [AWE_DOCS_EXECUTE, false]
+      include_source: true
 extra_javascript:
   - javascripts/mathjax.js
   - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
@@ -48,6 +56,10 @@ nav:
       - FMUs: fmus.md
       - Native FMUs: native_fmus.md
       - Interoperability: interoperability.md
+  - Tutorials:
+      - An onshore flight and its spectra: tutorials/onshore_flight.py
+      - The kite on the spar in wave A: tutorials/coupled_wave_a.py
+      - A pumping cycle offshore: tutorials/pumping_offshore.py
   - Results:
       - The paper's study: study_report.md
       - Names of results: results.md

@@ -229,9 +229,11 @@ def compare(
         raise UserError(f"compare: {exc.args[0]}") from None
 
 
-def spectra(out: str | Path) -> dict[str, Any]:
-    """The spectra a run saved beside its figures: figure name (``tether_force_spectrum``
-    ...) -> DataFrame of ``frequency_Hz`` and ``psd_<column>`` (``attrs["units"]``, and
+def spectra(out: str | Path | RunResults) -> dict[str, Any]:
+    """The spectra a run saved beside its figures (``out``: its folder, or the run
+    :func:`run_scenario` or :func:`load_run` returned): figure name
+    (``tether_force_spectrum`` ...) -> DataFrame of ``frequency_Hz`` and ``psd_<column>``
+    (``attrs["units"]``, and
     ``attrs["spectrum"]`` with the Welch settings, the record used, the marked
     frequencies).
 
@@ -243,7 +245,7 @@ def spectra(out: str | Path) -> dict[str, Any]:
     from orchestrator.analysis.metrics import read_spectrum_file
     from orchestrator.runs.figures import SPECTRUM_FILES
 
-    path = Path(out)
+    path = out.folder if isinstance(out, RunResults) else Path(out)
     if not path.is_dir():
         raise UserError(f"{path}: not a directory (expected a run's output folder)")
     return {

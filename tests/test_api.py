@@ -120,3 +120,17 @@ def test_compare_differences_agree_with_the_summaries():
         awe.compare([a])
     with pytest.raises(UserError, match="nope"):
         awe.compare([a, b], keys=["nope"])
+
+
+def test_spectra_and_folder_of_a_returned_run(tmp_path):
+    """spectra() takes the run run_scenario or load_run returned, as its folder."""
+    run = awe.run_scenario(ONSHORE, tmp_path / "r", overrides=SHORT)
+    assert run.folder == tmp_path / "r"
+    loaded = awe.load_run(tmp_path / "r")
+    assert loaded.folder == tmp_path / "r"
+    by_folder = awe.spectra(tmp_path / "r")
+    assert set(by_folder) == {"tether_force_spectrum"}
+    for source in (run, loaded):
+        got = awe.spectra(source)
+        assert set(got) == set(by_folder)
+        assert got["tether_force_spectrum"].equals(by_folder["tether_force_spectrum"])

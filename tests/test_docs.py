@@ -317,7 +317,14 @@ def test_every_doc_page_is_in_the_site_navigation():
             for value in node.values():
                 yield from pages(value)
 
-    nav = set(pages(yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))["nav"]))
-    on_disk = {p.name for p in (ROOT / "docs").glob("*.md")}
+    class Loader(yaml.SafeLoader):  # mkdocs' !ENV tag: its default value
+        pass
+
+    Loader.add_constructor("!ENV", lambda loader, node: loader.construct_sequence(node)[-1])
+    config = yaml.load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"), Loader=Loader)
+    nav = set(pages(config["nav"]))
+    docs = ROOT / "docs"
+    on_disk = {p.relative_to(docs).as_posix() for p in docs.glob("*.md")}
+    on_disk |= {p.relative_to(docs).as_posix() for p in docs.glob("tutorials/*.py")}
     assert on_disk - nav == set(), "pages missing from mkdocs.yml's nav"
     assert nav - on_disk == set(), "nav entries without a page"

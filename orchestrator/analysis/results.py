@@ -753,6 +753,12 @@ class RunResults:
     path: Path
 
     @property
+    def folder(self) -> Path:
+        """The run's output folder (where ``summary.json``, the spectra and figures are)."""
+        path = Path(self.path)
+        return path if (path / SUMMARY_FILE).is_file() else path.parent
+
+    @property
     def units(self) -> dict[str, str]:
         """Column -> unit."""
         return {c: m["unit"] for c, m in self.columns.items()}
