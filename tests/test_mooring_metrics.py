@@ -36,12 +36,13 @@ def test_mooring_force_metrics_of_known_series():
 
 
 def _cycles():
-    """Two cycles (reel-out 100 samples, transition 10, reel-in 50, transition 10) and the
-    next reel-out's first sample; reel-out mooring force alternating 400 / 600 kN in -x
+    """Three cycles (reel-out 100 samples, transition 10, reel-in 50, transition 10) and
+    the next reel-out's first sample (the metrics are over the two periodic cycles after
+    the first); reel-out mooring force alternating 400 / 600 kN in -x
     (500 kN at the last sample), vertical +-50 kN; reel-in 200 kN in +-y, no vertical."""
     dt = 0.1
     one = np.concatenate([np.full(100, 0), np.full(10, 1), np.full(50, 2), np.full(10, 3)])
-    phase = np.concatenate([one, one, [0]]).astype(float)
+    phase = np.concatenate([one, one, one, [0]]).astype(float)
     t = np.arange(phase.size) * dt
     alt = np.where(np.arange(phase.size) % 2 == 0, 1.0, -1.0)
     fx = np.where(phase == 0, -(500e3 + 100e3 * alt), 0.0)
@@ -67,7 +68,7 @@ def test_cycle_metrics_report_the_mooring_load_per_phase():
 
     t, series = _cycles()
     m = cycle_metrics(t, series)
-    assert m["n_cycles"] == 2
+    assert (m["n_cycles"], m["n_periodic_cycles"]) == (3, 2)
     # reel-out: 100 samples at 400 kN, 100 at 600 kN and one at 500 kN
     assert m["reel_out_mooring_force_horizontal_mean_kN"] == pytest.approx(500.0)
     assert m["reel_out_mooring_force_horizontal_std_kN"] == pytest.approx(100 * np.sqrt(200 / 201))

@@ -233,6 +233,75 @@ def test_cycle_metrics_of_a_synthetic_cycle():
     assert m["cycle_power_mean_kW"] == pytest.approx(9e3 / 17.0, rel=0.02)
 
 
+def test_cycle_metrics_leave_the_first_cycle_apart():
+    """The first cycle (from the ideal initial state: here a pre-stretch peak of 400 kN and
+    a longer reel-out) is reported as first_cycle_*; the metrics are those of the periodic
+    cycles, equal to a run of those cycles alone; duty cycle and efficiency from the
+    phases' durations and energies."""
+    from orchestrator.analysis.cycle import cycle_metrics
+
+    dt = 0.1
+    periodic = np.concatenate([np.full(100, 0), np.full(10, 1), np.full(50, 2), np.full(10, 3)])
+    first = np.concatenate([np.full(140, 0), np.full(10, 1), np.full(50, 2), np.full(10, 3)])
+
+    def series_of(phase):
+        force = np.where(phase == 0, 2.5e5, 2.5e4)
+        return {
+            "phase": phase.astype(float),
+            "length": np.zeros(phase.size),
+            "speed": np.where(phase == 0, 4.0, -8.0),
+            "power": np.where(phase == 0, 1e6, np.where(phase == 2, -2e5, 0.0)),
+            "force": force,
+        }
+
+    phase = np.concatenate([first, periodic, periodic, [0]])
+    series = series_of(phase)
+    series["force"][0] = 4e5  # the pre-stretch
+    m = cycle_metrics(np.arange(phase.size) * dt, series)
+    assert (m["n_cycles"], m["n_periodic_cycles"]) == (3, 2)
+    assert m["first_cycle_duration_s"] == pytest.approx(21.0)
+    assert m["first_cycle_force_max_kN"] == pytest.approx(400.0)
+    assert m["first_cycle_energy_MJ"] == pytest.approx(14.0 - 1.0, abs=0.25)
+    assert m["reel_out_force_max_kN"] == pytest.approx(250.0)  # not the pre-stretch
+    assert m["reel_out_duration_s"] == pytest.approx(10.0)
+    alone_phase = np.concatenate([periodic, periodic, [0]])
+    alone = cycle_metrics(np.arange(alone_phase.size) * dt, series_of(alone_phase))
+    for key in ("cycle_power_mean_kW", "cycle_energy_MJ", "reel_out_energy_MJ", "duty_cycle"):
+        assert m[key] == pytest.approx(alone[key], rel=1e-12), key
+    assert m["duty_cycle"] == pytest.approx(10.0 / 17.0)
+    assert m["cycle_efficiency"] == pytest.approx(m["cycle_energy_MJ"] / m["reel_out_energy_MJ"])
+    assert m["cycle_efficiency"] == pytest.approx(9.0 / 10.0, rel=0.02)
+    assert len(m["cycles"]) == 3  # every complete cycle, the first included
+
+
+def test_cycle_metrics_of_one_cycle_have_every_key():
+    """One complete cycle: the metrics are over it (no periodic cycle), with the same keys
+    as a longer run; a phase that never occurs is NaN."""
+    from orchestrator.analysis.cycle import cycle_metrics
+
+    dt = 0.1
+    one = np.concatenate([np.full(100, 0), np.full(10, 1), np.full(50, 2), np.full(10, 3)])
+    three = np.concatenate([one, one, one, [0]])
+
+    def series_of(phase):
+        return {
+            "phase": phase.astype(float),
+            "length": np.zeros(phase.size),
+            "speed": np.where(phase == 0, 4.0, -8.0),
+            "power": np.where(phase == 0, 1e6, -2e5),
+            "force": np.full(phase.size, 2e5),
+        }
+
+    single = cycle_metrics(np.arange(one.size + 1) * dt, series_of(np.append(one, 0)))
+    longer = cycle_metrics(np.arange(three.size) * dt, series_of(three))
+    assert single["n_periodic_cycles"] == 0
+    assert set(single) == set(longer)
+    no_reel_in = np.concatenate([np.full(100, 0), np.full(10, 1), np.full(10, 3), [0]])
+    m = cycle_metrics(np.arange(no_reel_in.size) * dt, series_of(no_reel_in))
+    assert set(m) == set(longer)
+    assert np.isnan(m["reel_in_force_mean_kN"]) and np.isnan(m["reel_in_speed_mean_m_s"])
+
+
 def test_quasi_steady_power_peaks_at_a_third_of_the_wind_and_force_control_agrees():
     """The quasi-steady law of the cycle cross-check: the reel-out power F(v) v of a
     speed-controlled reel-out peaks at v = W cos(beta) cos(phi) / 3 (Loyd's optimum of

@@ -3,13 +3,20 @@
 A run records the winch's phase (0 reel-out, 1 transition out-in, 2 reel-in, 3 transition
 in-out), tether length, reel speed and tether power, and the kite's tether force. A
 *complete cycle* runs from one start of reel-out to the next (the run starts at a
-reel-out start, so the first cycle counts from t = 0). The metrics are over the complete
-cycles: the mean cycle power (mechanical, at the drum: the time integral of ``F v`` over
-the cycles divided by their duration), the mean duration and energy of each phase, and
-the tether force statistics per phase; with a platform unit also the platform motion per
-phase and, when the platform's ``mooring.force.x/y/z`` are recorded, the mooring load per
-phase (the mean, std and maximum of the horizontal mooring force magnitude and the std of
-its vertical component, ``<phase>_mooring_force_horizontal_mean_kN`` ...).
+reel-out start, so the first cycle counts from t = 0). The first complete cycle starts
+from the ideal initial state (the tether pre-stretched to the quasi-steady force, the kite
+on its pattern), so it is reported apart (``first_cycle_*``), and the metrics are over the
+*periodic cycles*, the complete cycles after it (over the first one when it is the only
+one: ``n_periodic_cycles`` is then 0): the mean cycle power (mechanical, at the drum: the
+time integral of ``F v`` over the cycles divided by their duration), the net energy per
+cycle, the duty cycle (the reel-out's share of the cycle time), the cycle efficiency (net
+energy over reel-out energy), the mean duration and energy of each phase, and the tether
+force statistics per phase (maxima over the periodic cycles); with a platform unit also the
+platform motion per phase and, when the platform's ``mooring.force.x/y/z`` are recorded,
+the mooring load per phase (the mean, std and maximum of the horizontal mooring force
+magnitude and the std of its vertical component,
+``<phase>_mooring_force_horizontal_mean_kN`` ...). Every pumping run has the same keys
+(NaN where a phase never occurred).
 """
 
 from __future__ import annotations
@@ -167,33 +174,44 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
         force ``mooring_x``, ``mooring_y``, ``mooring_z`` [N], each (n,).
     """
     phase = np.rint(series["phase"]).astype(int)
-    bounds = cycle_bounds(phase)
-    n_cycles = max(0, len(bounds) - 1)
-    out: dict[str, Any] = {"n_cycles": n_cycles}
+    all_bounds = cycle_bounds(phase)
+    n_cycles = max(0, len(all_bounds) - 1)
+    out: dict[str, Any] = {"n_cycles": n_cycles, "n_periodic_cycles": max(0, n_cycles - 1)}
     if n_cycles == 0:
         return out
+    a0, b0 = all_bounds[0], all_bounds[1]
+    first = slice(a0, b0 + 1)
+    first_energy = float(np.trapezoid(series["power"][first], t[first]))
+    out["first_cycle_duration_s"] = float(t[b0] - t[a0])
+    out["first_cycle_energy_MJ"] = first_energy / 1e6
+    out["first_cycle_power_mean_kW"] = first_energy / float(t[b0] - t[a0]) / 1e3
+    out["first_cycle_force_max_kN"] = float(series["force"][first].max()) / 1e3
+    # the periodic cycles: after the first, unless it is the only one
+    bounds = all_bounds[1:] if n_cycles >= 2 else all_bounds
+    n_used = len(bounds) - 1
     i0, i1 = bounds[0], bounds[-1]
     sl = slice(i0, i1 + 1)
     tt, power = t[sl], series["power"][sl]
     duration = float(tt[-1] - tt[0])
     energy = float(np.trapezoid(power, tt))
     out["cycle_power_mean_kW"] = energy / duration / 1e3
-    out["cycle_duration_s"] = duration / n_cycles
+    out["cycle_duration_s"] = duration / n_used
+    out["cycle_energy_MJ"] = energy / n_used / 1e6
     dt = np.diff(t[sl], append=t[sl][-1])
     ph = phase[sl]
     force = series["force"][sl]
     mooring = {k: series[k][sl] for k in MOORING_VARIABLES if k in series}
+    nan = float("nan")
     for code, name in PHASES.items():
         m = ph == code
-        out[f"{name}_duration_s"] = float(dt[m].sum()) / n_cycles
-        out[f"{name}_energy_MJ"] = float((power[m] * dt[m]).sum()) / n_cycles / 1e6
-        if m.any():
-            f = force[m] / 1e3
-            out[f"{name}_force_mean_kN"] = float(f.mean())
-            out[f"{name}_force_std_kN"] = float(f.std())
-            out[f"{name}_force_min_kN"] = float(f.min())
-            out[f"{name}_force_max_kN"] = float(f.max())
-            out[f"{name}_power_mean_kW"] = float(power[m].mean()) / 1e3
+        out[f"{name}_duration_s"] = float(dt[m].sum()) / n_used
+        out[f"{name}_energy_MJ"] = float((power[m] * dt[m]).sum()) / n_used / 1e6
+        f = force[m] / 1e3
+        out[f"{name}_force_mean_kN"] = float(f.mean()) if m.any() else nan
+        out[f"{name}_force_std_kN"] = float(f.std()) if m.any() else nan
+        out[f"{name}_force_min_kN"] = float(f.min()) if m.any() else nan
+        out[f"{name}_force_max_kN"] = float(f.max()) if m.any() else nan
+        out[f"{name}_power_mean_kW"] = float(power[m].mean()) / 1e3 if m.any() else nan
         for key in ("surge", "sway", "heave", "pitch"):
             if key in series and m.any():
                 x = series[key][sl][m]
@@ -201,16 +219,22 @@ def cycle_metrics(t: np.ndarray, series: Mapping[str, np.ndarray]) -> dict[str, 
                 out[f"{name}_platform_{key}_std_{unit}"] = float(x.std())
         if m.any():
             out.update(_mooring_metrics(mooring, m, f"{name}_"))
+    out["duty_cycle"] = out["reel_out_duration_s"] / out["cycle_duration_s"]
+    reel_out_energy = out["reel_out_energy_MJ"]
+    out["cycle_efficiency"] = (
+        out["cycle_energy_MJ"] / reel_out_energy if reel_out_energy > 0 else nan
+    )
     out["reel_out_wave_band_force_variance_kN2"] = _phase_band_variance(t, series, bounds, 0)
     by_length = reel_out_by_length(t, series)
     if by_length:
         out["reel_out_by_length"] = by_length
-    out["reel_out_speed_mean_m_s"] = float(series["speed"][sl][ph == 0].mean())
-    out["reel_in_speed_mean_m_s"] = float(series["speed"][sl][ph == 2].mean())
+    speed = series["speed"][sl]
+    out["reel_out_speed_mean_m_s"] = float(speed[ph == 0].mean()) if (ph == 0).any() else nan
+    out["reel_in_speed_mean_m_s"] = float(speed[ph == 2].mean()) if (ph == 2).any() else nan
     out["tether_length_min_m"] = float(series["length"][sl].min())
     out["tether_length_max_m"] = float(series["length"][sl].max())
-    per = []
-    for a, b in itertools.pairwise(bounds):
+    per = []  # every complete cycle, the first included
+    for a, b in itertools.pairwise(all_bounds):
         s = slice(a, b + 1)
         d = float(t[b] - t[a])
         per.append(
