@@ -76,7 +76,7 @@ def python_ssp(ctx: dict, duration: float) -> Path:
     """The exported SSP package of the python flavour (built once per run)."""
     key = ("python_ssp", duration)
     if key not in ctx:
-        from orchestrator.interop.ssp import export_scenario
+        from orchestrator.runs.export import export_scenario
 
         ctx[key] = export_scenario(_scenario(duration, "fmu"), ctx["tmp"] / f"py_{duration}.ssp")
     return ctx[key]

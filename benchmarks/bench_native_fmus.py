@@ -97,7 +97,7 @@ def bench_native(duration: float, repeat: int) -> dict[str, tuple[float, float, 
     from pathlib import Path
 
     from orchestrator.interop.native_build import build_native_fmus
-    from orchestrator.interop.ssp import export_scenario
+    from orchestrator.runs.export import export_scenario
 
     inproc = _wave_a(duration, ("coupling.backend=inprocess",))
     fmu = _wave_a(duration, ("coupling.backend=fmu",))

@@ -4,9 +4,9 @@
    (a) the physics packages import neither ``orchestrator`` nor an FMI library, and the
    kite and platform units are independent; (b) the master imports no physics package and
    no orchestrator layer but ``orchestrator.errors``; (c) library code never imports
-   ``orchestrator.cli``; (d) the layers cli > studies > runs : interop > units | analysis |
-   scenario > master > errors (and, inside runs : interop, FMU building below runs, the SSP
-   export and its hosts above).
+   ``orchestrator.cli``; (d) the layers cli > api > studies > runs > interop > units |
+   analysis | scenario > master > errors (and, said once more on its own, no interop
+   module imports a runner).
 2. No work at import time: an AST check of the top level (and class bodies) of every module
    of kite_unit, platform_unit, orchestrator and fmus. Only definitions, imports, constant
    assignments, record definitions, pure expressions and the calls of :data:`ALLOWED_CALLS`
@@ -106,8 +106,9 @@ VIOLATIONS = [
     ("layers", "orchestrator.units.leak", "import orchestrator.analysis\n"),
     ("layers", "orchestrator.runs.leak", "import orchestrator.studies\n"),
     ("layers", "orchestrator.errors.leak", "import orchestrator.master\n"),
-    ("interop-runs", "orchestrator.interop.fmu_build.leak", "import orchestrator.runs\n"),
-    ("interop-runs", "orchestrator.runs.leak", "import orchestrator.interop.ssp\n"),
+    ("layers", "orchestrator.interop.leak", "import orchestrator.runs\n"),
+    ("interop-runs", "orchestrator.interop.leak", "import orchestrator.runs.coupled\n"),
+    ("interop-runs", "orchestrator.interop.leak", "def f():\n    import orchestrator.runs\n"),
 ]
 
 

@@ -449,8 +449,8 @@ def test_native_ssp_in_other_tools_matches_our_jacobi_run(tmp_path, native_fmus,
         run_master,
     )
     from orchestrator.interop.native_build import read_fixed_parameters
-    from orchestrator.interop.ssp import export_scenario
     from orchestrator.runs.coupled import build_system
+    from orchestrator.runs.export import export_scenario
 
     if tool == "libcosim":
         pytest.importorskip("libcosimpy")

@@ -77,8 +77,8 @@ def platform_vars(platform: str) -> list[str]:
 
 
 def exported(tmp_path: Path, fmus: dict[str, Path], platform: str):
-    from orchestrator.interop.ssp import export_scenario
     from orchestrator.runs.coupled import build_system
+    from orchestrator.runs.export import export_scenario
     from orchestrator.scenario.model import scenario_from_data
 
     scenario = scenario_from_data(scenario_data(fmus, platform))
@@ -174,8 +174,8 @@ def test_the_kite_fmu_in_other_tools_matches_our_jacobi_run(tmp_path, tmp_path_f
         run_libcosim,
         run_master,
     )
-    from orchestrator.interop.ssp import export_scenario
     from orchestrator.runs.coupled import build_system
+    from orchestrator.runs.export import export_scenario
     from orchestrator.scenario.model import scenario_from_data
 
     kite = builtin_fmus(tmp_path_factory).get("AWEKite")
@@ -225,8 +225,8 @@ def test_builtin_fmus_in_other_tools_match_our_jacobi_run(tmp_path, tmp_path_fac
         run_libcosim,
         run_master,
     )
-    from orchestrator.interop.ssp import export_scenario
     from orchestrator.runs.coupled import build_system, communication_step
+    from orchestrator.runs.export import export_scenario
 
     scenario = builtin_scenario(tmp_path_factory)
     if tool == "libcosim":

@@ -14,7 +14,7 @@ log = logging.getLogger(__name__)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from orchestrator.interop.ssp import export_scenario
+    from orchestrator.runs.export import export_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     out = Path(args.out)

@@ -9,9 +9,10 @@ connection whose unit scale is not 1 (a third-party FMU in other units) carries 
 ``ssc:LinearTransformation`` with that factor and ``suppressUnitConversion="true"``, so
 that a tool applies exactly the scale our master applies, once.
 
-:func:`export_scenario` exports a coupled scenario with the scenario's parameters: the
-components and connections of :func:`orchestrator.runs.coupled.build_system` (FMU backend).
-Tools then run it with their own master algorithm; see ``docs/interoperability.md``.
+:func:`write_ssp` writes a package from components and connections;
+:func:`orchestrator.runs.export.export_scenario` exports a coupled scenario with it (the
+runs layer builds the system; this module knows no scenario kind). Tools then run it with
+their own master algorithm; see ``docs/interoperability.md``.
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ NAME_EXPECTED = "expected XML 1.0 characters without control characters"
 FILE_NAME_EXPECTED = "expected a file name: no /, \\, :, control character, '.' or '..'"
 
 
-def _check_name(field: str, name: str, *, file_name: bool = False) -> None:
+def check_name(field: str, name: str, *, file_name: bool = False) -> None:
     """Refuse a name an SSD cannot hold (:class:`SspNameError`); ``file_name``: one
     that also becomes a file or folder name (components, FMU files)."""
     from orchestrator.master.archives import name_problem, xml_char_problem
@@ -182,10 +183,10 @@ def system_structure(
     bytes, dict
         The XML document and ``component name -> resources/<file>.fmu``.
     """
-    _check_name("name", name)
+    check_name("name", name)
     for c in components:
-        _check_name(f"units.{c.name}", c.name, file_name=True)
-        _check_name(f"units.{c.name}.fmu", Path(c.fmu).name, file_name=True)
+        check_name(f"units.{c.name}", c.name, file_name=True)
+        check_name(f"units.{c.name}.fmu", Path(c.fmu).name, file_name=True)
     mds = {c.name: _model_description(c.fmu) for c in components}
     used: dict[str, list[tuple[str, str]]] = {c.name: [] for c in components}
     for conn in connections:
@@ -233,12 +234,12 @@ def system_structure(
             v = by_name.get(var)
             if v is None:
                 raise ValueError(f"component {c.name!r} has no variable {var!r}")
-            _check_name(f"units.{c.name}.fmu (variable)", var)
+            check_name(f"units.{c.name}.fmu (variable)", var)
             con = ET.SubElement(connectors, _q("ssd", "Connector"), name=var, kind=kind)
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
             attrs = {"unit": unit} if unit and unit in unit_defs else {}
             if attrs:
-                _check_name(f"units.{c.name}.fmu (unit)", unit)
+                check_name(f"units.{c.name}.fmu (unit)", unit)
                 units.setdefault(unit, unit_defs[unit])
             ET.SubElement(con, _q("ssc", v.type), attrs)
         if c.parameters:
@@ -253,7 +254,7 @@ def system_structure(
                 v = by_name.get(key)
                 if v is None:
                     raise ValueError(f"component {c.name!r} has no variable {key!r}")
-                _check_name(f"units.{c.name}.parameters", key)
+                check_name(f"units.{c.name}.parameters", key)
                 if isinstance(value, str):
                     _check_text(f"units.{c.name}.parameters.{key}", value)
                 p = ET.SubElement(params, _q("ssv", "Parameter"), name=key)
@@ -349,97 +350,6 @@ def write_ssp(
             zf.write(c.fmu, sources[c.name])
     log.info("wrote %s (%d components, %d connections)", path, len(components), len(connections))
     return path
-
-
-def export_scenario(
-    scenario: Any,
-    out: str | Path,
-    *,
-    source: str = "<scenario>",
-    base_dir: Path | None = None,
-    flavour: str = "python",
-) -> Path:
-    """Export a coupled scenario as an SSP 1.0 package.
-
-    The components are the scenario's FMUs (the builtin ones built on demand, or the
-    third-party FMU of ``units.platform.fmu``) with the parameter values the master
-    would set; the connections are the master's, with the port map's unit scales.
-    ``flavour``: ``"python"`` (the pythonfmu FMUs) or ``"native"`` (the C FMUs, built
-    for the scenario's platform, :mod:`orchestrator.interop.native_build`).
-
-    Raises
-    ------
-    ScenarioError
-        If the scenario is not coupled, or a connection or port map is wrong.
-    """
-    from orchestrator.runs.coupled import estimate_duration
-
-    if scenario.kind != "coupled":
-        raise ScenarioError(source, [Problem("kind", "only coupled scenarios can be exported")])
-    try:
-        _check_name("name", scenario.name)
-    except SspNameError as exc:  # before any FMU is built or loaded
-        raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
-    coupling = scenario.coupling
-    scheme = "jacobi" if coupling.scheme == "monolithic" else coupling.scheme
-    fmu_scenario = dataclasses.replace(
-        scenario, coupling=dataclasses.replace(coupling, backend="fmu", scheme=scheme)
-    )
-    duration = scenario.simulation.duration_s or estimate_duration(scenario)
-    if flavour not in ("python", "native"):
-        raise ValueError(f"flavour {flavour!r}: expected 'python' or 'native'")
-    if flavour == "native":
-        import tempfile
-
-        from orchestrator.interop.native_build import build_native_fmus
-
-        with tempfile.TemporaryDirectory(prefix="awe_native_export_") as tmp:
-            paths = build_native_fmus(tmp, scenario=scenario)
-            return _export(fmu_scenario, out, duration, source, base_dir, scheme, paths)
-    return _export(fmu_scenario, out, duration, source, base_dir, scheme, None)
-
-
-def _export(
-    fmu_scenario: Any,
-    out: str | Path,
-    duration: float,
-    source: str,
-    base_dir: Path | None,
-    scheme: str,
-    fmu_paths: Any,
-) -> Path:
-    from orchestrator.runs.coupled import build_system, communication_step
-
-    coupling = fmu_scenario.coupling
-    system = build_system(
-        fmu_scenario, duration, source=source, base_dir=base_dir, fmu_paths=fmu_paths
-    )
-    try:
-        components = [
-            SspComponent(name, Path(slave.path), system["parameters"].get(name, {}))
-            for name, slave in system["slaves"].items()
-        ]
-        return write_ssp(
-            out,
-            fmu_scenario.name,
-            components,
-            system["connections"],
-            stop_s=duration,
-            step_s=communication_step(fmu_scenario),
-            scheme=scheme,
-            coupling={
-                "extrapolation_order": coupling.extrapolation_order,
-                "sequence": list(coupling.sequence),
-                "max_iterations": coupling.max_iterations,
-                "tolerance": coupling.tolerance,
-                "relaxation": coupling.relaxation,
-            },
-        )
-    except SspNameError as exc:
-        raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
-    finally:
-        for slave in system["slaves"].values():
-            slave.terminate()
 
 
 def fmpy_parameter_set(ssp: str | Path) -> Any:
@@ -1069,7 +979,8 @@ def load_ssp(path: str | Path, overrides: Sequence[str] = ()) -> Any:
 
 __all__ = [
     "SspComponent",
-    "export_scenario",
+    "SspNameError",
+    "check_name",
     "fmpy_parameter_set",
     "load_ssp",
     "read_ssp",
