@@ -10,11 +10,12 @@ the loop. Nothing here knows which units run.
 
 The functions are passed as plain addresses (a table per unit) and called through a small
 numba intrinsic that casts an address to the FMI 2.0 C signature, so that the arguments
-are arrays and integers only (cheap to dispatch). The kernel is compiled once and cached
-on disk; :func:`warm_up` loads it during a run's set-up. It releases the GIL while it
-runs (it touches no Python object; an FMU built with pythonfmu takes the GIL itself in
-each call, as it must when a host calls it from any thread), so that other threads of
-the process, such as the time-series writer's, run meanwhile.
+are arrays and integers only (cheap to dispatch). They travel as one :class:`LoopRecord`,
+built once per run; the kernel is compiled once and cached on disk, and
+:meth:`CompiledLoop.warm_up` loads it for that record during a run's set-up. It releases
+the GIL while it runs (it touches no Python object; an FMU built with pythonfmu takes the
+GIL itself in each call, as it must when a host calls it from any thread), so that other
+threads of the process, such as the time-series writer's, run meanwhile.
 
 A step that returns ``fmi2Warning`` is completed; the batch then ends so that the host
 can call the unit's :meth:`~orchestrator.master.slaves.Slave.service` (``flags``). A status
@@ -23,7 +24,7 @@ above ``fmi2Warning`` ends the batch at once.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from llvmlite import ir
@@ -124,48 +125,84 @@ def _fetch(ad, lo, hi, p_hist):
     return _fmi_values(ad[A_GET], ad[A_COMPONENT], ad[A_OUT_VR], n, p_hist + np.uint64(8 * lo))
 
 
-@njit(cache=True, nogil=True)
-def run_plan(
-    k0,
-    m,
-    start_ns,
-    step_ns,
-    actions,
-    deep,
-    units,
-    addresses,
-    m_step,
-    m_point,
-    hist,
-    hflat,
-    inputs,
-    point_inputs,
-    flags,
-    trace_s,
-    trace_i,
-    trace_pos,
-    rec_every,
-    rec_table,
-    rec_vr,
-    rec_data,
-    rec_row,
-):
-    """Advance ``m`` steps from step index ``k0`` (t = (start_ns + k step_ns) / 1e9).
+class LoopRecord(NamedTuple):
+    """Everything :func:`run_plan` reads or fills that stays the same for a whole run,
+    in one record (numba passes a named tuple of arrays and numbers as one argument).
 
-    ``actions`` is the plan's table; ``units`` and ``addresses`` the unit tables (columns
-    ``U_*``, ``A_*``); ``m_step[p]`` the input matrices of warm-up phase p (step k uses
-    phase min(k, len(m_step) - 1)), ``m_point`` the communication-point ones, over
-    ``hflat`` (= ``hist`` raveled). ``flags[u]`` is set when unit u's step returned a
-    warning. ``trace_s`` / ``trace_i`` receive the samples and inputs of each step from
-    row ``trace_pos`` on (no rows: no trace). A recorder (``rec_every`` > 0) samples after
-    every step k that is a multiple of ``rec_every``: row ``rec_row`` on of ``rec_data``
-    gets the time and, per ``rec_table`` row (unit, first column, count) with value
-    references at ``rec_vr``, the unit's variables read straight into the row.
+    Built once per run by :class:`CompiledLoop`, it is what :meth:`CompiledLoop.warm_up` compiles
+    :func:`run_plan` for and what every batch of steps is run with, so the two cannot
+    disagree on a type.
+
+    Attributes
+    ----------
+    start_ns, step_ns : int
+        Start time t0 and communication step H [ns]: t = (start_ns + k step_ns) / 1e9 s.
+    actions : (n, 2) int64 array
+        The plan's table (:class:`~orchestrator.master.plan.ExchangePlan`).
+    deep : bool
+        Whether the history keeps three samples (order 2) rather than two.
+    units : (n_units, 4) int64 array
+        Per unit of the plan its input and output columns (``U_*``).
+    addresses : (n_units, 6) uint64 array
+        Per unit its instance, value-reference arrays and functions (``A_*``).
+    m_step : (phases, n_inputs, HISTORY * n_outputs) array
+        The input matrices of each warm-up phase (step k uses phase
+        min(k, phases - 1)); ``m_point`` the communication-point ones.
+    hist, hflat : arrays
+        The sample history (HISTORY, n_outputs) and the same memory raveled.
+    inputs, point_inputs : (n_inputs,) arrays
+        The inputs held over the last step and those of the last communication point.
+    flags : (n_units,) int64 array
+        Set to 1 for a unit whose step returned ``fmi2Warning``.
+    trace_s, trace_i : arrays
+        The samples and inputs of each step (no rows: no trace).
+    rec_every : int
+        A recorder samples after every step k that is a multiple of it (0: none).
+    rec_table : (n, 3) int64 array
+        Per recorded unit: unit index, first column, count; with the value-reference
+        array addresses ``rec_vr`` [uint64] and the rows ``rec_data`` (time first).
+    """
+
+    start_ns: int
+    step_ns: int
+    actions: np.ndarray
+    deep: bool
+    units: np.ndarray
+    addresses: np.ndarray
+    m_step: np.ndarray
+    m_point: np.ndarray
+    hist: np.ndarray
+    hflat: np.ndarray
+    inputs: np.ndarray
+    point_inputs: np.ndarray
+    flags: np.ndarray
+    trace_s: np.ndarray
+    trace_i: np.ndarray
+    rec_every: int
+    rec_table: np.ndarray
+    rec_vr: np.ndarray
+    rec_data: np.ndarray
+
+
+@njit(cache=True, nogil=True)
+def run_plan(k0, m, trace_pos, rec_row, loop):
+    """Advance ``m`` steps from step index ``k0`` with the arrays of ``loop``
+    (a :class:`LoopRecord`; t = (start_ns + k step_ns) / 1e9).
+
+    The plan's actions of every step run over the unit tables; the trace receives the
+    samples and inputs of each step from row ``trace_pos`` on; the recorder writes its
+    rows from row ``rec_row`` of ``loop.rec_data`` on: the time and, per ``rec_table``
+    row, the unit's variables read straight into the row.
 
     Returns ``(done, unit, call, status, rows)``: the steps completed, for a failure the
     unit index, the index into :data:`CALLS` and the status (``unit = -1``: none), and the
     recorder rows written.
     """
+    start_ns, step_ns, actions, deep = loop.start_ns, loop.step_ns, loop.actions, loop.deep
+    units, addresses, m_step, m_point = loop.units, loop.addresses, loop.m_step, loop.m_point
+    hist, hflat, inputs, point_inputs = loop.hist, loop.hflat, loop.inputs, loop.point_inputs
+    flags, trace_s, trace_i, rec_every = loop.flags, loop.trace_s, loop.trace_i, loop.rec_every
+    rec_table, rec_vr, rec_data = loop.rec_table, loop.rec_vr, loop.rec_data
     h = step_ns / 1e9
     p_in = np.uint64(inputs.ctypes.data)
     p_pt = np.uint64(point_inputs.ctypes.data)
@@ -230,7 +267,7 @@ def run_plan(
 
 
 class CompiledLoop:
-    """The arguments of :func:`run_plan` for one execution.
+    """The :class:`LoopRecord` of one execution and the runs of :func:`run_plan` on it.
 
     Parameters
     ----------
@@ -238,42 +275,47 @@ class CompiledLoop:
         Its plan, layout, matrices, arrays and slaves (every slave must offer
         ``direct_functions()``).
     recorder : Recorder or None
-        Sampled inside the loop (its buffer and row count).
+        Sampled inside the loop (its buffer, allocated by its ``start``, and row count).
+    trace_s, trace_i : arrays
+        The execution's trace blocks (no rows: no trace).
     """
 
-    def __init__(self, execution: Any, recorder: Any | None = None):
+    def __init__(
+        self,
+        execution: Any,
+        recorder: Any | None = None,
+        trace_s: np.ndarray | None = None,
+        trace_i: np.ndarray | None = None,
+    ):
         ex = execution
         plan, layout = ex.plan, ex.layout
         names = list(plan.units)
         self.names = names
         self.slaves = [ex.slaves[u] for u in names]  # (keeps the instances referenced)
-        self.units = np.zeros((len(names), 4), dtype=np.int64)
-        self.addresses = np.zeros((len(names), 6), dtype=np.uint64)
+        units = np.zeros((len(names), 4), dtype=np.int64)
+        addresses = np.zeros((len(names), 6), dtype=np.uint64)
         self._keep: list[Any] = []  # value-reference arrays referenced by address
         for i, (u, slave) in enumerate(zip(names, self.slaves, strict=True)):
             d = slave.direct_functions()
-            self.addresses[i, A_COMPONENT] = d["component"]
-            self.addresses[i, A_SET] = d["fmi2SetReal"]
-            self.addresses[i, A_GET] = d["fmi2GetReal"]
-            self.addresses[i, A_STEP] = d["fmi2DoStep"]
+            addresses[i, A_COMPONENT] = d["component"]
+            addresses[i, A_SET] = d["fmi2SetReal"]
+            addresses[i, A_GET] = d["fmi2GetReal"]
+            addresses[i, A_STEP] = d["fmi2DoStep"]
             if u in layout.inputs:
-                self.units[i, U_IN_LO], self.units[i, U_IN_HI] = layout.in_cols[u]
+                units[i, U_IN_LO], units[i, U_IN_HI] = layout.in_cols[u]
                 vr = slave.value_references(layout.inputs[u])
                 self._keep.append(vr)
-                self.addresses[i, A_IN_VR] = vr.ctypes.data
+                addresses[i, A_IN_VR] = vr.ctypes.data
             if u in layout.outputs:
-                self.units[i, U_OUT_LO], self.units[i, U_OUT_HI] = layout.out_cols[u]
+                units[i, U_OUT_LO], units[i, U_OUT_HI] = layout.out_cols[u]
                 vr = slave.value_references(layout.outputs[u])
                 self._keep.append(vr)
-                self.addresses[i, A_OUT_VR] = vr.ctypes.data
-        self.ex = ex
-        self.flags = np.zeros(len(names), dtype=np.int64)
-        self.deep = ex.settings.order >= 2
+                addresses[i, A_OUT_VR] = vr.ctypes.data
         self.recorder = recorder
-        self.rec_every = 0
-        self.rec_table = np.zeros((0, 3), dtype=np.int64)
-        self.rec_vr = np.zeros(0, dtype=np.uint64)
-        self.rec_data = np.zeros((0, 1))
+        rec_every = 0
+        rec_table = np.zeros((0, 3), dtype=np.int64)
+        rec_vr = np.zeros(0, dtype=np.uint64)
+        rec_data = np.zeros((0, 1))
         if recorder is not None:
             table, vrs, col = [], [], 1
             for u, variables in recorder.variables.items():
@@ -282,74 +324,47 @@ class CompiledLoop:
                 table.append((names.index(u), col, len(variables)))
                 vrs.append(vr.ctypes.data)
                 col += len(variables)
-            self.rec_every = int(recorder.every)
-            self.rec_table = np.array(table, dtype=np.int64).reshape(-1, 3)
-            self.rec_vr = np.array(vrs, dtype=np.uint64)
-            self.rec_data = recorder.buffer
-
-    def run(self, k0: int, m: int, trace_s: np.ndarray, trace_i: np.ndarray, pos: int) -> tuple:
-        """:func:`run_plan` for this execution; the recorder's row count is updated."""
-        ex = self.ex
-        rec_row = self.recorder.rows if self.recorder is not None else 0
-        result = run_plan(
-            k0,
-            m,
-            ex.start_ns,
-            ex.step_ns,
-            ex.plan.actions,
-            self.deep,
-            self.units,
-            self.addresses,
-            ex.m_step,
-            ex.m_point,
-            ex.hist_all,
-            ex.hflat,
-            ex.inputs_all,
-            ex.point_inputs,
-            self.flags,
-            trace_s,
-            trace_i,
-            pos,
-            self.rec_every,
-            self.rec_table,
-            self.rec_vr,
-            self.rec_data,
-            rec_row,
+            rec_every = int(recorder.every)
+            rec_table = np.array(table, dtype=np.int64).reshape(-1, 3)
+            rec_vr = np.array(vrs, dtype=np.uint64)
+            rec_data = recorder.buffer
+        no_trace = np.zeros((0, 1))
+        self.record = LoopRecord(
+            start_ns=int(ex.start_ns),
+            step_ns=int(ex.step_ns),
+            actions=ex.plan.actions,
+            deep=bool(ex.settings.order >= 2),
+            units=units,
+            addresses=addresses,
+            m_step=ex.m_step,
+            m_point=ex.m_point,
+            hist=ex.hist_all,
+            hflat=ex.hflat,
+            inputs=ex.inputs_all,
+            point_inputs=ex.point_inputs,
+            flags=np.zeros(len(names), dtype=np.int64),
+            trace_s=no_trace if trace_s is None else trace_s,
+            trace_i=no_trace if trace_i is None else trace_i,
+            rec_every=rec_every,
+            rec_table=rec_table,
+            rec_vr=rec_vr,
+            rec_data=rec_data,
         )
+        self.flags = self.record.flags
+
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) :func:`run_plan` for this record's types
+        (part of a run's set-up, not of its stepping time): a call of no step."""
+        run_plan(0, 0, 0, 0, self.record)
+
+    def run(self, k0: int, m: int, pos: int) -> tuple:
+        """:func:`run_plan` of steps k0 .. k0 + m - 1, the trace from row ``pos``; the
+        recorder's row count is updated."""
+        rec_row = self.recorder.rows if self.recorder is not None else 0
+        result = run_plan(k0, m, pos, rec_row, self.record)
         if self.recorder is not None:
             self.recorder.rows = rec_row + result[4]
         return result
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) :func:`run_plan` for the types it is called
-    with (part of a run's set-up, not of its stepping time)."""
-    z2, z1, z3 = np.zeros((1, 1)), np.zeros(1), np.zeros((1, 1, 1))
-    run_plan(
-        0,
-        0,
-        0,
-        1,
-        np.zeros((0, 2), dtype=np.int64),
-        False,
-        np.zeros((1, 4), dtype=np.int64),
-        np.zeros((1, 6), dtype=np.uint64),
-        z3,
-        z2,
-        z2,
-        z1,
-        z1,
-        z1,
-        np.zeros(1, dtype=np.int64),
-        z2,
-        z2,
-        0,
-        0,
-        np.zeros((0, 3), dtype=np.int64),
-        np.zeros(0, dtype=np.uint64),
-        z2,
-        0,
-    )
-
-
-__all__ = ["CALLS", "MESSAGES", "CompiledLoop", "run_plan", "warm_up"]
+__all__ = ["CALLS", "MESSAGES", "CompiledLoop", "LoopRecord", "run_plan"]

@@ -278,10 +278,7 @@ class Execution:
         for u in lay.outputs:
             self._fetch[u]()
         if self._use_compiled():
-            from orchestrator.master.compiled import warm_up
-
-            warm_up()  # load the compiled loop now (set-up), not in the first step
-            self.backend = "compiled"
+            self.backend = "compiled"  # (loaded in :meth:`run`, set-up time)
         if self.initial_inputs == "zero":
             # the convention of fmpy.ssp.simulation.simulate_ssp: every connected input
             # is 0.0 over the first step (docs/interoperability.md)
@@ -335,22 +332,25 @@ class Execution:
             if not hasattr(obs, "trace")
         ]
         streamed: Recorder | None = None
+        rows = TRACE_ROWS if traced else 0
+        self._trace_s = np.zeros((rows, self.hist_all.shape[1]))
+        self._trace_i = np.zeros((rows, self.inputs_all.size))
+        self._trace_n = 0
         if self.backend == "compiled":
             from orchestrator.master.compiled import CompiledLoop
 
             # the first recorder is sampled inside the compiled loop (the others from Python)
             recorder = next((o for o in self.observers if isinstance(o, Recorder)), None)
-            self._loop = CompiledLoop(self, recorder)
+            wall1 = time.perf_counter()
+            self._loop = CompiledLoop(self, recorder, self._trace_s, self._trace_i)
+            self._loop.warm_up()  # load the compiled loop now (set-up), not in the first step
+            self.stats.init_time_s += time.perf_counter() - wall1
             sampled = [(o, e) for o, e in sampled if o is not recorder]
             # a streamed recorder's block must not overflow inside the compiled loop:
             # a batch ends where the block is full, and the block is handed on
             if recorder is not None and recorder.sink is not None:
                 streamed = recorder
         streamed_every = max(1, int(streamed.every)) if streamed is not None else 1
-        rows = TRACE_ROWS if traced else 0
-        self._trace_s = np.zeros((rows, self.hist_all.shape[1]))
-        self._trace_i = np.zeros((rows, self.inputs_all.size))
-        self._trace_n = 0
         k = 0
         try:
             while k < n_steps:
@@ -410,9 +410,7 @@ class Execution:
         loop, h = self._loop, self.step_s
         end = k + m
         while k < end:
-            done, unit, call, status, rows = loop.run(
-                k, end - k, self._trace_s, self._trace_i, self._trace_n
-            )
+            done, unit, call, status, rows = loop.run(k, end - k, self._trace_n)
             self._trace_n += done
             k += done
             self.stats.steps = k
