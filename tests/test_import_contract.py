@@ -167,6 +167,7 @@ ALLOWED_CALLS = {
     "platform_unit.ports._recorded",  # a Port record with its column name
     "orchestrator.units.builtin._table",  # variable table of a slave class from its ports
     "orchestrator.runs.platform._columns",  # a platform run's columns from the port tables
+    "orchestrator.master.schemes.option_field",  # a scenario field of a scheme's option
 }
 #: Decorators that may run at import: they wrap or compile lazily and register nothing.
 ALLOWED_DECORATORS = {

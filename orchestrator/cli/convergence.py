@@ -32,7 +32,7 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     dt = cv.internal_step(scenario)
     steps = cv.parse_steps(args.steps, dt) if args.steps else cv.DEFAULT_STEPS
     cv.parse_steps(",".join(f"{h!r}" for h in steps), dt)  # the defaults must fit too
-    schemes = cv.parse_schemes(args.schemes) if args.schemes else tuple(cv.VARIANTS)
+    schemes = cv.parse_schemes(args.schemes) if args.schemes else tuple(cv.variants())
     if args.duration is not None and args.duration <= 0:
         raise UserError(f"--duration: {args.duration:g} s must be positive")
     if args.stability_max <= 0:
@@ -147,6 +147,8 @@ def _print_table(result: dict) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from orchestrator.master.schemes import study_variants
+
     p = add_command(
         sub,
         "convergence",
@@ -170,8 +172,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--schemes",
-        help="comma-separated: jacobi_zoh, jacobi_linear, jacobi_quadratic, gauss_seidel_zoh, "
-        "gauss_seidel_linear, gauss_seidel_quadratic, iterative (default: all)",
+        help=f"comma-separated: {', '.join(study_variants())} (default: all)",
     )
     p.add_argument("--duration", type=float, help="simulated time of each run [s] (default 300)")
     p.add_argument(

@@ -29,6 +29,7 @@ import numpy as np
 
 from orchestrator.master.connections import CouplingSettings
 from orchestrator.master.execution import Execution, Recorder
+from orchestrator.master.schemes import jacobi
 
 log = logging.getLogger(__name__)
 
@@ -150,7 +151,7 @@ def run_master(
     ex = Execution(
         system["slaves"],
         list(system["connections"]),
-        CouplingSettings(scheme="jacobi", order=0),
+        CouplingSettings(scheme=jacobi.NAME, order=0),
         step_s,
         parameters=system["parameters"],
         feedthrough=dict(feedthrough or {}),

@@ -29,6 +29,7 @@ from xml.etree import ElementTree as ET
 
 from orchestrator.errors import Problem, ScenarioError, UserError
 from orchestrator.master.connections import Connection
+from orchestrator.master.schemes import jacobi
 
 log = logging.getLogger(__name__)
 
@@ -846,7 +847,7 @@ class _SsdReader:
                         self.problem(
                             "DefaultExperiment", "invalid osp:FixedStepAlgorithm baseStepSize"
                         )
-                    coupling.setdefault("scheme", "jacobi")  # libcosim's fixed-step algorithm
+                    coupling.setdefault("scheme", jacobi.NAME)  # libcosim's fixed-step algorithm
             else:
                 log.debug("SSP annotation %r ignored", ann.get("type"))
         if coupling:

@@ -11,10 +11,10 @@ itself propagates over the step (the kite integrates its exit-point position wit
 exit-point velocity it is given) takes the polynomial's value at the **step start**
 (``mode: start``).
 
-Schemes (``CouplingSettings.scheme``): ``jacobi`` (all units step in parallel on
-extrapolated inputs), ``gauss_seidel`` (units step in a configurable order, later units
-see earlier units' new outputs) and ``iterative`` (fixed-point iteration of the step with
-rollback, relaxation, tolerance and an iteration limit).
+The scheme (``CouplingSettings.scheme``) is a name of the registry
+:data:`orchestrator.master.schemes.SCHEMES`, one module per scheme (``jacobi``,
+``gauss_seidel``, ``iterative``, ...): each builds its exchange plan and declares its
+options and needs.
 """
 
 from __future__ import annotations
@@ -184,9 +184,14 @@ def approximation_weights(positions: Sequence[float], mode: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CouplingSettings:
-    """The coupling scheme and its options (see the module docstring)."""
+    """The coupling scheme and its options (see the module docstring).
 
-    scheme: Literal["jacobi", "gauss_seidel", "iterative"] = "gauss_seidel"
+    ``scheme`` is a name of :data:`orchestrator.master.schemes.SCHEMES` (checked when an
+    :class:`~orchestrator.master.execution.Execution` is built); ``max_iterations``,
+    ``tolerance`` and ``relaxation`` are the iterative scheme's options.
+    """
+
+    scheme: str = "gauss_seidel"
     order: int = 0  # input approximation order 0, 1 or 2
     sequence: tuple[str, ...] = ()  # Gauss-Seidel order (unit names), default: as given
     max_iterations: int = 10

@@ -32,8 +32,8 @@ from orchestrator.master.plan import (
     STEP,
     input_matrices,
     make_layout,
-    make_plan,
 )
+from orchestrator.master.schemes import get_scheme
 from orchestrator.master.slaves import Slave, SlaveError, status_name
 
 log = logging.getLogger(__name__)
@@ -155,15 +155,17 @@ class Execution:
         What the inputs hold over the first step: the sources' outputs after
         initialisation (default) or 0.0 (fmpy's ``simulate_ssp`` convention, to compare).
     compiled : bool
-        Run Jacobi and Gauss-Seidel steps in the compiled backend
-        (:mod:`orchestrator.master.compiled`) when every unit offers direct entry points
-        (FMUs, native units); False keeps the Python backend (the reference: the same
-        plan and matrices, the products summed by numpy).
+        Run the steps of a scheme the compiled loop can execute (``Scheme.compiled``) in
+        the compiled backend (:mod:`orchestrator.master.compiled`) when every unit
+        offers direct entry points (FMUs, native units); False keeps the Python backend
+        (the reference: the same plan and matrices, the products summed by numpy).
 
     Attributes
     ----------
+    scheme : Scheme
+        The coupling scheme of ``settings.scheme`` (:mod:`orchestrator.master.schemes`).
     plan : ExchangePlan
-        The schedule of a step (:mod:`orchestrator.master.plan`).
+        The schedule of a step, built by the scheme (:mod:`orchestrator.master.plan`).
     backend : str
         ``"python"`` or ``"compiled"`` (known after :meth:`initialize`).
     """
@@ -206,7 +208,8 @@ class Execution:
         self.sequence = order + [u for u in self.slaves if u not in order]
         self.layout = layout = make_layout(self.connections)
         fts = [u for u in self.sequence if self.feedthrough.get(u, False)]
-        self.plan = make_plan(settings.scheme, self.sequence, layout.sources, fts)
+        self.scheme = get_scheme(settings.scheme)
+        self.plan = self.scheme.plan(self.sequence, layout.sources, fts)
         self.m_step, self.m_point = input_matrices(
             self.plan, layout, self.connections, settings.order
         )
@@ -244,6 +247,15 @@ class Execution:
         """Set up every slave, initialise, and make the first exchange at t0."""
         t0 = self.time_at(0)
         lay = self.layout
+        if self.scheme.needs_rollback:
+            for name, slave in self.slaves.items():
+                if not slave.can_rollback:
+                    raise SlaveError(
+                        name,
+                        "get_state",
+                        f"the {self.scheme.name} scheme repeats steps, and this unit "
+                        "cannot save and restore its state",
+                    )
         for name, slave in self.slaves.items():
             slave.setup(t0, self.parameters.get(name, {}))
         in_handles = {u: self.slaves[u].prepare_inputs(v) for u, v in lay.inputs.items()}
@@ -292,7 +304,7 @@ class Execution:
 
         if not self.compiled or config.DISABLE_JIT:
             return False
-        if self.settings.scheme not in ("jacobi", "gauss_seidel"):
+        if not self.scheme.compiled:
             return False
         return all(
             getattr(s, "direct_functions", lambda: None)() is not None for s in self.slaves.values()
@@ -321,7 +333,7 @@ class Execution:
         for obs in self.observers:
             obs.start(self.slaves, n_steps)
             obs.observe(0, self.time_at(0), self.slaves)
-        step = self._step_iterative if self.settings.scheme == "iterative" else self._step
+        step = self._step
         # Observers with a ``trace`` method receive every step's samples in blocks; the
         # others are called at the multiples of their ``every`` (default 1). The steps
         # between two such points run as one batch.
@@ -465,10 +477,10 @@ class Execution:
             hist[1] = hist[0]
 
     def _step(self, k: int) -> None:
-        """One step of the plan (Jacobi, Gauss-Seidel) in Python."""
-        self._execute(k, shift=True)
+        """One step of the scheme in Python (the plan once, or the scheme's own step)."""
+        self.scheme.step(self, k)
 
-    def _execute(self, k: int, *, shift: bool) -> None:
+    def execute_plan(self, k: int, *, shift: bool) -> None:
         """The plan's actions for the step from step index ``k``; ``shift``: a STEP shifts
         the unit's output history (the iterative scheme places its samples itself)."""
         t, h = self.time_at(k), self.step_s
@@ -485,41 +497,3 @@ class Execution:
                 self._fetch[u]()
             else:
                 self._point(u)
-
-    def _step_iterative(self, k: int) -> None:
-        """Fixed-point iteration of the step with rollback (strong coupling): the plan's
-        actions repeated on the guessed step-end outputs until they converge."""
-        s = self.settings
-        saved = {u: self.slaves[u].get_state() for u in self.sequence}
-        base = {u: hist.copy() for u, hist in self.history.items()}
-        # initial guess of the step-end outputs: the current ones
-        guess = {u: hist[0].copy() for u, hist in self.history.items()}
-        new = {u: np.zeros_like(g) for u, g in guess.items()}
-        converged = False
-        for it in range(s.max_iterations):
-            if it:
-                for u in self.sequence:
-                    self.slaves[u].set_state(saved[u])
-            # history as if the sources were at t + H with the guessed outputs
-            for u, hist in self.history.items():
-                hist[1:] = base[u][:-1]
-                hist[0] = guess[u]
-            self._execute(k, shift=False)
-            residual = 0.0
-            for u, hist in self.history.items():
-                new[u][:] = hist[0]
-                d = np.abs(new[u] - guess[u]) / np.maximum(np.abs(guess[u]), 1.0)
-                residual = max(residual, float(d.max(initial=0.0)))
-                guess[u] = s.relaxation * new[u] + (1.0 - s.relaxation) * guess[u]
-            self.stats.iterations += 1
-            if residual <= s.tolerance:
-                converged = True
-                break
-        if not converged:
-            self.stats.max_iterations_hit += 1
-        for u, hist in self.history.items():
-            hist[0] = new[u]
-        for u in self.sequence:
-            free = getattr(self.slaves[u], "free_state", None)
-            if free is not None:
-                free(saved[u])

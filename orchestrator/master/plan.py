@@ -28,19 +28,12 @@ Actions
 
 Schemes
 -------
-``jacobi``
-    SET every unit, then STEP and READ every unit (all on extrapolated inputs); POINT.
-``gauss_seidel``
-    For each unit in the sequence: SET, STEP, READ (later units see the new outputs of
-    earlier ones); POINT.
-``iterative``
-    One iteration is the Jacobi table with every source ahead (the guessed step-end
-    outputs stand in the history); the execution repeats it with rollback until the
-    outputs converge.
-
-A ``READ`` right after a feedthrough unit's ``STEP`` is left out when no ``SET`` uses that
-unit's outputs before its ``POINT`` re-reads them (the values are the same; one call
-less). The iterative scheme keeps every ``READ`` (its residual needs them).
+Each coupling scheme builds its own table: a module of :mod:`orchestrator.master.schemes`
+(``jacobi``, ``gauss_seidel``, ``iterative``, ...), found by name in its registry
+:data:`~orchestrator.master.schemes.SCHEMES`. A ``READ`` right after a feedthrough unit's
+``STEP`` is left out when no ``SET`` uses that unit's outputs before its ``POINT``
+re-reads them (the values are the same; one call less), unless the scheme keeps every
+``READ`` (the iterative scheme: its residual needs them).
 """
 
 from __future__ import annotations
@@ -54,7 +47,6 @@ from orchestrator.master.connections import Connection, approximation_weights
 
 SET, STEP, READ, POINT = 0, 1, 2, 3
 ACTION_NAMES = ("set", "step", "read", "point")
-SCHEMES = ("jacobi", "gauss_seidel", "iterative")
 
 HISTORY = 3  # samples kept per source output (order 2 needs three)
 #: Warm-up phases: the matrices of step k are those of phase min(k, PHASES - 1) (the
@@ -69,21 +61,25 @@ class ExchangePlan:
     Attributes
     ----------
     scheme : str
-        ``jacobi``, ``gauss_seidel`` or ``iterative``.
+        The name of the scheme that built it.
     units : tuple of str
         The units in stepping order; actions refer to them by index.
     actions : (n, 2) int64 array
         Rows ``(action, unit index)``, executed in order.
+    all_ahead : bool
+        Every source counts as ahead of every target (the iterative scheme: the guessed
+        step-end outputs stand in the history).
     """
 
     scheme: str
     units: tuple[str, ...]
     actions: np.ndarray
+    all_ahead: bool = False
 
     def ahead(self, target: str, source: str) -> bool:
-        """Whether ``source`` has stepped when ``target``'s inputs are set (the iterative
-        scheme: always)."""
-        if self.scheme == "iterative":
+        """Whether ``source`` has stepped when ``target``'s inputs are set (always when
+        :attr:`all_ahead`)."""
+        if self.all_ahead:
             return True
         t, s = self.units.index(target), self.units.index(source)
         stepped = False
@@ -109,67 +105,27 @@ def make_plan(
     sources_of: Mapping[str, Sequence[str]],
     feedthrough: Sequence[str] = (),
 ) -> ExchangePlan:
-    """The exchange plan of ``scheme`` for ``units`` (in stepping order).
+    """The exchange plan of the scheme called ``scheme`` for ``units`` (in stepping order).
 
     Parameters
     ----------
-    scheme : {"jacobi", "gauss_seidel", "iterative"}
+    scheme : str
+        A name of :data:`orchestrator.master.schemes.SCHEMES`.
     units : sequence of str
         Every unit, in the order they are stepped (Gauss-Seidel) or listed.
     sources_of : mapping of target -> source units
         Which units feed each target's inputs (targets with no inputs may be omitted).
     feedthrough : sequence of str
         Units with direct feedthrough that have inputs (they get a ``POINT`` action).
+
+    Raises
+    ------
+    ValueError
+        An unknown scheme.
     """
-    if scheme not in SCHEMES:
-        raise ValueError(f"unknown coupling scheme {scheme!r} (expected one of {SCHEMES})")
-    names = list(units)
-    index = {u: i for i, u in enumerate(names)}
-    is_source = {s for srcs in sources_of.values() for s in srcs}
-    targets = [u for u in names if sources_of.get(u)]
-    points = [u for u in names if u in set(feedthrough) and u in targets]
-    rows: list[tuple[int, int]] = []
-    if scheme == "gauss_seidel":
-        for u in names:
-            if u in targets:
-                rows.append((SET, index[u]))
-            rows.append((STEP, index[u]))
-            if u in is_source:
-                rows.append((READ, index[u]))
-    else:
-        rows += [(SET, index[u]) for u in names if u in targets]
-        for u in names:
-            rows.append((STEP, index[u]))
-            if u in is_source:
-                rows.append((READ, index[u]))
-    rows += [(POINT, index[u]) for u in points]
-    if scheme != "iterative":
-        rows = _drop_refreshed_reads(rows, names, sources_of, points)
-    return ExchangePlan(scheme, tuple(names), np.array(rows, dtype=np.int64).reshape(-1, 2))
+    from orchestrator.master.schemes import get_scheme  # (the schemes build on this module)
 
-
-def _drop_refreshed_reads(
-    rows: list[tuple[int, int]],
-    names: list[str],
-    sources_of: Mapping[str, Sequence[str]],
-    points: list[str],
-) -> list[tuple[int, int]]:
-    """Leave out a feedthrough unit's READ when its POINT re-reads the outputs before any
-    SET uses them."""
-    out = []
-    for i, (code, u) in enumerate(rows):
-        if code == READ and names[u] in points:
-            used = False
-            for c2, v in rows[i + 1 :]:
-                if c2 == POINT and v == u:
-                    break
-                if c2 in (SET, POINT) and names[u] in sources_of.get(names[v], ()):
-                    used = True
-                    break
-            if not used:
-                continue
-        out.append((code, u))
-    return out
+    return get_scheme(scheme).plan(units, sources_of, feedthrough)
 
 
 @dataclass(frozen=True)

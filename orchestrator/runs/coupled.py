@@ -45,6 +45,7 @@ from orchestrator.master.connections import (
 )
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.powerbond import PowerBond
+from orchestrator.master.schemes import get_scheme, reference_scheme
 from orchestrator.master.slaves import SlaveError
 from orchestrator.runs import interrupt
 from orchestrator.runs.checks import (
@@ -105,24 +106,17 @@ def estimate_duration(scenario: Scenario) -> float:
 
 
 def communication_step(scenario: Scenario) -> float:
-    """H [s]: the kite's internal step for ``monolithic``, else ``coupling.step_s``."""
-    if scenario.coupling.scheme == "monolithic":
+    """H [s]: the kite's internal step for a scheme that exchanges at the internal step
+    (``monolithic``), else ``coupling.step_s``."""
+    if get_scheme(scenario.coupling.scheme).internal_step:
         return scenario.kite.internal_step_s
     return scenario.coupling.step_s
 
 
-def _settings(scenario: Scenario) -> CouplingSettings:
-    c = scenario.coupling
-    if c.scheme == "monolithic":
-        return CouplingSettings(scheme="gauss_seidel", order=1, sequence=("kite", "platform"))
-    return CouplingSettings(
-        scheme=c.scheme,
-        order=c.extrapolation_order,
-        sequence=tuple(c.sequence),
-        max_iterations=c.max_iterations,
-        tolerance=c.tolerance,
-        relaxation=c.relaxation,
-    )
+def _settings(scenario: Scenario, feedthrough: Mapping[str, bool]) -> CouplingSettings:
+    """The master's settings: the scheme's, from ``coupling`` and the feedthrough units."""
+    first = [u for u, direct in feedthrough.items() if direct]
+    return get_scheme(scenario.coupling.scheme).settings(scenario.coupling, first)
 
 
 def build_system(
@@ -252,7 +246,7 @@ def build_system(
 
 def _inprocess(scenario: Scenario) -> bool:
     c = scenario.coupling
-    return c.scheme == "monolithic" or c.backend == "inprocess"
+    return get_scheme(c.scheme).reference or c.backend == "inprocess"
 
 
 def unit_problems(
@@ -270,12 +264,12 @@ def unit_problems(
     # inprocess, not monolithic) a third-party platform FMU through its port map
     if _inprocess(scenario) and (
         spec_k.fmu != "builtin"
-        or (spec_p.fmu != "builtin" and scenario.coupling.scheme == "monolithic")
+        or (spec_p.fmu != "builtin" and get_scheme(scenario.coupling.scheme).reference)
     ):
         problems.append(
             Problem(
                 "coupling.backend",
-                "monolithic needs builtin units; inprocess needs the builtin kite",
+                f"{reference_scheme().name} needs builtin units; inprocess needs the builtin kite",
             )
         )
     not_fmus: set[str] = set()  # files that are there and are not FMUs
@@ -522,7 +516,7 @@ def build_execution(
     ex = Execution(
         system["slaves"],
         system["connections"],
-        _settings(scenario),
+        _settings(scenario, system["feedthrough"]),
         h,
         parameters=system["parameters"],
         feedthrough=system["feedthrough"],

@@ -14,6 +14,7 @@ from typing import Any
 
 from orchestrator.errors import Problem, ScenarioError
 from orchestrator.interop.ssp import SspComponent, SspNameError, check_name, write_ssp
+from orchestrator.master.schemes import get_scheme, scheme_options
 from orchestrator.runs.coupled import build_system, communication_step, estimate_duration
 
 
@@ -45,7 +46,7 @@ def export_scenario(
     except SspNameError as exc:  # before any FMU is built or loaded
         raise ScenarioError(source, [Problem(exc.field, exc.detail)]) from None
     coupling = scenario.coupling
-    scheme = "jacobi" if coupling.scheme == "monolithic" else coupling.scheme
+    scheme = get_scheme(coupling.scheme).exported_as or coupling.scheme
     fmu_scenario = dataclasses.replace(
         scenario, coupling=dataclasses.replace(coupling, backend="fmu", scheme=scheme)
     )
@@ -92,9 +93,7 @@ def _export(
             coupling={
                 "extrapolation_order": coupling.extrapolation_order,
                 "sequence": list(coupling.sequence),
-                "max_iterations": coupling.max_iterations,
-                "tolerance": coupling.tolerance,
-                "relaxation": coupling.relaxation,
+                **{o.name: getattr(coupling, o.name) for o in scheme_options()},
             },
         )
     except SspNameError as exc:

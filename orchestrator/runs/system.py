@@ -36,6 +36,7 @@ from orchestrator.analysis.stream import ColumnStatistics
 from orchestrator.errors import Problem, RunError, RunInterrupted, ScenarioError
 from orchestrator.master.connections import Connection, CouplingSettings, check_connections
 from orchestrator.master.execution import Execution, Recorder
+from orchestrator.master.schemes import get_scheme
 from orchestrator.master.slaves import SlaveError
 from orchestrator.runs import interrupt
 from orchestrator.runs.checks import (
@@ -424,14 +425,7 @@ def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = Non
 def settings(scenario: SystemScenario) -> CouplingSettings:
     """The master's coupling settings of a system."""
     c = scenario.coupling
-    return CouplingSettings(
-        scheme=c.scheme,  # type: ignore[arg-type]  (monolithic is refused by the loader)
-        order=c.extrapolation_order,
-        sequence=tuple(c.sequence),
-        max_iterations=c.max_iterations,
-        tolerance=c.tolerance,
-        relaxation=c.relaxation,
-    )
+    return get_scheme(c.scheme).settings(c)  # (the loader refuses the reference)
 
 
 class _Progress:

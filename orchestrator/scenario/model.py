@@ -21,6 +21,8 @@ import yaml
 
 from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerParameters, param
 from orchestrator.errors import Problem, ScenarioError, UserError
+from orchestrator.master.schemes import DEFAULT as DEFAULT_SCHEME
+from orchestrator.master.schemes import SCHEMES, get_scheme, iterative, option_field
 from orchestrator.scenario.schema import parse_record, set_dotted, to_plain
 from orchestrator.scenario.schema import show as schema_show
 from platform_unit.parameters import PlatformParameters, TetherLoadParameters, WaveParameters
@@ -168,11 +170,12 @@ class UnitsSettings:
 class CouplingConfig:
     """Master algorithm of a coupled scenario (orchestrator.master.connections)."""
 
-    scheme: Literal["jacobi", "gauss_seidel", "iterative", "monolithic"] = param(
-        "gauss_seidel",
+    scheme: str = param(
+        DEFAULT_SCHEME,
         "-",
-        "coupling scheme; monolithic = both units in process, exchanged "
-        "at every internal step (the reference)",
+        "coupling scheme (orchestrator/master/schemes/); monolithic = both units in "
+        "process, exchanged at every internal step (the reference)",
+        choices=SCHEMES,
     )
     step_s: float = param(0.05, "s", "communication step H", min=0, exclusive_min=True)
     extrapolation_order: int = param(
@@ -188,17 +191,10 @@ class CouplingConfig:
         "-",
         "gauss_seidel order of the units (platform first: the admittance before the impedance)",
     )
-    max_iterations: int = param(10, "-", "iterative: iterations per step", min=1)
-    tolerance: float = param(
-        1e-6,
-        "-",
-        "iterative: relative change of the exchanged values that ends the iteration",
-        min=0,
-        exclusive_min=True,
-    )
-    relaxation: float = param(
-        1.0, "-", "iterative: under-relaxation factor", min=0, exclusive_min=True, max=1.0
-    )
+    # the options of the schemes, as each scheme declares them
+    max_iterations: int = option_field(iterative.NAME, "max_iterations")
+    tolerance: float = option_field(iterative.NAME, "tolerance")
+    relaxation: float = option_field(iterative.NAME, "relaxation")
     backend: Literal["fmu", "inprocess"] = param(
         "fmu", "-", "fmu: step the FMUs through fmpy; inprocess: the same units without FMI"
     )
@@ -250,15 +246,12 @@ class Scenario:
         steps = {"kite.internal_step_s": self.kite.internal_step_s}
         if self.units.platform.fmu == "builtin":
             steps["platform.internal_step_s"] = self.platform.internal_step_s
-        h = self.kite.internal_step_s if c.scheme == "monolithic" else c.step_s
+        internal = get_scheme(c.scheme).internal_step
+        h = self.kite.internal_step_s if internal else c.step_s
         for key, dt in steps.items():
             ratio = h / dt
             if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                what = (
-                    "the kite's internal step"
-                    if c.scheme == "monolithic"
-                    else (f"coupling.step_s = {c.step_s} s")
-                )
+                what = "the kite's internal step" if internal else f"coupling.step_s = {c.step_s} s"
                 raise ValueError(f"{what} must be an integer multiple of {key} = {dt} s")
         ratio = self.output.interval_s / h
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:

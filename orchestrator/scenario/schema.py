@@ -10,6 +10,9 @@ declare it without importing this module)::
     field(default=..., metadata={"unit": "m", "doc": "...",
                                  "min": 0.0, "max": None, "exclusive_min": True})
 
+A ``str`` field may carry ``"choices"``: the container of the allowed values (read when a
+value is checked, so a registry such as the coupling schemes' may be passed itself).
+
 Supported field types: ``bool``, ``int``, ``float`` (ints accepted), ``str``,
 ``typing.Literal``, ``tuple[float, ...]`` and fixed-length tuples, nested dataclasses,
 and ``X | None``.
@@ -83,7 +86,7 @@ def _type_name(tp: Any) -> str:
     if origin is dict:
         return f"a mapping of {_type_name(get_args(tp)[1])}"
     if origin is Literal:
-        return "one of " + ", ".join(repr(a) for a in get_args(tp))
+        return _one_of(get_args(tp))
     if origin is tuple:
         args = get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
@@ -102,6 +105,10 @@ def _type_name(tp: Any) -> str:
     if tp is str:
         return "a string"
     return getattr(tp, "__name__", str(tp))
+
+
+def _one_of(choices: Iterable[Any]) -> str:
+    return "one of " + ", ".join(repr(a) for a in choices)
 
 
 def unknown_key(key: Any, known: Iterable[str], what: str = "") -> str:
@@ -226,6 +233,10 @@ def _parse_value(tp: Any, value: Any, path: str, meta: Mapping[str, Any], proble
     if tp is str:
         if not isinstance(value, str):
             problems.append(Problem(path, f"got {show(value)}, expected a string"))
+            return _MISSING
+        choices = meta.get("choices")
+        if choices is not None and value not in choices:
+            problems.append(Problem(path, f"got {show(value)}, expected {_one_of(choices)}"))
             return _MISSING
         return value
     if tp is Any:
@@ -373,6 +384,8 @@ def allowed_values(tp: Any, meta: Mapping[str, Any]) -> str:
     rng = " and ".join(bounds)
 
     def name(t: Any) -> str:
+        if t is str and meta.get("choices") is not None:
+            return _one_of(meta["choices"])
         text = _type_name(t)
         if not rng:
             return text

@@ -34,6 +34,7 @@ from kite_unit.parameters import (
     param,
 )
 from orchestrator.errors import Problem, ScenarioError
+from orchestrator.master.schemes import get_scheme, system_schemes
 from orchestrator.scenario.model import LIMITS, CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
 from platform_unit.moordyn_mooring import MoorDynSettings
@@ -309,12 +310,13 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
         seen.setdefault(unit.name, i)
     c = scenario.coupling
     raw_coupling = data.get("coupling") if isinstance(data.get("coupling"), Mapping) else {}
-    if c.scheme == "monolithic":
+    if get_scheme(c.scheme).reference:
+        allowed = ", ".join(repr(n) for n in system_schemes())
         problems.append(
             Problem(
                 "coupling.scheme",
-                "got 'monolithic', expected one of 'jacobi', 'gauss_seidel', 'iterative' "
-                "(monolithic is the coupled kite-platform reference only)",
+                f"got {c.scheme!r}, expected one of {allowed} "
+                f"({c.scheme} is the coupled kite-platform reference only)",
             )
         )
     if "backend" in raw_coupling:

@@ -1,6 +1,6 @@
 """Coupling study: coupling error, observed order, stability limit and energy residual.
 
-For each communication step H and each coupling scheme (:data:`VARIANTS`: Jacobi and
+For each communication step H and each coupling scheme (:func:`variants`: Jacobi and
 Gauss-Seidel with a zero-order hold, linear or quadratic input approximation, and the
 iterative scheme) the scenario is run and compared with the ``monolithic`` reference
 (both units exchanged at every internal step). All runs use the same internal steps of
@@ -31,21 +31,19 @@ from typing import Any
 import numpy as np
 
 from orchestrator.errors import RunError, UserError
+from orchestrator.master.schemes import get_scheme, reference_scheme, study_variants
 from orchestrator.runs import interrupt
 from orchestrator.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
 
-#: Scheme keys of the study -> (master scheme, input approximation order).
-VARIANTS: dict[str, tuple[str, int]] = {
-    "jacobi_zoh": ("jacobi", 0),
-    "jacobi_linear": ("jacobi", 1),
-    "jacobi_quadratic": ("jacobi", 2),
-    "gauss_seidel_zoh": ("gauss_seidel", 0),
-    "gauss_seidel_linear": ("gauss_seidel", 1),
-    "gauss_seidel_quadratic": ("gauss_seidel", 2),
-    "iterative": ("iterative", 1),
-}
+
+def variants() -> dict[str, tuple[str, int]]:
+    """The scheme keys of the study -> (master scheme, input approximation order), from
+    the schemes' registry (:func:`orchestrator.master.schemes.study_variants`)."""
+    return study_variants()
+
+
 DEFAULT_STEPS = (0.16, 0.08, 0.04, 0.02, 0.01)
 #: Quantities compared with the reference: name -> recorded columns (norm of the vector).
 QUANTITIES: dict[str, tuple[str, ...]] = {
@@ -68,7 +66,7 @@ class StudySettings:
     steps : sequence of float
         Communication steps H [s], each an integer multiple of the internal steps.
     schemes : sequence of str
-        Keys of :data:`VARIANTS`.
+        Keys of :func:`variants`.
     duration_s : float
         Simulated time of every run [s].
     skip_s : float
@@ -84,7 +82,7 @@ class StudySettings:
     """
 
     steps: tuple[float, ...] = DEFAULT_STEPS
-    schemes: tuple[str, ...] = tuple(VARIANTS)
+    schemes: tuple[str, ...] = dataclasses.field(default_factory=lambda: tuple(variants()))
     duration_s: float = 300.0
     skip_s: float = 20.0
     backend: str = "inprocess"
@@ -137,11 +135,12 @@ def parse_steps(text: str, dt: float) -> tuple[float, ...]:
 
 
 def parse_schemes(text: str) -> tuple[str, ...]:
-    """Parse ``--schemes`` (comma-separated keys of :data:`VARIANTS`)."""
+    """Parse ``--schemes`` (comma-separated keys of :func:`variants`)."""
     names = tuple(s.strip() for s in text.split(",") if s.strip())
-    bad = [n for n in names if n not in VARIANTS]
+    known = variants()
+    bad = [n for n in names if n not in known]
     if bad or not names:
-        raise UserError(f"--schemes: unknown {bad or text!r} (known: {', '.join(VARIANTS)})")
+        raise UserError(f"--schemes: unknown {bad or text!r} (known: {', '.join(known)})")
     return names
 
 
@@ -319,7 +318,7 @@ def stability_limit(
         ``limit_s`` (largest bounded H found), ``first_unbounded_s`` (None if every
         tried H up to ``max_s`` was bounded), ``tried`` (H -> bounded), ``criterion``.
     """
-    scheme, order = VARIANTS[key]
+    scheme, order = variants()[key]
     bound = scenario.kite.tether_breaking_load_n
     tried: dict[int, bool] = {}
 
@@ -400,7 +399,7 @@ def _interrupted_result(
             "error": run.get("error"),
             "wall_time_s": run.get("wall_time_s"),
         }
-        if key != "monolithic" and run["ok"] and ref["ok"]:
+        if key != reference_scheme().name and run["ok"] and ref["ok"]:
             row["rms_error"] = {q: e["rms"] for q, e in coupling_errors(run, ref, 0.0).items()}
         rows.append(row)
     return {
@@ -444,9 +443,10 @@ def _run_study(
     for h in settings.steps:
         if _multiple(h, dt) is None or h <= 0:
             raise UserError(f"step {h:g} s is not a positive integer multiple of {dt:g} s")
-    unknown = [k for k in settings.schemes if k not in VARIANTS]
+    known = variants()
+    unknown = [k for k in settings.schemes if k not in known]
     if unknown:
-        raise UserError(f"unknown schemes {unknown} (known: {', '.join(VARIANTS)})")
+        raise UserError(f"unknown schemes {unknown} (known: {', '.join(known)})")
     if settings.skip_s >= settings.duration_s:
         raise UserError(
             f"--duration {settings.duration_s:g} s must exceed the skipped start "
@@ -474,13 +474,14 @@ def _run_study(
         )
 
     # monolithic: both units in process, exchanged at every internal step (H ignored)
-    ref_s = case("monolithic", 1, settings.steps[-1])
-    jobs = [ref_s] + [case(*VARIANTS[k], h) for k in settings.schemes for h in settings.steps]
+    reference = reference_scheme().name
+    ref_s = case(reference, 1, settings.steps[-1])
+    jobs = [ref_s] + [case(*known[k], h) for k in settings.schemes for h in settings.steps]
     if progress:
         progress(f"{len(jobs)} runs of {duration:g} s ({settings.workers} process(es))")
     runs = _map(run_case, jobs, settings.workers)
     if any(r.get("status") in ("interrupted", "not run") for r in runs):
-        labels = [("monolithic", settings.steps[-1])]
+        labels = [(reference, settings.steps[-1])]
         labels += [(k, h) for k in settings.schemes for h in settings.steps]
         return _interrupted_result(scenario, labels, runs, wall0)
     ref = runs[0]
@@ -514,7 +515,7 @@ def _run_study(
             f"{ORDER_TOLERANCE} of the fitted slope"
         ),
         "reference": {
-            "scheme": "monolithic",
+            "scheme": reference,
             "wall_time_s": ref["wall_time_s"],
             "rms_N_or_m": scale,
             "power_bond": ref["power_bond"],
@@ -523,7 +524,8 @@ def _run_study(
     }
     i = 1
     for key in settings.schemes:
-        scheme, order = VARIANTS[key]
+        scheme, order = known[key]
+        iterates = get_scheme(scheme).iterates
         entry: dict[str, Any] = {
             "scheme": scheme,
             "extrapolation_order": order,
@@ -534,7 +536,7 @@ def _run_study(
             "ok": [],
             "wall_time_s": [],
         }
-        if scheme == "iterative":
+        if iterates:
             entry["iterations_per_step"] = []
             entry["steps_without_convergence"] = []
         for h in settings.steps:
@@ -549,7 +551,7 @@ def _run_study(
             entry["energy_residual_abs_J"].append(bond.get("energy_residual_abs_J", math.nan))
             entry["ok"].append(run["ok"])
             entry["wall_time_s"].append(run["wall_time_s"])
-            if scheme == "iterative":
+            if iterates:
                 entry["iterations_per_step"].append(run["iterations"] / round(duration / h))
                 entry["steps_without_convergence"].append(run["steps_without_convergence"])
             if not run["ok"]:
@@ -576,7 +578,7 @@ def _run_study(
     elif settings.stability:
         result["stability"] = {}
         for key in settings.schemes:
-            if VARIANTS[key][0] == "iterative":
+            if get_scheme(known[key][0]).iterates:  # (strong coupling: no limit sought)
                 continue
             limit = stability_limit(
                 scenario,
@@ -593,7 +595,7 @@ def _run_study(
                 result["stability_not_searched"] = [
                     k
                     for k in settings.schemes
-                    if VARIANTS[k][0] != "iterative" and k not in result["stability"]
+                    if not get_scheme(known[k][0]).iterates and k not in result["stability"]
                 ]
                 break
             result["stability"][key] = limit
@@ -622,13 +624,9 @@ def plot_convergence(path: Path, result: dict[str, Any]) -> None:
             good = np.isfinite(e) & (e > 0)
             o = entry["observed_order"][q]["order"]
             scheme, order = entry["scheme"], entry["extrapolation_order"]
-            color = "C3" if scheme == "iterative" else f"C{order}"
-            if scheme == "jacobi":
-                style = {"ls": "--", "marker": "o", "mfc": "none", "ms": 8}
-            else:
-                style = {"ls": ":" if scheme == "iterative" else "-", "marker": "x", "ms": 6}
+            style = {"color": f"C{order}", **get_scheme(scheme).plot_style}
             label = f"{key} (p = {o:.2f})" if o is not None else key
-            ax.loglog(h[good], e[good], color=color, label=label, **style)
+            ax.loglog(h[good], e[good], label=label, **style)
         ax.set_xlabel("communication step H [s]")
         ax.set_ylabel(f"RMS error, {labels[q]}")
         ax.grid(True, which="both", alpha=0.3)
@@ -725,7 +723,6 @@ def report_markdown(result: dict[str, Any]) -> str:
 
 __all__ = [
     "DEFAULT_STEPS",
-    "VARIANTS",
     "StudySettings",
     "coupling_errors",
     "observed_order",
@@ -736,4 +733,5 @@ __all__ = [
     "run_case",
     "run_study",
     "stability_limit",
+    "variants",
 ]

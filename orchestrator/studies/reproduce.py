@@ -27,6 +27,7 @@ from orchestrator import __version__
 from orchestrator.analysis import plots
 from orchestrator.analysis.metrics import spectrum
 from orchestrator.analysis.results import atomic_path, completed, read_timeseries, write_text
+from orchestrator.master.schemes import gauss_seidel
 from orchestrator.scenario.model import Scenario, scenario_from_data
 from orchestrator.studies.sweep import Case, case_key, run_cases
 
@@ -92,7 +93,7 @@ def study_cases(
                     "viscous_drag": viscous_drag,
                 }
                 data["coupling"] = {
-                    "scheme": "gauss_seidel",
+                    "scheme": gauss_seidel.NAME,
                     "step_s": step_s,
                     "extrapolation_order": 0,
                     "backend": backend,
