@@ -328,3 +328,14 @@ def test_every_doc_page_is_in_the_site_navigation():
     on_disk |= {p.relative_to(docs).as_posix() for p in docs.glob("tutorials/*.py")}
     assert on_disk - nav == set(), "pages missing from mkdocs.yml's nav"
     assert nav - on_disk == set(), "nav entries without a page"
+
+
+def test_the_schemes_table_is_the_registry():
+    """docs/architecture.md lists the coupling schemes as the registry declares them."""
+    from orchestrator.master.schemes import markdown_table
+
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    assert markdown_table() in text, (
+        "the table of docs/architecture.md (Add a scheme) is stale: paste "
+        "orchestrator.master.schemes.markdown_table()"
+    )

@@ -12,6 +12,7 @@ neighbour positions in, position and velocity out, as the platform).
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,8 @@ from orchestrator.master.connections import Connection, CouplingSettings
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.native import NativeSlave
 from orchestrator.master.plan import POINT, READ, SET, STEP, make_plan
+from orchestrator.master.schemes import DEFAULT, SCHEMES, Scheme, system_schemes
+from orchestrator.master.slaves import SlaveError
 
 MASS = (1.0, 2.0, 1.5, 0.8)
 SPRING = (3.0, 8.0, 5.0, 4.0)  # to ground [N/m]
@@ -227,11 +230,8 @@ def simulate(n, scheme, order, h, duration, sequence=(), compiled=True):
     return data[:, 1:], exact, ex
 
 
-SCHEMES = ["jacobi", "gauss_seidel", "iterative"]
-
-
 @pytest.mark.parametrize("n", [3, 4])
-@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("scheme", system_schemes())
 @pytest.mark.parametrize("order", [0, 1, 2])
 @pytest.mark.parametrize("reverse", [False, True])
 def test_n_units_both_backends_agree_and_converge(n, scheme, order, reverse):
@@ -245,7 +245,8 @@ def test_n_units_both_backends_agree_and_converge(n, scheme, order, reverse):
         co, _, ex_co = simulate(n, scheme, order, h, 4.0, seq, compiled=True)
         assert ex_py.backend == "python"
         # the compiled backend runs Jacobi and Gauss-Seidel (iteration needs rollback)
-        assert ex_co.backend == ("python" if scheme == "iterative" else "compiled")
+        assert ex_co.backend == ("compiled" if SCHEMES[scheme].compiled else "python")
+        assert SCHEMES[scheme].compiled == (scheme != "iterative")
         np.testing.assert_allclose(co, py, rtol=1e-11, atol=1e-12)
         errors.append(np.max(np.abs(py - exact)))
     assert np.ptp(exact[:, 1]) > 0.5  # the chain does move
@@ -285,3 +286,127 @@ def test_plan_of_each_scheme():
 def test_unknown_scheme_is_refused():
     with pytest.raises(ValueError, match="unknown coupling scheme 'seidel'"):
         make_plan("seidel", ("a",), {})
+
+
+# --------------------------------------------------------------------------------------
+# Schemes as plug-ins: a scheme defined here runs through the same registry and master
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BackwardSweep(Scheme):
+    """A scheme defined outside the package: Gauss-Seidel over the sequence backwards."""
+
+    def rows(self, names, targets, sources, points):
+        rows = []
+        for i in reversed(range(len(names))):
+            if names[i] in targets:
+                rows.append((SET, i))
+            rows.append((STEP, i))
+            if names[i] in sources:
+                rows.append((READ, i))
+        return rows + [(POINT, i) for i, u in enumerate(names) if u in points]
+
+
+BACKWARD = BackwardSweep(name="backward_sweep", summary="Gauss-Seidel, last unit first")
+
+
+@pytest.fixture
+def backward_sweep(monkeypatch):
+    """The test scheme entered in the registry (one line, as a module of the package)."""
+    monkeypatch.setitem(SCHEMES, BACKWARD.name, BACKWARD)
+    return BACKWARD
+
+
+def test_registry_names_each_scheme_by_its_own_name():
+    assert SCHEMES and all(name == scheme.name for name, scheme in SCHEMES.items())
+    assert DEFAULT in SCHEMES
+    # exactly one reference, and every scheme a system may use builds a plan
+    assert sum(s.reference for s in SCHEMES.values()) == 1
+    for name in system_schemes():
+        plan = make_plan(name, ("a", "b"), {"a": ["b"], "b": ["a"]}, ["a"])
+        assert {"step a", "step b"} <= set(plan.describe())
+
+
+def test_a_scheme_defined_in_the_tests_runs_through_the_master(backward_sweep):
+    """Registered like a builtin scheme, the test scheme builds its own table and runs in
+    both backends: its steps are those of Gauss-Seidel over the reversed sequence, value
+    for value, and they converge to the exact solution."""
+    n, h = 4, 0.01
+    seq = [f"m{i}" for i in range(n)]
+    sources = {"m0": ["m1"], "m1": ["m0", "m2"], "m2": ["m1", "m3"], "m3": ["m2"]}
+    plan = make_plan("backward_sweep", seq, sources, ["m0"])
+    assert plan.describe()[:4] == ["set m3", "step m3", "read m3", "set m2"]
+    assert plan.ahead("m2", "m3") and not plan.ahead("m3", "m2")
+    for compiled in (False, True):
+        got, exact, ex = simulate(n, "backward_sweep", 1, h, 2.0, seq, compiled=compiled)
+        assert ex.scheme is backward_sweep
+        assert ex.backend == ("compiled" if compiled else "python")
+        ref, _, ex_ref = simulate(n, "gauss_seidel", 1, h, 2.0, seq[::-1], compiled=compiled)
+        assert ex.plan.describe() == ex_ref.plan.describe()
+        np.testing.assert_array_equal(got, ref)
+        assert np.max(np.abs(got - exact)) < 0.05
+
+
+def test_an_unregistered_scheme_is_refused_by_the_execution():
+    slaves, conns, _, _ = chain(3)
+    with pytest.raises(ValueError, match="unknown coupling scheme 'backward_sweep'"):
+        Execution(slaves, conns, CouplingSettings(scheme="backward_sweep"), 0.01)
+
+
+def test_the_scenario_lists_and_accepts_the_registered_schemes(backward_sweep):
+    """Scenario validation and the parameter reference take the schemes from the
+    registry: the test scheme is accepted once registered, an unknown one refused with
+    every registered name."""
+    from orchestrator.errors import ScenarioError
+    from orchestrator.scenario.model import Scenario, scenario_from_data
+    from orchestrator.scenario.schema import describe
+
+    s = scenario_from_data({"kind": "coupled", "coupling": {"scheme": "backward_sweep"}})
+    assert s.coupling.scheme == "backward_sweep"
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_data({"kind": "coupled", "coupling": {"scheme": "sweep"}})
+    text = str(err.value)
+    assert "coupling.scheme" in text and "got 'sweep'" in text
+    for name in SCHEMES:
+        assert repr(name) in text
+    row = next(r for r in describe(Scenario) if r["path"] == "coupling.scheme")
+    assert row["allowed"] == "one of " + ", ".join(repr(n) for n in SCHEMES)
+
+
+def test_the_scenario_fields_of_a_scheme_option_are_the_scheme_declarations():
+    """Each option a scheme declares is a field of ``coupling`` with that default, unit
+    and bounds."""
+    from orchestrator.scenario.model import Scenario
+    from orchestrator.scenario.schema import describe
+
+    rows = {r["path"]: r for r in describe(Scenario)}
+    options = [(s, o) for s in SCHEMES.values() for o in s.options]
+    assert options  # (the iterative scheme's)
+    for scheme, o in options:
+        row = rows[f"coupling.{o.name}"]
+        assert row["default"] == o.default and row["unit"] == o.unit
+        assert row["doc"] == f"{scheme.name}: {o.doc}"
+        if "min" in o.bounds:
+            assert f"{o.bounds['min']:g}" in row["allowed"]
+
+
+class _NoRollback(NativeSlave):
+    @property
+    def can_rollback(self) -> bool:
+        return False
+
+
+def test_a_scheme_that_needs_rollback_refuses_a_unit_without_it():
+    """The iterative scheme declares that it repeats steps: a unit that cannot save and
+    restore its state is named before any step (also when its state could be copied)."""
+    slaves, conns, _, _ = chain(3)
+    slaves["m2"] = _NoRollback("m2", slaves["m2"].native)
+    ex = Execution(slaves, conns, CouplingSettings(scheme="iterative"), 0.01)
+    assert ex.scheme.needs_rollback
+    with pytest.raises(SlaveError, match=r"'m2'.*iterative scheme repeats steps"):
+        ex.run(10)
+    assert ex.stats.steps == 0
+    # a scheme that does not repeat steps runs the same units
+    ok = Execution(slaves, conns, CouplingSettings(scheme="jacobi"), 0.01)
+    assert ok.run(10).steps == 10

@@ -65,6 +65,26 @@ def study_variants() -> dict[str, tuple[str, int]]:
     return {k: v for scheme in SCHEMES.values() for k, v in scheme.variants().items()}
 
 
+def markdown_table() -> str:
+    """The registry as a Markdown table (``docs/architecture.md``, "Add a scheme"): each
+    scheme's summary, backend, needs and options."""
+    rows = ["| scheme | what it does | backend | needs | options |", "|---|---|---|---|---|"]
+    for name, s in SCHEMES.items():
+        needs = []
+        if s.needs_rollback:
+            needs.append("units that save and restore their state")
+        if s.reference:
+            needs.append("the builtin units in process; coupled scenarios only")
+        if s.internal_step:
+            needs.append("H = the internal step")
+        backend = "compiled or Python" if s.compiled else "Python"
+        options = ", ".join(f"`{o.name}` = {o.default!r}" for o in s.options) or "-"
+        rows.append(
+            f"| `{name}` | {s.summary} | {backend} | {'; '.join(needs) or '-'} | {options} |"
+        )
+    return "\n".join(rows)
+
+
 def option_field(scheme: str, name: str) -> Any:
     """The scenario field of option ``name`` of ``scheme`` (its default, unit, doc and
     bounds as the scheme declares them)."""
@@ -77,6 +97,7 @@ __all__ = [
     "Option",
     "Scheme",
     "get_scheme",
+    "markdown_table",
     "option_field",
     "reference_scheme",
     "scheme_options",
