@@ -11,8 +11,10 @@ neighbour positions in, position and velocity out, as the platform).
 
 from __future__ import annotations
 
+import ast
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -410,3 +412,49 @@ def test_a_scheme_that_needs_rollback_refuses_a_unit_without_it():
     # a scheme that does not repeat steps runs the same units
     ok = Execution(slaves, conns, CouplingSettings(scheme="jacobi"), 0.01)
     assert ok.run(10).steps == 10
+
+
+def _scheme_tests(path: Path) -> list[str]:
+    """Comparisons of a value with a scheme's name (``x == "jacobi"``, ``x in ("jacobi",
+    ...)``, ``match``/``case "jacobi"``) in a module, as ``path:line``."""
+    names = set(SCHEMES)
+
+    def named(node: ast.AST) -> bool:
+        if isinstance(node, ast.Constant):
+            return node.value in names
+        if isinstance(node, ast.Tuple | ast.List | ast.Set):
+            return any(named(e) for e in node.elts)
+        return False
+
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Compare) and any(
+            named(side) for side in [node.left, *node.comparators]
+        ):
+            found.append(f"{path}:{node.lineno}")
+        elif isinstance(node, ast.MatchValue) and named(node.value):
+            found.append(f"{path}:{node.lineno}")
+    return found
+
+
+def test_no_scheme_name_is_switched_on_outside_the_schemes():
+    """Only the scheme modules and their registry know the schemes by name: everything
+    else asks a scheme what it declares."""
+    root = Path(__file__).resolve().parents[1] / "orchestrator"
+    schemes = root / "master" / "schemes"
+    found = [
+        hit
+        for path in sorted(root.rglob("*.py"))
+        if schemes not in path.parents
+        for hit in _scheme_tests(path)
+    ]
+    assert not found, found
+
+
+def test_the_scheme_switch_check_finds_a_switch(tmp_path):
+    path = tmp_path / "switch.py"
+    path.write_text(
+        'def f(c):\n    if c.scheme == "monolithic":\n        return 1\n'
+        '    return c.scheme not in ("jacobi", "x")\n'
+    )
+    assert _scheme_tests(path) == [f"{path}:2", f"{path}:4"]
