@@ -13,20 +13,20 @@ from __future__ import annotations
 
 import ast
 import functools
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from numba import carray, cfunc, njit, types
+from scheme_helpers import register
 from scipy.linalg import expm
 
 from orchestrator.master.connections import Connection, CouplingSettings
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.native import NativeSlave
 from orchestrator.master.plan import POINT, READ, SET, STEP, make_plan
-from orchestrator.master.schemes import DEFAULT, SCHEMES, Scheme, system_schemes
+from orchestrator.master.schemes import DEFAULT, SCHEMES, system_schemes
 from orchestrator.master.slaves import SlaveError
 
 MASS = (1.0, 2.0, 1.5, 0.8)
@@ -295,29 +295,10 @@ def test_unknown_scheme_is_refused():
 # --------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class BackwardSweep(Scheme):
-    """A scheme defined outside the package: Gauss-Seidel over the sequence backwards."""
-
-    def rows(self, names, targets, sources, points):
-        rows = []
-        for i in reversed(range(len(names))):
-            if names[i] in targets:
-                rows.append((SET, i))
-            rows.append((STEP, i))
-            if names[i] in sources:
-                rows.append((READ, i))
-        return rows + [(POINT, i) for i, u in enumerate(names) if u in points]
-
-
-BACKWARD = BackwardSweep(name="backward_sweep", summary="Gauss-Seidel, last unit first")
-
-
 @pytest.fixture
 def backward_sweep(monkeypatch):
-    """The test scheme entered in the registry (one line, as a module of the package)."""
-    monkeypatch.setitem(SCHEMES, BACKWARD.name, BACKWARD)
-    return BACKWARD
+    """The test scheme of scheme_helpers entered in the registry."""
+    return register(monkeypatch)
 
 
 def test_registry_names_each_scheme_by_its_own_name():

@@ -65,6 +65,31 @@ def test_example_system_equals_the_coupled_scenario_in_process():
     assert np.abs(b["platform.platform.sway"]).max() > 1e-4
 
 
+def test_a_scheme_defined_in_the_tests_runs_a_system(monkeypatch):
+    """A scheme entered in the registry from the tests is accepted by the system loader
+    and run by the system runner through the master: Gauss-Seidel backwards over
+    (platform, kite) is Gauss-Seidel over (kite, platform), value for value."""
+    from scheme_helpers import register
+
+    register(monkeypatch)
+
+    def system(scheme: str, sequence: list[str]):
+        data = example_data()
+        data["coupling"].update(scheme=scheme, sequence=sequence, extrapolation_order=1)
+        return scenario_from_data(data)
+
+    backward = system("backward_sweep", ["platform", "kite"])
+    forward = system("gauss_seidel", ["kite", "platform"])
+    a, b = columns(simulate_system(backward)), columns(simulate_system(forward))
+    assert a.keys() == b.keys()
+    for c in a:
+        assert np.array_equal(a[c], b[c]), c
+    assert np.abs(a["platform.platform.sway"]).max() > 1e-4
+    # (the order matters: Gauss-Seidel over the sequence as given is another run)
+    other = columns(simulate_system(system("gauss_seidel", ["platform", "kite"])))
+    assert not np.array_equal(other["kite.tether_force.y"], a["kite.tether_force.y"])
+
+
 def three_units(seed_b: int | None) -> dict:
     """Kite and platform coupled, a second platform fed the kite's force only."""
     data = example_data()
