@@ -439,3 +439,48 @@ def test_the_scheme_switch_check_finds_a_switch(tmp_path):
         '    return c.scheme not in ("jacobi", "x")\n'
     )
     assert _scheme_tests(path) == [f"{path}:2", f"{path}:4"]
+
+
+class _Trace:
+    """A trace observer: keeps every step's samples."""
+
+    def __init__(self):
+        self.rows = []
+
+    def start(self, slaves, n_steps):
+        pass
+
+    def observe(self, k, t, slaves):
+        pass
+
+    def trace(self, samples, inputs):
+        self.rows.append(samples.copy())
+
+
+@pytest.mark.parametrize("traced", [False, True])
+def test_the_compiled_loop_steps_with_the_record_it_was_warmed_up_for(monkeypatch, traced):
+    """The compiled loop's arrays travel as one record built once per run: the warm-up
+    compiles run_plan for it, and no batch of steps compiles anything more."""
+    from orchestrator.master import compiled
+
+    counts = {}
+    warm_up = compiled.CompiledLoop.warm_up
+
+    def counted(self):
+        warm_up(self)
+        counts["after warm-up"] = len(compiled.run_plan.signatures)
+        counts["record"] = self.record
+
+    monkeypatch.setattr(compiled.CompiledLoop, "warm_up", counted)
+    slaves, conns, _, _ = chain(3)
+    trace = _Trace()
+    observers = [Recorder({"m1": ["x"]}, every=3)] + ([trace] if traced else [])
+    ex = Execution(slaves, conns, CouplingSettings(scheme="jacobi", order=2), 0.01,
+                   feedthrough={"m0": True}, observers=observers)  # fmt: skip
+    ex.run(2500)
+    assert ex.backend == "compiled" and ex.stats.steps == 2500
+    assert len(compiled.run_plan.signatures) == counts["after warm-up"]
+    record = counts["record"]
+    assert isinstance(record, compiled.LoopRecord) and record.deep
+    assert record.hist is ex.hist_all and record.rec_data is observers[0].buffer
+    assert sum(len(r) for r in trace.rows) == (2500 if traced else 0)
