@@ -112,7 +112,8 @@ def _fmpy_rtf(ssp: Path, duration: float, h: float, parameter_set) -> float:
 
 def bench(duration: float, repeat: int) -> dict[str, dict[str, tuple[float, float]]]:
     """Median and best real-time factors: host -> package -> (median, best)."""
-    from orchestrator.interop.ssp import export_scenario, fmpy_parameter_set
+    from orchestrator.interop.ssp import fmpy_parameter_set
+    from orchestrator.runs.export import export_scenario
 
     h = 0.05
     scenario = _wave_a(duration, ("coupling.backend=fmu", "coupling.scheme=jacobi"))
