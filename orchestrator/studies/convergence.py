@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from orchestrator.errors import RunError, UserError
-from orchestrator.master.schemes import get_scheme, reference_scheme, study_variants
+from orchestrator.master.schemes import SCHEMES, get_scheme, reference_scheme, study_variants
 from orchestrator.runs import interrupt
 from orchestrator.scenario.model import Scenario
 
@@ -624,7 +624,8 @@ def plot_convergence(path: Path, result: dict[str, Any]) -> None:
             good = np.isfinite(e) & (e > 0)
             o = entry["observed_order"][q]["order"]
             scheme, order = entry["scheme"], entry["extrapolation_order"]
-            style = {"color": f"C{order}", **get_scheme(scheme).plot_style}
+            known = SCHEMES.get(scheme)  # (a saved result may name a scheme no longer known)
+            style = {"color": f"C{order}", **(known.plot_style if known else {})}
             label = f"{key} (p = {o:.2f})" if o is not None else key
             ax.loglog(h[good], e[good], label=label, **style)
         ax.set_xlabel("communication step H [s]")
