@@ -15,7 +15,7 @@ from orchestrator.errors import ScenarioError
 from orchestrator.master.connections import Connection, CouplingSettings
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.slaves import PythonSlave, SlaveError, VariableInfo
-from orchestrator.units.mooring import MoorDynSlave
+from orchestrator.units.mooring import MoorDynSlave, NativeMoorDynSlave
 from platform_unit.database import load_database
 from platform_unit.moordyn_mooring import MooringDesign, surge_free_decay, upward_crossings
 from platform_unit.ports import MOTION_OUTPUTS
@@ -114,13 +114,65 @@ def test_iterative_scheme_rolls_the_lines_back(design):
     assert period.mean() == pytest.approx(ref.mean(), rel=0.005)
 
 
-def test_unknown_parameter_is_named(design):
-    slave = MoorDynSlave("lines", design)
+@pytest.mark.parametrize("cls", [MoorDynSlave, NativeMoorDynSlave])
+def test_unknown_parameter_is_named(design, cls):
+    slave = cls("lines", design)
     try:
         with pytest.raises(SlaveError, match=r"unknown parameters \['platform.surf'\]"):
             slave.setup(0.0, {"platform.surf": 1.0})
     finally:
         slave.terminate()
+
+
+def _drive(slave, n_steps, h=0.05, rollback_at=None):
+    """Outputs (n_steps + 1, n_out) of the lines under a prescribed surge, pitch and heave
+    motion from an initial surge of 0.3 m; with ``rollback_at`` the step from that index is
+    done, undone from the saved state and done again."""
+    slave.setup(0.0, {"platform.surge": 0.3})
+    slave.initialize()
+    inputs = [n for n, v in slave.variables.items() if v.causality == "input"]
+    outputs = [n for n, v in slave.variables.items() if v.causality == "output"]
+    h_in, h_out = slave.prepare_inputs(inputs), slave.prepare_outputs(outputs)
+    if hasattr(slave, "prepare_step"):
+        slave.prepare_step(h)
+    rows = np.zeros((n_steps + 1, len(outputs)))
+    slave.get_outputs(h_out, rows[0])
+    for k in range(n_steps):
+        t = k * h
+        x = np.zeros(12)
+        x[0], x[6] = 0.3 * np.cos(0.3 * t), -0.09 * np.sin(0.3 * t)  # surge and its rate
+        x[2], x[8] = 0.05 * np.sin(t), 0.05 * np.cos(t)  # heave
+        x[4], x[10] = 0.01 * np.sin(0.7 * t), 0.007 * np.cos(0.7 * t)  # pitch
+        slave.set_inputs(h_in, x)
+        if k == rollback_at:
+            state = slave.get_state()
+            slave.set_inputs(h_in, 2.0 * x)  # a different step, then undone
+            slave.do_step(t, h)
+            slave.set_state(state)
+            slave.set_inputs(h_in, x)
+        slave.do_step(t, h)
+        slave.get_outputs(h_out, rows[k + 1])
+    return outputs, rows
+
+
+def test_native_lines_give_the_python_slaves_outputs(design, capfd):
+    """The compiled entry points call the same MoorDyn functions as the package's Python
+    calls: the same outputs, also across a rollback, and nothing printed to stdout."""
+    ref_slave, native_slave = MoorDynSlave("lines", design), NativeMoorDynSlave("lines", design)
+    try:
+        names, ref = _drive(ref_slave, 120)
+        capfd.readouterr()
+        names_native, native = _drive(native_slave, 120, rollback_at=60)
+        printed = capfd.readouterr().out
+    finally:
+        ref_slave.terminate()
+        native_slave.terminate()
+    assert names_native == names
+    assert np.all(np.isfinite(native))
+    # the surge moves the lines by tens of kN, the tensions sit near 60 kN
+    assert np.ptp(native[:, names.index("mooring.force.x")]) > 1e3
+    np.testing.assert_allclose(native, ref, rtol=1e-12, atol=1e-9)
+    assert "t = " not in printed
 
 
 class SteadyPull(PythonSlave):
@@ -223,6 +275,27 @@ def test_example_system_runs_kite_platform_and_lines():
     # the lines hold it back: their force opposes the offset
     assert force[-1] < 0
     assert np.all(cols["lines.mooring.tension.1"] > 0)
+
+
+def test_example_system_with_the_lines_runs_compiled_as_on_the_python_backend(monkeypatch):
+    """Kite, platform and MoorDyn: every unit has compiled entry points, so the system
+    runs on the compiled backend, with the records of the Python backend (the lines as
+    a Python slave)."""
+    import orchestrator.units.mooring as mooring_units
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    compiled = simulate_system(scenario_from_data(_example(5.0)))
+    python_slave = mooring_units.mooring_slave
+    monkeypatch.setattr(
+        mooring_units,
+        "mooring_slave",
+        lambda *a, **k: python_slave(*a, **{**k, "native": False}),
+    )
+    python = simulate_system(scenario_from_data(_example(5.0)))
+    assert (compiled["backend"], python["backend"]) == ("compiled", "python")
+    assert compiled["columns"] == python["columns"]
+    np.testing.assert_allclose(compiled["data"], python["data"], rtol=1e-9, atol=1e-6)
 
 
 def test_a_missing_mooring_extra_is_one_problem_at_its_unit(monkeypatch):

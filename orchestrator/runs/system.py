@@ -578,6 +578,7 @@ def simulate_system(
         "docs": docs,
         "units": units,
         "stats": ex.stats,
+        "backend": ex.backend,
         "wall_time_s": time.perf_counter() - t_wall,
         # the stepping alone: the units' instantiation and initialisation are set-up
         "stepping_started_s": t_wall + ex.stats.init_time_s,

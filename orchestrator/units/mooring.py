@@ -5,9 +5,14 @@ the names of the platform's outputs, so a connection is name to name), outputs t
 force and moment on the platform about the c.o.g. from the still-water equilibrium
 (``mooring.force.*``, ``mooring.moment.*``) and the fairlead tensions
 (``mooring.tension.<i>``). No direct feedthrough: a step's outputs (at t + H) follow from
-the inputs at t, which MoorDyn extrapolates linearly over the step. A
-:class:`~orchestrator.master.slaves.PythonSlave` (no compiled entry points), so a system
-with it runs on the master's Python backend.
+the inputs at t, which MoorDyn extrapolates linearly over the step.
+
+Two slaves of the same ports: :class:`NativeMoorDynSlave` (the one a system uses), a
+:class:`~orchestrator.master.native.NativeSlave` over compiled entry points that call
+MoorDyn's C functions (:mod:`platform_unit.moordyn_native`), so the compiled backend of the
+master steps it; and :class:`MoorDynSlave`, a
+:class:`~orchestrator.master.slaves.PythonSlave` over the ``moordyn`` package's Python
+calls (the reference of the native one; a system with it runs on the Python backend).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from orchestrator.master.native import NativeSlave
 from orchestrator.master.slaves import PythonSlave, SlaveError, VariableInfo
 from platform_unit.moordyn_mooring import MoorDynMooring, MoorDynSettings, MooringDesign
 
@@ -104,10 +110,57 @@ class MoorDynSlave(PythonSlave):
         return self.values[self._n_in : self._n_in + 6].copy()
 
 
+class NativeMoorDynSlave(NativeSlave):
+    """The MoorDyn lines of a design as a slave over compiled entry points.
+
+    Parameters
+    ----------
+    name : str
+        Unit name in the system.
+    design : MooringDesign
+        The lines (:meth:`MooringDesign.from_database`).
+    settings : MoorDynSettings, optional
+        Discretisation and solver options.
+    """
+
+    def __init__(self, name: str, design: MooringDesign, settings: MoorDynSettings | None = None):
+        from platform_unit.moordyn_native import NativeMoorDyn
+
+        self.design = design
+        self.settings = settings or MoorDynSettings()
+        super().__init__(name, NativeMoorDyn(design, self.settings))
+
+    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+        """Parameters named like an input are its start value (the initial pose and
+        velocity of the lines' initial condition; default 0, the still-water state)."""
+        inputs = {n for n, v in self.variables.items() if v.causality == "input"}
+        unknown = sorted(set(parameters) - inputs)
+        if unknown:
+            raise SlaveError(self.name, "setup", f"unknown parameters {unknown}")
+        if start_time != 0.0:
+            raise SlaveError(self.name, "setup", "the mooring unit starts at t = 0")
+        super().setup(start_time, {})
+        for name, value in parameters.items():
+            self.native.values[self.native.value_reference(name)] = float(value)
+
+    def terminate(self) -> None:
+        self.native.close()
+
+    @property
+    def force(self) -> np.ndarray:
+        """The last force and moment output (6,) [N, N m]."""
+        return self.native.force
+
+
 def mooring_slave(
-    name: str, database: str | None = None, settings: MoorDynSettings | None = None
-) -> MoorDynSlave:
-    """The MoorDyn lines of a database's design (default: the committed one) as a slave.
+    name: str,
+    database: str | None = None,
+    settings: MoorDynSettings | None = None,
+    *,
+    native: bool = True,
+) -> MoorDynSlave | NativeMoorDynSlave:
+    """The MoorDyn lines of a database's design (default: the committed one) as a slave:
+    over compiled entry points (``native``, the default) or the package's Python calls.
 
     Raises
     ------
@@ -118,7 +171,9 @@ def mooring_slave(
     """
     from platform_unit.database import load_database
 
-    return MoorDynSlave(name, MooringDesign.from_database(load_database(database)), settings)
+    design = MooringDesign.from_database(load_database(database))
+    cls = NativeMoorDynSlave if native else MoorDynSlave
+    return cls(name, design, settings)
 
 
-__all__ = ["MoorDynSlave", "mooring_slave"]
+__all__ = ["MoorDynSlave", "NativeMoorDynSlave", "mooring_slave"]
