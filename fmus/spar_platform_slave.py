@@ -228,6 +228,11 @@ class SparPlatform(support.UnitSlave):
             values[: len(self._slots)],
         )
         params = records["platform"]
+        if getattr(params, "mooring", "linear") != "linear":
+            raise ValueError(
+                f"platform.mooring = {params.mooring!r}: this FMU has the linear mooring; "
+                "the MoorDyn lines are a unit of their own (the MooringLines FMU)"
+            )
         if params.database is None:
             db = _resource_database()
             if db is not None:

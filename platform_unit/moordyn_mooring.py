@@ -73,6 +73,17 @@ def _moordyn() -> Any:
     return moordyn
 
 
+def require_moordyn() -> Any:
+    """The ``moordyn`` module (the ``mooring`` extra).
+
+    Raises
+    ------
+    ImportError
+        It is not installed; the message says which extra to install (one line).
+    """
+    return _moordyn()
+
+
 @dataclass(frozen=True)
 class MoorDynSettings:
     """Discretisation and solver options of the MoorDyn lines."""
@@ -666,6 +677,7 @@ __all__ = [
     "MoorDynMooring",
     "MoorDynSettings",
     "MooringDesign",
+    "require_moordyn",
     "rotation_matrix",
     "segment_crossing_time",
     "static_force",

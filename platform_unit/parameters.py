@@ -90,6 +90,13 @@ class PlatformParameters:
         "override of the diagonal of the mooring inertia M_m "
         "(6 values, surge..yaw); null = the database's",
     )
+    mooring: Literal["linear", "moordyn"] = param(
+        "linear",
+        "-",
+        "linear: the database's K_m, B_m, M_m in the platform model; moordyn: the four "
+        "chains in MoorDyn v2 (the mooring extra) as a unit of their own, stepped with "
+        "the platform (kind: coupled and system runs; docs/platform.md)",
+    )
     radiation_method: Literal["fit", "era"] = param(
         "fit",
         "-",

@@ -307,6 +307,34 @@ def mooring_force_metrics(
     return out
 
 
+def fairlead_tension_metrics(tensions: np.ndarray) -> dict[str, Any]:
+    """Statistics of the fairlead tensions of the lines over the samples given.
+
+    Parameters
+    ----------
+    tensions : (n, n_lines) ndarray
+        Fairlead tension of each line [N].
+
+    Returns
+    -------
+    dict
+        ``mooring_tension_mean_kN``, ``mooring_tension_std_kN``, ``mooring_tension_max_kN``
+        and ``mooring_tension_min_kN``: one value per line (lists, line 1 first);
+        ``mooring_tension_peak_kN`` and ``mooring_tension_peak_line``: the highest
+        tension of any line and which (1-based).
+    """
+    x = np.asarray(tensions, dtype=float) / 1e3
+    peak = np.unravel_index(int(np.argmax(x)), x.shape)
+    return {
+        "mooring_tension_mean_kN": [float(v) for v in x.mean(axis=0)],
+        "mooring_tension_std_kN": [float(v) for v in x.std(axis=0)],
+        "mooring_tension_max_kN": [float(v) for v in x.max(axis=0)],
+        "mooring_tension_min_kN": [float(v) for v in x.min(axis=0)],
+        "mooring_tension_peak_kN": float(x[peak]),
+        "mooring_tension_peak_line": int(peak[1]) + 1,
+    }
+
+
 def is_up_loop(
     theta_dot: np.ndarray,
     phi: np.ndarray,

@@ -11,6 +11,11 @@ Scheme ``monolithic``: both units in process, exchanged at every internal step o
 kite (Gauss-Seidel kite first, the platform fed the step mean of the force between the
 two ends of the step, the kite its exit point at the step start and velocity): the
 reference for coupling errors (run in a compiled loop: several thousand times real time).
+
+``platform.mooring: moordyn``: the platform without its linear mooring (``external_mooring``)
+and the four chains in MoorDyn as a third unit, ``mooring`` (the native unit of
+:mod:`orchestrator.units.mooring`), all in process whatever ``coupling.backend``; the
+mooring force columns are the lines', and their fairlead tensions are recorded too.
 """
 
 from __future__ import annotations
@@ -114,9 +119,16 @@ def communication_step(scenario: Scenario) -> float:
 
 
 def _settings(scenario: Scenario, feedthrough: Mapping[str, bool]) -> CouplingSettings:
-    """The master's settings: the scheme's, from ``coupling`` and the feedthrough units."""
+    """The master's settings: the scheme's, from ``coupling`` and the feedthrough units;
+    with the MoorDyn lines (``platform.mooring: moordyn``) they step right after the
+    platform, whose motion they take."""
     first = [u for u, direct in feedthrough.items() if direct]
-    return get_scheme(scenario.coupling.scheme).settings(scenario.coupling, first)
+    settings = get_scheme(scenario.coupling.scheme).settings(scenario.coupling, first)
+    if _moordyn(scenario) and "mooring" not in settings.sequence:
+        seq = settings.sequence
+        i = seq.index("platform") + 1
+        settings = dataclasses.replace(settings, sequence=(*seq[:i], "mooring", *seq[i:]))
+    return settings
 
 
 def build_system(
@@ -141,6 +153,7 @@ def build_system(
     from platform_unit.cummins import CumminsModel
 
     inprocess = _inprocess(scenario)
+    moordyn = _moordyn(scenario)
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
     problems = unit_problems(scenario, duration_s, base_dir=base_dir)
     if problems:
@@ -156,8 +169,10 @@ def build_system(
             scenario.platform.exit_point_m,
         )
         if spec_p.fmu == "builtin":
-            model = CumminsModel(scenario.platform, scenario.waves)
+            model = CumminsModel(scenario.platform, scenario.waves, external_mooring=moordyn)
             slaves["platform"] = PlatformSlave("platform", model)
+            if moordyn:
+                slaves["mooring"] = _mooring_slave(scenario, source)
         else:
             slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
             parameters["platform"] = dict(spec_p.parameters)
@@ -196,6 +211,10 @@ def build_system(
             else:
                 parameters[name] = dict(spec.parameters)
     conns = connections(scenario, source)
+    if moordyn:
+        from orchestrator.units.mooring import mooring_connections
+
+        conns += mooring_connections("platform", "mooring")
     problems = check_connections(slaves, conns)
     if spec_p.fmu != "builtin":
         # name the port map entry the user wrote, besides the connection
@@ -233,6 +252,14 @@ def build_system(
             for c, (v, _) in PLATFORM_COLUMNS.items()
             if v in ports
         }
+    feedthrough = {"kite": True, "platform": False}
+    lines_cols: dict[str, str] = {}
+    if moordyn:
+        # the lines' force replaces the platform's (zero without its linear mooring)
+        lines_cols = mooring_columns(len(slaves["mooring"].design.headings_deg))
+        plat_cols = {c: v for c, v in plat_cols.items() if c not in lines_cols}
+        plat_scales = {c: v for c, v in plat_scales.items() if c in plat_cols}
+        feedthrough["mooring"] = False
     return {
         "slaves": slaves,
         "connections": conns,
@@ -240,13 +267,69 @@ def build_system(
         "kite_variables": kite_vars,
         "platform_columns": plat_cols,
         "platform_scales": plat_scales,
-        "feedthrough": {"kite": True, "platform": False},
+        "mooring_columns": lines_cols,
+        "feedthrough": feedthrough,
     }
+
+
+def mooring_columns(n_lines: int) -> dict[str, str]:
+    """Time-series column -> variable of the MoorDyn unit: the lines' force on the
+    platform (the columns of the platform's mooring force) and the fairlead tensions."""
+    from platform_unit.moordyn_mooring import FORCE_OUTPUTS, tension_outputs
+
+    return {p.column: p.name for p in (*FORCE_OUTPUTS[:3], *tension_outputs(n_lines))}
+
+
+def _moordyn(scenario: Scenario) -> bool:
+    """Whether the scenario's lines are the MoorDyn unit (``platform.mooring``)."""
+    return scenario.platform.mooring == "moordyn"
+
+
+def _mooring_slave(scenario: Scenario, source: str) -> Any:
+    """The MoorDyn lines of the platform's database as a native slave."""
+    from orchestrator.units.mooring import mooring_slave
+
+    try:
+        return mooring_slave("mooring", scenario.platform.database)
+    except (ImportError, ValueError) as exc:
+        raise ScenarioError(source, [Problem("platform.mooring", str(exc))]) from None
+
+
+def mooring_problems(scenario: Scenario) -> list[Problem]:
+    """The checks of ``platform.mooring: moordyn`` that load no unit: the builtin kite and
+    platform, the ``moordyn`` package (the ``mooring`` extra), a line design in the
+    platform's database."""
+    if not _moordyn(scenario):
+        return []
+    units = scenario.units
+    if units.kite.fmu != "builtin" or units.platform.fmu != "builtin":
+        return [
+            Problem(
+                "platform.mooring",
+                "moordyn needs the builtin kite and platform (units.kite.fmu and "
+                "units.platform.fmu: builtin), run in process",
+            )
+        ]
+    from platform_unit.database import load_database
+    from platform_unit.moordyn_mooring import MooringDesign, require_moordyn
+
+    try:
+        require_moordyn()
+    except ImportError as exc:
+        return [Problem("platform.mooring", str(exc))]
+
+    try:
+        MooringDesign.from_database(load_database(scenario.platform.database))
+    except ValueError as exc:
+        return [Problem("platform.mooring", f"{exc}; moordyn needs the lines' design")]
+    except (OSError, KeyError):  # an unreadable database: database_problems names it
+        return []
+    return []
 
 
 def _inprocess(scenario: Scenario) -> bool:
     c = scenario.coupling
-    return get_scheme(c.scheme).reference or c.backend == "inprocess"
+    return get_scheme(c.scheme).reference or c.backend == "inprocess" or _moordyn(scenario)
 
 
 def unit_problems(
@@ -259,12 +342,16 @@ def unit_problems(
     known yet).
     """
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
-    problems: list[Problem] = []
+    problems: list[Problem] = mooring_problems(scenario)
     # in process: the builtin kite always; the builtin platform, or (backend
     # inprocess, not monolithic) a third-party platform FMU through its port map
-    if _inprocess(scenario) and (
-        spec_k.fmu != "builtin"
-        or (spec_p.fmu != "builtin" and get_scheme(scenario.coupling.scheme).reference)
+    if (
+        not problems
+        and _inprocess(scenario)
+        and (
+            spec_k.fmu != "builtin"
+            or (spec_p.fmu != "builtin" and get_scheme(scenario.coupling.scheme).reference)
+        )
     ):
         problems.append(
             Problem(
@@ -506,8 +593,14 @@ def build_execution(
     h = communication_step(scenario)
     if record_every is None:
         record_every = round(scenario.output.interval_s / h)
+    variables = {
+        "kite": system["kite_variables"],
+        "platform": list(system["platform_columns"].values()),
+    }
+    if system.get("mooring_columns"):
+        variables["mooring"] = list(system["mooring_columns"].values())
     rec = Recorder(
-        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
+        variables,
         every=record_every,
         sink=sink,
         block_rows=stream_block_rows(scenario.output.block_rows),
@@ -554,6 +647,7 @@ def simulate_coupled(
     # a third-party platform's outputs are recorded in its own units: convert to the
     # builtin units of the columns with the port map's scales
     n_kite = len(columns) - len(system["platform_columns"])
+    columns += list(system.get("mooring_columns", {}))
     scaled = [
         (n_kite + j, system["platform_scales"][c])
         for j, c in enumerate(system["platform_columns"])
@@ -666,7 +760,18 @@ def platform_metrics(
     if fx in cols and fy in cols:  # (a third-party platform may not output it)
         z = cols[fz][sel] if fz in cols else None
         out.update(analysis.mooring_force_metrics(cols[fx][sel], cols[fy][sel], z))
+    tensions = [cols[c][sel] for c in _tension_columns(cols)]
+    if tensions:  # the MoorDyn lines (platform.mooring: moordyn)
+        out.update(analysis.fairlead_tension_metrics(np.column_stack(tensions)))
     return out
+
+
+def _tension_columns(cols: Mapping[str, Any]) -> list[str]:
+    """The fairlead tension columns present, line 1 first."""
+    from platform_unit.moordyn_mooring import LINE_HEADINGS_DEG, tension_outputs
+
+    names = [p.column for p in tension_outputs(len(LINE_HEADINGS_DEG))]
+    return [c for c in names if c in cols]
 
 
 def coupled_validity(
@@ -813,8 +918,12 @@ def run_coupled(
 
 def _docs() -> dict[str, str]:
     """The meaning of every column a coupled run can record."""
+    from platform_unit.moordyn_mooring import FORCE_OUTPUTS, LINE_HEADINGS_DEG, tension_outputs
+
     docs = dict(OUTPUT_DOCS)
     docs.update({c: d for c, (_, d) in PLATFORM_COLUMNS.items()})
+    docs.update({p.column: p.description for p in tension_outputs(len(LINE_HEADINGS_DEG))})
+    docs.update({p.column: p.description for p in FORCE_OUTPUTS[:3] if p.column not in docs})
     return docs
 
 
@@ -823,6 +932,8 @@ __all__ = [
     "check_coupled",
     "connections",
     "estimate_duration",
+    "mooring_columns",
+    "mooring_problems",
     "run_coupled",
     "simulate_coupled",
 ]

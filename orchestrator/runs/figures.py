@@ -47,6 +47,9 @@ FORCE, FORCE_X, FORCE_Y, FORCE_Z = kite_ports.FORCE_COLUMNS
 #: The six displacement columns of the platform (surge ... yaw).
 DOF_COLUMNS = tuple(p.column for p in platform_ports.MOTION_OUTPUTS[: len(platform_ports.DOF)])
 WAVE = platform_ports.WAVE_OUTPUT.column
+#: The fairlead tension columns of a run with the MoorDyn lines (line 1 first).
+#: (the columns of platform_unit.moordyn_mooring.tension_outputs)
+TENSION_COLUMNS = tuple(f"mooring_tension_{i}_N" for i in (1, 2, 3, 4))
 
 #: The figures each run kind writes.
 FIGURES: dict[str, tuple[str, ...]] = {
@@ -285,25 +288,36 @@ def _coupled_platform_series_jobs(
     whole: Mapping[str, tuple[np.ndarray, np.ndarray]] | None,
 ) -> list[Callable[[], Any]]:
     """The platform motions of a coupled run (one row per DOF, the whole run and the end
-    of the window; none without platform motions)."""
+    of the window; none without platform motions); with the MoorDyn lines also a row per
+    line of its fairlead tension [kN]."""
     motions = {c: cols[c] for c in DOF_COLUMNS[:3] if c in cols}
     if not motions:
         return []
     t = np.asarray(cols[TIME])
     period = 1.0 / metrics_["f_traj_hz"]
     t0, t1 = metrics_["window_start_s"], metrics_["window_end_s"]
+    signals = {_dof_name(c): x for c, x in motions.items()}
+    wholes = None if whole is None else {_dof_name(c): whole[c] for c in motions}
+    labels = {_dof_name(c): f"{_dof_name(c)} [{_unit(c)}]" for c in motions}
+    for i, c in enumerate(c for c in TENSION_COLUMNS if c in cols):
+        label = f"tension {i + 1}"
+        signals[label] = np.asarray(cols[c]) / 1e3
+        labels[label] = f"fairlead {i + 1} [kN]"
+        if wholes is not None and c in whole:
+            wholes[label] = (whole[c][0], np.asarray(whole[c][1]) / 1e3)
+    title = "Platform motions" + (" and fairlead tensions" if len(signals) > len(motions) else "")
     return [
         partial(
             plots.plot_time_series,
             out_dir / "platform_motions.png",
             t,
-            {_dof_name(c): x for c, x in motions.items()},
+            signals,
             "",
-            title=f"Platform motions, {scenario.name}",
+            title=f"{title}, {scenario.name}",
             zoom_s=(max(t1 - 5 * period, t0), t1),
-            whole=None if whole is None else {_dof_name(c): whole[c] for c in motions},
+            whole=wholes,
             window_s=(t0, t1),
-            separate={_dof_name(c): f"{_dof_name(c)} [{_unit(c)}]" for c in motions},
+            separate=labels,
         )
     ]
 

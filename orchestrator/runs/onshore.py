@@ -303,8 +303,16 @@ def kite_digest(
     )
 
 
-#: Columns plotted over the whole run (through their min/max envelope).
-OVERVIEW_COLUMNS = ("tether_force_N", "tether_force_y_N", "surge_m", "sway_m", "heave_m")
+#: Columns plotted over the whole run (through their min/max envelope); the fairlead
+#: tensions of a run with the MoorDyn lines (platform.mooring: moordyn) last.
+OVERVIEW_COLUMNS = (
+    "tether_force_N",
+    "tether_force_y_N",
+    "surge_m",
+    "sway_m",
+    "heave_m",
+    *(f"mooring_tension_{i}_N" for i in (1, 2, 3, 4)),
+)
 
 
 def digest_metrics(digest: RunDigest, scenario: Scenario, n_kite: int) -> dict[str, Any]:

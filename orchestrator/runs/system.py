@@ -317,12 +317,17 @@ def _recorded(
     connections: list[Connection],
     problems: list[Problem],
 ) -> dict[str, list[str]]:
-    """Unit -> variables to record (default: every connected output), units in order."""
+    """Unit -> variables to record (default: every connected output and the fairlead
+    tensions of MoorDyn lines), units in order."""
     record: dict[str, list[str]] = {u: [] for u in slaves}
     if scenario.output.record is None:
         for c in connections:
             if c.output not in record[c.source]:
                 record[c.source].append(c.output)
+        for unit in scenario.units:  # the MoorDyn lines: their fairlead tensions too
+            if unit.builtin == "mooring" and unit.name in slaves:
+                names = [n for n in slaves[unit.name].variables if n.startswith("mooring.tension.")]
+                record[unit.name] += [n for n in names if n not in record[unit.name]]
     else:
         for j, ref in enumerate(scenario.output.record):
             unit, _, var = ref.partition(".")

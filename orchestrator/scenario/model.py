@@ -240,6 +240,11 @@ class Scenario:
 
         if self.kind == "coupled":
             self._check_coupled()
+        if self.kind == "platform" and self.platform.mooring == "moordyn":
+            raise ValueError(
+                "platform.mooring: moordyn needs kind: coupled or system (the MoorDyn lines "
+                "are a unit of their own); kind: platform runs the linear mooring"
+            )
 
     def _check_coupled(self) -> None:
         c = self.coupling

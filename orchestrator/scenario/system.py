@@ -21,6 +21,7 @@ unit entry may override single values with the builtin FMUs' parameter names
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -438,9 +439,70 @@ def system_from_data(data: Mapping[str, Any], source: str = "<scenario>") -> Sys
     scenario = parse_record(SystemScenario, data, "", problems)
     if not problems:
         problems = check_system(scenario, data)
+    if not problems:
+        scenario = with_mooring_lines(scenario, problems)
     if problems:
         raise ScenarioError(source, [_restore_names(p) for p in problems])
     return scenario
+
+
+def with_mooring_lines(scenario: SystemScenario, problems: list[Problem]) -> SystemScenario:
+    """The system with ``platform.mooring: moordyn`` made explicit: a builtin ``mooring``
+    unit (the MoorDyn lines) after its builtin platform, connected to it (pose and
+    velocity at the step start to the lines, their force and moment back as the
+    platform's ``mooring_load.<dof>``), its force and fairlead tensions recorded.
+
+    A system that already has a builtin mooring unit, or ``mooring: linear``, is returned
+    as it is; problems (no single builtin platform, a unit name taken) go to ``problems``.
+    """
+    if scenario.platform.mooring != "moordyn":
+        return scenario
+    if any(u.builtin == "mooring" for u in scenario.units):
+        return scenario  # the lines are there already (a resolved scenario)
+    platforms = [u.name for u in scenario.units if u.builtin == "platform"]
+    if len(platforms) != 1:
+        problems.append(
+            Problem(
+                "platform.mooring",
+                f"moordyn needs exactly one builtin platform unit, got {len(platforms)}",
+            )
+        )
+        return scenario
+    from platform_unit.moordyn_mooring import (
+        FORCE_OUTPUTS,
+        INPUTS,
+        LINE_HEADINGS_DEG,
+        tension_outputs,
+    )
+    from platform_unit.ports import MOORING_LOAD_INPUTS
+
+    platform, lines = platforms[0], "mooring"
+    if lines in scenario.unit_names:
+        problems.append(
+            Problem("platform.mooring", f"moordyn adds a unit {lines!r}; the name is taken")
+        )
+        return scenario
+    # (the wiring of orchestrator.units.mooring.mooring_connections)
+    conns = tuple(
+        SystemConnection(f"{platform}.{p.name}", f"{lines}.{p.name}", mode="start") for p in INPUTS
+    ) + tuple(
+        SystemConnection(f"{lines}.{p.name}", f"{platform}.{q.name}")
+        for p, q in zip(FORCE_OUTPUTS, MOORING_LOAD_INPUTS, strict=True)
+    )
+    seq = list(scenario.coupling.sequence)
+    seq.insert(seq.index(platform) + 1, lines)
+    record = scenario.output.record
+    if record is not None:
+        added = [f"{lines}.mooring.force.{a}" for a in "xyz"]
+        added += [f"{lines}.{p.name}" for p in tension_outputs(len(LINE_HEADINGS_DEG))]
+        record = (*record, *(r for r in added if r not in record))
+    return dataclasses.replace(
+        scenario,
+        units=(*scenario.units, SystemUnit(lines, builtin="mooring")),
+        connections=(*scenario.connections, *conns),
+        coupling=dataclasses.replace(scenario.coupling, sequence=tuple(seq)),
+        output=dataclasses.replace(scenario.output, record=record),
+    )
 
 
 __all__ = [
@@ -453,4 +515,5 @@ __all__ = [
     "apply_overrides",
     "check_system",
     "system_from_data",
+    "with_mooring_lines",
 ]

@@ -18,13 +18,23 @@ calls (the reference of the native one; a system with it runs on the Python back
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from orchestrator.master.native import NativeSlave
 from orchestrator.master.slaves import PythonSlave, SlaveError, VariableInfo
-from platform_unit.moordyn_mooring import MoorDynMooring, MoorDynSettings, MooringDesign
+from platform_unit.moordyn_mooring import (
+    FORCE_OUTPUTS,
+    MoorDynMooring,
+    MoorDynSettings,
+    MooringDesign,
+)
+from platform_unit.moordyn_mooring import INPUTS as LINE_INPUTS
+from platform_unit.ports import MOORING_LOAD_INPUTS
+
+if TYPE_CHECKING:
+    from orchestrator.master.connections import Connection
 
 
 class MoorDynSlave(PythonSlave):
@@ -176,4 +186,26 @@ def mooring_slave(
     return cls(name, design, settings)
 
 
-__all__ = ["MoorDynSlave", "NativeMoorDynSlave", "mooring_slave"]
+def mooring_connections(platform: str = "platform", lines: str = "mooring") -> list[Connection]:
+    """The connections of the lines to a platform with ``external_mooring``.
+
+    The platform's pose and velocity go to the lines at the step start (MoorDyn moves the
+    fairleads linearly from the state at the step's start); the lines' force and moment
+    come back as the platform's ``mooring_load.<dof>`` (the step mean).
+    """
+    from orchestrator.master.connections import Connection
+
+    conns = [Connection(platform, p.name, lines, p.name, mode="start") for p in LINE_INPUTS]
+    conns += [
+        Connection(lines, p.name, platform, q.name)
+        for p, q in zip(FORCE_OUTPUTS, MOORING_LOAD_INPUTS, strict=True)
+    ]
+    return conns
+
+
+__all__ = [
+    "MoorDynSlave",
+    "NativeMoorDynSlave",
+    "mooring_connections",
+    "mooring_slave",
+]
