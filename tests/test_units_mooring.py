@@ -343,3 +343,98 @@ def test_mooring_settings_come_from_the_scenario_and_are_checked():
     finally:
         for slave in system.slaves.values():
             slave.terminate()
+
+
+@pytest.fixture(scope="module")
+def lines_fmu(tmp_path_factory):
+    from orchestrator.interop.fmu_build import ensure_fmus
+
+    out = tmp_path_factory.mktemp("mooring_fmu")
+    return ensure_fmus(out, names=["MooringLines"], prepare=False)["MooringLines"]
+
+
+@pytest.mark.fmu
+def test_lines_fmu_gives_the_in_process_units_outputs(design, lines_fmu):
+    """The MooringLines FMU steps the same MoorDyn lines as the native unit: the same
+    outputs under the same motion, also across a rollback through the FMU state."""
+    from orchestrator.master.slaves import FMUSlave
+
+    fmu, native = FMUSlave(lines_fmu, "lines"), NativeMoorDynSlave("lines", design)
+    try:
+        names, from_fmu = _drive(fmu, 80, rollback_at=40)
+        names_native, in_process = _drive(native, 80)
+    finally:
+        fmu.terminate()
+        native.terminate()
+    assert names == names_native
+    assert np.ptp(in_process[:, names.index("mooring.force.x")]) > 1e3
+    np.testing.assert_allclose(from_fmu, in_process, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.fmu
+def test_system_with_the_lines_fmu_runs_as_with_the_builtin_lines(lines_fmu):
+    """The example system with ``lines: {fmu: MooringLines.fmu}``: the builtin platform
+    takes the lines' load (its mooring_load inputs are connected) and the records are
+    those of the builtin lines."""
+    from orchestrator.runs.system import build, simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    builtin = simulate_system(scenario_from_data(_example(3.0)))
+    data = _example(3.0)
+    data["units"][2] = {"name": "lines", "fmu": str(lines_fmu)}
+    scenario = scenario_from_data(data)
+    system = build(scenario)
+    try:
+        assert system.slaves["platform"].model.external_mooring
+    finally:
+        system.terminate()
+    with_fmu = simulate_system(scenario)
+    assert with_fmu["columns"] == builtin["columns"]
+    np.testing.assert_allclose(with_fmu["data"], builtin["data"], rtol=1e-9, atol=1e-6)
+
+
+@pytest.mark.fmu
+def test_lines_fmu_in_an_ssp_package_runs_as_the_yaml_system(lines_fmu, tmp_path):
+    """The platform FMU (its linear mooring) drives the MooringLines FMU, which gives the
+    fairlead tensions of that motion: the SSP package of the two FMUs and their
+    connections (modes kept) runs as the same system written as a scenario."""
+    from orchestrator.interop.fmu_build import ensure_fmus
+    from orchestrator.interop.ssp import SspComponent, load_ssp, write_ssp
+    from orchestrator.master.connections import Connection
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    platform_fmu = ensure_fmus(tmp_path / "fmus", names=["SparPlatform"])["SparPlatform"]
+    names = [p.name for p in MOTION_OUTPUTS]
+    conns = [Connection("platform", n, "lines", n, mode="start") for n in names]
+    record = ["lines.mooring.force.x", "lines.mooring.tension.1", "lines.mooring.tension.3"]
+    pkg = write_ssp(
+        tmp_path / "lines.ssp",
+        "lines",
+        [SspComponent("platform", platform_fmu), SspComponent("lines", lines_fmu)],
+        conns,
+        stop_s=4.0,
+        step_s=0.05,
+        scheme="gauss_seidel",
+        coupling={"sequence": ["platform", "lines"], "extrapolation_order": 0},
+    )
+    from_ssp = simulate_system(load_ssp(pkg, [f"output.record={record}"]))
+    data = {
+        "name": "lines",
+        "kind": "system",
+        "simulation": {"duration_s": 4.0},
+        "units": [
+            {"name": "platform", "fmu": str(platform_fmu)},
+            {"name": "lines", "fmu": str(lines_fmu)},
+        ],
+        "connections": [
+            {"from": f"platform.{n}", "to": f"lines.{n}", "mode": "start"} for n in names
+        ],
+        "coupling": {"scheme": "gauss_seidel", "step_s": 0.05, "extrapolation_order": 0},
+        "output": {"record": record},
+    }
+    from_yaml = simulate_system(scenario_from_data(data))
+    assert from_ssp["columns"] == from_yaml["columns"]
+    assert np.array_equal(from_ssp["data"], from_yaml["data"])
+    tension = from_yaml["data"][:, from_yaml["columns"].index("lines.mooring.tension.1")]
+    assert np.all(tension > 0) and np.ptp(tension) > 0  # the wave motion moves the line

@@ -112,6 +112,9 @@ class FmuSpec:
         Physics package bundled into the FMU (``kite_unit``).
     requires : str
         Module that must be importable for this FMU to be buildable.
+    on_request : bool
+        Built only when asked for by name (an optional unit: not among the FMUs that
+        :func:`ensure_fmus` builds by default).
     """
 
     name: str
@@ -119,6 +122,7 @@ class FmuSpec:
     prefix: str
     package: str
     requires: str
+    on_request: bool = False
 
 
 FMU_SPECS: dict[str, FmuSpec] = {
@@ -132,6 +136,15 @@ FMU_SPECS: dict[str, FmuSpec] = {
     ),
     "AWEWinch": FmuSpec(
         "AWEWinch", "awe_winch_slave.py", "awe_winch", "kite_unit", "kite_unit.winch"
+    ),
+    # the MoorDyn lines (the mooring extra): built when asked for
+    "MooringLines": FmuSpec(
+        "MooringLines",
+        "mooring_lines_slave.py",
+        "mooring_lines",
+        "platform_unit",
+        "moordyn",
+        on_request=True,
     ),
 }
 
@@ -721,7 +734,7 @@ def ensure_fmus(
         Folder of the FMUs (default :func:`default_out_dir`).
     names : iterable of str, optional
         FMUs wanted (keys of :data:`FMU_SPECS`); default every FMU whose sources exist
-        (an unavailable one is skipped with a warning).
+        (an unavailable one is skipped with a warning), except those built on request.
     force : bool
         Rebuild even when the content hash matches.
     prepare : bool
@@ -742,6 +755,8 @@ def ensure_fmus(
     if names is None:
         wanted = []
         for name, spec in FMU_SPECS.items():
+            if spec.on_request:
+                continue
             if is_available(spec):
                 wanted.append(name)
             else:

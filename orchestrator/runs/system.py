@@ -108,8 +108,12 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
         return mooring_slave(unit.name, scenario.platform.database, s["mooring"])
     from platform_unit.cummins import CumminsModel
 
-    # the lines as a unit of their own (builtin: mooring) replace the linear mooring
-    external = any(u.builtin == "mooring" for u in scenario.units)
+    # the lines as a unit of their own (builtin: mooring, or an FMU connected to the
+    # platform's mooring_load inputs) replace the linear mooring
+    external = any(u.builtin == "mooring" for u in scenario.units) or any(
+        c.target[0] == unit.name and c.target[1].startswith("mooring_load.")
+        for c in scenario.connections
+    )
     model = CumminsModel(s["platform"], s["waves"], external_mooring=external)
     return PlatformSlave(unit.name, model)
 
