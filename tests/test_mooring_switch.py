@@ -160,3 +160,11 @@ def test_figure_and_envelope_columns_are_the_units_tension_columns():
     columns = tuple(p.column for p in tension_outputs(len(LINE_HEADINGS_DEG)))
     assert TENSION_COLUMNS == columns
     assert OVERVIEW_COLUMNS[-len(columns) :] == columns
+
+
+def test_a_coupled_moordyn_scenario_is_not_exported_as_ssp(tmp_path):
+    from orchestrator.runs.export import export_scenario
+
+    with pytest.raises(ScenarioError, match=r"platform\.mooring: moordyn"):
+        export_scenario(scenario_from_data(_wave_a(10.0, mooring="moordyn")), tmp_path / "x.ssp")
+    assert not (tmp_path / "x.ssp").exists()

@@ -393,18 +393,42 @@ def test_system_with_the_lines_fmu_runs_as_with_the_builtin_lines(lines_fmu):
     np.testing.assert_allclose(with_fmu["data"], builtin["data"], rtol=1e-9, atol=1e-6)
 
 
+@pytest.fixture(scope="module")
+def platform_fmu(tmp_path_factory):
+    from orchestrator.interop.fmu_build import ensure_fmus
+
+    out = tmp_path_factory.mktemp("platform_fmu")
+    return ensure_fmus(out, names=["SparPlatform"])["SparPlatform"]
+
+
 @pytest.mark.fmu
-def test_lines_fmu_in_an_ssp_package_runs_as_the_yaml_system(lines_fmu, tmp_path):
+def test_platform_fmu_refuses_the_moordyn_mooring(platform_fmu):
+    """The platform FMU has the linear mooring only: ``platform.mooring: moordyn`` fails
+    the FMU at initialisation (its first step is refused with the reason), it does not
+    run on the linear mooring."""
+    from orchestrator.master.slaves import FMUSlave
+
+    slave = FMUSlave(platform_fmu, "platform")
+    try:
+        slave.setup(0.0, {"platform.mooring": "moordyn", "simulation.duration_s": 10.0})
+        slave.initialize()
+        slave.prepare_step(0.05)
+        with pytest.raises(SlaveError, match="this FMU has the linear mooring"):
+            slave.do_step(0.0, 0.05)
+    finally:
+        slave.terminate()
+
+
+@pytest.mark.fmu
+def test_lines_fmu_in_an_ssp_package_runs_as_the_yaml_system(lines_fmu, platform_fmu, tmp_path):
     """The platform FMU (its linear mooring) drives the MooringLines FMU, which gives the
     fairlead tensions of that motion: the SSP package of the two FMUs and their
     connections (modes kept) runs as the same system written as a scenario."""
-    from orchestrator.interop.fmu_build import ensure_fmus
     from orchestrator.interop.ssp import SspComponent, load_ssp, write_ssp
     from orchestrator.master.connections import Connection
     from orchestrator.runs.system import simulate_system
     from orchestrator.scenario.model import scenario_from_data
 
-    platform_fmu = ensure_fmus(tmp_path / "fmus", names=["SparPlatform"])["SparPlatform"]
     names = [p.name for p in MOTION_OUTPUTS]
     conns = [Connection("platform", n, "lines", n, mode="start") for n in names]
     record = ["lines.mooring.force.x", "lines.mooring.tension.1", "lines.mooring.tension.3"]

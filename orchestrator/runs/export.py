@@ -41,6 +41,12 @@ def export_scenario(
     """
     if scenario.kind != "coupled":
         raise ScenarioError(source, [Problem("kind", "only coupled scenarios can be exported")])
+    if scenario.platform.mooring != "linear":
+        message = (
+            "moordyn: the lines run in process beside the builtin units; export a kind: "
+            "system of FMUs with the MooringLines FMU instead (docs/platform.md)"
+        )
+        raise ScenarioError(source, [Problem("platform.mooring", message)])
     try:
         check_name("name", scenario.name)
     except SspNameError as exc:  # before any FMU is built or loaded
