@@ -462,3 +462,17 @@ def test_lines_fmu_in_an_ssp_package_runs_as_the_yaml_system(lines_fmu, platform
     assert np.array_equal(from_ssp["data"], from_yaml["data"])
     tension = from_yaml["data"][:, from_yaml["columns"].index("lines.mooring.tension.1")]
     assert np.all(tension > 0) and np.ptp(tension) > 0  # the wave motion moves the line
+
+
+def test_a_system_with_the_lines_passes_the_checks_before_the_run():
+    """The run's checks size the lines' internal steps by their ``dt_s`` (a MoorDyn unit
+    has no ``internal_step_s``): the example system has no problem, and a run far too
+    long for the lines' steps is refused before it starts."""
+    from orchestrator.runs.system import check_system_run
+    from orchestrator.scenario.model import scenario_from_data
+
+    assert check_system_run(scenario_from_data(_example(10.0))) == []
+    data = _example(1e9)
+    data["output"]["interval_s"] = 1e6
+    problems = check_system_run(scenario_from_data(data))
+    assert any(p.path == "simulation.duration_s" for p in problems)

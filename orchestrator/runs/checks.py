@@ -139,11 +139,13 @@ DEFAULT_MAX_WALL_TIME_H = 24.0
 #: compiled batches), the platform's step (about 4,000 per second in the platform
 #: runner's Python loop, far more in a compiled coupled loop), the winch's step, one
 #: unit's communication step through the master (about 12,000 per second for the builtin
-#: FMUs through fmpy, more in process) and a recorded row written.
+#: FMUs through fmpy, more in process), an internal step of the MoorDyn lines (about
+#: 90,000 per second, 4 lines of 8 segments) and a recorded row written.
 STEPS_PER_S: dict[str, float] = {
     "kite": 20_000.0,
     "platform": 1_000.0,
     "winch": 20_000.0,
+    "mooring": 10_000.0,
     "exchange": 2_000.0,
     "row": 50_000.0,
 }
@@ -151,6 +153,7 @@ _STEP_WHAT = {
     "kite": "kite steps (kite.internal_step_s)",
     "platform": "platform steps (platform.internal_step_s)",
     "winch": "winch steps (winch.internal_step_s)",
+    "mooring": "MoorDyn internal steps (mooring.dt_s)",
     "exchange": "unit communication steps (coupling.step_s)",
     "row": "recorded rows (output.interval_s)",
 }

@@ -79,6 +79,7 @@ from orchestrator.units.builtin import (
     default_connections,
 )
 from platform_unit import ports as platform_ports
+from platform_unit.moordyn_mooring import MoorDynSettings
 
 log = logging.getLogger(__name__)
 
@@ -419,7 +420,8 @@ def check_coupled(
         steps=[
             ("kite", length / scenario.kite.internal_step_s),
             ("platform", length / scenario.platform.internal_step_s),
-            ("exchange", 2 * length / h),
+            ("exchange", (3 if _moordyn(scenario) else 2) * length / h),
+            *([("mooring", length / MoorDynSettings().dt_s)] if _moordyn(scenario) else []),
         ],
         out_dir=out_dir,
     )

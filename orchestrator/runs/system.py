@@ -412,7 +412,9 @@ def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = Non
         section = sections.get(unit.builtin)
         if section is None:
             continue
-        steps.append((unit.builtin, duration / section.internal_step_s))
+        # (the MoorDyn lines' internal step is their settings' dt_s)
+        dt = section.dt_s if unit.builtin == "mooring" else section.internal_step_s
+        steps.append((unit.builtin, duration / dt))
         if unit.builtin == "platform" and sections.get("waves") is not None:
             wave_units.append(SimpleNamespace(platform=section, waves=sections["waves"]))
     held = min(columns, CYCLE_HELD_COLUMNS)  # CycleRecorder: a few columns of every row
