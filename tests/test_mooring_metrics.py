@@ -105,6 +105,29 @@ def test_cycle_columns_find_the_recorded_mooring_force():
     assert (found["mooring_x"], found["mooring_y"], found["mooring_z"]) == tuple(columns[-3:])
 
 
+def test_cycle_columns_take_the_lines_force_beside_the_platforms():
+    """A system with MoorDyn lines of their own may record the platform's mooring force
+    too (zero without its linear mooring): the cycle metrics take the lines' force,
+    whichever is listed first."""
+    from orchestrator.analysis.cycle import cycle_columns
+
+    base = [
+        "t_s",
+        "winch.winch.phase",
+        "winch.winch.tether_length",
+        "winch.winch.reel_speed",
+        "winch.winch.tether_power",
+        "kite.tether_force.magnitude",
+        "platform.platform.surge",
+    ]
+    platform = [f"platform.mooring.force.{a}" for a in "xyz"]
+    lines = [f"mooring.mooring.force.{a}" for a in "xyz"]
+    for columns in (base + platform + lines, base + lines + platform):
+        found = cycle_columns(columns)
+        assert found is not None
+        assert [found[f"mooring_{a}"] for a in "xyz"] == lines
+
+
 def test_coupled_platform_metrics_over_the_steady_window():
     """The coupled summary's mooring keys are over the steady window only; a platform
     without the mooring columns gets none (and keeps its other metrics)."""

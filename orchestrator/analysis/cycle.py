@@ -96,8 +96,12 @@ def cycle_columns(columns: list[str]) -> dict[str, str] | None:
         match = [c for c in columns if c.endswith("." + var) and "winch." not in c]
         if match:
             found[key] = match[0]
+    # a platform beside mooring lines of their own outputs a zero mooring force: the
+    # lines' (a unit without the platform's motions) is the one when both are recorded
+    moving = {c[: -len(".platform.surge")] for c in columns if c.endswith(".platform.surge")}
     for key, var in MOORING_VARIABLES.items():
         match = [c for c in columns if c.endswith("." + var)]
+        match.sort(key=lambda c: c[: -len("." + var)] in moving)
         if match:
             found[key] = match[0]
     return found
