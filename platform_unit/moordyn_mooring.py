@@ -161,6 +161,24 @@ def segment_crossing_time(design: MooringDesign, segments: int) -> float:
     )
 
 
+def check_settings(design: MooringDesign, settings: MoorDynSettings) -> None:
+    """Check that the settings fit the design: the internal step at most half the axial
+    wave-crossing time of a segment (:func:`segment_crossing_time`).
+
+    Raises
+    ------
+    ValueError
+        The step is above that limit (the message gives the limit).
+    """
+    limit = 0.5 * segment_crossing_time(design, settings.segments)
+    if settings.dt_s > limit * (1 + 1e-9):
+        raise ValueError(
+            f"dt_s = {settings.dt_s:g} s: expected at most half the axial "
+            f"wave-crossing time of a segment, {limit:.3g} s "
+            f"(segments = {settings.segments})"
+        )
+
+
 @dataclass(frozen=True)
 class MooringDesign:
     """The line design: geometry, line type and the environment (SI units).
@@ -373,13 +391,7 @@ class MoorDynMooring:
     def __init__(self, design: MooringDesign, settings: MoorDynSettings | None = None):
         self.design = design
         self.settings = settings or MoorDynSettings()
-        limit = 0.5 * segment_crossing_time(design, self.settings.segments)
-        if self.settings.dt_s > limit * (1 + 1e-9):
-            raise ValueError(
-                f"dt_s = {self.settings.dt_s:g} s: expected at most half the axial "
-                f"wave-crossing time of a segment, {limit:.3g} s "
-                f"(segments = {self.settings.segments})"
-            )
+        check_settings(design, self.settings)
         self.inputs = INPUTS
         self.outputs = (*FORCE_OUTPUTS, *tension_outputs(design.n_lines))
         #: ``(name, causality, unit)`` of every port.
@@ -677,6 +689,7 @@ __all__ = [
     "MoorDynMooring",
     "MoorDynSettings",
     "MooringDesign",
+    "check_settings",
     "require_moordyn",
     "rotation_matrix",
     "segment_crossing_time",

@@ -168,3 +168,18 @@ def test_a_coupled_moordyn_scenario_is_not_exported_as_ssp(tmp_path):
     with pytest.raises(ScenarioError, match=r"platform\.mooring: moordyn"):
         export_scenario(scenario_from_data(_wave_a(10.0, mooring="moordyn")), tmp_path / "x.ssp")
     assert not (tmp_path / "x.ssp").exists()
+
+
+def test_coupled_lines_take_the_scenarios_mooring_settings():
+    data = _wave_a(10.0, mooring="moordyn")
+    data["mooring"] = {"segments": 16, "dt_s": 0.002}
+    system = build_system(scenario_from_data(data), 10.0)
+    try:
+        lines = system["slaves"]["mooring"]
+        assert (lines.settings.segments, lines.settings.dt_s) == (16, 0.002)
+    finally:
+        for slave in system["slaves"].values():
+            slave.terminate()
+    data["mooring"]["dt_s"] = 0.005  # above half the crossing time of 16 segments
+    problems = [p for p in check_coupled(scenario_from_data(data)) if p.path == "mooring.dt_s"]
+    assert len(problems) == 1 and "(segments = 16)" in problems[0].message

@@ -79,7 +79,6 @@ from orchestrator.units.builtin import (
     default_connections,
 )
 from platform_unit import ports as platform_ports
-from platform_unit.moordyn_mooring import MoorDynSettings
 
 log = logging.getLogger(__name__)
 
@@ -291,7 +290,7 @@ def _mooring_slave(scenario: Scenario, source: str) -> Any:
     from orchestrator.units.mooring import mooring_slave
 
     try:
-        return mooring_slave("mooring", scenario.platform.database)
+        return mooring_slave("mooring", scenario.platform.database, scenario.mooring)
     except (ImportError, ValueError) as exc:
         raise ScenarioError(source, [Problem("platform.mooring", str(exc))]) from None
 
@@ -299,7 +298,7 @@ def _mooring_slave(scenario: Scenario, source: str) -> Any:
 def mooring_problems(scenario: Scenario) -> list[Problem]:
     """The checks of ``platform.mooring: moordyn`` that load no unit: the builtin kite and
     platform, the ``moordyn`` package (the ``mooring`` extra), a line design in the
-    platform's database."""
+    platform's database, the ``mooring`` settings against it."""
     if not _moordyn(scenario):
         return []
     units = scenario.units
@@ -312,7 +311,7 @@ def mooring_problems(scenario: Scenario) -> list[Problem]:
             )
         ]
     from platform_unit.database import load_database
-    from platform_unit.moordyn_mooring import MooringDesign, require_moordyn
+    from platform_unit.moordyn_mooring import MooringDesign, check_settings, require_moordyn
 
     try:
         require_moordyn()
@@ -320,11 +319,15 @@ def mooring_problems(scenario: Scenario) -> list[Problem]:
         return [Problem("platform.mooring", str(exc))]
 
     try:
-        MooringDesign.from_database(load_database(scenario.platform.database))
+        design = MooringDesign.from_database(load_database(scenario.platform.database))
     except ValueError as exc:
         return [Problem("platform.mooring", f"{exc}; moordyn needs the lines' design")]
     except (OSError, KeyError):  # an unreadable database: database_problems names it
         return []
+    try:
+        check_settings(design, scenario.mooring)
+    except ValueError as exc:
+        return [Problem("mooring.dt_s", str(exc))]
     return []
 
 
@@ -421,7 +424,7 @@ def check_coupled(
             ("kite", length / scenario.kite.internal_step_s),
             ("platform", length / scenario.platform.internal_step_s),
             ("exchange", (3 if _moordyn(scenario) else 2) * length / h),
-            *([("mooring", length / MoorDynSettings().dt_s)] if _moordyn(scenario) else []),
+            *([("mooring", length / scenario.mooring.dt_s)] if _moordyn(scenario) else []),
         ],
         out_dir=out_dir,
     )

@@ -25,6 +25,7 @@ from orchestrator.master.schemes import DEFAULT as DEFAULT_SCHEME
 from orchestrator.master.schemes import SCHEMES, get_scheme, iterative, option_field
 from orchestrator.scenario.schema import parse_record, set_dotted, to_plain
 from orchestrator.scenario.schema import show as schema_show
+from platform_unit.moordyn_mooring import MoorDynSettings
 from platform_unit.parameters import PlatformParameters, TetherLoadParameters, WaveParameters
 
 log = logging.getLogger(__name__)
@@ -220,6 +221,8 @@ class Scenario:
     output: OutputSettings = field(default_factory=OutputSettings)
     platform: PlatformParameters = field(default_factory=PlatformParameters)
     waves: WaveParameters = field(default_factory=WaveParameters)
+    #: The MoorDyn lines' discretisation (``platform.mooring: moordyn``).
+    mooring: MoorDynSettings = field(default_factory=MoorDynSettings)
     tether_load: TetherLoadParameters = field(default_factory=TetherLoadParameters)
     units: UnitsSettings = field(default_factory=UnitsSettings)
     coupling: CouplingConfig = field(default_factory=CouplingConfig)
