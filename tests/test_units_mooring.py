@@ -15,7 +15,7 @@ from orchestrator.errors import ScenarioError
 from orchestrator.master.connections import Connection, CouplingSettings
 from orchestrator.master.execution import Execution, Recorder
 from orchestrator.master.slaves import PythonSlave, SlaveError, VariableInfo
-from orchestrator.units.mooring import MoorDynSlave
+from orchestrator.units.mooring import MoorDynSlave, NativeMoorDynSlave
 from platform_unit.database import load_database
 from platform_unit.moordyn_mooring import MooringDesign, surge_free_decay, upward_crossings
 from platform_unit.ports import MOTION_OUTPUTS
@@ -114,13 +114,65 @@ def test_iterative_scheme_rolls_the_lines_back(design):
     assert period.mean() == pytest.approx(ref.mean(), rel=0.005)
 
 
-def test_unknown_parameter_is_named(design):
-    slave = MoorDynSlave("lines", design)
+@pytest.mark.parametrize("cls", [MoorDynSlave, NativeMoorDynSlave])
+def test_unknown_parameter_is_named(design, cls):
+    slave = cls("lines", design)
     try:
         with pytest.raises(SlaveError, match=r"unknown parameters \['platform.surf'\]"):
             slave.setup(0.0, {"platform.surf": 1.0})
     finally:
         slave.terminate()
+
+
+def _drive(slave, n_steps, h=0.05, rollback_at=None):
+    """Outputs (n_steps + 1, n_out) of the lines under a prescribed surge, pitch and heave
+    motion from an initial surge of 0.3 m; with ``rollback_at`` the step from that index is
+    done, undone from the saved state and done again."""
+    slave.setup(0.0, {"platform.surge": 0.3})
+    slave.initialize()
+    inputs = [n for n, v in slave.variables.items() if v.causality == "input"]
+    outputs = [n for n, v in slave.variables.items() if v.causality == "output"]
+    h_in, h_out = slave.prepare_inputs(inputs), slave.prepare_outputs(outputs)
+    if hasattr(slave, "prepare_step"):
+        slave.prepare_step(h)
+    rows = np.zeros((n_steps + 1, len(outputs)))
+    slave.get_outputs(h_out, rows[0])
+    for k in range(n_steps):
+        t = k * h
+        x = np.zeros(12)
+        x[0], x[6] = 0.3 * np.cos(0.3 * t), -0.09 * np.sin(0.3 * t)  # surge and its rate
+        x[2], x[8] = 0.05 * np.sin(t), 0.05 * np.cos(t)  # heave
+        x[4], x[10] = 0.01 * np.sin(0.7 * t), 0.007 * np.cos(0.7 * t)  # pitch
+        slave.set_inputs(h_in, x)
+        if k == rollback_at:
+            state = slave.get_state()
+            slave.set_inputs(h_in, 2.0 * x)  # a different step, then undone
+            slave.do_step(t, h)
+            slave.set_state(state)
+            slave.set_inputs(h_in, x)
+        slave.do_step(t, h)
+        slave.get_outputs(h_out, rows[k + 1])
+    return outputs, rows
+
+
+def test_native_lines_give_the_python_slaves_outputs(design, capfd):
+    """The compiled entry points call the same MoorDyn functions as the package's Python
+    calls: the same outputs, also across a rollback, and nothing printed to stdout."""
+    ref_slave, native_slave = MoorDynSlave("lines", design), NativeMoorDynSlave("lines", design)
+    try:
+        names, ref = _drive(ref_slave, 120)
+        capfd.readouterr()
+        names_native, native = _drive(native_slave, 120, rollback_at=60)
+        printed = capfd.readouterr().out
+    finally:
+        ref_slave.terminate()
+        native_slave.terminate()
+    assert names_native == names
+    assert np.all(np.isfinite(native))
+    # the surge moves the lines by tens of kN, the tensions sit near 60 kN
+    assert np.ptp(native[:, names.index("mooring.force.x")]) > 1e3
+    np.testing.assert_allclose(native, ref, rtol=1e-12, atol=1e-9)
+    assert "t = " not in printed
 
 
 class SteadyPull(PythonSlave):
@@ -225,6 +277,27 @@ def test_example_system_runs_kite_platform_and_lines():
     assert np.all(cols["lines.mooring.tension.1"] > 0)
 
 
+def test_example_system_with_the_lines_runs_compiled_as_on_the_python_backend(monkeypatch):
+    """Kite, platform and MoorDyn: every unit has compiled entry points, so the system
+    runs on the compiled backend, with the records of the Python backend (the lines as
+    a Python slave)."""
+    import orchestrator.units.mooring as mooring_units
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    compiled = simulate_system(scenario_from_data(_example(5.0)))
+    python_slave = mooring_units.mooring_slave
+    monkeypatch.setattr(
+        mooring_units,
+        "mooring_slave",
+        lambda *a, **k: python_slave(*a, **{**k, "native": False}),
+    )
+    python = simulate_system(scenario_from_data(_example(5.0)))
+    assert (compiled["backend"], python["backend"]) == ("compiled", "python")
+    assert compiled["columns"] == python["columns"]
+    np.testing.assert_allclose(compiled["data"], python["data"], rtol=1e-9, atol=1e-6)
+
+
 def test_a_missing_mooring_extra_is_one_problem_at_its_unit(monkeypatch):
     from orchestrator.runs.system import build
     from orchestrator.scenario.model import scenario_from_data
@@ -270,3 +343,136 @@ def test_mooring_settings_come_from_the_scenario_and_are_checked():
     finally:
         for slave in system.slaves.values():
             slave.terminate()
+
+
+@pytest.fixture(scope="module")
+def lines_fmu(tmp_path_factory):
+    from orchestrator.interop.fmu_build import ensure_fmus
+
+    out = tmp_path_factory.mktemp("mooring_fmu")
+    return ensure_fmus(out, names=["MooringLines"], prepare=False)["MooringLines"]
+
+
+@pytest.mark.fmu
+def test_lines_fmu_gives_the_in_process_units_outputs(design, lines_fmu):
+    """The MooringLines FMU steps the same MoorDyn lines as the native unit: the same
+    outputs under the same motion, also across a rollback through the FMU state."""
+    from orchestrator.master.slaves import FMUSlave
+
+    fmu, native = FMUSlave(lines_fmu, "lines"), NativeMoorDynSlave("lines", design)
+    try:
+        names, from_fmu = _drive(fmu, 80, rollback_at=40)
+        names_native, in_process = _drive(native, 80)
+    finally:
+        fmu.terminate()
+        native.terminate()
+    assert names == names_native
+    assert np.ptp(in_process[:, names.index("mooring.force.x")]) > 1e3
+    np.testing.assert_allclose(from_fmu, in_process, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.fmu
+def test_system_with_the_lines_fmu_runs_as_with_the_builtin_lines(lines_fmu):
+    """The example system with ``lines: {fmu: MooringLines.fmu}``: the builtin platform
+    takes the lines' load (its mooring_load inputs are connected) and the records are
+    those of the builtin lines."""
+    from orchestrator.runs.system import build, simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    builtin = simulate_system(scenario_from_data(_example(3.0)))
+    data = _example(3.0)
+    data["units"][2] = {"name": "lines", "fmu": str(lines_fmu)}
+    scenario = scenario_from_data(data)
+    system = build(scenario)
+    try:
+        assert system.slaves["platform"].model.external_mooring
+    finally:
+        system.terminate()
+    with_fmu = simulate_system(scenario)
+    assert with_fmu["columns"] == builtin["columns"]
+    np.testing.assert_allclose(with_fmu["data"], builtin["data"], rtol=1e-9, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def platform_fmu(tmp_path_factory):
+    from orchestrator.interop.fmu_build import ensure_fmus
+
+    out = tmp_path_factory.mktemp("platform_fmu")
+    return ensure_fmus(out, names=["SparPlatform"])["SparPlatform"]
+
+
+@pytest.mark.fmu
+def test_platform_fmu_refuses_the_moordyn_mooring(platform_fmu):
+    """The platform FMU has the linear mooring only: ``platform.mooring: moordyn`` fails
+    the FMU at initialisation (its first step is refused with the reason), it does not
+    run on the linear mooring."""
+    from orchestrator.master.slaves import FMUSlave
+
+    slave = FMUSlave(platform_fmu, "platform")
+    try:
+        slave.setup(0.0, {"platform.mooring": "moordyn", "simulation.duration_s": 10.0})
+        slave.initialize()
+        slave.prepare_step(0.05)
+        with pytest.raises(SlaveError, match="this FMU has the linear mooring"):
+            slave.do_step(0.0, 0.05)
+    finally:
+        slave.terminate()
+
+
+@pytest.mark.fmu
+def test_lines_fmu_in_an_ssp_package_runs_as_the_yaml_system(lines_fmu, platform_fmu, tmp_path):
+    """The platform FMU (its linear mooring) drives the MooringLines FMU, which gives the
+    fairlead tensions of that motion: the SSP package of the two FMUs and their
+    connections (modes kept) runs as the same system written as a scenario."""
+    from orchestrator.interop.ssp import SspComponent, load_ssp, write_ssp
+    from orchestrator.master.connections import Connection
+    from orchestrator.runs.system import simulate_system
+    from orchestrator.scenario.model import scenario_from_data
+
+    names = [p.name for p in MOTION_OUTPUTS]
+    conns = [Connection("platform", n, "lines", n, mode="start") for n in names]
+    record = ["lines.mooring.force.x", "lines.mooring.tension.1", "lines.mooring.tension.3"]
+    pkg = write_ssp(
+        tmp_path / "lines.ssp",
+        "lines",
+        [SspComponent("platform", platform_fmu), SspComponent("lines", lines_fmu)],
+        conns,
+        stop_s=4.0,
+        step_s=0.05,
+        scheme="gauss_seidel",
+        coupling={"sequence": ["platform", "lines"], "extrapolation_order": 0},
+    )
+    from_ssp = simulate_system(load_ssp(pkg, [f"output.record={record}"]))
+    data = {
+        "name": "lines",
+        "kind": "system",
+        "simulation": {"duration_s": 4.0},
+        "units": [
+            {"name": "platform", "fmu": str(platform_fmu)},
+            {"name": "lines", "fmu": str(lines_fmu)},
+        ],
+        "connections": [
+            {"from": f"platform.{n}", "to": f"lines.{n}", "mode": "start"} for n in names
+        ],
+        "coupling": {"scheme": "gauss_seidel", "step_s": 0.05, "extrapolation_order": 0},
+        "output": {"record": record},
+    }
+    from_yaml = simulate_system(scenario_from_data(data))
+    assert from_ssp["columns"] == from_yaml["columns"]
+    assert np.array_equal(from_ssp["data"], from_yaml["data"])
+    tension = from_yaml["data"][:, from_yaml["columns"].index("lines.mooring.tension.1")]
+    assert np.all(tension > 0) and np.ptp(tension) > 0  # the wave motion moves the line
+
+
+def test_a_system_with_the_lines_passes_the_checks_before_the_run():
+    """The run's checks size the lines' internal steps by their ``dt_s`` (a MoorDyn unit
+    has no ``internal_step_s``): the example system has no problem, and a run far too
+    long for the lines' steps is refused before it starts."""
+    from orchestrator.runs.system import check_system_run
+    from orchestrator.scenario.model import scenario_from_data
+
+    assert check_system_run(scenario_from_data(_example(10.0))) == []
+    data = _example(1e9)
+    data["output"]["interval_s"] = 1e6
+    problems = check_system_run(scenario_from_data(data))
+    assert any(p.path == "simulation.duration_s" for p in problems)

@@ -108,8 +108,12 @@ def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float
         return mooring_slave(unit.name, scenario.platform.database, s["mooring"])
     from platform_unit.cummins import CumminsModel
 
-    # the lines as a unit of their own (builtin: mooring) replace the linear mooring
-    external = any(u.builtin == "mooring" for u in scenario.units)
+    # the lines as a unit of their own (builtin: mooring, or an FMU connected to the
+    # platform's mooring_load inputs) replace the linear mooring
+    external = any(u.builtin == "mooring" for u in scenario.units) or any(
+        c.target[0] == unit.name and c.target[1].startswith("mooring_load.")
+        for c in scenario.connections
+    )
     model = CumminsModel(s["platform"], s["waves"], external_mooring=external)
     return PlatformSlave(unit.name, model)
 
@@ -317,12 +321,17 @@ def _recorded(
     connections: list[Connection],
     problems: list[Problem],
 ) -> dict[str, list[str]]:
-    """Unit -> variables to record (default: every connected output), units in order."""
+    """Unit -> variables to record (default: every connected output and the fairlead
+    tensions of MoorDyn lines), units in order."""
     record: dict[str, list[str]] = {u: [] for u in slaves}
     if scenario.output.record is None:
         for c in connections:
             if c.output not in record[c.source]:
                 record[c.source].append(c.output)
+        for unit in scenario.units:  # the MoorDyn lines: their fairlead tensions too
+            if unit.builtin == "mooring" and unit.name in slaves:
+                names = [n for n in slaves[unit.name].variables if n.startswith("mooring.tension.")]
+                record[unit.name] += [n for n in names if n not in record[unit.name]]
     else:
         for j, ref in enumerate(scenario.output.record):
             unit, _, var = ref.partition(".")
@@ -403,7 +412,9 @@ def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = Non
         section = sections.get(unit.builtin)
         if section is None:
             continue
-        steps.append((unit.builtin, duration / section.internal_step_s))
+        # (the MoorDyn lines' internal step is their settings' dt_s)
+        dt = section.dt_s if unit.builtin == "mooring" else section.internal_step_s
+        steps.append((unit.builtin, duration / dt))
         if unit.builtin == "platform" and sections.get("waves") is not None:
             wave_units.append(SimpleNamespace(platform=section, waves=sections["waves"]))
     held = min(columns, CYCLE_HELD_COLUMNS)  # CycleRecorder: a few columns of every row
@@ -578,6 +589,7 @@ def simulate_system(
         "docs": docs,
         "units": units,
         "stats": ex.stats,
+        "backend": ex.backend,
         "wall_time_s": time.perf_counter() - t_wall,
         # the stepping alone: the units' instantiation and initialisation are set-up
         "stepping_started_s": t_wall + ex.stats.init_time_s,
