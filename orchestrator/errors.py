@@ -24,6 +24,11 @@ class UserError(Exception):
     exit_code = EXIT_BAD_INPUT
 
 
+class UnitPluginError(UserError):
+    """A unit plug-in (an entry point of ``offshore_awe_cosim.units``) that cannot be used:
+    the message names the entry point and what is wrong with it."""
+
+
 class RunFolderError(UserError):
     """A file of a saved run folder that cannot be read as this project writes it:
     missing, truncated, not of its format, or of the wrong shape or types.

@@ -4,8 +4,8 @@
    (a) the physics packages import neither ``orchestrator`` nor an FMI library, and the
    kite and platform units are independent; (b) the master imports no physics package and
    no orchestrator layer but ``orchestrator.errors``; (c) library code never imports
-   ``orchestrator.cli``; (d) the layers cli > studies > runs : interop > units | analysis |
-   scenario > master > errors (and, inside runs : interop, FMU building below runs, the SSP
+   ``orchestrator.cli``; (d) the layers cli > studies > runs : interop > analysis |
+   scenario > units > master > errors (and, inside runs : interop, FMU building below runs, the SSP
    export and its hosts above).
 2. No work at import time: an AST check of the top level (and class bodies) of every module
    of kite_unit, platform_unit, orchestrator and fmus. Only definitions, imports, constant
@@ -104,6 +104,7 @@ VIOLATIONS = [
     ("cli", "orchestrator.errors.leak", "import orchestrator.cli\n"),
     ("layers", "orchestrator.scenario.leak", "import orchestrator.runs\n"),
     ("layers", "orchestrator.units.leak", "import orchestrator.analysis\n"),
+    ("layers", "orchestrator.units.leak", "import orchestrator.scenario\n"),
     ("layers", "orchestrator.runs.leak", "import orchestrator.studies\n"),
     ("layers", "orchestrator.errors.leak", "import orchestrator.master\n"),
     ("interop-runs", "orchestrator.interop.fmu_build.leak", "import orchestrator.runs\n"),
@@ -166,6 +167,7 @@ ALLOWED_CALLS = {
     "platform_unit.ports._recorded",  # a Port record with its column name
     "orchestrator.units.builtin._table",  # variable table of a slave class from its ports
     "orchestrator.runs.platform._columns",  # a platform run's columns from the port tables
+    "orchestrator.units.spec.ports_of",  # a unit spec's Port records from its package's ports
 }
 #: Decorators that may run at import: they wrap or compile lazily and register nothing.
 ALLOWED_DECORATORS = {

@@ -133,27 +133,43 @@ DEFAULT_MAX_OUTPUT_MB = 10000.0
 #: minutes, so a run expected to step for more than a day is more likely a mistyped
 #: length or step than a plan.
 DEFAULT_MAX_WALL_TIME_H = 24.0
-#: Conservative stepping rates [steps per wall-clock second] of each kind of step, the
-#: slow end of what one core of a shared 2-core machine reaches (the estimate of a run's
-#: wall time is an upper bound): the kite's RK4 step (about 140,000 per second measured in
-#: compiled batches), the platform's step (about 4,000 per second in the platform
-#: runner's Python loop, far more in a compiled coupled loop), the winch's step, one
-#: unit's communication step through the master (about 12,000 per second for the builtin
-#: FMUs through fmpy, more in process) and a recorded row written.
+#: Conservative stepping rates [steps per wall-clock second] of the master's kinds of
+#: step, the slow end of what one core of a shared 2-core machine reaches (the estimate of
+#: a run's wall time is an upper bound): one unit's communication step through the master
+#: (about 12,000 per second for the builtin FMUs through fmpy, more in process) and a
+#: recorded row written. The internal steps of each unit kind are counted at the rate its
+#: spec declares (:attr:`orchestrator.units.spec.UnitSpec.steps_per_s`; the kite's RK4
+#: step about 140,000 per second measured in compiled batches, the platform's step about
+#: 4,000 per second in the platform runner's Python loop).
 STEPS_PER_S: dict[str, float] = {
-    "kite": 20_000.0,
-    "platform": 1_000.0,
-    "winch": 20_000.0,
     "exchange": 2_000.0,
     "row": 50_000.0,
 }
 _STEP_WHAT = {
-    "kite": "kite steps (kite.internal_step_s)",
-    "platform": "platform steps (platform.internal_step_s)",
-    "winch": "winch steps (winch.internal_step_s)",
     "exchange": "unit communication steps (coupling.step_s)",
     "row": "recorded rows (output.interval_s)",
 }
+
+
+def steps_per_s(kind: str) -> float:
+    """The conservative rate [1/s] of a kind of step: of :data:`STEPS_PER_S`, else the
+    internal steps of the unit kind ``kind`` (its spec's ``steps_per_s``)."""
+    if kind in STEPS_PER_S:
+        return STEPS_PER_S[kind]
+    from orchestrator.units.registry import unit_spec
+
+    rate = unit_spec(kind).steps_per_s
+    if rate is None:
+        raise ValueError(f"unit {kind!r} declares no rate of its internal steps")
+    return rate
+
+
+def _step_what(kind: str) -> str:
+    if kind in _STEP_WHAT:
+        return _STEP_WHAT[kind]
+    from orchestrator.units.registry import unit_spec
+
+    return f"{kind} steps ({unit_spec(kind).internal_step})"
 
 
 def _amount(x: float) -> str:
@@ -187,7 +203,7 @@ def free_disk_mb(path: str | Path) -> float | None:
 def wall_time_s(steps: Iterable[tuple[str, float]]) -> float:
     """Expected wall time [s] of ``steps`` ((kind of step, number) pairs, kinds of
     :data:`STEPS_PER_S`) at the conservative rates."""
-    return sum(n / STEPS_PER_S[kind] for kind, n in steps)
+    return sum(n / steps_per_s(kind) for kind, n in steps)
 
 
 def size_problems(
@@ -264,12 +280,12 @@ def size_problems(
     hours = wall_time_s(work) / 3600.0
     limit_h = wall_time_limit_h(sim.max_wall_time_h)
     if hours > limit_h:
-        kind, n = max(work, key=lambda kn: kn[1] / STEPS_PER_S[kn[0]])
+        kind, n = max(work, key=lambda kn: kn[1] / steps_per_s(kn[0]))
         problems.append(
             Problem(
                 duration_key,
                 f"the run would step for about {hours:.3g} h ({_amount(n)} "
-                f"{_STEP_WHAT[kind]} at a conservative {STEPS_PER_S[kind]:,.0f} per second), "
+                f"{_step_what(kind)} at a conservative {steps_per_s(kind):,.0f} per second), "
                 f"above simulation.max_wall_time_h = {limit_h:g} h; shorten it or raise "
                 "simulation.max_wall_time_h",
             )
@@ -453,6 +469,7 @@ __all__ = [
     "record_rows",
     "setup_problems",
     "size_problems",
+    "steps_per_s",
     "wall_time_limit_h",
     "wall_time_s",
     "wave_band_problems",

@@ -46,7 +46,14 @@ from orchestrator.runs.checks import (
     size_problems,
 )
 from orchestrator.runs.registry import progress_bar
-from orchestrator.scenario.system import SystemScenario, SystemUnit, apply_overrides
+from orchestrator.scenario.system import (
+    SystemScenario,
+    SystemUnit,
+    apply_overrides,
+    unit_context,
+)
+from orchestrator.units.registry import unit_registry, unit_spec
+from orchestrator.units.spec import UnitBuildError, resolve
 
 log = logging.getLogger(__name__)
 
@@ -87,114 +94,95 @@ def _resolve(path: str, base_dir: Path | None) -> Path:
 
 
 def _builtin_slave(scenario: SystemScenario, unit: SystemUnit, duration_s: float) -> Any:
-    from orchestrator.units.builtin import KiteSlave, PlatformSlave
-
+    """The in-process slave of a builtin unit, from its spec's factory."""
     problems: list[Problem] = []
     s = apply_overrides(scenario, unit, "", problems)
     if problems:  # checked by the loader; a record built in Python may still be wrong
         raise ValueError("; ".join(map(str, problems)))
-    if unit.builtin == "winch":
-        from orchestrator.units.builtin import WinchSlave
-
-        return WinchSlave(unit.name, s["winch"])
-    if unit.builtin == "kite":
-        return KiteSlave(
-            unit.name, s["kite"], s["controller"], s["planner"], scenario.platform.exit_point_m
-        )
-    if unit.builtin == "mooring":
-        from orchestrator.units.mooring import mooring_slave
-
-        return mooring_slave(unit.name, scenario.platform.database, s["mooring"])
-    from platform_unit.cummins import CumminsModel
-
-    # the lines as a unit of their own (builtin: mooring) replace the linear mooring
-    external = any(u.builtin == "mooring" for u in scenario.units)
-    model = CumminsModel(s["platform"], s["waves"], external_mooring=external)
-    return PlatformSlave(unit.name, model)
-
-
-#: The platform outputs the validity check of a system run reads (the names of
-#: :mod:`platform_unit.ports`), by the column name :func:`~orchestrator.runs.platform.run_validity`
-#: takes them under: heave, roll, pitch and the exit point height.
-VALIDITY_PORTS = {
-    "heave_m": "platform.heave",
-    "roll_rad": "platform.roll",
-    "pitch_rad": "platform.pitch",
-    "exit_point_z_m": "exit_point.z",
-}
+    spec = unit_spec(unit.builtin or "")
+    return spec.slave(unit_context(scenario, unit, s))
 
 
 @dataclasses.dataclass(frozen=True)
-class PlatformCheck:
-    """The platform unit of a system whose validity a run checks.
+class ValidityCheck:
+    """The unit of a system whose validity a run checks (of a unit kind with a
+    :class:`~orchestrator.units.spec.Validity`, or an FMU with the outputs it requires).
 
     Attributes
     ----------
     unit : str
         Its name.
     ports : dict
-        Column name of :data:`VALIDITY_PORTS` -> the unit's variable (those it has).
-    platform, waves : PlatformParameters, WaveParameters or None
-        Its parameter records when it is the builtin platform (in process or our
-        ``SparPlatform`` FMU): then the incident wave is checked too; None for another
-        platform (the motions only).
+        Column name of the validity's ``ports`` -> the unit's variable (those it has).
+    spec : UnitSpec
+        The unit kind whose validity applies.
+    records : dict
+        Keyword of the validity's check -> its parameter record, when the unit is the
+        registered one (in process or as its FMU): for the platform the incident wave is
+        then checked too; empty for another unit with the same outputs (the motions only).
     """
 
     unit: str
     ports: dict[str, str]
-    platform: Any | None
-    waves: Any | None
+    spec: Any
+    records: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
-def platform_check(scenario: SystemScenario, slaves: dict[str, Any]) -> PlatformCheck | None:
-    """The first unit of ``scenario`` with a platform's heave, roll and pitch outputs (the
-    names of :mod:`platform_unit.ports`), or None. For the builtin platform, in process or
-    as our ``SparPlatform`` FMU (an SSP package's), its records: the system's ``platform``
-    and ``waves`` sections with the unit's parameters (an FMU's parameters named like
-    them, null values left out as the export does); parameters that do not make records
-    leave the motions-only check."""
+def _validity_specs() -> list[Any]:
+    return [s for s in unit_registry().values() if s.validity is not None]
+
+
+def validity_check(scenario: SystemScenario, slaves: dict[str, Any]) -> ValidityCheck | None:
+    """The first unit of ``scenario`` with the outputs a unit kind's validity requires
+    (:class:`~orchestrator.units.spec.Validity`: for the platform its heave, roll and
+    pitch), or None. For the registered unit, in process or as its FMU (an SSP
+    package's), its records: the system's sections with the unit's parameters (an FMU's
+    parameters named like them, null values left out as the export does); parameters
+    that do not make records leave the motions-only check."""
+    specs = _validity_specs()
     for unit in scenario.units:
         slave = slaves[unit.name]
-        ports = {k: v for k, v in VALIDITY_PORTS.items() if v in slave.variables}
-        if not all(k in ports for k in ("heave_m", "roll_rad", "pitch_rad")):
+        for spec in specs:
+            v = spec.validity
+            ports = {k: p for k, p in v.ports.items() if p in slave.variables}
+            if all(k in ports for k in v.required):
+                break
+        else:
             continue
         md = getattr(slave, "model_description", None)
-        if unit.builtin != "platform" and (md is None or md.modelName != "SparPlatform"):
-            return PlatformCheck(unit.name, ports, None, None)
-        values = {
-            k: v for k, v in unit.parameters.items() if k.split(".")[0] in ("platform", "waves")
-        }
+        own = unit.builtin == spec.name or (
+            md is not None and spec.fmu is not None and md.modelName == spec.fmu.model_name
+        )
+        if not own:
+            return ValidityCheck(unit.name, ports, spec)
+        values = {k: v for k, v in unit.parameters.items() if k.split(".")[0] in spec.sections}
         problems: list[Problem] = []
-        as_builtin = dataclasses.replace(unit, builtin="platform", fmu=None, parameters=values)
+        as_builtin = dataclasses.replace(unit, builtin=spec.name, fmu=None, parameters=values)
         try:
             sections = apply_overrides(scenario, as_builtin, "", problems)
         except (TypeError, ValueError) as exc:
             problems.append(Problem(unit.name, str(exc)))
         if problems:
             log.info("unit %s: the validity checks the motions only (%s)", unit.name, problems[0])
-            return PlatformCheck(unit.name, ports, None, None)
-        return PlatformCheck(unit.name, ports, sections["platform"], sections["waves"])
+            return ValidityCheck(unit.name, ports, spec)
+        records = {k: sections[s] for k, s in spec.validity.records.items()}
+        return ValidityCheck(unit.name, ports, spec, records)
     return None
 
 
 def system_validity(
-    scenario: SystemScenario, check: PlatformCheck, series: np.ndarray
+    scenario: SystemScenario, check: ValidityCheck, series: np.ndarray
 ) -> dict[str, Any]:
     """The validity keys of a system run (rule (n) of docs/reliability.md) from the
-    ``series`` of its platform unit, columns the time and ``check.ports`` in order, over
+    ``series`` of its checked unit, columns the time and ``check.ports`` in order, over
     the whole run (a system has no transient setting)."""
-    from orchestrator.runs.platform import run_validity
-
     if series.shape[0] == 0:
         return {}
+    validity = check.spec.validity
+    run_validity = resolve(validity.check)
     cols = {name: series[:, 1 + j] for j, name in enumerate(check.ports)}
-    return run_validity(
-        series[:, 0],
-        cols,
-        platform=check.platform,
-        waves=check.waves,
-        duration_s=scenario.simulation.duration_s,
-    )
+    records = {k: check.records.get(k) for k in validity.records}
+    return run_validity(series[:, 0], cols, **records, duration_s=scenario.simulation.duration_s)
 
 
 def fmu_feedthrough(slave: Any) -> bool:
@@ -245,14 +233,13 @@ def build(
                 except ImportError as exc:  # an optional extra (mooring) not installed
                     problems.append(Problem(f"units[{i}].builtin", str(exc)))
                     continue
-                except ValueError as exc:
-                    if unit.builtin != "mooring":
-                        raise
-                    # the discretisation against the design (the internal step limit)
-                    problems.append(Problem(f"units[{i}] (mooring)", str(exc)))
+                except UnitBuildError as exc:  # values that do not fit the unit
+                    problems.append(Problem(f"units[{i}] ({unit.builtin})", str(exc)))
                     continue
                 feedthrough[unit.name] = (
-                    unit.builtin == "kite" if unit.feedthrough is None else unit.feedthrough
+                    unit_spec(unit.builtin).feedthrough
+                    if unit.feedthrough is None
+                    else unit.feedthrough
                 )
                 continue
             path = _resolve(unit.fmu or "", base_dir)
@@ -338,22 +325,6 @@ def _recorded(
     return {u: v for u, v in record.items() if v}
 
 
-def _start_kite(kite: Any, controller: Any, planner: Any) -> Any:
-    from kite_unit.unit import KiteUnit
-
-    return KiteUnit(kite, controller, planner)
-
-
-def _start_winch(winch: Any) -> Any:
-    from kite_unit.winch import WinchUnit
-
-    return WinchUnit(winch)
-
-
-#: How the set-up of a builtin unit is tried by the check (its sections in order).
-_SETUP = {"kite": _start_kite, "winch": _start_winch}
-
-
 def check_system_run(
     scenario: SystemScenario,
     *,
@@ -365,12 +336,13 @@ def check_system_run(
     parameters), without running; ``out_dir``: the output folder, whose file system must
     hold the time series."""
     problems = system_size_problems(scenario, out_dir=out_dir)
-    for unit in scenario.units:  # the builtin kite and winch start with their sections
-        if unit.builtin in ("kite", "winch"):
+    for unit in scenario.units:  # the builtin units with a set-up start with their sections
+        spec = None if unit.builtin is None else unit_spec(unit.builtin)
+        if spec is not None and spec.setup is not None:
             sections = apply_overrides(scenario, unit, "", [])
             if all(v is not None for v in sections.values()):
                 problems += setup_problems(
-                    sections, _SETUP[unit.builtin], f"the builtin {unit.builtin}'s set-up"
+                    sections, spec.setup, f"the builtin {spec.name}'s set-up"
                 )
     if problems:  # a unit too large to build (a wave record) is not built
         return problems
@@ -385,7 +357,8 @@ def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = Non
     """The size of a system run (:func:`orchestrator.runs.checks.size_problems`), from the
     scenario alone (before any unit is built): the recorded columns (``output.record``,
     else every connected output), the wave record of each builtin platform, the steps of
-    each builtin unit and the communication steps of every unit."""
+    each builtin unit (at the rate its spec declares) and the communication steps of
+    every unit."""
     sim, out, h = scenario.simulation, scenario.output, scenario.coupling.step_s
     duration = sim.duration_s
     if out.record is not None:
@@ -398,13 +371,16 @@ def system_size_problems(scenario: SystemScenario, *, out_dir: Path | None = Non
     for unit in scenario.units:
         if unit.builtin is None:
             continue
+        spec = unit_spec(unit.builtin)
         sections = apply_overrides(scenario, unit, "", quiet)
-        section = sections.get(unit.builtin)
-        if section is None:
+        if any(v is None for v in sections.values()):
             continue
-        steps.append((unit.builtin, duration / section.internal_step_s))
-        if unit.builtin == "platform" and sections.get("waves") is not None:
-            wave_units.append(SimpleNamespace(platform=section, waves=sections["waves"]))
+        dt = spec.step_s(sections)
+        if dt is not None:
+            steps.append((spec.name, duration / dt))
+        if spec.wave_record is not None:
+            records = {k: sections[s] for k, s in spec.wave_record.items()}
+            wave_units.append(SimpleNamespace(**records))
     held = min(columns, CYCLE_HELD_COLUMNS)  # CycleRecorder: a few columns of every row
     return size_problems(
         scenario,
@@ -512,7 +488,7 @@ def simulate_system(
     every = 1 if interval is None else round(interval / h)
     # the platform's validity outputs are recorded too, also those the user does not
     # record (kept apart from the written columns)
-    check = platform_check(scenario, system.slaves)
+    check = validity_check(scenario, system.slaves)
     variables = {u: list(v) for u, v in system.record.items()}
     if check is not None:
         names = variables.setdefault(check.unit, [])
@@ -731,16 +707,15 @@ def run_system(
 
 
 __all__ = [
-    "VALIDITY_PORTS",
-    "PlatformCheck",
     "System",
+    "ValidityCheck",
     "build",
     "check_system_run",
     "fmu_feedthrough",
-    "platform_check",
     "run_system",
     "simulate_system",
     "system_size_problems",
     "system_validity",
+    "validity_check",
     "variable_statistics",
 ]

@@ -21,35 +21,19 @@ unit entry may override single values with the builtin FMUs' parameter names
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from kite_unit.parameters import (
-    ControllerParameters,
-    KiteParameters,
-    PlannerParameters,
-    WinchParameters,
-    param,
-)
-from orchestrator.errors import Problem, ScenarioError
+from kite_unit.parameters import param
+from orchestrator.errors import Problem, ScenarioError, UnitPluginError
 from orchestrator.scenario.model import LIMITS, CouplingConfig
 from orchestrator.scenario.schema import parse_record, to_plain, unknown_key
-from platform_unit.moordyn_mooring import MoorDynSettings
-from platform_unit.parameters import PlatformParameters, WaveParameters
-
-#: Scenario sections behind each builtin unit's parameters (as the builtin FMUs').
-BUILTIN_SECTIONS: dict[str, dict[str, type]] = {
-    "kite": {
-        "kite": KiteParameters,
-        "controller": ControllerParameters,
-        "planner": PlannerParameters,
-    },
-    "platform": {"platform": PlatformParameters, "waves": WaveParameters},
-    "winch": {"winch": WinchParameters},
-    "mooring": {"mooring": MoorDynSettings},  # the lines of the platform's database
-}
+from orchestrator.units.registry import UnitRegistry, unit_registry
+from orchestrator.units.spec import UnitContext
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
 _PARAMETER = re.compile(r"^([A-Za-z_]\w*)\.([A-Za-z_]\w*)(?:\[(\d+)\])?$")
@@ -70,12 +54,11 @@ class SystemUnit:
     fmu: str | None = param(
         None, "-", "path to an FMI 2.0 co-simulation FMU (relative to the scenario file)"
     )
-    builtin: Literal["kite", "platform", "winch", "mooring"] | None = param(
+    builtin: str | None = param(
         None,
         "-",
-        "a builtin unit run in process, with the parameter sections of a coupled scenario; "
-        "mooring: the MoorDyn lines of the platform's database (the mooring extra), whose "
-        "system's builtin platforms leave K_m, B_m, M_m out and take mooring_load.<dof>",
+        "a registered unit run in process, with its parameter sections "
+        "(orchestrator.units.registry; the kinds are listed by system_scenario_type)",
     )
     parameters: dict[str, Value] = field(
         default_factory=dict,
@@ -180,7 +163,8 @@ class SystemOutput:
 
 @dataclass(frozen=True)
 class SystemScenario:
-    """A system of units and connections (see the module docstring)."""
+    """A system of units and connections (see the module docstring); the scenarios the
+    loader builds are of :func:`system_scenario_type`, with the units' sections."""
 
     units: tuple[SystemUnit, ...] = field(
         metadata={"unit": "-", "doc": "the units: name with fmu: or builtin:"}
@@ -192,13 +176,8 @@ class SystemScenario:
     connections: tuple[SystemConnection, ...] = param((), "-", "from/to/scale/mode")
     coupling: CouplingConfig = field(default_factory=CouplingConfig)
     output: SystemOutput = field(default_factory=SystemOutput)
-    kite: KiteParameters = field(default_factory=KiteParameters)
-    controller: ControllerParameters = field(default_factory=ControllerParameters)
-    planner: PlannerParameters = field(default_factory=PlannerParameters)
-    platform: PlatformParameters = field(default_factory=PlatformParameters)
-    waves: WaveParameters = field(default_factory=WaveParameters)
-    winch: WinchParameters = field(default_factory=WinchParameters)
-    mooring: MoorDynSettings = field(default_factory=MoorDynSettings)
+    # the parameter sections of the registered units are the fields of
+    # system_scenario_type(), the class the loader builds
 
     @property
     def unit_names(self) -> list[str]:
@@ -223,12 +202,104 @@ class SystemScenario:
         return data
 
 
+#: Names of the classes :func:`system_scenario_type` derives (module attributes on access,
+#: so that their records pickle).
+_DERIVED = {"SystemScenarioOfUnits": 0, "SystemUnitOfUnits": 1}
+
+
+def system_scenario_type(registry: UnitRegistry | None = None) -> type[SystemScenario]:
+    """The system scenario record of the registered units (default: the installed ones):
+    :class:`SystemScenario` with one field per unit section (defaults: the section
+    records' defaults) and units whose ``builtin`` is one of the registered kinds.
+
+    Raises
+    ------
+    UnitPluginError
+        A unit's section has the name of a field of every system scenario.
+    """
+    return _derived(unit_registry() if registry is None else registry)[0]
+
+
+@functools.lru_cache(maxsize=8)
+def _derived(registry: UnitRegistry) -> tuple[type, type]:
+    names = tuple(registry)
+    kinds = "; ".join(f"{n}: {registry[n].description}" for n in names)
+    unit_type = dataclasses.make_dataclass(
+        "SystemUnitOfUnits",
+        [
+            (
+                "builtin",
+                Literal[names] | None,  # type: ignore[valid-type]
+                param(None, "-", f"a builtin unit run in process, with its sections ({kinds})"),
+            )
+        ],
+        bases=(SystemUnit,),
+        frozen=True,
+        namespace={"__module__": __name__, "__doc__": SystemUnit.__doc__},
+    )
+    own = {f.name for f in dataclasses.fields(SystemScenario)}
+    fields: list[Any] = [
+        (
+            "units",
+            tuple[unit_type, ...],  # type: ignore[valid-type]
+            field(metadata={"unit": "-", "doc": "the units: name with fmu: or builtin:"}),
+        )
+    ]
+    for key, record in registry.sections.items():
+        if key in own:
+            owner = next(n for n in names if key in registry[n].sections)
+            where = registry.where.get(owner, f"unit {owner!r}")
+            raise UnitPluginError(
+                f"{where}: section {key!r} is a field of every system scenario; "
+                "expected another section name"
+            )
+        fields.append((key, record, field(default_factory=record)))
+    scenario_type = dataclasses.make_dataclass(
+        "SystemScenarioOfUnits",
+        fields,
+        bases=(SystemScenario,),
+        frozen=True,
+        namespace={"__module__": __name__, "__doc__": SystemScenario.__doc__},
+    )
+    return scenario_type, unit_type
+
+
+def __getattr__(name: str) -> Any:
+    if name in _DERIVED:
+        return _derived(unit_registry())[_DERIVED[name]]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def unit_context(
+    scenario: SystemScenario, unit: SystemUnit, sections: Mapping[str, Any]
+) -> UnitContext:
+    """The context of a builtin ``unit``'s hooks."""
+    kinds = tuple(u.builtin for u in scenario.units)
+
+    def others(kind: str) -> Mapping[str, Any] | None:
+        matching = [u for u in scenario.units if u.builtin == kind]
+        if len(matching) != 1:
+            return None
+        quiet: list[Problem] = []  # the sections' own problems are reported elsewhere
+        out = apply_overrides(scenario, matching[0], "", quiet)
+        return None if quiet or any(v is None for v in out.values()) else out
+
+    return UnitContext(
+        unit.name,
+        sections,
+        scenario,
+        kinds,
+        duration_s=scenario.simulation.duration_s,
+        others=others,
+    )
+
+
 def apply_overrides(
     scenario: SystemScenario, unit: SystemUnit, path: str, problems: list[Problem]
 ) -> dict[str, Any]:
     """Sections of a builtin ``unit`` with its ``parameters`` applied; problems at ``path``."""
     assert unit.builtin is not None
-    allowed = BUILTIN_SECTIONS[unit.builtin]
+    allowed = unit_registry().spec(unit.builtin).sections
     plain = {s: to_plain(getattr(scenario, s)) for s in allowed}
     touched: set[str] = set()
     for key, value in unit.parameters.items():
@@ -355,64 +426,31 @@ def check_system(scenario: SystemScenario, data: Mapping[str, Any]) -> list[Prob
                 f"coupling.step_s = {h} s",
             )
         )
-    _check_winch_length(scenario, problems)
+    registry = unit_registry()
     for i, unit in enumerate(scenario.units):
         where = f"units[{i}]"
         if unit.builtin is None:
             continue
+        spec = registry.spec(unit.builtin)
         sections = apply_overrides(scenario, unit, f"{where}.parameters", problems)
-        if any(s is None for s in sections.values()) or unit.builtin == "mooring":
+        if any(s is None for s in sections.values()):
             continue
-        if unit.builtin == "kite":
-            dt = sections["kite"].internal_step_s
-            if not _multiple(sections["controller"].sample_time_s, dt):
-                problems.append(
-                    Problem(
-                        where,
-                        f"controller.sample_time_s = {sections['controller'].sample_time_s} s "
-                        f"must be an integer multiple of kite.internal_step_s = {dt} s",
-                    )
-                )
-            steps = {"kite.internal_step_s": dt}
-        elif unit.builtin == "winch":
-            steps = {"winch.internal_step_s": sections["winch"].internal_step_s}
-        else:
-            steps = {"platform.internal_step_s": sections["platform"].internal_step_s}
-            if scenario.simulation.start_s != 0.0:
-                problems.append(
-                    Problem("simulation.start_s", f"the builtin platform {unit.name!r} starts at 0")
-                )
-        for key, dt in steps.items():
-            if not _multiple(h, dt):
-                problems.append(
-                    Problem(
-                        "coupling.step_s",
-                        f"{h} s must be an integer multiple of {key} = {dt} s (unit {unit.name!r})",
-                    )
-                )
-    return problems
-
-
-def _check_winch_length(scenario: SystemScenario, problems: list[Problem]) -> None:
-    """A builtin winch and a builtin kite start with the same tether length."""
-    kites = [u for u in scenario.units if u.builtin == "kite"]
-    winches = [u for u in scenario.units if u.builtin == "winch"]
-    if len(kites) != 1 or len(winches) != 1:
-        return
-    quiet: list[Problem] = []  # the sections' own problems are reported below
-    kite = apply_overrides(scenario, kites[0], "", quiet).get("kite")
-    winch = apply_overrides(scenario, winches[0], "", quiet).get("winch")
-    if kite is None or winch is None or quiet:
-        return
-    if abs(winch.start_length_m() - kite.tether_length_m) > 1e-9:
-        problems.append(
-            Problem(
-                "winch",
-                f"the winch starts at {winch.start_length_m():g} m (initial_length_m, or "
-                f"min_length_m when null) but kite.tether_length_m is "
-                f"{kite.tether_length_m:g} m; expected them equal",
+        if spec.check is not None:
+            problems += spec.check(unit_context(scenario, unit, sections), where)
+        if spec.starts_at_zero and scenario.simulation.start_s != 0.0:
+            problems.append(
+                Problem("simulation.start_s", f"the builtin {spec.name} {unit.name!r} starts at 0")
             )
-        )
+        dt = spec.step_s(sections)
+        if dt is not None and not _multiple(h, dt):
+            problems.append(
+                Problem(
+                    "coupling.step_s",
+                    f"{h} s must be an integer multiple of {spec.internal_step} = {dt} s "
+                    f"(unit {unit.name!r})",
+                )
+            )
+    return problems
 
 
 def system_from_data(data: Mapping[str, Any], source: str = "<scenario>") -> SystemScenario:
@@ -433,7 +471,7 @@ def system_from_data(data: Mapping[str, Any], source: str = "<scenario>") -> Sys
             if all(isinstance(n, str) for n in names):
                 data = {**data, "coupling": {**(coupling or {}), "sequence": names}}
     problems: list[Problem] = []
-    scenario = parse_record(SystemScenario, data, "", problems)
+    scenario = parse_record(system_scenario_type(), data, "", problems)
     if not problems:
         problems = check_system(scenario, data)
     if problems:
@@ -442,7 +480,6 @@ def system_from_data(data: Mapping[str, Any], source: str = "<scenario>") -> Sys
 
 
 __all__ = [
-    "BUILTIN_SECTIONS",
     "SystemConnection",
     "SystemOutput",
     "SystemScenario",
@@ -451,4 +488,6 @@ __all__ = [
     "apply_overrides",
     "check_system",
     "system_from_data",
+    "system_scenario_type",
+    "unit_context",
 ]
