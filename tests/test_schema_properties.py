@@ -157,10 +157,10 @@ def _numeric_fields() -> list[tuple[str, str, int | None]]:
     """(section, field, list index or None) of every numeric parameter of the units."""
     from orchestrator.scenario.model import Scenario
     from orchestrator.scenario.schema import describe
-    from orchestrator.scenario.system import SystemScenario
+    from orchestrator.scenario.system import system_scenario_type
 
     out = []
-    for r in [*describe(Scenario), *describe(SystemScenario)]:
+    for r in [*describe(Scenario), *describe(system_scenario_type())]:
         section, _, name = r["path"].partition(".")
         if section not in UNIT_SECTIONS or "." in name or (section, name, None) in out:
             continue

@@ -26,15 +26,12 @@ Per communication step [t, t + H]:
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 log = logging.getLogger(__name__)
-
-_VELOCITY_INPUTS = ("exit_point.vx", "exit_point.vy", "exit_point.vz")
-_POSITION_INPUTS = ("exit_point.x", "exit_point.y", "exit_point.z")
 
 
 class PowerBond:
@@ -43,23 +40,54 @@ class PowerBond:
     Parameters
     ----------
     kite, platform : str
-        Unit names. The connections of the execution it is attached to give the
-        variable names and unit scales: ``kite -> platform`` the three force components,
-        ``platform -> kite`` the exit-point position and velocity (kite port names).
+        Unit names: the flow side (it computes the force and is given the point's
+        velocity) and the effort side (it is given the force and computes the point).
+        The connections of the execution it is attached to give the variable names and
+        unit scales: ``kite -> platform`` the three force components, ``platform ->
+        kite`` the point's position and velocity.
+    position, velocity : sequence of str
+        The flow side's inputs of the point's three position [m] and velocity [m/s]
+        components (the units declare them: the power-bond ports of a unit's spec,
+        :class:`orchestrator.units.spec.PowerBondPorts`).
+    force : sequence of str, optional
+        The flow side's outputs of the three force components [N] (default: every
+        connection ``kite -> platform``).
     """
 
-    def __init__(self, kite: str = "kite", platform: str = "platform"):
+    def __init__(
+        self,
+        kite: str,
+        platform: str,
+        *,
+        position: Sequence[str],
+        velocity: Sequence[str],
+        force: Sequence[str] | None = None,
+    ):
+        if len(position) != 3 or len(velocity) != 3:
+            raise ValueError(
+                f"power bond: expected 3 position and 3 velocity inputs, got "
+                f"{list(position)} and {list(velocity)}"
+            )
         self.kite = kite
         self.platform = platform
+        self._position_inputs = tuple(position)
+        self._velocity_inputs = tuple(velocity)
+        self._force_outputs = None if force is None else tuple(force)
         self._ex: Any = None
         self.steps = 0
 
     def attach(self, execution: Any) -> None:
         """Called by :class:`~orchestrator.master.execution.Execution` when it is built."""
         conns = execution.connections
-        force = [c for c in conns if c.source == self.kite and c.target == self.platform]
+        force = [
+            c
+            for c in conns
+            if c.source == self.kite
+            and c.target == self.platform
+            and (self._force_outputs is None or c.output in self._force_outputs)
+        ]
         to_kite = {c.input: c for c in conns if c.source == self.platform and c.target == self.kite}
-        missing = [n for n in _VELOCITY_INPUTS + _POSITION_INPUTS if n not in to_kite]
+        missing = [n for n in self._velocity_inputs + self._position_inputs if n not in to_kite]
         if len(force) != 3 or missing:
             raise ValueError(
                 f"power bond needs 3 force connections {self.kite} -> {self.platform} and the "
@@ -73,9 +101,9 @@ class PowerBond:
         )
         self._force_in_scale = np.array([c.scale for c in force])
         self._vel_in_idx = np.array(
-            [execution.target_inputs[self.kite].index(n) for n in _VELOCITY_INPUTS]
+            [execution.target_inputs[self.kite].index(n) for n in self._velocity_inputs]
         )
-        pos = [to_kite[n] for n in _POSITION_INPUTS]
+        pos = [to_kite[n] for n in self._position_inputs]
         self._pos_out = [c.output for c in pos]
         self._pos_scale = np.array([c.scale for c in pos])
 

@@ -72,6 +72,9 @@ from orchestrator.units.builtin import (
     PlatformSlave,
     default_connections,
 )
+from orchestrator.units.kite import SPEC as KITE
+from orchestrator.units.platform import SPEC as PLATFORM
+from orchestrator.units.spec import UnitSpec, resolve
 from platform_unit import ports as platform_ports
 
 log = logging.getLogger(__name__)
@@ -90,6 +93,12 @@ PLATFORM_PORTS = (*TETHER_FORCE_PORTS, *EXIT_POINT_PORTS)
 RECORDED_PORTS: dict[str, str] = {
     p.name: p.unit for p in platform_ports.COLUMNS.values() if p.name not in PLATFORM_PORTS
 }
+
+
+def _model_name(spec: UnitSpec) -> str:
+    """The model name of a builtin unit's FMU."""
+    assert spec.fmu is not None  # the kite and the platform have FMUs
+    return spec.fmu.model_name
 
 
 def estimate_duration(scenario: Scenario) -> float:
@@ -114,7 +123,7 @@ def communication_step(scenario: Scenario) -> float:
 def _settings(scenario: Scenario) -> CouplingSettings:
     c = scenario.coupling
     if c.scheme == "monolithic":
-        return CouplingSettings(scheme="gauss_seidel", order=1, sequence=("kite", "platform"))
+        return CouplingSettings(scheme="gauss_seidel", order=1, sequence=(KITE.name, PLATFORM.name))
     return CouplingSettings(
         scheme=c.scheme,
         order=c.extrapolation_order,
@@ -154,8 +163,8 @@ def build_system(
     slaves: dict[str, Any] = {}
     parameters: dict[str, dict[str, Any]] = {}
     if inprocess:
-        slaves["kite"] = KiteSlave(
-            "kite",
+        slaves[KITE.name] = KiteSlave(
+            KITE.name,
             scenario.kite,
             scenario.controller,
             scenario.planner,
@@ -163,10 +172,11 @@ def build_system(
         )
         if spec_p.fmu == "builtin":
             model = CumminsModel(scenario.platform, scenario.waves)
-            slaves["platform"] = PlatformSlave("platform", model)
+            slaves[PLATFORM.name] = PlatformSlave(PLATFORM.name, model)
         else:
-            slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
-            parameters["platform"] = dict(spec_p.parameters)
+            path = _resolve(spec_p.fmu, base_dir)
+            slaves[PLATFORM.name] = _fmu_slave(PLATFORM.name, path, source)
+            parameters[PLATFORM.name] = dict(spec_p.parameters)
     else:
         paths: dict[str, Any] = {}
         if "builtin" in (spec_k.fmu, spec_p.fmu):
@@ -178,7 +188,7 @@ def build_system(
                     and exc.name != "orchestrator.interop.fmu_build"
                 ):
                     raise
-                unit = "kite" if spec_k.fmu == "builtin" else "platform"
+                unit = KITE.name if spec_k.fmu == "builtin" else PLATFORM.name
                 raise ScenarioError(
                     source,
                     [
@@ -191,8 +201,8 @@ def build_system(
                 ) from None
             paths = dict(fmu_paths) if fmu_paths else ensure_fmus()
         for name, spec, builtin in (
-            ("kite", spec_k, "AWEKite"),
-            ("platform", spec_p, "SparPlatform"),
+            (KITE.name, spec_k, _model_name(KITE)),
+            (PLATFORM.name, spec_p, _model_name(PLATFORM)),
         ):
             path = paths[builtin] if spec.fmu == "builtin" else _resolve(spec.fmu, base_dir)
             slaves[name] = _fmu_slave(name, path, source)
@@ -224,7 +234,7 @@ def build_system(
                     )
                 )
     if spec_p.fmu != "builtin":
-        problems += check_recorded_ports(slaves["platform"], spec_p.ports)
+        problems += check_recorded_ports(slaves[PLATFORM.name], spec_p.ports)
     if problems:
         raise ScenarioError(source, problems)
     kite_vars = [n for n, _ in KITE_OUTPUTS if n != "kite.time"]
@@ -246,7 +256,7 @@ def build_system(
         "kite_variables": kite_vars,
         "platform_columns": plat_cols,
         "platform_scales": plat_scales,
-        "feedthrough": {"kite": True, "platform": False},
+        "feedthrough": {u.name: u.feedthrough for u in (KITE, PLATFORM)},
     }
 
 
@@ -279,7 +289,7 @@ def unit_problems(
             )
         )
     not_fmus: set[str] = set()  # files that are there and are not FMUs
-    for name, spec in (("kite", spec_k), ("platform", spec_p)):
+    for name, spec in ((KITE.name, spec_k), (PLATFORM.name, spec_p)):
         if spec.fmu == "builtin":
             continue
         path = _resolve(spec.fmu, base_dir)
@@ -289,11 +299,10 @@ def unit_problems(
             not_fmus.add(name)
             problems.append(Problem(f"units.{name}.fmu", why))
     if spec_p.fmu == "builtin":
-        from orchestrator.runs.platform import database_problems, wave_record_problems
-
-        problems += database_problems(scenario)
-        problems += wave_record_problems(scenario, duration_s)
-    elif "platform" not in not_fmus:  # a port map is of an FMU
+        # the builtin platform's own problems (its database, its wave record)
+        if PLATFORM.problems is not None:
+            problems += resolve(PLATFORM.problems)(scenario, duration_s)
+    elif PLATFORM.name not in not_fmus:  # a port map is of an FMU
         problems += port_map_problems(spec_p.ports)
     return problems
 
@@ -336,8 +345,8 @@ def check_coupled(
         columns=len(OUTPUT_COLUMNS) + len(PLATFORM_COLUMNS),
         waves=scenario.units.platform.fmu == "builtin",
         steps=[
-            ("kite", length / scenario.kite.internal_step_s),
-            ("platform", length / scenario.platform.internal_step_s),
+            (KITE.name, length / scenario.kite.internal_step_s),
+            (PLATFORM.name, length / scenario.platform.internal_step_s),
             ("exchange", 2 * length / h),
         ],
         out_dir=out_dir,
@@ -422,7 +431,7 @@ def _port_connections(connections: list[Connection], ports: dict[str, Any]):
     """(port, connection) pairs of a port-mapped platform (port = builtin port name)."""
     connected = {p: pm for p, pm in ports.items() if p in PLATFORM_PORTS}
     for c in connections:
-        var = c.output if c.source == "platform" else c.input
+        var = c.output if c.source == PLATFORM.name else c.input
         name = next((p for p, pm in connected.items() if pm.variable == var), None)
         if name is not None:
             yield name, c
@@ -466,7 +475,7 @@ def connections(scenario: Scenario, source: str = "<scenario>") -> list[Connecti
         raise ScenarioError(source, problems)
     out = []
     for c in conns:
-        if c.source == "platform":
+        if c.source == PLATFORM.name:
             pm = spec.ports[c.output]
             out.append(
                 dataclasses.replace(
@@ -513,12 +522,23 @@ def build_execution(
     if record_every is None:
         record_every = round(scenario.output.interval_s / h)
     rec = Recorder(
-        {"kite": system["kite_variables"], "platform": list(system["platform_columns"].values())},
+        {
+            KITE.name: system["kite_variables"],
+            PLATFORM.name: list(system["platform_columns"].values()),
+        },
         every=record_every,
         sink=sink,
         block_rows=stream_block_rows(scenario.output.block_rows),
     )
-    bond = PowerBond("kite", "platform")
+    ports = KITE.power_bond
+    assert ports is not None  # the kite's spec declares its power-bond ports
+    bond = PowerBond(
+        KITE.name,
+        PLATFORM.name,
+        position=ports.position,
+        velocity=ports.velocity,
+        force=ports.force,
+    )
     ex = Execution(
         system["slaves"],
         system["connections"],

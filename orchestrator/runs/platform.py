@@ -169,6 +169,14 @@ def wave_record_problems(scenario: Scenario, duration_s: float | None) -> list[P
     return wave_band_problems(scenario, duration_s, omega_max)
 
 
+def unit_problems(scenario: Scenario, duration_s: float | None) -> list[Problem]:
+    """The problems of the builtin platform of a scenario that need no unit built: its
+    database (:func:`database_problems`) and its wave record for a run of ``duration_s``
+    [s] (:func:`wave_record_problems`; None: not known yet). The platform unit's spec
+    names it (:attr:`orchestrator.units.spec.UnitSpec.problems`)."""
+    return database_problems(scenario) + wave_record_problems(scenario, duration_s)
+
+
 def platform_validity(
     db: Any,
     waves: Any,
