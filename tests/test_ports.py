@@ -185,16 +185,20 @@ def test_coupled_tables_come_from_the_platform_ports():
 
 
 def test_builtin_parameter_groups_are_the_ports_groups():
-    from orchestrator.interop.fmu_build import BUILTIN_PARAMETER_GROUPS
+    from orchestrator.interop.fmu_build import builtin_parameter_groups
 
-    assert BUILTIN_PARAMETER_GROUPS == {
+    groups = {u: builtin_parameter_groups(u) for u in ("kite", "platform", "winch")}
+    assert groups == {
         "kite": ("kite", "controller", "planner"),
         "platform": ("platform", "waves"),
         "winch": ("winch",),
     }
-    assert [k for k, _ in kp.WINCH_PARAMETER_GROUPS] == list(BUILTIN_PARAMETER_GROUPS["winch"])
-    assert [k for k, _ in kp.PARAMETER_GROUPS] == list(BUILTIN_PARAMETER_GROUPS["kite"])
-    assert [k for k, _ in pp.PARAMETER_GROUPS] == list(BUILTIN_PARAMETER_GROUPS["platform"])
+    assert [k for k, _ in kp.WINCH_PARAMETER_GROUPS] == list(groups["winch"])
+    assert [k for k, _ in kp.PARAMETER_GROUPS] == list(groups["kite"])
+    assert [k for k, _ in pp.PARAMETER_GROUPS] == list(groups["platform"])
+    # a unit without an FMU (the MoorDyn lines) has no builtin FMU parameters
+    with pytest.raises(ValueError, match="unknown builtin unit 'mooring'"):
+        builtin_parameter_groups("mooring")
 
 
 def _read(slave, names) -> np.ndarray:

@@ -46,9 +46,6 @@ from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
-from kite_unit import ports as kite_ports
-from platform_unit import ports as platform_ports
-
 log = logging.getLogger(__name__)
 
 #: Version of the staging and post-processing format; part of the content hash.
@@ -606,13 +603,22 @@ def prepare_host() -> None:
     compile_platform()
 
 
-#: Scenario records behind each builtin FMU's parameters: unit name -> scenario attributes
-#: (the parameter groups of kite_unit.ports and platform_unit.ports).
-BUILTIN_PARAMETER_GROUPS: dict[str, tuple[str, ...]] = {
-    "kite": tuple(key for key, _ in kite_ports.PARAMETER_GROUPS),
-    "platform": tuple(key for key, _ in platform_ports.PARAMETER_GROUPS),
-    "winch": tuple(key for key, _ in kite_ports.WINCH_PARAMETER_GROUPS),
-}
+def builtin_parameter_groups(unit: str) -> tuple[str, ...]:
+    """The scenario records behind a builtin FMU's parameters: the sections of the unit
+    kind ``unit`` (its spec, :mod:`orchestrator.units.registry`; the parameter groups of
+    kite_unit.ports and platform_unit.ports).
+
+    Raises
+    ------
+    ValueError
+        ``unit`` is not a registered unit with an FMU.
+    """
+    from orchestrator.units.registry import unit_registry
+
+    spec = unit_registry().get(unit)
+    if spec is None or spec.fmu is None:
+        raise ValueError(f"unknown builtin unit {unit!r}")
+    return tuple(spec.sections)
 
 
 def flatten_parameters(prefix: str, record: Any) -> dict[str, Any]:
@@ -640,21 +646,22 @@ def builtin_parameters(unit: str, scenario: Any, duration_s: float) -> dict[str,
 
     Parameters
     ----------
-    unit : {"kite", "platform"}
-        Which FMU (``AWEKite`` or ``SparPlatform``).
+    unit : str
+        The registered unit kind whose FMU it is (``kite``: ``AWEKite`` ...).
     scenario : Scenario
         Its ``kite``/``controller``/``planner`` or ``platform``/``waves`` records are used.
     duration_s : float
         Run length [s] (FMU parameter ``simulation.duration_s``; the platform's waves do
         not depend on it, only the warning of a run longer than its record does).
     """
-    if unit not in BUILTIN_PARAMETER_GROUPS:
-        raise ValueError(f"unknown builtin unit {unit!r}")
+    from orchestrator.units.registry import unit_spec
+
     values: dict[str, Any] = {}
-    for attr in BUILTIN_PARAMETER_GROUPS[unit]:
+    for attr in builtin_parameter_groups(unit):
         values.update(flatten_parameters(attr, getattr(scenario, attr)))
-    if unit == "platform":
-        values[platform_ports.DURATION_PARAMETER.name] = float(duration_s)
+    recipe = unit_spec(unit).fmu
+    if recipe is not None and recipe.duration_parameter is not None:
+        values[recipe.duration_parameter] = float(duration_s)
     return values
 
 

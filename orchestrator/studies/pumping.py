@@ -23,8 +23,12 @@ from orchestrator.analysis.cycle import (
     quasi_steady_cycle,
 )
 
-#: The builtin unit -> the FMU of the same model.
-FMU_OF_BUILTIN = {"kite": "AWEKite", "winch": "AWEWinch", "platform": "SparPlatform"}
+
+def fmu_of_builtin() -> dict[str, str]:
+    """The builtin unit kind -> the model name of its FMU (the units' specs)."""
+    from orchestrator.units.registry import unit_registry
+
+    return {n: s.fmu.model_name for n, s in unit_registry().items() if s.fmu is not None}
 
 
 def with_fmus(data: Mapping[str, Any], fmus: Mapping[str, Path]) -> dict[str, Any]:
@@ -46,7 +50,7 @@ def with_fmus(data: Mapping[str, Any], fmus: Mapping[str, Path]) -> dict[str, An
         units.append(
             {
                 "name": record.name,
-                "fmu": str(fmus[FMU_OF_BUILTIN[record.builtin]]),
+                "fmu": str(fmus[fmu_of_builtin()[record.builtin]]),
                 "parameters": builtin_parameters(record.builtin, view, duration),
             }
         )
@@ -134,9 +138,9 @@ def compensation_comparison(
 
 
 __all__ = [
-    "FMU_OF_BUILTIN",
     "compensation_comparison",
     "fmu_comparison",
+    "fmu_of_builtin",
     "quasi_steady_comparison",
     "run",
     "with_fmus",

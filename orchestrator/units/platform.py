@@ -57,7 +57,9 @@ SPEC = UnitSpec(
     wave_record={"platform": "platform", "waves": "waves"},
     native=("platform_unit.native:NativePlatform",),
     fmu=FmuRecipe(
-        "SparPlatform", native_builder="orchestrator.interop.native_build:build_native_fmu"
+        "SparPlatform",
+        native_builder="orchestrator.interop.native_build:build_native_fmu",
+        duration_parameter=platform_ports.DURATION_PARAMETER.name,
     ),
     columns={c: p.name for c, p in platform_ports.COLUMNS.items()},
     figures=("platform_motions.png", "platform_spectra.png"),

@@ -119,12 +119,15 @@ class FmuRecipe:
         (``builtin_parameters(unit, scenario, duration_s)``).
     native_builder : str or None
         Reference of the builder of its native FMU, if it has one.
+    duration_parameter : str or None
+        The FMU's parameter of the run's length [s], if it has one.
     """
 
     model_name: str
     builder: str = "orchestrator.interop.fmu_build:build_fmu"
     parameters: str | None = "orchestrator.interop.fmu_build:builtin_parameters"
     native_builder: str | None = None
+    duration_parameter: str | None = None
 
 
 @dataclasses.dataclass(frozen=True)
