@@ -237,7 +237,8 @@ def build_system(
         problems += check_recorded_ports(slaves[PLATFORM.name], spec_p.ports)
     if problems:
         raise ScenarioError(source, problems)
-    kite_vars = [n for n, _ in KITE_OUTPUTS if n != "kite.time"]
+    time_port = KITE.columns["t_s"]  # the kite's time: the records' own
+    kite_vars = [n for n, _ in KITE_OUTPUTS if n != time_port]
     if spec_p.fmu == "builtin":
         plat_cols = {c: v for c, (v, _) in PLATFORM_COLUMNS.items()}
         plat_scales = {c: 1.0 for c in plat_cols}

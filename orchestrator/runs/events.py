@@ -109,7 +109,9 @@ def collecting() -> Iterator[list[EventRecorder]]:
 def recorder(columns: Sequence[str], scenario: Any) -> EventRecorder:
     """An :class:`EventRecorder` of a run of ``scenario`` recording ``columns`` (the
     tether's breaking load from ``scenario.kite``), registered with :func:`collecting`."""
-    kite = getattr(scenario, "kite", None)
+    from orchestrator.units.kite import SPEC as KITE
+
+    kite = None if KITE.section is None else getattr(scenario, KITE.section, None)
     rec = EventRecorder(columns, None if kite is None else float(kite.tether_breaking_load_n))
     if _RECORDERS:
         _RECORDERS[-1].append(rec)

@@ -32,6 +32,7 @@ from orchestrator.runs.checks import setup_problems, size_problems
 from orchestrator.runs.events import recorder
 from orchestrator.runs.registry import progress_bar
 from orchestrator.scenario.model import Scenario
+from orchestrator.units.kite import SPEC as KITE
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +72,7 @@ def kite_setup_problems(kite: Any, controller: Any, planner: Any) -> list[Proble
     """The kite unit must start with these sections (its initial speed and force, the
     tether's mass): :func:`orchestrator.runs.checks.setup_problems`."""
     return setup_problems(
-        {"kite": kite, "controller": controller, "planner": planner},
+        dict(zip(KITE.sections, (kite, controller, planner), strict=True)),
         KiteUnit,
         "the kite unit's set-up",
     )
@@ -97,7 +98,7 @@ def check_onshore(
         duration_key=key,
         columns=len(OUTPUT_COLUMNS),
         waves=False,
-        steps=[("kite", length / scenario.kite.internal_step_s)],
+        steps=[(KITE.name, length / scenario.kite.internal_step_s)],
         out_dir=out_dir,
     )
 

@@ -102,12 +102,15 @@ def quasi_steady_comparison(data: Mapping[str, Any]) -> dict[str, float]:
         raise ValueError("the quasi-steady comparison needs kite.kite.theta and kite.kite.phi")
     phase = np.rint(s["phase"]).astype(int)
     out_, in_ = phase == 0, phase == 2
+    from orchestrator.units.kite import SPEC as KITE
+    from orchestrator.units.winch import SPEC as WINCH
+
     scenario = scenario_from_data(dict(data))
-    kite_unit = next(u for u in scenario.units if u.builtin == "kite")
-    winch_unit = next(u for u in scenario.units if u.builtin == "winch")
+    kite_unit = next(u for u in scenario.units if u.builtin == KITE.name)
+    winch_unit = next(u for u in scenario.units if u.builtin == WINCH.name)
     qs = quasi_steady_cycle(
-        scenario.sections(kite_unit)["kite"],
-        scenario.sections(winch_unit)["winch"],
+        scenario.sections(kite_unit)[KITE.section],
+        scenario.sections(winch_unit)[WINCH.section],
         elevation_out_rad=float(s["theta"][out_].mean()),
         elevation_in_rad=float(s["theta"][in_].mean()),
         azimuth_out_rad=float(np.arccos(np.cos(s["phi"][out_]).mean())),
@@ -129,10 +132,12 @@ def compensation_comparison(
     data: Mapping[str, Any], gains: Sequence[float] = (0.0, 1.0)
 ) -> dict[float, dict[str, Any]]:
     """The metrics of ``data`` with each ``winch.compensation_gain`` of ``gains``."""
+    from orchestrator.units.winch import SPEC as WINCH
+
     out = {}
     for g in gains:
         d = copy.deepcopy(dict(data))
-        d.setdefault("winch", {})["compensation_gain"] = float(g)
+        d.setdefault(WINCH.section, {})["compensation_gain"] = float(g)
         out[float(g)] = run(d)[0]
     return out
 

@@ -263,6 +263,11 @@ class UnitSpec:
     extra: str | None = None
 
     @property
+    def section(self) -> str | None:
+        """Its main section (the first of :attr:`sections`), None if it has none."""
+        return next(iter(self.sections), None)
+
+    @property
     def port_names(self) -> tuple[str, ...]:
         """Names of its inputs and outputs."""
         return tuple(p.name for p in (*self.inputs, *self.outputs))
