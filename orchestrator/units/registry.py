@@ -143,7 +143,8 @@ def spec_problems(spec: Any) -> list[str]:
     if spec.internal_step is not None:
         section, dot, field = spec.internal_step.partition(".")
         record = spec.sections.get(section)
-        fields = {f.name for f in dataclasses.fields(record)} if record else set()
+        is_record = isinstance(record, type) and dataclasses.is_dataclass(record)
+        fields = {f.name for f in dataclasses.fields(record)} if is_record else set()
         if not dot or field not in fields:
             out.append(f"internal_step {spec.internal_step!r}: not a field of its sections")
     if spec.power_bond is not None:
