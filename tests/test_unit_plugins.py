@@ -130,8 +130,9 @@ def test_the_schema_kinds_are_the_registered_units():
         scenario_from_data(data)
     text = str(err.value)
     assert "units[0].builtin" in text
-    for name in unit_registry():
-        assert repr(name) in text
+    # the kinds in the registry's order: the builtin units first, as they always were
+    assert text.endswith("got 'kitten', expected one of 'kite', 'platform', 'winch', 'mooring'")
+    assert tuple(unit_registry()) == BUILTIN
 
 
 # ------------------------------------------------------------------ a third-party unit
@@ -155,7 +156,7 @@ def lag_system(tau_a: float, step_s: float) -> dict:
 
 def test_a_plugin_unit_runs_in_a_system_scenario(tmp_path, run_cli, with_plugins):
     with_plugins(lag="lag_unit.spec:SPEC")
-    assert "lag" in unit_registry()
+    assert tuple(unit_registry()) == (*BUILTIN, "lag")  # after the builtin units
     path = tmp_path / "lags.yaml"
     path.write_text(yaml.safe_dump(lag_system(1.5, 0.05)), encoding="utf-8")
     code, _, err = run_cli("run", path, "--out", tmp_path / "out", "--no-progress")

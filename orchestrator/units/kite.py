@@ -82,6 +82,7 @@ SPEC = UnitSpec(
     columns={p.column: p.name for p in kite_ports.OUTPUTS if p.column is not None},
     figures=("kite_path.png", "tether_force.png", "tether_force_spectrum.png"),
     metrics="orchestrator.analysis.metrics:tether_force_metrics",
+    order=10,
 )
 
 __all__ = ["SPEC"]

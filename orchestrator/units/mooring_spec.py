@@ -37,6 +37,7 @@ SPEC = UnitSpec(
     slave=_slave,
     feedthrough=False,
     extra="mooring",
+    order=40,
 )
 
 __all__ = ["SPEC"]

@@ -64,6 +64,7 @@ SPEC = UnitSpec(
     columns={c: p.name for c, p in platform_ports.COLUMNS.items()},
     figures=("platform_motions.png", "platform_spectra.png"),
     metrics="orchestrator.analysis.metrics:mooring_force_metrics",
+    order=20,
 )
 
 __all__ = ["SPEC", "VALIDITY_PORTS"]

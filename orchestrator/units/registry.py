@@ -26,7 +26,8 @@ _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 
 class UnitRegistry(Mapping[str, UnitSpec]):
-    """The registered units by kind, in the order of their entry points.
+    """The registered units by kind, in the order given (:func:`load_registry`: by the
+    specs' ``order``, then by name).
 
     Parameters
     ----------
@@ -198,6 +199,7 @@ def load_registry(entry_points: Iterable[Any]) -> UnitRegistry:
             raise UnitPluginError(f"{origin}: unit {spec.name!r} is already {where[spec.name]}")
         where[spec.name] = origin
         specs.append(spec)
+    specs.sort(key=lambda s: (s.order, s.name))  # stable: not the installer's order
     if not specs:
         raise UnitPluginError(
             f"no unit is registered under the entry point group {ENTRY_POINT_GROUP}: the "

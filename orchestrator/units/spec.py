@@ -237,6 +237,10 @@ class UnitSpec:
         ``metrics(t, columns) -> dict``: its metrics of a run.
     extra : str or None
         The optional dependency (pip extra) it needs, for the error of a missing one.
+    order : int
+        Its place among the registered units (the kinds listed by the schema, the
+        sections of a resolved scenario): by ``order``, then by the entry point's name.
+        The builtin units have 10 to 40, a plug-in comes after them by default.
     """
 
     name: str
@@ -261,6 +265,7 @@ class UnitSpec:
     figures: tuple[str, ...] = ()
     metrics: Hook | None = None
     extra: str | None = None
+    order: int = 1000
 
     @property
     def section(self) -> str | None:

@@ -67,6 +67,7 @@ SPEC = UnitSpec(
     fmu=FmuRecipe("AWEWinch"),
     columns={p.column: p.name for p in kite_ports.WINCH_OUTPUTS if p.column is not None},
     metrics="orchestrator.analysis.cycle:cycle_metrics",
+    order=30,
 )
 
 __all__ = ["SPEC"]
