@@ -68,13 +68,11 @@ from orchestrator.units.builtin import (
     EXIT_POINT_PORTS,
     KITE_OUTPUTS,
     TETHER_FORCE_PORTS,
-    KiteSlave,
-    PlatformSlave,
     default_connections,
 )
 from orchestrator.units.kite import SPEC as KITE
 from orchestrator.units.platform import SPEC as PLATFORM
-from orchestrator.units.spec import UnitSpec, resolve
+from orchestrator.units.spec import UnitContext, UnitSpec, resolve
 from platform_unit import ports as platform_ports
 
 log = logging.getLogger(__name__)
@@ -153,8 +151,6 @@ def build_system(
     ScenarioError
         If a connection or port map is wrong (each problem names the variable).
     """
-    from platform_unit.cummins import CumminsModel
-
     inprocess = _inprocess(scenario)
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
     problems = unit_problems(scenario, duration_s, base_dir=base_dir)
@@ -163,16 +159,9 @@ def build_system(
     slaves: dict[str, Any] = {}
     parameters: dict[str, dict[str, Any]] = {}
     if inprocess:
-        slaves[KITE.name] = KiteSlave(
-            KITE.name,
-            scenario.kite,
-            scenario.controller,
-            scenario.planner,
-            scenario.platform.exit_point_m,
-        )
+        slaves[KITE.name] = _unit_slave(KITE, scenario)
         if spec_p.fmu == "builtin":
-            model = CumminsModel(scenario.platform, scenario.waves)
-            slaves[PLATFORM.name] = PlatformSlave(PLATFORM.name, model)
+            slaves[PLATFORM.name] = _unit_slave(PLATFORM, scenario)
         else:
             path = _resolve(spec_p.fmu, base_dir)
             slaves[PLATFORM.name] = _fmu_slave(PLATFORM.name, path, source)
@@ -259,6 +248,13 @@ def build_system(
         "platform_scales": plat_scales,
         "feedthrough": {u.name: u.feedthrough for u in (KITE, PLATFORM)},
     }
+
+
+def _unit_slave(spec: UnitSpec, scenario: Scenario) -> Any:
+    """The in-process slave of the builtin unit ``spec`` with the scenario's sections."""
+    sections = {key: getattr(scenario, key) for key in spec.sections}
+    kinds = (KITE.name, PLATFORM.name)
+    return spec.slave(UnitContext(spec.name, sections, scenario, kinds))
 
 
 def _inprocess(scenario: Scenario) -> bool:
@@ -709,17 +705,17 @@ def coupled_validity(
     and internal step: the record does not depend on the run's duration) and a run of
     ``duration_s`` [s] longer than the record is warned about; with a third-party
     platform only the motions are checked."""
-    from orchestrator.runs.platform import run_validity
-
-    if not all(k in cols for k in ("heave_m", "roll_rad", "pitch_rad")):
+    validity = PLATFORM.validity
+    if validity is None or not all(k in cols for k in validity.required):
         return {}
+    run_validity = resolve(validity.check)
     sel = slice(window.i0, window.i1)
     builtin = scenario.units.platform.fmu == "builtin"
+    records = {k: getattr(scenario, s) if builtin else None for k, s in validity.records.items()}
     return run_validity(
         t[sel],
         {k: v[sel] for k, v in cols.items()},
-        platform=scenario.platform if builtin else None,
-        waves=scenario.waves if builtin else None,
+        **records,
         duration_s=duration_s,
     )
 

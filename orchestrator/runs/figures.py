@@ -40,6 +40,8 @@ import numpy as np
 from kite_unit import ports as kite_ports
 from orchestrator.analysis import metrics, plots
 from orchestrator.analysis.stream import envelope
+from orchestrator.units.kite import SPEC as KITE
+from orchestrator.units.platform import SPEC as PLATFORM
 from platform_unit import ports as platform_ports
 
 TIME = kite_ports.OUTPUT_COLUMNS[0]
@@ -48,16 +50,11 @@ FORCE, FORCE_X, FORCE_Y, FORCE_Z = kite_ports.FORCE_COLUMNS
 DOF_COLUMNS = tuple(p.column for p in platform_ports.MOTION_OUTPUTS[: len(platform_ports.DOF)])
 WAVE = platform_ports.WAVE_OUTPUT.column
 
-#: The figures each run kind writes.
+#: The figures each run kind writes: an onshore run the kite's, a coupled run the kite's
+#: and the platform's (the figures their specs contribute), a platform run its own.
 FIGURES: dict[str, tuple[str, ...]] = {
-    "onshore": ("kite_path.png", "tether_force.png", "tether_force_spectrum.png"),
-    "coupled": (
-        "kite_path.png",
-        "tether_force.png",
-        "tether_force_spectrum.png",
-        "platform_motions.png",
-        "platform_spectra.png",
-    ),
+    "onshore": KITE.figures,
+    "coupled": (*KITE.figures, *PLATFORM.figures),
     "platform": ("motions.png", "motion_spectra.png", "wave_spectrum.png"),
 }
 #: The spectrum files a run can write (``<name>.parquet`` beside ``<name>.png``).
