@@ -39,8 +39,8 @@ ALLOWED: dict[tuple[str, str], tuple[int, str]] = {
     ("orchestrator/analysis/provenance.py", "platform"): (1, "the OS platform key"),
     # the coupled scenario (kind: coupled) is the kite and the platform by definition:
     # its sections, units and kinds
-    ("orchestrator/scenario/model.py", "kite"): (3, "coupled scenario sections"),
-    ("orchestrator/scenario/model.py", "platform"): (6, "coupled scenario; run kind"),
+    ("orchestrator/scenario/model.py", "kite"): (1, "coupled scenario sections"),
+    ("orchestrator/scenario/model.py", "platform"): (4, "coupled scenario sections; run kind"),
     ("orchestrator/studies/reproduce.py", "kite"): (1, "coupled scenario section"),
     ("orchestrator/studies/reproduce.py", "platform"): (1, "coupled scenario section"),
     # being rewritten by another change (the platform's native FMU)

@@ -23,6 +23,8 @@ from kite_unit.parameters import ControllerParameters, KiteParameters, PlannerPa
 from orchestrator.errors import Problem, ScenarioError, UserError
 from orchestrator.scenario.schema import parse_record, set_dotted, to_plain
 from orchestrator.scenario.schema import show as schema_show
+from orchestrator.units.kite import SPEC as KITE
+from orchestrator.units.platform import SPEC as PLATFORM
 from platform_unit.parameters import PlatformParameters, TetherLoadParameters, WaveParameters
 
 log = logging.getLogger(__name__)
@@ -184,7 +186,7 @@ class CouplingConfig:
         max=2,
     )
     sequence: tuple[str, ...] = param(
-        ("platform", "kite"),
+        (PLATFORM.name, KITE.name),
         "-",
         "gauss_seidel order of the units (platform first: the admittance before the impedance)",
     )
@@ -266,10 +268,10 @@ class Scenario:
                 f"output.interval_s = {self.output.interval_s} s must be an "
                 f"integer multiple of the communication step {h} s"
             )
-        if sorted(c.sequence) != ["kite", "platform"]:
+        if sorted(c.sequence) != sorted((KITE.name, PLATFORM.name)):
             raise ValueError(
-                f"coupling.sequence must name 'kite' and 'platform' once each, "
-                f"got {list(c.sequence)}"
+                f"coupling.sequence must name {KITE.name!r} and {PLATFORM.name!r} once "
+                f"each, got {list(c.sequence)}"
             )
 
     def to_dict(self) -> dict[str, Any]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from orchestrator.units import mooring_spec
 from orchestrator.units.spec import FmuRecipe, UnitContext, UnitSpec, Validity, ports_of
 from platform_unit import ports as platform_ports
 
@@ -26,6 +25,7 @@ VALIDITY_PORTS = {
 
 
 def _slave(ctx: UnitContext) -> Any:
+    from orchestrator.units import mooring_spec
     from orchestrator.units.builtin import PlatformSlave
     from platform_unit.cummins import CumminsModel
 
