@@ -11,10 +11,12 @@ serves both.
 
 As for every scenario, the YAML data is validated into immutable records with the schema
 engine (:mod:`orchestrator.scenario.schema`); every problem is reported at once with its
-YAML path (``units[1].fmu``, ``connections[0].from`` ...). Builtin units take their
-parameters from the same sections a coupled scenario uses (``kite``, ``controller``,
-``planner`` for ``builtin: kite``; ``platform``, ``waves`` for ``builtin: platform``;
-``winch`` for ``builtin: winch``), and a
+YAML path (``units[1].fmu``, ``connections[0].from`` ...). The builtin kinds and their
+sections are those of the registered units (:mod:`orchestrator.units.registry`; the
+records of :func:`system_scenario_type`): the builtin units take their parameters from
+the same sections a coupled scenario uses (``kite``, ``controller``, ``planner`` for
+``builtin: kite``; ``platform``, ``waves`` for ``builtin: platform``; ``winch`` for
+``builtin: winch``), a plug-in unit from its own, and a
 unit entry may override single values with the builtin FMUs' parameter names
 (``parameters: {kite.tether_length_m: 1100, planner.target_plus[0]: 0.6}``).
 """
