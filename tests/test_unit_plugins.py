@@ -264,3 +264,21 @@ def test_spec_problems_name_what_is_wrong():
 @pytest.fixture(autouse=True)
 def _plugins_path(monkeypatch):
     monkeypatch.syspath_prepend(str(PLUGINS))
+
+
+def test_a_system_scenario_pickles():
+    """The records of the registry's scenario type travel to worker processes (sweeps)."""
+    import pickle
+
+    from orchestrator.scenario.model import scenario_from_data
+    from orchestrator.scenario.system import SystemScenario
+
+    data = {
+        "kind": "system",
+        "units": [{"name": "w", "builtin": "winch", "parameters": {"winch.drum_radius_m": 0.5}}],
+        "simulation": {"duration_s": 1.0},
+    }
+    scenario = scenario_from_data(data)
+    back = pickle.loads(pickle.dumps(scenario))
+    assert isinstance(back, SystemScenario) and type(back) is type(scenario)
+    assert back == scenario and back.sections(back.units[0])["winch"].drum_radius_m == 0.5

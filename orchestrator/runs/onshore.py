@@ -71,9 +71,10 @@ def run_length_problems(scenario: Scenario) -> list[Problem]:
 def kite_setup_problems(kite: Any, controller: Any, planner: Any) -> list[Problem]:
     """The kite unit must start with these sections (its initial speed and force, the
     tether's mass): :func:`orchestrator.runs.checks.setup_problems`."""
+    assert KITE.setup is not None  # the kite's spec tries its set-up
     return setup_problems(
         dict(zip(KITE.sections, (kite, controller, planner), strict=True)),
-        KiteUnit,
+        KITE.setup,
         "the kite unit's set-up",
     )
 
