@@ -45,22 +45,6 @@ ALLOWED: dict[tuple[str, str], tuple[int, str]] = {
     ("orchestrator/studies/reproduce.py", "platform"): (1, "coupled scenario section"),
     # being rewritten by another change (the platform's native FMU)
     ("orchestrator/interop/native_build.py", "platform"): (1, "native platform FMU"),
-    # the pumping-cycle analysis reads the winch's, kite's and platform's outputs by name
-    ("orchestrator/analysis/cycle.py", "kite.phi"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "kite.theta"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "mooring.force.x"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "mooring.force.y"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "mooring.force.z"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "platform.heave"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "platform.pitch"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "platform.surge"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "platform.sway"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "tether_force.magnitude"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "tether_force.y"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "winch.phase"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "winch.reel_speed"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "winch.tether_length"): (1, "cycle analysis"),
-    ("orchestrator/analysis/cycle.py", "winch.tether_power"): (1, "cycle analysis"),
 }
 
 

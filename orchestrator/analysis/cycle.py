@@ -21,6 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from orchestrator.units.kite import SPEC as KITE
+from orchestrator.units.platform import SPEC as PLATFORM
+from orchestrator.units.winch import SPEC as WINCH
+
 #: Phase codes of the winch and their names in the summary keys.
 PHASES: dict[int, str] = {
     0: "reel_out",
@@ -29,24 +33,30 @@ PHASES: dict[int, str] = {
     3: "transition_in_out",
 }
 
-#: Variable names (after ``<unit>.``) the cycle analysis reads.
+#: Variable names (after ``<unit>.``) the cycle analysis reads: the outputs behind the
+#: result columns the units' specs declare (the winch's phase, tether length, reel speed
+#: and power, the kite's tether force).
 WINCH_VARIABLES = {
-    "phase": "winch.phase",
-    "length": "winch.tether_length",
-    "speed": "winch.reel_speed",
-    "power": "winch.tether_power",
+    "phase": WINCH.columns["phase"],
+    "length": WINCH.columns["tether_length_m"],
+    "speed": WINCH.columns["reel_speed_m_s"],
+    "power": WINCH.columns["power_W"],
 }
-FORCE_VARIABLE = "tether_force.magnitude"
-PLATFORM_VARIABLES = ("platform.surge", "platform.sway", "platform.heave", "platform.pitch")
+FORCE_VARIABLE = KITE.columns["tether_force_N"]
+PLATFORM_VARIABLES = tuple(
+    PLATFORM.columns[c] for c in ("surge_m", "sway_m", "heave_m", "pitch_rad")
+)
 #: Optional platform variables of the mooring load: series key -> variable (the mooring
 #: lines' force on the platform from the still-water equilibrium [N]).
 MOORING_VARIABLES = {
-    "mooring_x": "mooring.force.x",
-    "mooring_y": "mooring.force.y",
-    "mooring_z": "mooring.force.z",
+    f"mooring_{a}": PLATFORM.columns[f"mooring_force_{a}_N"] for a in ("x", "y", "z")
 }
 #: Optional kite variables for the fixed-length metrics of a run without cycles.
-KITE_VARIABLES = {"phi": "kite.phi", "theta": "kite.theta", "force_y": "tether_force.y"}
+KITE_VARIABLES = {
+    "phi": KITE.columns["phi_rad"],
+    "theta": KITE.columns["theta_rad"],
+    "force_y": KITE.columns["tether_force_y_N"],
+}
 #: Start-up transient excluded from the fixed-length metrics of a winch run [s] (the
 #: paper's scenarios' transient).
 FIXED_LENGTH_TRANSIENT_S = 400.0
@@ -86,7 +96,7 @@ def cycle_columns(columns: list[str]) -> dict[str, str] | None:
         if match:
             found[var.split(".")[1]] = match[0]
     for key, var in KITE_VARIABLES.items():
-        match = [c for c in columns if c.endswith("." + var) and "winch." not in c]
+        match = [c for c in columns if c.endswith("." + var) and f"{WINCH.name}." not in c]
         if match:
             found[key] = match[0]
     for key, var in MOORING_VARIABLES.items():
