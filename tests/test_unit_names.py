@@ -33,7 +33,7 @@ ALLOWED: dict[tuple[str, str], tuple[int, str]] = {
     ("orchestrator/analysis/vocabulary.py", "platform"): (1, "run kind"),
     ("orchestrator/cli/platform.py", "platform"): (1, "the command awe-cosim platform"),
     ("orchestrator/runs/figures.py", "platform"): (5, "run kind"),
-    ("orchestrator/runs/platform.py", "platform"): (2, "run kind; its step budget"),
+    ("orchestrator/runs/platform.py", "platform"): (1, "run kind"),
     ("orchestrator/runs/registry.py", "platform"): (2, "run kind -> runner"),
     # the operating system's name in a run's provenance (platform.platform())
     ("orchestrator/analysis/provenance.py", "platform"): (1, "the OS platform key"),

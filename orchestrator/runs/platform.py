@@ -33,6 +33,7 @@ from orchestrator.runs.checks import (
     wave_repeat_warning,
 )
 from orchestrator.scenario.model import Scenario
+from orchestrator.units.platform import SPEC as PLATFORM
 from platform_unit import ports as platform_ports
 
 log = logging.getLogger(__name__)
@@ -127,7 +128,7 @@ def check_platform(
         waves=True,
         held_columns=len(_KEPT),
         kite=False,
-        steps=[("platform", (sim.duration_s or 0.0) / dt)],
+        steps=[(PLATFORM.name, (sim.duration_s or 0.0) / dt)],
         out_dir=out_dir,
     )
     return problems
