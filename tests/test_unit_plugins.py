@@ -282,3 +282,19 @@ def test_a_system_scenario_pickles():
     back = pickle.loads(pickle.dumps(scenario))
     assert isinstance(back, SystemScenario) and type(back) is type(scenario)
     assert back == scenario and back.sections(back.units[0])["winch"].drum_radius_m == 0.5
+
+
+def test_a_stale_installation_is_one_line_to_reinstall(monkeypatch, tmp_path, run_cli):
+    """Without the package's entry points (metadata of an older install) a system scenario
+    is refused with what to do, not a KeyError."""
+    monkeypatch.setattr(registry, "_entry_points", lambda: [])
+    registry.clear_cache()
+    try:
+        path = tmp_path / "s.yaml"
+        path.write_text(yaml.safe_dump(lag_system(1.5, 0.05)), encoding="utf-8")
+        code, _, err = run_cli("validate", path)
+    finally:
+        registry.clear_cache()
+    assert code == 2
+    assert "no unit is registered under the entry point group offshore_awe_cosim.units" in err
+    assert "pip install -e ." in err and "Traceback" not in err
