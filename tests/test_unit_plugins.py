@@ -298,3 +298,25 @@ def test_a_stale_installation_is_one_line_to_reinstall(monkeypatch, tmp_path, ru
     assert code == 2
     assert "no unit is registered under the entry point group offshore_awe_cosim.units" in err
     assert "pip install -e ." in err and "Traceback" not in err
+
+
+def test_a_unit_without_an_internal_step_is_sized_and_validated(run_cli):
+    """The MoorDyn lines declare no internal step of the scenario (MoorDyn's own): the
+    size check counts the other units' steps and the example validates (it failed with
+    an AttributeError when the size check assumed every builtin unit's section has one)."""
+    pytest.importorskip("moordyn")
+    from orchestrator.runs.checks import wall_time_s
+    from orchestrator.runs.system import system_size_problems
+
+    example = Path(__file__).resolve().parents[1] / "scenarios/examples/system_moordyn_wave_a.yaml"
+    assert unit_registry()["mooring"].internal_step is None
+    code, out, err = run_cli("validate", example)
+    assert code == 0, err
+    assert "ok (system scenario" in out
+    from orchestrator.scenario.model import load_scenario
+
+    assert system_size_problems(load_scenario(example)) == []
+    # the units that declare a rate are counted at it; a kind without one is refused
+    assert wall_time_s([("kite", 20_000.0)]) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="'mooring' declares no rate"):
+        wall_time_s([("mooring", 1.0)])
