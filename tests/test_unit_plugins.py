@@ -95,6 +95,18 @@ def test_every_reference_of_the_builtin_specs_resolves():
                 assert callable(resolve(ref)), (spec.name, ref)
 
 
+def test_the_fmu_recipes_name_the_builders_models():
+    """Each unit's FMU is one the builders know, with a native build where one exists."""
+    from orchestrator.interop.fmu_build import FMU_SPECS
+    from orchestrator.interop.native_build import NATIVE_MODELS
+
+    recipes = {n: s.fmu for n, s in unit_registry().items() if s.fmu is not None}
+    assert {r.model_name for r in recipes.values()} == set(FMU_SPECS)
+    for recipe in recipes.values():
+        assert (recipe.native_builder is not None) == (recipe.model_name in NATIVE_MODELS)
+    assert "mooring" not in recipes  # the MoorDyn lines run in process only
+
+
 def test_builtin_slaves_have_the_ports_their_specs_declare():
     from orchestrator.scenario.model import scenario_from_data
     from orchestrator.scenario.system import unit_context
