@@ -223,3 +223,119 @@ def test_quick_start_reader_fails_loudly(tmp_path):
     readme.write_text("# x\n", encoding="utf-8")
     with pytest.raises(SystemExit, match="no line"):
         _ci_quickstart().quickstart_commands(readme)
+
+
+# ---------------------------------------------------------------- quoted defaults
+#: "`section.field` = VALUE" or "`section.field` (default VALUE" in prose: a default
+#: quoted by the docs.
+_QUOTED_DEFAULT = re.compile(
+    r"`(?P<key>[a-z_]+\.[a-z_0-9]+)`\s*(?:\(\s*default\s+|=\s*)\$?(?P<value>-?\d[\d,]*(?:\.\d+)?(?:[eE][+-]?\d+)?)"
+)
+
+
+def _scenario_default(key: str) -> object:
+    from orchestrator.scenario.model import Scenario
+
+    node: object = Scenario().to_dict()
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return KeyError
+        node = node[part]
+    return node
+
+
+def quoted_default_mismatches(text: str, where: str) -> list[str]:
+    """Defaults the text quotes (:data:`_QUOTED_DEFAULT`) that differ from the scenario's.
+
+    A quoted number is compared to its printed digits (0.6466 quotes 0.64660 but not
+    0.6465); keys that are not scenario parameters, and parameters whose default is not
+    a number (null: a computed default), are left alone.
+    """
+    out = []
+    for m in _QUOTED_DEFAULT.finditer(_FENCE.sub("", text)):
+        value = _scenario_default(m.group("key"))
+        if value is KeyError or isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        quoted = m.group("value").replace(",", "")
+        decimals = len(quoted.split(".")[1]) if "." in quoted and "e" not in quoted.lower() else 0
+        if "e" in quoted.lower():
+            same = abs(float(quoted) - value) <= 1e-9 * abs(value)
+        else:
+            same = abs(float(quoted) - value) <= 0.5 * 10.0**-decimals * (1 + 1e-12)
+        if not same:
+            out.append(f"{where}: `{m.group('key')}` quoted as {quoted}, default {value!r}")
+    return out
+
+
+def test_quoted_defaults_checker_finds_a_drifted_number():
+    text = (
+        "gain `planner.frequency_feedback_gain` (default 0.5; zero is the paper's law),\n"
+        "`kite.lift_coefficient` = 0.6466 and `kite.lift_coefficient` = 0.6465, "
+        "`simulation.max_output_mb` = 5 (null by default), `not.a_key` = 3"
+    )
+    problems = quoted_default_mismatches(text, "t.md")
+    assert len(problems) == 2, problems
+    assert "frequency_feedback_gain` quoted as 0.5" in problems[0]
+    assert "quoted as 0.6465" in problems[1]
+
+
+@pytest.mark.parametrize("path", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_docs_quote_the_code_defaults(path: Path):
+    """Every default the docs quote is the code's (numbers in prose cannot drift)."""
+    where = str(path.relative_to(ROOT))
+    assert quoted_default_mismatches(path.read_text(encoding="utf-8"), where) == []
+
+
+# ---------------------------------------------------------------- the site
+def test_docs_site_builds_in_strict_mode(tmp_path):
+    """mkdocs.yml builds the site with no warning: every page in the navigation, every
+    link and anchor resolves (the ``docs`` extra, part of ``all``)."""
+    pytest.importorskip("mkdocs", reason="the docs extra is not installed")
+    pytest.importorskip("material", reason="the docs extra is not installed")
+    res = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (tmp_path / "site" / "model" / "index.html").is_file()
+
+
+def test_every_doc_page_is_in_the_site_navigation():
+    import yaml
+
+    def pages(node):
+        if isinstance(node, str):
+            yield node
+        elif isinstance(node, list):
+            for item in node:
+                yield from pages(item)
+        elif isinstance(node, dict):
+            for value in node.values():
+                yield from pages(value)
+
+    class Loader(yaml.SafeLoader):  # mkdocs' !ENV tag: its default value
+        pass
+
+    Loader.add_constructor("!ENV", lambda loader, node: loader.construct_sequence(node)[-1])
+    config = yaml.load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"), Loader=Loader)
+    nav = set(pages(config["nav"]))
+    docs = ROOT / "docs"
+    on_disk = {p.relative_to(docs).as_posix() for p in docs.glob("*.md")}
+    on_disk |= {p.relative_to(docs).as_posix() for p in docs.glob("tutorials/*.py")}
+    assert on_disk - nav == set(), "pages missing from mkdocs.yml's nav"
+    assert nav - on_disk == set(), "nav entries without a page"
+
+
+def test_the_schemes_table_is_the_registry():
+    """docs/architecture.md lists the coupling schemes as the registry declares them."""
+    from orchestrator.master.schemes import markdown_table
+
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    assert markdown_table() in text, (
+        "the table of docs/architecture.md (Add a scheme) is stale: paste "
+        "orchestrator.master.schemes.markdown_table()"
+    )
