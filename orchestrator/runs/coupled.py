@@ -74,10 +74,12 @@ from orchestrator.units.builtin import (
     EXIT_POINT_PORTS,
     KITE_OUTPUTS,
     TETHER_FORCE_PORTS,
-    KiteSlave,
-    PlatformSlave,
     default_connections,
 )
+from orchestrator.units.kite import SPEC as KITE
+from orchestrator.units.mooring_spec import SPEC as MOORING
+from orchestrator.units.platform import SPEC as PLATFORM
+from orchestrator.units.spec import UnitContext, UnitSpec, resolve
 from platform_unit import ports as platform_ports
 
 log = logging.getLogger(__name__)
@@ -96,6 +98,12 @@ PLATFORM_PORTS = (*TETHER_FORCE_PORTS, *EXIT_POINT_PORTS)
 RECORDED_PORTS: dict[str, str] = {
     p.name: p.unit for p in platform_ports.COLUMNS.values() if p.name not in PLATFORM_PORTS
 }
+
+
+def _model_name(spec: UnitSpec) -> str:
+    """The model name of a builtin unit's FMU."""
+    assert spec.fmu is not None  # the kite and the platform have FMUs
+    return spec.fmu.model_name
 
 
 def estimate_duration(scenario: Scenario) -> float:
@@ -124,10 +132,10 @@ def _settings(scenario: Scenario, feedthrough: Mapping[str, bool]) -> CouplingSe
     platform, whose motion they take."""
     first = [u for u, direct in feedthrough.items() if direct]
     settings = get_scheme(scenario.coupling.scheme).settings(scenario.coupling, first)
-    if _moordyn(scenario) and "mooring" not in settings.sequence:
+    if _moordyn(scenario) and MOORING.name not in settings.sequence:
         seq = settings.sequence
-        i = seq.index("platform") + 1
-        settings = dataclasses.replace(settings, sequence=(*seq[:i], "mooring", *seq[i:]))
+        i = seq.index(PLATFORM.name) + 1
+        settings = dataclasses.replace(settings, sequence=(*seq[:i], MOORING.name, *seq[i:]))
     return settings
 
 
@@ -150,8 +158,6 @@ def build_system(
     ScenarioError
         If a connection or port map is wrong (each problem names the variable).
     """
-    from platform_unit.cummins import CumminsModel
-
     inprocess = _inprocess(scenario)
     moordyn = _moordyn(scenario)
     spec_k, spec_p = scenario.units.kite, scenario.units.platform
@@ -161,21 +167,15 @@ def build_system(
     slaves: dict[str, Any] = {}
     parameters: dict[str, dict[str, Any]] = {}
     if inprocess:
-        slaves["kite"] = KiteSlave(
-            "kite",
-            scenario.kite,
-            scenario.controller,
-            scenario.planner,
-            scenario.platform.exit_point_m,
-        )
+        slaves[KITE.name] = _unit_slave(KITE, scenario)
         if spec_p.fmu == "builtin":
-            model = CumminsModel(scenario.platform, scenario.waves, external_mooring=moordyn)
-            slaves["platform"] = PlatformSlave("platform", model)
+            slaves[PLATFORM.name] = _unit_slave(PLATFORM, scenario, moordyn)
             if moordyn:
-                slaves["mooring"] = _mooring_slave(scenario, source)
+                slaves[MOORING.name] = _mooring_slave(scenario, source)
         else:
-            slaves["platform"] = _fmu_slave("platform", _resolve(spec_p.fmu, base_dir), source)
-            parameters["platform"] = dict(spec_p.parameters)
+            path = _resolve(spec_p.fmu, base_dir)
+            slaves[PLATFORM.name] = _fmu_slave(PLATFORM.name, path, source)
+            parameters[PLATFORM.name] = dict(spec_p.parameters)
     else:
         paths: dict[str, Any] = {}
         if "builtin" in (spec_k.fmu, spec_p.fmu):
@@ -187,7 +187,7 @@ def build_system(
                     and exc.name != "orchestrator.interop.fmu_build"
                 ):
                     raise
-                unit = "kite" if spec_k.fmu == "builtin" else "platform"
+                unit = KITE.name if spec_k.fmu == "builtin" else PLATFORM.name
                 raise ScenarioError(
                     source,
                     [
@@ -200,8 +200,8 @@ def build_system(
                 ) from None
             paths = dict(fmu_paths) if fmu_paths else ensure_fmus()
         for name, spec, builtin in (
-            ("kite", spec_k, "AWEKite"),
-            ("platform", spec_p, "SparPlatform"),
+            (KITE.name, spec_k, _model_name(KITE)),
+            (PLATFORM.name, spec_p, _model_name(PLATFORM)),
         ):
             path = paths[builtin] if spec.fmu == "builtin" else _resolve(spec.fmu, base_dir)
             slaves[name] = _fmu_slave(name, path, source)
@@ -214,7 +214,7 @@ def build_system(
     if moordyn:
         from orchestrator.units.mooring import mooring_connections
 
-        conns += mooring_connections("platform", "mooring")
+        conns += mooring_connections(PLATFORM.name, MOORING.name)
     problems = check_connections(slaves, conns)
     if spec_p.fmu != "builtin":
         # name the port map entry the user wrote, besides the connection
@@ -237,10 +237,11 @@ def build_system(
                     )
                 )
     if spec_p.fmu != "builtin":
-        problems += check_recorded_ports(slaves["platform"], spec_p.ports)
+        problems += check_recorded_ports(slaves[PLATFORM.name], spec_p.ports)
     if problems:
         raise ScenarioError(source, problems)
-    kite_vars = [n for n, _ in KITE_OUTPUTS if n != "kite.time"]
+    time_port = KITE.columns["t_s"]  # the kite's time: the records' own
+    kite_vars = [n for n, _ in KITE_OUTPUTS if n != time_port]
     if spec_p.fmu == "builtin":
         plat_cols = {c: v for c, (v, _) in PLATFORM_COLUMNS.items()}
         plat_scales = {c: 1.0 for c in plat_cols}
@@ -252,14 +253,14 @@ def build_system(
             for c, (v, _) in PLATFORM_COLUMNS.items()
             if v in ports
         }
-    feedthrough = {"kite": True, "platform": False}
+    feedthrough = {u.name: u.feedthrough for u in (KITE, PLATFORM)}
     lines_cols: dict[str, str] = {}
     if moordyn:
         # the lines' force replaces the platform's (zero without its linear mooring)
-        lines_cols = mooring_columns(len(slaves["mooring"].design.headings_deg))
+        lines_cols = mooring_columns(len(slaves[MOORING.name].design.headings_deg))
         plat_cols = {c: v for c, v in plat_cols.items() if c not in lines_cols}
         plat_scales = {c: v for c, v in plat_scales.items() if c in plat_cols}
-        feedthrough["mooring"] = False
+        feedthrough[MOORING.name] = MOORING.feedthrough
     return {
         "slaves": slaves,
         "connections": conns,
@@ -270,6 +271,14 @@ def build_system(
         "mooring_columns": lines_cols,
         "feedthrough": feedthrough,
     }
+
+
+def _unit_slave(spec: UnitSpec, scenario: Scenario, moordyn: bool = False) -> Any:
+    """The in-process slave of the builtin unit ``spec`` with the scenario's sections
+    (``moordyn``: the system has the MoorDyn lines as a unit of their own)."""
+    sections = {key: getattr(scenario, key) for key in spec.sections}
+    kinds = (KITE.name, PLATFORM.name, *((MOORING.name,) if moordyn else ()))
+    return spec.slave(UnitContext(spec.name, sections, scenario, kinds))
 
 
 def mooring_columns(n_lines: int) -> dict[str, str]:
@@ -290,7 +299,7 @@ def _mooring_slave(scenario: Scenario, source: str) -> Any:
     from orchestrator.units.mooring import mooring_slave
 
     try:
-        return mooring_slave("mooring", scenario.platform.database, scenario.mooring)
+        return mooring_slave(MOORING.name, scenario.platform.database, scenario.mooring)
     except (ImportError, ValueError) as exc:
         raise ScenarioError(source, [Problem("platform.mooring", str(exc))]) from None
 
@@ -364,7 +373,7 @@ def unit_problems(
             )
         )
     not_fmus: set[str] = set()  # files that are there and are not FMUs
-    for name, spec in (("kite", spec_k), ("platform", spec_p)):
+    for name, spec in ((KITE.name, spec_k), (PLATFORM.name, spec_p)):
         if spec.fmu == "builtin":
             continue
         path = _resolve(spec.fmu, base_dir)
@@ -374,11 +383,10 @@ def unit_problems(
             not_fmus.add(name)
             problems.append(Problem(f"units.{name}.fmu", why))
     if spec_p.fmu == "builtin":
-        from orchestrator.runs.platform import database_problems, wave_record_problems
-
-        problems += database_problems(scenario)
-        problems += wave_record_problems(scenario, duration_s)
-    elif "platform" not in not_fmus:  # a port map is of an FMU
+        # the builtin platform's own problems (its database, its wave record)
+        if PLATFORM.problems is not None:
+            problems += resolve(PLATFORM.problems)(scenario, duration_s)
+    elif PLATFORM.name not in not_fmus:  # a port map is of an FMU
         problems += port_map_problems(spec_p.ports)
     return problems
 
@@ -421,10 +429,10 @@ def check_coupled(
         columns=len(OUTPUT_COLUMNS) + len(PLATFORM_COLUMNS),
         waves=scenario.units.platform.fmu == "builtin",
         steps=[
-            ("kite", length / scenario.kite.internal_step_s),
-            ("platform", length / scenario.platform.internal_step_s),
+            (KITE.name, length / scenario.kite.internal_step_s),
+            (PLATFORM.name, length / scenario.platform.internal_step_s),
             ("exchange", (3 if _moordyn(scenario) else 2) * length / h),
-            *([("mooring", length / scenario.mooring.dt_s)] if _moordyn(scenario) else []),
+            *([(MOORING.name, length / scenario.mooring.dt_s)] if _moordyn(scenario) else []),
         ],
         out_dir=out_dir,
     )
@@ -508,7 +516,7 @@ def _port_connections(connections: list[Connection], ports: dict[str, Any]):
     """(port, connection) pairs of a port-mapped platform (port = builtin port name)."""
     connected = {p: pm for p, pm in ports.items() if p in PLATFORM_PORTS}
     for c in connections:
-        var = c.output if c.source == "platform" else c.input
+        var = c.output if c.source == PLATFORM.name else c.input
         name = next((p for p, pm in connected.items() if pm.variable == var), None)
         if name is not None:
             yield name, c
@@ -552,7 +560,7 @@ def connections(scenario: Scenario, source: str = "<scenario>") -> list[Connecti
         raise ScenarioError(source, problems)
     out = []
     for c in conns:
-        if c.source == "platform":
+        if c.source == PLATFORM.name:
             pm = spec.ports[c.output]
             out.append(
                 dataclasses.replace(
@@ -599,18 +607,26 @@ def build_execution(
     if record_every is None:
         record_every = round(scenario.output.interval_s / h)
     variables = {
-        "kite": system["kite_variables"],
-        "platform": list(system["platform_columns"].values()),
+        KITE.name: system["kite_variables"],
+        PLATFORM.name: list(system["platform_columns"].values()),
     }
     if system.get("mooring_columns"):
-        variables["mooring"] = list(system["mooring_columns"].values())
+        variables[MOORING.name] = list(system["mooring_columns"].values())
     rec = Recorder(
         variables,
         every=record_every,
         sink=sink,
         block_rows=stream_block_rows(scenario.output.block_rows),
     )
-    bond = PowerBond("kite", "platform")
+    ports = KITE.power_bond
+    assert ports is not None  # the kite's spec declares its power-bond ports
+    bond = PowerBond(
+        KITE.name,
+        PLATFORM.name,
+        position=ports.position,
+        velocity=ports.velocity,
+        force=ports.force,
+    )
     ex = Execution(
         system["slaves"],
         system["connections"],
@@ -792,17 +808,17 @@ def coupled_validity(
     and internal step: the record does not depend on the run's duration) and a run of
     ``duration_s`` [s] longer than the record is warned about; with a third-party
     platform only the motions are checked."""
-    from orchestrator.runs.platform import run_validity
-
-    if not all(k in cols for k in ("heave_m", "roll_rad", "pitch_rad")):
+    validity = PLATFORM.validity
+    if validity is None or not all(k in cols for k in validity.required):
         return {}
+    run_validity = resolve(validity.check)
     sel = slice(window.i0, window.i1)
     builtin = scenario.units.platform.fmu == "builtin"
+    records = {k: getattr(scenario, s) if builtin else None for k, s in validity.records.items()}
     return run_validity(
         t[sel],
         {k: v[sel] for k, v in cols.items()},
-        platform=scenario.platform if builtin else None,
-        waves=scenario.waves if builtin else None,
+        **records,
         duration_s=duration_s,
     )
 

@@ -40,6 +40,8 @@ import numpy as np
 from kite_unit import ports as kite_ports
 from orchestrator.analysis import metrics, plots
 from orchestrator.analysis.stream import envelope
+from orchestrator.units.kite import SPEC as KITE
+from orchestrator.units.platform import SPEC as PLATFORM
 from platform_unit import ports as platform_ports
 
 TIME = kite_ports.OUTPUT_COLUMNS[0]
@@ -51,16 +53,11 @@ WAVE = platform_ports.WAVE_OUTPUT.column
 #: (the columns of platform_unit.moordyn_mooring.tension_outputs)
 TENSION_COLUMNS = tuple(f"mooring_tension_{i}_N" for i in (1, 2, 3, 4))
 
-#: The figures each run kind writes.
+#: The figures each run kind writes: an onshore run the kite's, a coupled run the kite's
+#: and the platform's (the figures their specs contribute), a platform run its own.
 FIGURES: dict[str, tuple[str, ...]] = {
-    "onshore": ("kite_path.png", "tether_force.png", "tether_force_spectrum.png"),
-    "coupled": (
-        "kite_path.png",
-        "tether_force.png",
-        "tether_force_spectrum.png",
-        "platform_motions.png",
-        "platform_spectra.png",
-    ),
+    "onshore": KITE.figures,
+    "coupled": (*KITE.figures, *PLATFORM.figures),
     "platform": ("motions.png", "motion_spectra.png", "wave_spectrum.png"),
 }
 #: The spectrum files a run can write (``<name>.parquet`` beside ``<name>.png``).

@@ -33,6 +33,7 @@ from orchestrator.runs.checks import (
     wave_repeat_warning,
 )
 from orchestrator.scenario.model import Scenario
+from orchestrator.units.platform import SPEC as PLATFORM
 from platform_unit import ports as platform_ports
 
 log = logging.getLogger(__name__)
@@ -127,7 +128,7 @@ def check_platform(
         waves=True,
         held_columns=len(_KEPT),
         kite=False,
-        steps=[("platform", (sim.duration_s or 0.0) / dt)],
+        steps=[(PLATFORM.name, (sim.duration_s or 0.0) / dt)],
         out_dir=out_dir,
     )
     return problems
@@ -167,6 +168,14 @@ def wave_record_problems(scenario: Scenario, duration_s: float | None) -> list[P
     except (DatabaseError, IndexError):
         pass  # reported by database_problems
     return wave_band_problems(scenario, duration_s, omega_max)
+
+
+def unit_problems(scenario: Scenario, duration_s: float | None) -> list[Problem]:
+    """The problems of the builtin platform of a scenario that need no unit built: its
+    database (:func:`database_problems`) and its wave record for a run of ``duration_s``
+    [s] (:func:`wave_record_problems`; None: not known yet). The platform unit's spec
+    names it (:attr:`orchestrator.units.spec.UnitSpec.problems`)."""
+    return database_problems(scenario) + wave_record_problems(scenario, duration_s)
 
 
 def platform_validity(

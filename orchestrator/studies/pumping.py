@@ -23,8 +23,12 @@ from orchestrator.analysis.cycle import (
     quasi_steady_cycle,
 )
 
-#: The builtin unit -> the FMU of the same model.
-FMU_OF_BUILTIN = {"kite": "AWEKite", "winch": "AWEWinch", "platform": "SparPlatform"}
+
+def fmu_of_builtin() -> dict[str, str]:
+    """The builtin unit kind -> the model name of its FMU (the units' specs)."""
+    from orchestrator.units.registry import unit_registry
+
+    return {n: s.fmu.model_name for n, s in unit_registry().items() if s.fmu is not None}
 
 
 def with_fmus(data: Mapping[str, Any], fmus: Mapping[str, Path]) -> dict[str, Any]:
@@ -46,7 +50,7 @@ def with_fmus(data: Mapping[str, Any], fmus: Mapping[str, Path]) -> dict[str, An
         units.append(
             {
                 "name": record.name,
-                "fmu": str(fmus[FMU_OF_BUILTIN[record.builtin]]),
+                "fmu": str(fmus[fmu_of_builtin()[record.builtin]]),
                 "parameters": builtin_parameters(record.builtin, view, duration),
             }
         )
@@ -98,12 +102,15 @@ def quasi_steady_comparison(data: Mapping[str, Any]) -> dict[str, float]:
         raise ValueError("the quasi-steady comparison needs kite.kite.theta and kite.kite.phi")
     phase = np.rint(s["phase"]).astype(int)
     out_, in_ = phase == 0, phase == 2
+    from orchestrator.units.kite import SPEC as KITE
+    from orchestrator.units.winch import SPEC as WINCH
+
     scenario = scenario_from_data(dict(data))
-    kite_unit = next(u for u in scenario.units if u.builtin == "kite")
-    winch_unit = next(u for u in scenario.units if u.builtin == "winch")
+    kite_unit = next(u for u in scenario.units if u.builtin == KITE.name)
+    winch_unit = next(u for u in scenario.units if u.builtin == WINCH.name)
     qs = quasi_steady_cycle(
-        scenario.sections(kite_unit)["kite"],
-        scenario.sections(winch_unit)["winch"],
+        scenario.sections(kite_unit)[KITE.section],
+        scenario.sections(winch_unit)[WINCH.section],
         elevation_out_rad=float(s["theta"][out_].mean()),
         elevation_in_rad=float(s["theta"][in_].mean()),
         azimuth_out_rad=float(np.arccos(np.cos(s["phi"][out_]).mean())),
@@ -125,18 +132,20 @@ def compensation_comparison(
     data: Mapping[str, Any], gains: Sequence[float] = (0.0, 1.0)
 ) -> dict[float, dict[str, Any]]:
     """The metrics of ``data`` with each ``winch.compensation_gain`` of ``gains``."""
+    from orchestrator.units.winch import SPEC as WINCH
+
     out = {}
     for g in gains:
         d = copy.deepcopy(dict(data))
-        d.setdefault("winch", {})["compensation_gain"] = float(g)
+        d.setdefault(WINCH.section, {})["compensation_gain"] = float(g)
         out[float(g)] = run(d)[0]
     return out
 
 
 __all__ = [
-    "FMU_OF_BUILTIN",
     "compensation_comparison",
     "fmu_comparison",
+    "fmu_of_builtin",
     "quasi_steady_comparison",
     "run",
     "with_fmus",
