@@ -164,3 +164,53 @@ def test_modern_summary_keeps_todays_names():
     table = {"L_m": 900.0, "F_mean_kN": 230.0}
     assert modern_summary(table) == {"tether_length_m": 900.0, "tether_force_mean_kN": 230.0}
     assert set(RENAMED_COLUMNS.values()) <= DOCUMENTED | {"frequency_hz"}
+
+
+#: Summary keys whose value is text or a record, not a quantity (no unit to state).
+TEXT_KEYS = {"status", "name", "kind", "error", "events", "provenance", "scenario"}
+TEXT_KEYS |= {"spectra", "planner", "database", "validity_warnings"}
+
+
+def test_key_units_are_those_of_the_reference():
+    """Every quantity's unit in docs/results.md's summary tables is what key_unit gives
+    (the run report and compare show it)."""
+    from orchestrator.analysis.vocabulary import key_unit
+
+    section = DOC[DOC.index("## Summary keys") : DOC.index("## Table headers")]
+    checked = 0
+    for line in section.splitlines():
+        m = re.match(r"^\| (.+?) \| (.+?) \| (.+) \|$", line)
+        if not m or "..." in m.group(1):
+            continue
+        keys = [k for k in re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)`", m.group(1))]
+        units = [u.strip() for u in m.group(2).split(",")]
+        if len(units) == 1:
+            units *= len(keys)
+        pairs = [(k, u) for k, u in zip(keys, units, strict=False) if k not in TEXT_KEYS]
+        if len(units) != len(keys):  # a row of validity keys: by suffix, checked below
+            continue
+        for key, unit in pairs:
+            assert key_unit(key) == unit, key
+            checked += 1
+    assert checked > 30
+
+
+def test_key_unit_of_nested_unknown_and_dimensionless_keys():
+    from orchestrator.analysis.vocabulary import DIMENSIONLESS, key_description, key_unit
+
+    assert key_unit("pitch_max_abs_deg") == "deg"
+    assert key_unit("deck_wetting_fraction") == DIMENSIONLESS
+    assert key_unit("reel_out_energy_MJ") == "MJ"
+    assert key_unit("reel_out_wave_band_force_variance_kN2") == "kN^2"
+    assert key_unit("power_bond.power_residual_mean_W") == "W"
+    assert key_unit("coupling.steps") == DIMENSIONLESS
+    assert key_unit("motion_statistics.heave_m.std") == "m"
+    band = "spectra.band_variance.tether_force_spectrum.tether_force_y_N.wave"
+    assert key_unit(band) == "N^2"
+    assert key_unit("eta_m_per_kN") == "m/kN"
+    # not known: None, which is not dimensionless
+    assert key_unit("mystery_value") is None
+    assert key_unit("variables.kite.kite.phi.mean") is None
+    assert key_unit("n_per_kN") is None  # a count per force: no unit to derive
+    assert key_description("heave_std_m") == "heave: standard deviation over the steady window"
+    assert key_description("mystery_value") == ""

@@ -37,25 +37,12 @@ def _number(v: Any) -> float | None:
 
 
 def unit_of_key(key: str) -> str:
-    """The unit a summary key carries as its suffix (``tether_force_mean_kN`` -> kN,
-    ``f_traj_hz`` -> Hz, ``eta_m_per_kN`` -> m/kN), or ``-``."""
-    from orchestrator.analysis.results import column_unit
+    """The unit of a summary key (``tether_force_mean_kN`` -> kN, ``f_traj_hz`` -> Hz,
+    ``eta_m_per_kN`` -> m/kN: :func:`orchestrator.analysis.vocabulary.key_unit`), or
+    ``-`` (dimensionless or not known)."""
+    from orchestrator.analysis.vocabulary import key_unit
 
-    last = key.rsplit(".", 1)[-1]
-    if last.endswith("_hz"):
-        return "Hz"
-    if "_per_" in last:
-        num, _, den = last.rpartition("_per_")
-        return f"{column_unit(num)}/{den}"
-    unit = column_unit(last)
-    parts = key.split(".")
-    for parent in reversed(parts[:-1]):  # motion_statistics.heave_m.std: heave_m's unit
-        if unit != "-":
-            break
-        unit = "Hz" if parent.endswith("_hz") else column_unit(parent)
-    if "band_variance" in parts[:-1] and unit != "-":  # a variance: the unit squared
-        return f"{unit}^2"
-    return unit
+    return key_unit(key) or "-"
 
 
 def compare_summaries(
