@@ -10,7 +10,9 @@ traced to a different install or machine. The run's name (``summary["name"]``, t
 progress bar, the plot titles) is the scenario's name followed by its overrides
 (:func:`run_name`), unless the user gives one (``awe-cosim run --name``).
 :func:`provenance_text` is the one-line form drawn at the foot of every figure a run
-writes (:func:`figure_footer`).
+writes (:func:`figure_footer`). :func:`scenario_hash` identifies the fully resolved
+scenario a run computed (``provenance["scenario_hash"]``): two runs with the same hash ran
+the same scenario, whatever file and overrides it came from.
 """
 
 from __future__ import annotations
@@ -178,6 +180,36 @@ def provenance(
     }
 
 
+#: Hexadecimal digits of :func:`scenario_hash`.
+SCENARIO_HASH_DIGITS = 16
+
+
+def _plain_json(value: Any) -> Any:
+    """``value`` as ``summary.json`` stores it (tuples as lists, non-finite numbers as
+    None), so a scenario hashes alike before it is written and after it is read back."""
+    import math
+
+    if isinstance(value, Mapping):
+        return {str(k): _plain_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain_json(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return str(value)
+
+
+def scenario_hash(scenario: Mapping[str, Any]) -> str:
+    """The SHA-256 (first :data:`SCENARIO_HASH_DIGITS` hex digits) of a fully resolved
+    scenario (``summary["scenario"]``), over its canonical JSON (sorted keys, the values
+    as ``summary.json`` stores them)."""
+    import json
+
+    text = json.dumps(_plain_json(scenario), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:SCENARIO_HASH_DIGITS]
+
+
 def provenance_text(summary: Mapping[str, Any]) -> str:
     """One line that traces a figure to its run: name, package version, commit, time
     (``wave_b_L900+kite.tether_length_m=1100 | offshore-awe-cosim 0.1.0, git 1a2b3c4d |
@@ -217,4 +249,5 @@ __all__ = [
     "provenance",
     "provenance_text",
     "run_name",
+    "scenario_hash",
 ]

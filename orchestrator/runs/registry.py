@@ -117,7 +117,8 @@ def run_scenario(
     interrupted`` and the ``signal``. Every summary lists the run's ``events``
     (:mod:`orchestrator.runs.events`; a completed run with events has ``status:
     ok_with_events``) and its ``provenance`` (given, or made now without overrides:
-    :func:`orchestrator.analysis.provenance.provenance`), whose one-line form is the
+    :func:`orchestrator.analysis.provenance.provenance`; with the ``scenario_hash`` of
+    the resolved scenario), whose one-line form is the
     footer of every figure. ``checked``: the caller already called
     :func:`check_scenario`. ``extra`` entries are added to the summary (e.g. a sweep's
     case key).
@@ -189,6 +190,7 @@ def run_scenario(
         summary["provenance"] = dict(provenance)
         summary.update(extra or {})
         if resolved is not None:
+            summary["provenance"]["scenario_hash"] = prov_mod.scenario_hash(resolved)
             summary["scenario"] = resolved
         write_summary(out_dir, summary)
     return summary
