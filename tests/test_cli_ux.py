@@ -9,6 +9,7 @@ import argparse
 import datetime
 import json
 import logging
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -442,3 +443,112 @@ def test_fmu_output_folder_that_cannot_be_one_is_one_line(run_cli, tmp_path, mon
         lines = err.strip().splitlines()
         assert len(lines) == 1 and expected in lines[0], (out, err)
     assert a_file.read_text() == "user data" and not any(read_only.iterdir())
+
+
+# ------------------------------------------------ quiet, log file, each warning once
+#: A short wave-B platform run longer than its wave record: the runner logs that the sea
+#: repeats, and the summary records it among the validity warnings (with the deck awash
+#: and the pitch, which only the summary has).
+REPEATING_SEA = [
+    ROOT / "scenarios" / "platform_wave_b.yaml",
+    *("--set", "simulation.duration_s=700", "--set", "simulation.transient_s=50"),
+    *("--set", "waves.record_length_s=600", "--set", "output.plots=false"),
+]
+
+
+def _command(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``awe-cosim ARGS`` as a user runs it: a process of its own, its own log handlers."""
+    import os
+
+    return subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli.main", *map(str, args)],
+        cwd=cwd,
+        env=dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg"),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_each_warning_is_printed_once(tmp_path):
+    """A warning the runner logs and the summary records (the sea repeats) was printed
+    twice, on stderr and in the summary's list; each is printed once now, on stderr."""
+    out = tmp_path / "run"
+    proc = _command("run", *REPEATING_SEA, "--out", out, "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    warnings = _summary(out)["validity_warnings"]
+    assert any("repeats every 600 s" in w for w in warnings)
+    assert any("deck awash" in w for w in warnings)
+    for w in warnings:
+        assert (proc.stdout + proc.stderr).count(w) == 1, w
+    assert f"validity warnings: {len(warnings)} (on stderr)" in proc.stdout
+    assert proc.stdout.strip().splitlines()[-1].endswith(f"ok, results in {out}")
+
+
+def test_quiet_and_log_file(tmp_path):
+    """--quiet: the warnings (once) and the one-line result, no summary table, no progress
+    bar; --log-file: the messages at INFO and up with their time, appended; the global
+    options before or after the command's name."""
+    out, log_file = tmp_path / "run", tmp_path / "logs" / "awe.log"
+    (tmp_path / "logs").mkdir()
+    proc = _command("run", *REPEATING_SEA, "--out", out, "--quiet", "--log-file", log_file)
+    assert proc.returncode == 0, proc.stderr
+    summary = _summary(out)
+    assert proc.stdout.splitlines() == [f"{summary['name']}: ok, results in {out}"]
+    lines = proc.stderr.strip().splitlines()
+    assert lines and all(ln.startswith("WARNING: ") for ln in lines), lines
+    assert sorted(lines) == sorted(
+        f"WARNING: {summary['name']}: {w}" for w in summary["validity_warnings"]
+    )
+    text = log_file.read_text(encoding="utf-8")
+    assert re.search(
+        r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ INFO .*command: awe-cosim run ", text, re.M
+    )
+    for w in summary["validity_warnings"]:
+        assert text.count(w) == 1, w
+    assert f"INFO awe-cosim: {summary['name']}: ok, results in {out}" in text
+    assert text.rstrip().endswith("exit code 0")
+    # the same options before the command's name; the log file grows, nothing is lost
+    again = _command("--quiet", "--log-file", log_file, "run", *REPEATING_SEA, "--out", out)
+    assert again.returncode == 2 and "use --force" in again.stderr and again.stdout == ""
+    grown = log_file.read_text(encoding="utf-8")
+    assert grown.startswith(text) and "ERROR" in grown[len(text) :]
+    assert "(exit code 2)" in grown[len(text) :]
+
+
+def test_a_log_file_that_cannot_be_opened_is_one_line(run_cli, tmp_path):
+    code, out, err = run_cli("--log-file", tmp_path, "validate", ONSHORE)
+    assert code == 2 and out == ""
+    assert err.strip().startswith(f"error: {tmp_path}: cannot open the log file")
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_once_filter_passes_each_warning_text_once():
+    from orchestrator.cli.logs import OnceFilter
+
+    once = OnceFilter()
+
+    def passes(level: int, text: str) -> bool:
+        return once.filter(logging.LogRecord("x", level, __file__, 0, "%s", (text,), None))
+
+    assert passes(logging.WARNING, "run_a: the sea state repeats")
+    assert not passes(logging.WARNING, "the sea state repeats")  # the summary's record
+    assert not passes(logging.WARNING, "run_a: the sea state repeats")
+    assert passes(logging.WARNING, "run_b: the sea state repeats")  # another run's
+    assert passes(logging.INFO, "step 1") and passes(logging.INFO, "step 1")  # not warnings
+    assert passes(logging.ERROR, "the kite crashed")
+    assert not passes(logging.ERROR, "the kite crashed")
+
+
+def test_global_options_are_in_the_help_and_the_readme():
+    top = build_parser().format_help()
+    for option in ("--quiet", "--log-file", "--verbose"):
+        assert option in top
+    run_help = build_parser()._subparsers._group_actions[0].choices["run"].format_help()
+    assert "--quiet" in run_help and "--log-file" in run_help and "--report" in run_help
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    usage = readme[readme.index("## Usage") :]
+    usage = usage[: usage.index("\n## ", 4)]
+    for option in ("--quiet", "--log-file", "awe-cosim report", "--report"):
+        assert option in usage, option
+    assert re.search(r"global options", usage, re.I)

@@ -130,13 +130,18 @@ def _run(tmp_path, scenario, *extra):
 
 def test_wave_b_run_reports_and_prints_the_warnings(tmp_path, capsys):
     s = _run(tmp_path, "platform_wave_b.yaml")
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     for key in ("pitch_max_abs_deg", "roll_max_abs_deg", "heave_max_abs_m"):
         assert key in s and key in printed
     assert 0.0 < s["deck_wetting_fraction"] < 1.0
     assert "deck_wetting_fraction" in printed
     assert any(w.startswith("pitch reaches") for w in s["validity_warnings"])
-    assert "validity warnings:" in printed and "deck awash" in printed
+    # the summary counts them; each is printed once, as a warning on stderr
+    n = len(s["validity_warnings"])
+    assert f"validity warnings: {n} (on stderr)" in printed and "deck awash" not in printed
+    for w in s["validity_warnings"]:
+        assert captured.err.count(w) == 1, w
 
 
 def test_wave_a_run_is_within_validity(tmp_path, capsys):

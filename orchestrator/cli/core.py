@@ -29,6 +29,36 @@ def prepare_out_dir(
     return hold_output_dir(out, kind=kind, force=force, inputs=inputs)
 
 
+def add_global_options(parser: argparse.ArgumentParser, *, sub: bool = False) -> None:
+    """The options every command takes, before or after its name (``awe-cosim --quiet
+    run ...`` or ``awe-cosim run ... --quiet``): ``-v``, ``--quiet``, ``--log-file``.
+    ``sub``: the options of a sub-command, which leave the main parser's value alone
+    when not given."""
+    default: dict[str, object] = {"default": argparse.SUPPRESS} if sub else {}
+    group = parser.add_argument_group("global options")
+    group.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        help="more log output (-vv for debug)",
+        **({"default": 0} if not sub else default),
+    )
+    group.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="only warnings, errors and the final one-line result (no summary table, "
+        "no progress bar)",
+        **default,
+    )
+    group.add_argument(
+        "--log-file",
+        metavar="PATH",
+        help="also write every log message at INFO and above, with its time, to PATH (appended)",
+        **({"default": None} if not sub else default),
+    )
+
+
 def add_command(
     sub: argparse._SubParsersAction,
     name: str,
@@ -39,18 +69,21 @@ def add_command(
     notes: str = "",
 ) -> argparse.ArgumentParser:
     """A sub-command's parser with its one-line ``help`` (the command list), its
-    ``description`` and an ``examples:`` section (and ``notes``) in its ``--help``; every
-    command is made with it (a test checks each ``--help``)."""
+    ``description`` and an ``examples:`` section (and ``notes``) in its ``--help``, and
+    the global options (:func:`add_global_options`); every command
+    is made with it (a test checks each ``--help``)."""
     epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
     if notes:
         epilog += "\n\n" + notes.strip()
-    return sub.add_parser(
+    parser = sub.add_parser(
         name,
         help=help,
         description=description,
         epilog=epilog + "\n",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    add_global_options(parser, sub=True)
+    return parser
 
 
 def add_overrides(
@@ -116,20 +149,35 @@ def cmd_run(args: argparse.Namespace) -> int:
         checked=True,
         provenance=prov,
     )
+    for w in summary.get("validity_warnings") or []:
+        # once: a warning the runner logged already is not shown again (OnceFilter)
+        log.warning("%s: %s", summary.get("name"), w)
+    report = None
+    if args.report:
+        from orchestrator.analysis.report import write_report
+
+        report = write_report(out)  # (for a failed or interrupted run too)
+    kept = f"partial results kept in {out}" + (f", report {report}" if report else "")
     if summary["status"] == "interrupted":
         import signal
 
         raise Interrupted(
-            f"{args.scenario}: {summary['error']} (partial results kept in {out})",
+            f"{args.scenario}: {summary['error']} ({kept})",
             signum=signal.Signals[summary.get("signal", "SIGINT")].value,
         )
     if summary["status"] == "failed":
-        raise RunFailed(f"{args.scenario}: {summary['error']} (partial results kept in {out})")
-    _print_summary(summary, out)
+        raise RunFailed(f"{args.scenario}: {summary['error']} ({kept})")
+    if not args.quiet:
+        _print_summary(summary)
+    from orchestrator.cli.logs import result
+
+    text = f"{summary.get('name')}: {summary['status']}, results in {out}"
+    result(text + (f", report {report}" if report else ""))
     return 0
 
 
-def _print_summary(summary: dict[str, Any], out: Path) -> None:
+def _print_summary(summary: dict[str, Any]) -> None:
+    """The summary table of a run on stdout (its warnings are logged, not repeated)."""
     print(f"  {'name':<{24}}  {summary.get('name')}")
     print(f"  {'status':<{24}}  {summary.get('status')}")
     keys = [k for k, v in summary.items() if isinstance(v, int | float) and not isinstance(v, bool)]
@@ -138,17 +186,14 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
         v = summary[k]
         print(f"  {k:<{width}}  {v:.6g}" if isinstance(v, float) else f"  {k:<{width}}  {v}")
     if "validity_warnings" in summary:
-        warnings = summary["validity_warnings"]
-        print("  validity warnings:" if warnings else "  validity warnings: none")
-        for w in warnings:
-            print(f"    - {w}")
+        n = len(summary["validity_warnings"])
+        print(f"  validity warnings: {n} (on stderr)" if n else "  validity warnings: none")
     events = summary.get("events") or []
     if events:
         print(f"  events ({len(events)}{'+' if summary.get('events_dropped') else ''}):")
         for e in events[:10]:
             unit = e.get("unit", "")
             print(f"    - t = {e['time_s']:.2f} s: {e['kind']}, {e['value']:.6g} {unit}".rstrip())
-    print(f"results in {out}")
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -235,6 +280,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "awe-cosim run scenarios/wave_a_L900.yaml --out runs/a "
             "--set coupling.backend=inprocess --name wave_a_inprocess",
             "awe-cosim run system.ssp --out runs/ssp --set coupling.step_s=0.02",
+            "awe-cosim run scenarios/onshore_L900.yaml --out runs/q --report --quiet",
         ),
         notes=_RUN_NOTES,
     )
@@ -243,6 +289,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--name", help="the run's name (default: the scenario's name and its overrides)")
     p.add_argument("--force", action="store_true", help="overwrite a non-empty output directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--report",
+        action="store_true",
+        help="also write the run's report page, report.html (as `awe-cosim report`)",
+    )
     p.set_defaults(func=cmd_run)
 
     p = add_command(
