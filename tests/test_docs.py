@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -212,6 +213,36 @@ def test_ci_runs_the_readme_quick_start_verbatim():
         assert not line.startswith(("export ", "env ")), line
         assert not re.match(r"^[A-Z_][A-Z0-9_]*=", line), line
         assert "pytest" not in line and "pip install" not in line, line
+
+
+def test_ci_installs_chromium_before_the_quick_start_and_never_fails_on_it(tmp_path):
+    """The report's browser test has Chromium in CI where apt can install it; where it
+    cannot, the install is skipped (the test skips with its reason), CI goes on."""
+    script = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    lines = script.splitlines()
+    apt = next(i for i, ln in enumerate(lines) if "apt-get install" in ln)
+    assert apt < next(i for i, ln in enumerate(lines) if 'eval "$line"' in ln)
+    assert " -y " in lines[apt] and " -q " in lines[apt]
+    # the install step alone, without apt-get on the PATH: exits 0 and says why
+    start = next(i for i, ln in enumerate(lines) if "Chromium" in ln and "echo" in ln)
+    end = next(i for i in range(apt, len(lines)) if lines[i].strip() == "fi")
+    step = tmp_path / "step.sh"
+    step.write_text("set -euo pipefail\n" + "\n".join(lines[start : end + 1]) + "\n")
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    for tool in ("bash", "echo"):
+        found = shutil.which(tool)
+        if found:
+            (bin_dir / tool).symlink_to(found)
+    proc = subprocess.run(
+        [shutil.which("bash") or "/bin/bash", str(step)],
+        env={"PATH": str(bin_dir)},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "chromium not installed" in proc.stdout
 
 
 def test_quick_start_reader_fails_loudly(tmp_path):
