@@ -141,10 +141,11 @@ def test_validate_warns_about_keys_the_kind_ignores(run_cli, caplog):
             "validate", ONSHORE, "--set", "waves.significant_height_m=2.0", "--set", "waves.seed=3"
         )
     assert code == 0
-    assert "2 warnings" in out
-    assert "waves.significant_height_m: ignored by a kind: onshore run" in out
-    # and a warning on stderr (logged once per process)
-    assert any("waves.seed: ignored" in r.getMessage() for r in caplog.records)
+    assert "2 warnings on stderr" in out and len(out.splitlines()) == 1
+    # each a warning (on stderr: printed once, test_each_warning_is_printed_once)
+    for key in ("waves.significant_height_m", "waves.seed"):
+        text = f"{ONSHORE}: {key}: ignored by a kind: onshore run"
+        assert any(text in r.getMessage() for r in caplog.records), key
     code, _, err = run_cli(
         "validate", ONSHORE, "--set", "waves.significant_height_m=2.0", "--strict"
     )
@@ -152,12 +153,12 @@ def test_validate_warns_about_keys_the_kind_ignores(run_cli, caplog):
     line = err.strip().splitlines()[-1]
     assert line.startswith(f"error: {ONSHORE}: waves.significant_height_m: ignored")
     # the same values as the defaults, and a platform scenario's own keys: no warning
-    code, out, _ = run_cli("validate", ROOT / "scenarios" / "platform_wave_a.yaml", "--strict")
-    assert code == 0 and "warning" not in out
-    code, out, _ = run_cli(
+    code, out, err = run_cli("validate", ROOT / "scenarios" / "platform_wave_a.yaml", "--strict")
+    assert code == 0 and "warning" not in out + err
+    code, out, err = run_cli(
         "validate", ROOT / "scenarios" / "platform_wave_a.yaml", "--set", "kite.mass_kg=10"
     )
-    assert code == 0 and "kite.mass_kg: ignored by a kind: platform run" in out
+    assert code == 0 and "1 warning on stderr" in out
 
 
 def test_run_strict_refuses_before_anything_is_written(run_cli, tmp_path):
@@ -483,6 +484,12 @@ def test_each_warning_is_printed_once(tmp_path):
         assert (proc.stdout + proc.stderr).count(w) == 1, w
     assert f"validity warnings: {len(warnings)} (on stderr)" in proc.stdout
     assert proc.stdout.strip().splitlines()[-1].endswith(f"ok, results in {out}")
+    # validate: a key the kind ignores, logged by the loader and listed by validate
+    proc = _command("validate", ONSHORE, "--set", "waves.seed=3")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().endswith("1 warning on stderr)")
+    text = f"{ONSHORE}: waves.seed: ignored by a kind: onshore run"
+    assert proc.stderr.count(text) == 1 and text not in proc.stdout
 
 
 def test_quiet_and_log_file(tmp_path):
@@ -552,3 +559,12 @@ def test_global_options_are_in_the_help_and_the_readme():
     for option in ("--quiet", "--log-file", "awe-cosim report", "--report"):
         assert option in usage, option
     assert re.search(r"global options", usage, re.I)
+
+
+def test_quiet_sweep_prints_its_one_line_result(run_cli, tmp_path):
+    out = tmp_path / "sweep"
+    sweep = ROOT / "scenarios" / "sweeps" / "onshore_quick.yaml"
+    code, stdout, err = run_cli("sweep", sweep, "--out", out, "--workers", "1", "--quiet")
+    assert code == 0, err
+    assert stdout.splitlines() == [f"4 of 4 cases ok; results in {out}"]
+    assert (out / "table.md").is_file()  # the table is written, not printed

@@ -128,20 +128,20 @@ def _run(tmp_path, scenario, *extra):
     return json.loads((out / "summary.json").read_text())
 
 
-def test_wave_b_run_reports_and_prints_the_warnings(tmp_path, capsys):
+def test_wave_b_run_reports_and_prints_the_warnings(tmp_path, capsys, caplog):
     s = _run(tmp_path, "platform_wave_b.yaml")
-    captured = capsys.readouterr()
-    printed = captured.out
+    printed = capsys.readouterr().out
     for key in ("pitch_max_abs_deg", "roll_max_abs_deg", "heave_max_abs_m"):
         assert key in s and key in printed
     assert 0.0 < s["deck_wetting_fraction"] < 1.0
     assert "deck_wetting_fraction" in printed
     assert any(w.startswith("pitch reaches") for w in s["validity_warnings"])
-    # the summary counts them; each is printed once, as a warning on stderr
+    # the summary table counts them; each is a logged warning (printed once on stderr:
+    # tests/test_cli_ux.py, test_each_warning_is_printed_once)
     n = len(s["validity_warnings"])
     assert f"validity warnings: {n} (on stderr)" in printed and "deck awash" not in printed
     for w in s["validity_warnings"]:
-        assert captured.err.count(w) == 1, w
+        assert any(w in r.getMessage() for r in caplog.records), w
 
 
 def test_wave_a_run_is_within_validity(tmp_path, capsys):

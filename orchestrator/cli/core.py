@@ -47,8 +47,8 @@ def add_global_options(parser: argparse.ArgumentParser, *, sub: bool = False) ->
         "-q",
         "--quiet",
         action="store_true",
-        help="only warnings, errors and the final one-line result (no summary table, "
-        "no progress bar)",
+        help="only warnings, errors and the final one-line result (no progress bar; run, "
+        "sweep, reproduce, kite-table: no summary table)",
         **default,
     )
     group.add_argument(
@@ -212,10 +212,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
         extra = f", {len(connections(scenario, str(args.scenario)))} connections checked"
     warnings = scenario_warnings(scenario)
     if warnings:
-        extra += f", {len(warnings)} warning{'s' if len(warnings) > 1 else ''}"
-    print(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r}{extra})")
+        extra += f", {len(warnings)} warning{'s' if len(warnings) > 1 else ''} on stderr"
     for w in warnings:
-        print(f"{args.scenario}: warning: {w}")
+        # once: the loader logged it already (the console's OnceFilter drops the repeat)
+        # unless an earlier load in this process did
+        log.warning("%s: %s", args.scenario, w)
+    from orchestrator.cli.logs import result
+
+    result(f"{args.scenario}: ok ({scenario.kind} scenario {scenario.name!r}{extra})")
     return 0
 
 
@@ -301,8 +305,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "validate",
         help="check a scenario without running it",
         description="Check a scenario or SSP package with every check `run` makes, "
-        "without running it: prints ok and the warnings (keys the scenario's kind "
-        "ignores), exit code 0, or one line per problem with its YAML path, exit code 2.",
+        "without running it: prints ok (on stdout) and the warnings (keys the scenario's "
+        "kind ignores; on stderr, each once), exit code 0, or one line per problem with "
+        "its YAML path, exit code 2.",
         examples=(
             "awe-cosim validate scenarios/wave_a_L900.yaml",
             "awe-cosim validate scenarios/onshore_L900.yaml --set kite.tether_length_m=1200",

@@ -8,6 +8,7 @@ import time
 
 from orchestrator.analysis.results import atomic_path, write_json, write_text
 from orchestrator.cli.core import add_command, add_overrides
+from orchestrator.cli.logs import result
 from orchestrator.errors import UserError
 from orchestrator.scenario.model import Scenario, load_scenario, scenario_from_data
 
@@ -100,8 +101,9 @@ def cmd_kite_table(args: argparse.Namespace) -> int:
                 **({"signal": interrupt.signal_name(signum)} if signum is not None else {}),
             },
         )
-        print(md, end="")
-        print(f"results in {out}")
+        if not args.quiet:
+            print(md, end="")
+        result(f"results in {out}")
         raise_if_interrupted(out, rows)
     return 0
 

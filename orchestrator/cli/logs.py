@@ -54,6 +54,7 @@ class OnceFilter(logging.Filter):
 
 
 _HANDLERS: list[logging.Handler] = []  # the handlers configure_logging installed
+_CAPTURING: list[bool] = []  # whether it routed Python's warnings into logging
 
 
 def configure_logging(
@@ -62,18 +63,27 @@ def configure_logging(
     """Install the command's log handlers on the root logger (module docstring);
     replaces those of an earlier call (:func:`reset_logging`). Returns them.
 
+    Where the root logger has handlers of its own already (the command called from a
+    program that configured logging, or from pytest, which captures the records), those
+    show the messages: no stderr handler is added and Python's warnings are left as they
+    are (as :func:`logging.basicConfig` would); the ``--log-file`` is written anyway.
+
     Raises
     ------
     UserError
         If ``log_file`` cannot be opened for appending.
     """
     reset_logging()
-    console_level = logging.WARNING if quiet else (logging.DEBUG if verbose else logging.INFO)
-    console = logging.StreamHandler(sys.stderr)
-    console.setLevel(console_level)
-    console.setFormatter(logging.Formatter(CONSOLE_FORMAT))
-    console.addFilter(OnceFilter())
-    handlers: list[logging.Handler] = [console]
+    root = logging.getLogger()
+    handlers: list[logging.Handler] = []
+    embedded = bool(root.handlers)
+    if not embedded:
+        level = logging.WARNING if quiet else (logging.DEBUG if verbose else logging.INFO)
+        console = logging.StreamHandler(sys.stderr)
+        console.setLevel(level)
+        console.setFormatter(logging.Formatter(CONSOLE_FORMAT))
+        console.addFilter(OnceFilter())
+        handlers.append(console)
     if log_file is not None:
         if str(log_file).strip() == "":
             raise UserError("--log-file: empty path (expected the name of a file)")
@@ -87,13 +97,16 @@ def configure_logging(
         to_file.setFormatter(logging.Formatter(FILE_FORMAT))
         to_file.addFilter(OnceFilter())
         handlers.append(to_file)
-    root = logging.getLogger()
     for h in handlers:
         root.addHandler(h)
-    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    level = logging.DEBUG if verbose else logging.INFO
+    if not embedded or (log_file is not None and root.getEffectiveLevel() > level):
+        root.setLevel(level)
     for noisy in ("numba", "matplotlib", "PIL"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
-    logging.captureWarnings(True)  # Python's warnings: through the same handlers, once
+    if not embedded:
+        logging.captureWarnings(True)  # Python's warnings: through the same handlers, once
+        _CAPTURING.append(True)
     _HANDLERS.extend(handlers)
     return handlers
 
@@ -105,7 +118,9 @@ def reset_logging() -> None:
         h = _HANDLERS.pop()
         root.removeHandler(h)
         h.close()
-    logging.captureWarnings(False)
+    if _CAPTURING:
+        _CAPTURING.clear()
+        logging.captureWarnings(False)
 
 
 def to_log_file(level: int, text: str) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from orchestrator.analysis.results import completed, write_text
 from orchestrator.cli.core import add_command, add_overrides
+from orchestrator.cli.logs import result
 from orchestrator.errors import EXIT_RUN_FAILED, UserError
 
 MARKER = "sweep.json"
@@ -77,8 +78,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
         write_tables(out, cases, summaries, columns)
         n_bad = sum(not completed(s) for s in summaries)
-        print((out / "table.md").read_text(), end="")
-        print(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
+        if not args.quiet:
+            print((out / "table.md").read_text(), end="")
+        result(f"{len(cases) - n_bad} of {len(cases)} cases ok; results in {out}")
         raise_if_interrupted(out, summaries)
     return EXIT_RUN_FAILED if n_bad else 0
 
@@ -147,8 +149,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             )
         finally:
             bar.close()
-        print((out / "report.md").read_text(), end="")
-        print(f"results in {out} ({r['wall_time_s']:.0f} s)")
+        if not args.quiet:
+            print((out / "report.md").read_text(), end="")
+        result(f"results in {out} ({r['wall_time_s']:.0f} s)")
         raise_if_interrupted(out, r["summaries"])
     return EXIT_RUN_FAILED if r["failed"] else 0
 
