@@ -342,6 +342,11 @@ def test_existing_files_are_replaced_only_with_force(runs, run_cli, tmp_path):
     assert mine.read_text(encoding="utf-8") == "my notes"
     code, _, err = run_cli("report", run, "--out", tmp_path, "--force")
     assert code == 2 and "is a directory" in err
+    # a link, even to a report, is not written through
+    link = tmp_path / "link.html"
+    link.symlink_to(out)
+    code, _, err = run_cli("report", run, "--out", link, "--force")
+    assert code == 2 and len(err.splitlines()) == 1 and link.is_symlink()
 
 
 def test_a_damaged_or_missing_run_folder_is_one_line(runs, run_cli, tmp_path):
