@@ -243,6 +243,19 @@ def test_ci_installs_chromium_before_the_quick_start_and_never_fails_on_it(tmp_p
     )
     assert proc.returncode == 0, proc.stderr
     assert "chromium not installed" in proc.stdout
+    # an apt-get that fails (no root, no network): the same
+    fake = bin_dir / "apt-get"
+    fake.write_text(f"#!{shutil.which('bash') or '/bin/bash'}\nexit 100\n")
+    fake.chmod(0o755)
+    proc = subprocess.run(
+        [shutil.which("bash") or "/bin/bash", str(step)],
+        env={"PATH": str(bin_dir)},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "chromium not installed" in proc.stdout
 
 
 def test_quick_start_reader_fails_loudly(tmp_path):
