@@ -265,6 +265,7 @@ def test_reports_carry_units_and_reasons(runs):
     page, _ = _page(runs["onshore_overload"])
     assert _summary(runs["onshore_overload"])["status"] == "ok_with_events"
     assert "tether_overload" in page.validity
+    assert "limit = 200000 N" in page.validity  # each event with its units
     page, _ = _page(runs["onshore_failed"])
     assert "the run failed" in page.validity and "figure-eight" in page.validity
     page, _ = _page(runs["pumping"])

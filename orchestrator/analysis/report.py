@@ -123,12 +123,22 @@ def validity(summary: Mapping[str, Any]) -> tuple[bool, list[str]]:
 
 
 def _event_text(event: Any) -> str:
+    """One event in words: ``t = 8 s: tether_overload, 200172 N, limit = 200000 N, ...``."""
+    from orchestrator.analysis.vocabulary import key_unit
+
     if not isinstance(event, Mapping):
         return str(event)
     parts = [f"t = {_number(event.get('time_s'))} s", str(event.get("kind", "event"))]
     if "value" in event:
         parts.append(f"{_number(event.get('value'))} {event.get('unit', '')}".rstrip())
-    extra = [f"{k} = {_number(v)}" for k, v in event.items() if k not in _EVENT_SHOWN]
+    extra = []
+    for k, v in event.items():
+        if k in _EVENT_SHOWN:
+            continue
+        # limit and peak are in the value's unit; end_time_s carries its own
+        unit = event.get("unit", "") if k in ("limit", "peak") else key_unit(k)
+        unit = "" if unit in (None, "-") else f" {unit}"
+        extra.append(f"{k} = {_number(v)}{unit}")
     return ": ".join(parts[:2]) + ", " + ", ".join(parts[2:] + extra)
 
 
