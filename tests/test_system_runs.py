@@ -117,10 +117,10 @@ def test_system_run_writes_unit_columns_and_statistics(tmp_path, run_cli):
 VALIDITY_KEYS = ("pitch_max_abs_deg", "roll_max_abs_deg", "heave_max_abs_m", "freeboard_m")
 
 
-def test_system_run_with_a_platform_checks_its_validity(tmp_path, run_cli):
+def test_system_run_with_a_platform_checks_its_validity(tmp_path, run_cli, caplog):
     """A system with the builtin platform in a sea beyond the linear model (Hs 4 m on the
     spar's 1 m freeboard): the summary has the validity keys of a coupled run, over the
-    whole run, with warnings, and the command line prints them. The check reads the
+    whole run, with warnings, and the command line reports them. The check reads the
     platform's roll and pitch although the user records neither (they are not written)."""
     data = example_data(waves={"significant_height_m": 4.0, "peak_period_s": 9.0, "seed": 1})
     data["simulation"]["duration_s"] = 60.0
@@ -135,7 +135,10 @@ def test_system_run_with_a_platform_checks_its_validity(tmp_path, run_cli):
     assert summary["wave_record_length_s"] == pytest.approx(7200.0)
     warnings = summary["validity_warnings"]
     assert any("deck awash" in w for w in warnings)
-    assert "validity warnings:" in out and all(w in out for w in warnings)
+    # the command line counts them; each is a logged warning, printed once on stderr
+    # (tests/test_cli_ux.py, test_each_warning_is_printed_once)
+    assert f"validity warnings: {len(warnings)} (on stderr)" in out
+    assert all(any(w in r.getMessage() for r in caplog.records) for w in warnings)
     cols = json.loads((tmp_path / "out" / "columns.json").read_text())
     assert "platform.platform.pitch" not in cols and "platform.platform.roll" not in cols
     # the largest heave is that of the recorded series (the whole run)
