@@ -235,7 +235,8 @@ def _check_page(run: Path, expect_valid: bool) -> None:
         if isinstance(value, float) and math.isfinite(value):
             assert float(row[1]) == pytest.approx(value, rel=1e-5, abs=1e-300), key
         assert row[2] == _expected_unit_text(key), key
-        assert row[2] != UNKNOWN_UNIT, key  # every key a run writes has a known unit
+        # every key a run writes has a known unit
+        assert row[2] != UNKNOWN_UNIT, f"{key}: add its unit to vocabulary.KEY_UNITS"
     # every figure, byte for byte
     images = [a["src"] for t, a in page.tags if t == "img"]
     figures = sorted(run.glob("*.png"))
