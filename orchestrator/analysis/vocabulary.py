@@ -135,6 +135,8 @@ KEY_UNITS: dict[str, str] = {
     "n_figure_eights": DIMENSIONLESS,
     "n_force_peaks": DIMENSIONLESS,
     "n_cycles": DIMENSIONLESS,
+    "n_periodic_cycles": DIMENSIONLESS,
+    "mooring_tension_peak_line": DIMENSIONLESS,
     "duty_cycle": DIMENSIONLESS,
     "cycle_efficiency": DIMENSIONLESS,
     "up_loop": DIMENSIONLESS,
