@@ -9,8 +9,13 @@ Z_k = a_k + i b_k with a_k, b_k ~ N(0, S(omega_k) Delta_omega) (the standard nor
 :func:`standard_normals`: first all a_k, then all b_k). Then
 eta(t) = Re sum_k Z_k e^{-i omega_k t} and F_exc,j(t) = Re sum_k X_j(omega_k) Z_k
 e^{-i omega_k t} (Capytaine's convention), each evaluated on the whole record by one
-inverse real FFT. Every realisation has its own m0 (Rayleigh amplitudes); only the
-expectation equals (Hs/4)^2.
+discrete Fourier transform (:mod:`platform_unit.fft`). Every realisation has its own m0
+(Rayleigh amplitudes); only the expectation equals (Hs/4)^2.
+
+The realisation is written as numba kernels (``*_into``, :func:`record_samples`,
+:func:`components`, :func:`synthesise_record`) under the kernel coding rules of
+``docs/architecture.md``: the same compiled code realises the record in the process and
+in the native platform FMU.
 
 The record length T is ``waves.record_length_s`` or, when that is null, the fixed
 :data:`DEFAULT_RECORD_S` (:func:`record_length`), whatever the run's duration: a sea state
@@ -27,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from platform_unit import fft as _fft
+from platform_unit._jit import njit
 from platform_unit.database import HydroDatabase
 from platform_unit.parameters import WaveParameters
 
@@ -34,7 +41,6 @@ from platform_unit.parameters import WaveParameters
 #: run duration: two hours, longer than every run of the paper's study (the longest,
 #: L = 1300 m, lasts about 7000 s), within the up to about three hours a sea state is taken
 #: as stationary. A shorter run sees the start of this record, a longer one sees it repeat.
-#: (The native platform FMU, fmus/native/platform.c, holds the same value.)
 DEFAULT_RECORD_S = 7200.0
 
 
@@ -47,16 +53,50 @@ def record_length(params: WaveParameters) -> float:
     return DEFAULT_RECORD_S
 
 
+#: Points of the trapezoidal rule that normalises the spectrum over its band.
+N_QUAD = 20001
+
+
+@njit(cache=True)
+def jonswap_shape_at(w, hs_m, tp_s, gamma):
+    """Un-normalised JONSWAP S(omega) with C = 1 at one frequency [m^2 s/rad]; zero at
+    omega <= 0 (a kernel: the realisation's and the native FMU's)."""
+    if not w > 0.0:
+        return 0.0
+    wp = 2.0 * np.pi / tp_s
+    sigma = 0.07 if w <= wp else 0.09
+    peak = gamma ** np.exp(-((w - wp) ** 2) / (2.0 * sigma**2 * wp**2))
+    return (5.0 / 16.0) * hs_m**2 * wp**4 * w**-5.0 * np.exp(-1.25 * (wp / w) ** 4) * peak
+
+
+@njit(cache=True)
+def jonswap_scale(hs_m, tp_s, gamma, lo, hi, n_quad):
+    """C of :func:`jonswap`: (Hs / 4)^2 / m0, m0 of the shape over [lo, hi] by the
+    trapezoidal rule on ``n_quad`` equidistant points (summed in order)."""
+    step = (hi - lo) / (n_quad - 1)
+    m0 = 0.0
+    x0 = lo
+    y0 = jonswap_shape_at(lo, hs_m, tp_s, gamma)
+    for i in range(1, n_quad):
+        x1 = hi if i == n_quad - 1 else i * step + lo
+        y1 = jonswap_shape_at(x1, hs_m, tp_s, gamma)
+        m0 += (x1 - x0) * (y1 + y0) / 2.0
+        x0 = x1
+        y0 = y1
+    return (hs_m / 4.0) ** 2 / m0
+
+
+@njit(cache=True)
+def _shape_into(omega, hs_m, tp_s, gamma, scale, out):
+    for i in range(omega.shape[0]):
+        out[i] = scale * jonswap_shape_at(omega[i], hs_m, tp_s, gamma)
+
+
 def jonswap_shape(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
     """Un-normalised JONSWAP S(omega) with C = 1 [m^2 s/rad]; zero at omega <= 0."""
-    w = np.asarray(omega, dtype=float)
-    wp = 2 * math.pi / tp_s
-    out = np.zeros_like(w)
-    pos = w > 0
-    wpos = w[pos]
-    sigma = np.where(wpos <= wp, 0.07, 0.09)
-    peak = gamma ** np.exp(-((wpos - wp) ** 2) / (2 * sigma**2 * wp**2))
-    out[pos] = (5.0 / 16.0) * hs_m**2 * wp**4 * wpos**-5 * np.exp(-1.25 * (wp / wpos) ** 4) * peak
+    w = np.ascontiguousarray(omega, dtype=float)
+    out = np.empty(w.shape)
+    _shape_into(w.ravel(), float(hs_m), float(tp_s), float(gamma), 1.0, out.reshape(-1))
     return out
 
 
@@ -67,7 +107,7 @@ def jonswap(
     gamma: float,
     *,
     band: tuple[float, float] | None = None,
-    n_quad: int = 20001,
+    n_quad: int = N_QUAD,
 ) -> np.ndarray:
     """JONSWAP S(omega) [m^2 s/rad], normalised numerically: 4 sqrt(m0) = Hs.
 
@@ -83,10 +123,11 @@ def jonswap(
     """
     wp = 2 * math.pi / tp_s
     lo, hi = band if band is not None else (0.05 * wp, 20 * wp)
-    grid = np.linspace(lo, hi, n_quad)
-    m0 = np.trapezoid(jonswap_shape(grid, hs_m, tp_s, gamma), grid)
-    c = (hs_m / 4.0) ** 2 / m0
-    return c * jonswap_shape(omega, hs_m, tp_s, gamma)
+    c = jonswap_scale(float(hs_m), float(tp_s), float(gamma), float(lo), float(hi), n_quad)
+    w = np.ascontiguousarray(omega, dtype=float)
+    out = np.empty(w.shape)
+    _shape_into(w.ravel(), float(hs_m), float(tp_s), float(gamma), c, out.reshape(-1))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,52 +169,175 @@ _SPLITMIX_MUL1 = 0xBF58476D1CE4E5B9
 _SPLITMIX_MUL2 = 0x94D049BB133111EB
 
 
+@njit(cache=True)
+def _uniform(s0, i, gamma, m1, m2, scale):
+    """The i-th splitmix64 output from the seed s0 as a uniform in (0, 1]."""
+    z = s0 + i * gamma
+    z = (z ^ (z >> np.uint64(30))) * m1
+    z = (z ^ (z >> np.uint64(27))) * m2
+    z = z ^ (z >> np.uint64(31))
+    return np.float64((z >> np.uint64(11)) + np.uint64(1)) * scale
+
+
+@njit(cache=True)
+def normals_into(seed, out):
+    """``out.size`` standard normal numbers from ``seed`` (>= 0) into ``out`` (the kernel
+    of :func:`standard_normals`)."""
+    count = out.shape[0]
+    s0 = np.uint64(seed)
+    gamma = np.uint64(_SPLITMIX_GAMMA)
+    m1 = np.uint64(_SPLITMIX_MUL1)
+    m2 = np.uint64(_SPLITMIX_MUL2)
+    scale = 2.0**-53
+    for j in range((count + 1) // 2):
+        u1 = _uniform(s0, np.uint64(2 * j + 1), gamma, m1, m2, scale)
+        u2 = _uniform(s0, np.uint64(2 * j + 2), gamma, m1, m2, scale)
+        r = np.sqrt(-2.0 * np.log(u1))
+        angle = (2.0 * np.pi) * u2
+        out[2 * j] = r * np.cos(angle)
+        if 2 * j + 1 < count:
+            out[2 * j + 1] = r * np.sin(angle)
+
+
 def standard_normals(seed: int, count: int) -> np.ndarray:
     """``count`` standard normal numbers from ``seed``, portable (docs/model.md, waves).
 
     splitmix64 (the i-th raw output, i = 1, 2, ..., mixes the state seed + i * gamma
     mod 2^64) gives uniforms u = (floor(x / 2^11) + 1) 2^-53 in (0, 1]; Box-Muller turns
     each pair (u_1, u_2) into r cos(2 pi u_2), r sin(2 pi u_2) with r = sqrt(-2 ln u_1).
-    Simple enough to be written in any language (the native FMUs draw the same numbers).
+    Simple enough to be written in any language (:func:`normals_into`, the kernel the
+    native FMU compiles too).
     """
-    n_pairs = (count + 1) // 2
-    with np.errstate(over="ignore"):
-        i = np.arange(1, 2 * n_pairs + 1, dtype=np.uint64)
-        z = np.uint64(seed) + i * np.uint64(_SPLITMIX_GAMMA)
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(_SPLITMIX_MUL1)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(_SPLITMIX_MUL2)
-        z = z ^ (z >> np.uint64(31))
-    u = ((z >> np.uint64(11)) + np.uint64(1)).astype(np.float64) * 2.0**-53
-    r = np.sqrt(-2.0 * np.log(u[0::2]))
-    angle = (2.0 * math.pi) * u[1::2]
-    out = np.empty(2 * n_pairs)
-    out[0::2] = r * np.cos(angle)
-    out[1::2] = r * np.sin(angle)
-    return out[:count]
+    out = np.empty(int(count))
+    normals_into(int(seed), out)
+    return out
 
 
-def _synthesise(coeffs: np.ndarray, n: int) -> np.ndarray:
-    """Re sum_k c_k e^{-i omega_k t_n} for omega_k = k 2pi/(n dt), k = 0..n/2, by irfft."""
-    spec = np.zeros((n // 2 + 1, *coeffs.shape[1:]), dtype=complex)
-    m = min(coeffs.shape[0], n // 2 + 1)
-    spec[:m] = np.conj(coeffs[:m]) * (n / 2.0)
-    spec[0] = 0.0
-    return np.fft.irfft(spec, n=n, axis=0)
+@njit(cache=True)
+def record_samples(t_rec, dt):
+    """Samples N of the record of T = ``t_rec`` [s] at ``dt`` [s]: T / dt rounded (half to
+    even), made even (the Nyquist bin is never a component); -1 if fewer than 4."""
+    n = np.int64(np.rint(t_rec / dt))
+    if n < 4:
+        return -1
+    return n + n % 2
+
+
+@njit(cache=True)
+def components(n, dt, max_frequency, omega_db_max):
+    """(K, d omega, w_max): the components k = 1..K of a record of n samples at ``dt`` [s], up
+    to the lowest of ``max_frequency``, the database's highest frequency and 0.999 of the
+    Nyquist frequency [rad/s]."""
+    dw = 2.0 * np.pi / (n * dt)
+    w_max = min(max_frequency, omega_db_max)
+    w_max = min(w_max, np.pi / dt * 0.999)
+    return np.int64(w_max / dw), dw, w_max
+
+
+@njit(cache=True)
+def amplitudes_into(normals, hs_m, tp_s, gamma, enabled, dw, w_max, omega, spectrum, z_re, z_im):
+    """The components: omega_k = k d omega, the target S(omega_k) normalised over the band
+    (d omega / 2, w_max + d omega / 2), Z_k = a_k + i b_k with a_k, b_k the normals (all
+    a_k first) times sqrt(S d omega); zero if not ``enabled``."""
+    nk = omega.shape[0]
+    c = 0.0
+    if nk > 0:
+        c = jonswap_scale(hs_m, tp_s, gamma, dw * 0.5, w_max + dw * 0.5, N_QUAD)
+    for k in range(nk):
+        w = (k + 1) * dw
+        omega[k] = w
+        spectrum[k] = c * jonswap_shape_at(w, hs_m, tp_s, gamma)
+        std = np.sqrt(spectrum[k] * dw)
+        z_re[k] = normals[k] * std if enabled else 0.0
+        z_im[k] = normals[nk + k] * std if enabled else 0.0
+
+
+@njit(cache=True)
+def interp_into(x, xp, fp, out):
+    """np.interp(x, [0, xp], [0, fp], right=0) for increasing ``x`` (the coefficients go
+    linearly to zero at omega = 0 and are zero above the highest frequency)."""
+    nw = xp.shape[0]
+    j = 0  # x[i] lies in [xp[j - 1], xp[j]) (xp[-1] = 0)
+    for i in range(x.shape[0]):
+        v = x[i]
+        if v > xp[nw - 1]:
+            out[i] = 0.0
+            continue
+        if v == xp[nw - 1]:
+            out[i] = fp[nw - 1]
+            continue
+        while j < nw and xp[j] <= v:
+            j += 1
+        x0 = 0.0 if j == 0 else xp[j - 1]
+        f0 = 0.0 if j == 0 else fp[j - 1]
+        slope = (fp[j] - f0) / (xp[j] - x0)
+        out[i] = slope * (v - x0) + f0
+
+
+@njit(cache=True)
+def synthesise_record(
+    z_re, z_im, omega, omega_db, x_re, x_im, with_force, elevation, excitation, c_re, c_im, x_k, w
+):
+    """eta and F_exc on the record's grid: ``elevation`` (n, 1), ``excitation`` (n, 6)
+    (zero unless ``with_force``), from the amplitudes Z_k and X(omega) (``x_re``,
+    ``x_im``: (nw, 6) at ``omega_db``) interpolated at the components. Work: ``c_re``,
+    ``c_im``, ``x_k`` (K each) and ``w`` (:func:`platform_unit.fft.synthesis_plan`)."""
+    _fft.synthesise(z_re, z_im, elevation, 0, False, w)
+    n = excitation.shape[0]
+    nk = omega.shape[0]
+    for j in range(6):
+        if not with_force:
+            for t in range(n):
+                excitation[t, j] = 0.0
+            continue
+        interp_into(omega, omega_db, x_re[:, j], c_re)
+        interp_into(omega, omega_db, x_im[:, j], x_k)
+        for k in range(nk):  # X_j Z_k
+            xr, xi = c_re[k], x_k[k]
+            c_re[k] = xr * z_re[k] - xi * z_im[k]
+            c_im[k] = xr * z_im[k] + xi * z_re[k]
+        _fft.synthesise(c_re, c_im, excitation, j, False, w)
+
+
+@njit(cache=True)
+def velocity_columns_into(z_re, z_im, omega, g, depths, vertical, single, out, c_re, c_im, w):
+    """The particle velocities of :func:`particle_velocity_columns` into ``out`` (n, m):
+    column j the horizontal velocity Re(omega Z e^{kz} ..) or (``vertical[j]`` nonzero)
+    the vertical one Re(-i omega Z e^{kz} ..) at the height ``depths[j]`` (<= 0), deep
+    water k = omega^2 / g. ``single``: rounded to single precision."""
+    nk = omega.shape[0]
+    for j in range(depths.shape[0]):
+        z = min(depths[j], 0.0)
+        for k in range(nk):
+            wk = omega[k]
+            d = np.exp(wk**2 / g * z)
+            if vertical[j] != 0:  # -i omega Z
+                c_re[k] = wk * z_im[k] * d
+                c_im[k] = -(wk * z_re[k]) * d
+            else:
+                c_re[k] = wk * z_re[k] * d
+                c_im[k] = wk * z_im[k] * d
+        _fft.synthesise(c_re, c_im, out, j, single, w)
+
+
+def _synthesis_work(n: int) -> np.ndarray:
+    """The planned work array of :func:`platform_unit.fft.synthesise` for n samples."""
+    w = np.empty(_fft.synthesis_size(n))
+    _fft.synthesis_plan(n, w)
+    return w
 
 
 def _synthesise_columns(coeffs: np.ndarray, n: int, out: np.ndarray | None = None) -> np.ndarray:
-    """:func:`_synthesise` of the columns of ``coeffs`` (K, m) one at a time, into ``out``
-    (n, m) (default: a new array).
-
-    The same numbers as one transform of all columns (every column is its own inverse
-    FFT either way), but the temporaries (the zero-padded spectrum and the transform) are
-    those of one column, not of the m columns: with the record's n samples and a few dozen
-    columns they would be several times the result.
-    """
+    """Re sum_k c_k e^{-i omega_k t_j} of each column of ``coeffs`` (K + 1, m), row k the
+    coefficient of omega_k = k 2 pi / (n dt) (row 0 unused), into ``out`` (n, m) (default:
+    a new array): each column its own transform (:func:`platform_unit.fft.synthesise`)."""
     if out is None:
         out = np.empty((n, coeffs.shape[1]))
+    w = _synthesis_work(n)
     for j in range(coeffs.shape[1]):
-        out[:, j] = _synthesise(np.ascontiguousarray(coeffs[:, j]), n)
+        c = coeffs[1:, j]
+        re, im = np.ascontiguousarray(c.real), np.ascontiguousarray(c.imag)
+        _fft.synthesise(re, im, out, j, out.dtype == np.float32, w)
     return out
 
 
@@ -184,7 +348,12 @@ def realise(
     dt: float,
     excitation: bool = True,
 ) -> WaveRecord:
-    """Draw one random-amplitude realisation and synthesise eta and F_exc (one irfft each).
+    """Draw one random-amplitude realisation and synthesise eta and F_exc.
+
+    The numbers are those of the kernels the native platform FMU compiles too
+    (:func:`record_samples`, :func:`components`, :func:`normals_into`,
+    :func:`amplitudes_into`, :func:`synthesise_record`, the transforms of
+    :mod:`platform_unit.fft`): one transform of N / 2 per series.
 
     Parameters
     ----------
@@ -200,40 +369,45 @@ def realise(
         caller that needs only the waves, not their force).
     """
     t_rec = record_length(params)
-    n = round(t_rec / dt)
-    if n < 4:
+    n = int(record_samples(float(t_rec), float(dt)))
+    if n < 0:
         raise ValueError(f"wave record of {t_rec} s is too short for dt = {dt} s")
-    n += n % 2  # even length: the Nyquist bin is never used for a component
-    dw = 2 * math.pi / (n * dt)
-    w_max = params.max_frequency_rad_s
-    if db is not None:
-        w_max = min(w_max, float(db.omega[-1]))
-    w_max = min(w_max, math.pi / dt * 0.999)
-    k = np.arange(1, int(w_max / dw) + 1)
-    omega = k * dw
-    s = jonswap(
+    w_db = float(db.omega[-1]) if db is not None else math.inf
+    nk, dw, w_max = components(n, float(dt), float(params.max_frequency_rad_s), w_db)
+    nk = int(nk)
+    omega, spectrum = np.empty(nk), np.empty(nk)
+    z_re, z_im = np.empty(nk), np.empty(nk)
+    normals = np.ascontiguousarray(standard_normals(params.seed, 2 * nk), dtype=float)
+    amplitudes_into(
+        normals,
+        float(params.significant_height_m),
+        float(params.peak_period_s),
+        float(params.gamma),
+        bool(params.enabled),
+        dw,
+        w_max,
         omega,
-        params.significant_height_m,
-        params.peak_period_s,
-        params.gamma,
-        band=(dw * 0.5, w_max + dw * 0.5),
+        spectrum,
+        z_re,
+        z_im,
     )
-    std = np.sqrt(s * dw)
-    normals = standard_normals(params.seed, 2 * omega.size)
-    z = normals[: omega.size] * std + 1j * normals[omega.size :] * std
-    if not params.enabled:
-        z = np.zeros_like(z)
-    coeffs = np.zeros(k[-1] + 1 if k.size else 1, dtype=complex)
-    coeffs[k] = z
-    eta = _synthesise(coeffs, n)
-    if db is not None and excitation:
-        x = excitation_coefficients(db, params.heading_rad, omega)
-        fcoef = np.zeros((coeffs.size, 6), dtype=complex)
-        fcoef[k] = x * z[:, None]
-        force = _synthesise_columns(fcoef, n)  # one DOF at a time (its docstring)
+    with_force = db is not None and excitation
+    if with_force:
+        x = db.excitation_at(params.heading_rad)
+        omega_db = np.ascontiguousarray(db.omega, dtype=float)
+        x_re, x_im = np.ascontiguousarray(x.real), np.ascontiguousarray(x.imag)
     else:
-        force = np.zeros((n, 6))
-    return WaveRecord(dt=dt, elevation=eta, excitation=force, omega=omega, amplitudes=z, spectrum=s)
+        omega_db, x_re, x_im = np.ones(1), np.zeros((1, 6)), np.zeros((1, 6))
+    eta = np.empty(n)
+    force = np.empty((n, 6))
+    work = (np.empty(nk), np.empty(nk), np.empty(nk), _synthesis_work(n))
+    synthesise_record(
+        z_re, z_im, omega, omega_db, x_re, x_im, with_force, eta.reshape(n, 1), force, *work
+    )
+    z = z_re + 1j * z_im
+    return WaveRecord(
+        dt=dt, elevation=eta, excitation=force, omega=omega, amplitudes=z, spectrum=spectrum
+    )
 
 
 def elevation_at(
@@ -296,25 +470,31 @@ def particle_velocity_columns(
     Synthesised a column at a time (:func:`_synthesise_columns`) into ``out`` (default: a
     new array), so that the memory is that of the result, not of u and w at every point.
     """
-    z = np.minimum(np.asarray(depths_m, dtype=float), 0.0)
+    z = np.ascontiguousarray(depths_m, dtype=float).reshape(-1)
     vertical = np.asarray(vertical, dtype=bool)
-    if vertical.shape != z.shape:
-        raise ValueError(f"vertical has shape {vertical.shape}, the depths {z.shape}")
+    if vertical.shape != np.shape(depths_m):
+        raise ValueError(f"vertical has shape {vertical.shape}, the depths {np.shape(depths_m)}")
     n = record.n_samples
     if out is None:
         out = np.empty((n, z.size))
     if record.omega.size == 0:
         out[:] = 0.0
         return out
-    dw = 2 * math.pi / (n * record.dt)
-    k = np.rint(record.omega / dw).astype(int)
-    decay = np.exp(np.outer(record.omega**2 / g, z))  # (K, m)
-    coeffs = np.zeros((k[-1] + 1, z.size), dtype=complex)
-    for sel, factor in ((~vertical, record.omega), (vertical, -1j * record.omega)):
-        if sel.any():
-            values = (factor * record.amplitudes)[:, None] * decay[:, sel]
-            coeffs[np.ix_(k, np.flatnonzero(sel))] = values
-    return _synthesise_columns(coeffs, n, out)
+    nk = record.omega.size
+    velocity_columns_into(
+        np.ascontiguousarray(record.amplitudes.real),
+        np.ascontiguousarray(record.amplitudes.imag),
+        np.ascontiguousarray(record.omega, dtype=float),
+        float(g),
+        z,
+        vertical.reshape(-1).astype(np.int64),
+        out.dtype == np.float32,
+        out,
+        np.empty(nk),
+        np.empty(nk),
+        _synthesis_work(n),
+    )
+    return out
 
 
 def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.ndarray) -> np.ndarray:
@@ -324,13 +504,14 @@ def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.nda
     above the highest it is zero.
     """
     x = db.excitation_at(heading_rad)
-    wg = np.concatenate([[0.0], db.omega])
-    xg = np.concatenate([np.zeros((1, 6), dtype=complex), x], axis=0)
-    out = np.empty((omega.size, 6), dtype=complex)
+    w = np.ascontiguousarray(omega, dtype=float)
+    xp = np.ascontiguousarray(db.omega, dtype=float)
+    out = np.empty((w.size, 6), dtype=complex)
+    re, im = np.empty(w.size), np.empty(w.size)
     for j in range(6):
-        out[:, j] = np.interp(omega, wg, xg[:, j].real, right=0.0) + 1j * np.interp(
-            omega, wg, xg[:, j].imag, right=0.0
-        )
+        interp_into(w, xp, np.ascontiguousarray(x[:, j].real), re)
+        interp_into(w, xp, np.ascontiguousarray(x[:, j].imag), im)
+        out[:, j] = re + 1j * im
     return out
 
 

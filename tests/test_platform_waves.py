@@ -98,17 +98,31 @@ def test_excitation_equals_direct_sum_with_capytaine_convention():
 
 
 def _one_transform(coeffs: np.ndarray, n: int) -> np.ndarray:
-    """Re sum_k c_k e^{-i omega_k t_n} of all columns by one inverse FFT (the reference)."""
+    """Re sum_k c_k e^{-i omega_k t_n} of all columns by numpy's inverse real FFT (an
+    independent implementation: the reference of the numba transforms)."""
     spec = np.zeros((n // 2 + 1, coeffs.shape[1]), dtype=complex)
     spec[: coeffs.shape[0]] = np.conj(coeffs) * (n / 2.0)
     spec[0] = 0.0
     return np.fft.irfft(spec, n=n, axis=0)
 
 
-def test_records_synthesised_a_column_at_a_time_equal_one_transform_exactly():
+#: The numba synthesis against numpy's irfft, relative to each column's largest value: both
+#: transforms err by a few units in the last place times the log of the length (about
+#: 1e-15 seen); 1e-12 leaves room for either and catches a wrong twiddle or bin (an error
+#: of the order of the values).
+RTOL_FFT = 1e-12
+
+
+def _assert_close_to_irfft(got: np.ndarray, want: np.ndarray) -> None:
+    scale = np.maximum(np.abs(want).max(axis=0), 1e-300)
+    err = (np.abs(got - want) / scale).max()
+    assert err <= RTOL_FFT, err
+
+
+def test_records_equal_numpy_irfft_and_each_column_is_its_own_transform():
     # the record, its excitation, the elevation around the hull and the particle
-    # velocities are synthesised one column at a time to bound the temporaries: the
-    # numbers must be those of one transform of all columns, bit for bit
+    # velocities against numpy's irfft of all columns at once; each column of ours is its
+    # own transform, so a column's numbers do not depend on the other columns (bit for bit)
     from platform_unit.drag import hull_geometry, strip_heights, wave_kinematics
     from platform_unit.parameters import PlatformParameters
     from platform_unit.waves import (
@@ -130,20 +144,25 @@ def test_records_synthesised_a_column_at_a_time_equal_one_transform_exactly():
         return c
 
     x = excitation_coefficients(db, params.heading_rad, rec.omega)
-    assert np.array_equal(rec.excitation, _one_transform(padded(x * rec.amplitudes[:, None]), n))
+    _assert_close_to_irfft(rec.excitation, _one_transform(padded(x * rec.amplitudes[:, None]), n))
+    _assert_close_to_irfft(
+        rec.elevation[:, None], _one_transform(padded(rec.amplitudes[:, None]), n)
+    )
     pts = np.array([[4.0, 0.0], [0.0, -4.0], [-3.0, 2.0]])
     along = pts[:, 0] * math.cos(params.heading_rad) + pts[:, 1] * math.sin(params.heading_rad)
     phase = np.exp(1j * np.outer(rec.omega**2 / 9.81, along))
-    eta = _one_transform(padded(rec.amplitudes[:, None] * phase), n)
-    assert np.array_equal(elevation_at(rec, params.heading_rad, pts), eta)
+    eta = elevation_at(rec, params.heading_rad, pts)
+    _assert_close_to_irfft(eta, _one_transform(padded(rec.amplitudes[:, None] * phase), n))
+    assert np.array_equal(elevation_at(rec, params.heading_rad, pts[1:2]), eta[:, 1:2])
     z = np.array([-0.5, -3.0, -12.0])
     decay = np.exp(np.outer(rec.omega**2 / 9.81, z))
     u_ref = _one_transform(padded((rec.omega * rec.amplitudes)[:, None] * decay), n)
     w_ref = _one_transform(padded((-1j * rec.omega * rec.amplitudes)[:, None] * decay), n)
     u, w = particle_velocities(rec, z)
-    assert np.array_equal(u, u_ref) and np.array_equal(w, w_ref)
+    _assert_close_to_irfft(u, u_ref)
+    _assert_close_to_irfft(w, w_ref)
     mixed = particle_velocity_columns(rec, z, np.array([False, True, False]))
-    assert np.array_equal(mixed, np.column_stack([u_ref[:, 0], w_ref[:, 1], u_ref[:, 2]]))
+    assert np.array_equal(mixed, np.column_stack([u[:, 0], w[:, 1], u[:, 2]]))
     # the drag's kinematics: u at every strip, w at the keel (the last column)
     pp = PlatformParameters(drag_strips=5)
     geo = hull_geometry(db)
