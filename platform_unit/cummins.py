@@ -12,10 +12,10 @@ order hold on the tether force (an FMU holds its inputs over a step),
 
 so the only approximation is the hold of the inputs. With ``viscous_drag`` (the default) the
 quadratic drag of :mod:`platform_unit.drag` is added to the held force of every internal
-step, evaluated from the state at its start (explicit; :func:`kernel.advance_viscous`); the
-linear part stays exact. Time is integer bookkeeping:
-t = k dt from the step counter. ``get_state``/``set_state`` copy the full internal state
-(for FMU rollback).
+step, evaluated from the state at its start (explicit; :func:`kernel.advance`, which steps
+the internal steps one by one with or without drag); the linear part stays exact. Time is
+integer bookkeeping: t = k dt from the step counter. ``get_state``/``set_state`` copy the
+full internal state (for FMU rollback).
 
 Call order: build, ``reset()`` (optional: the constructor resets), then ``step(h, F)``
 repeatedly with h a multiple of the internal step.
@@ -39,8 +39,6 @@ from platform_unit.radiation import RadiationModel
 from platform_unit.waves import WaveRecord, realise
 
 log = logging.getLogger(__name__)
-
-_BLOCK = 4096  # internal steps of precomputed excitation input per block
 
 
 class PlatformOutputs:
@@ -197,9 +195,14 @@ class CumminsModel:
 
             self.drag = _drag.drag_array(self.params, self.db, self.wave_params.heading_rad)
             self.kinematics = _drag.wave_kinematics(self.params, self.db, self.waves)
+        self._drag = self.drag if self.drag is not None else np.zeros(_kernel.D_DATA)
+        #: The drag reads the wave kinematics (else still water; None: no drag).
+        self._with_kin = self.drag is not None and bool(self.params.drag_wave_kinematics)
+        self._kin = self.kinematics if self._with_kin else np.zeros((1, 1))
+        self._work = np.empty(self.n_states)
+        self._fd = np.empty(6)
         self._warned_step = False
         self._n_cache: dict[float, int] = {}
-        self._pg_multi: dict[int, np.ndarray] = {}
         self.reset()
 
     # ------------------------------------------------------------------ set-up
@@ -236,9 +239,12 @@ class CumminsModel:
         e = expm(aug)
         self._phi = np.ascontiguousarray(e[:n, :n])
         self._g_a = np.ascontiguousarray(e[:n, n : n + 6])  # ZOH: int_0^dt e^{A tau} d tau B
-        self._pg = np.ascontiguousarray(np.hstack([self._phi, self._g_a]))  # [Phi | G_a]
         self._g_b = np.ascontiguousarray(e[:n, n + 6 :])  # FOH ramp part
         self._g0 = self._g_a - self._g_b
+        #: [Phi | G_0 | G_b | G_a] (n, n + 18): the step matrix of :func:`kernel.advance`.
+        self.step_matrix = np.ascontiguousarray(
+            np.hstack([self._phi, self._g0, self._g_b, self._g_a])
+        )
         self._acc_rows = np.ascontiguousarray(a[6:12])
         self.n_states = n
         poles = np.linalg.eigvals(a)
@@ -248,56 +254,6 @@ class CumminsModel:
                 log.warning("the platform system matrix has poles with Re > 0")
         elif np.any(poles.real >= 0):
             log.warning("the platform system matrix has poles with Re >= 0")
-
-    def _excitation_block(self, start: int) -> np.ndarray:
-        idx = (np.arange(start, start + _BLOCK + 1)) % self._n_rec
-        f = self.waves.excitation[idx]
-        if self.kinematics is not None:
-            # in double, as the kernels take them (stored in single precision)
-            self._kblock = np.ascontiguousarray(self.kinematics[idx[:-1]], dtype=np.float64)
-        return np.ascontiguousarray(f[:-1] @ self._g0.T + f[1:] @ self._g_b.T)
-
-    def _multi_matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Phi^n, the excitation weights C_j (j = 0..n) and the force matrix of n steps.
-
-        n internal steps with the tether force held: x_{k+n} = Phi^n x_k
-        + sum_{j=0}^{n} C_j f_{k+j} + Gamma_n u, the same exact FOH/ZOH discretisation as
-        n single steps, in one matrix product per caller step.
-        """
-        m = self._multi.get(n)
-        if m is None:
-            powers = [np.eye(self.n_states)]
-            for _ in range(n):
-                powers.append(self._phi @ powers[-1])
-            c = np.zeros((n + 1, self.n_states, 6))
-            gamma = np.zeros((self.n_states, 6))
-            for i in range(n):
-                p = powers[n - 1 - i]
-                c[i] += p @ self._g0
-                c[i + 1] += p @ self._g_b
-                gamma += p @ self._g_a
-            m = (np.ascontiguousarray(powers[n]), c, gamma)
-            self._multi[n] = m
-        return m
-
-    def _multi_block(self, n: int, k: int) -> np.ndarray:
-        """Excitation terms of _BLOCK caller steps of n internal steps from step k."""
-        _, c, _ = self._multi_matrices(n)
-        idx = (k + n * np.arange(_BLOCK)[:, None] + np.arange(n + 1)[None, :]) % self._n_rec
-        terms = np.einsum("bjk,jnk->bn", self.waves.excitation[idx], c, optimize=True)
-        return np.ascontiguousarray(terms)  # (the step kernel is compiled for C arrays)
-
-    def _multi_step(self, n: int, k: int) -> tuple[np.ndarray, np.ndarray, int]:
-        """[Phi^n | Gamma_n], the excitation block and its row for the caller step from k."""
-        pg = self._pg_multi.get(n)
-        if pg is None:
-            phi_n, _, gamma = self._multi_matrices(n)
-            pg = self._pg_multi[n] = np.ascontiguousarray(np.hstack([phi_n, gamma]))
-        blk = self._mblock
-        if blk is None or blk[0] != n or (k - blk[1]) % n or not 0 <= (k - blk[1]) // n < _BLOCK:
-            blk = (n, k, self._multi_block(n, k))
-            self._mblock = blk
-        return pg, blk[2], (k - blk[1]) // n
 
     # ------------------------------------------------------------------ interface
     def reset(self, nu0: np.ndarray | None = None, nu_dot0: np.ndarray | None = None) -> None:
@@ -310,13 +266,6 @@ class CumminsModel:
             self._x[6:12] = np.asarray(nu_dot0, dtype=float)
         self._force = (0.0, 0.0, 0.0)
         self._u = np.zeros(6)
-        self._kblock: np.ndarray | None = None
-        self._block_start = 0
-        self._block = self._excitation_block(0)
-        self._multi: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = getattr(
-            self, "_multi", {}
-        )
-        self._mblock: tuple[int, int, np.ndarray] | None = None
         _kernel.write_exit_state(self._x, self._ws, self._follows)
 
     @property
@@ -386,13 +335,24 @@ class CumminsModel:
             ws[_kernel.WS_EXTERNAL : _kernel.WS_EXTERNAL + 6] = mooring_load
         k = self._k
         u = np.empty(6)
-        pg, excitation, i = self.step_plan(n)
-        if self.drag is None:
-            x = _kernel.advance(pg, excitation, i, self._x, ws, self._follows, u)
-        else:
-            x = _kernel.advance_viscous(
-                pg, excitation, i, n, self._x, ws, self._follows, u, self._kblock, self.drag
-            )
+        x = np.empty(self.n_states)
+        _kernel.advance(
+            self.step_matrix,
+            self.waves.excitation,
+            self._kin,
+            k % self._n_rec,
+            n,
+            self._x,
+            x,
+            self._work,
+            ws,
+            self._follows,
+            u,
+            self._fd,
+            self._drag,
+            self.drag is not None,
+            self._with_kin,
+        )
         k += n
         self._x, self._k = x, k
         self._force = (ws[0], ws[1], ws[2])
@@ -417,36 +377,6 @@ class CumminsModel:
             self._n_cache[h] = n
         return n
 
-    def step_plan(self, n: int, k: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
-        """What the step kernel needs for the caller step of ``n`` internal steps from
-        now (or from internal step ``k``): [Phi^n | Gamma_n], the block of excitation terms
-        and this step's row in it. The next caller steps of the same n use the following
-        rows of the same block (a compiled caller can run on until the block ends); the
-        returned arrays are never modified afterwards.
-
-        With viscous drag the plan is that of single internal steps ([Phi | G_a], the
-        block of single-step excitation terms, the first of the n rows of this caller
-        step; :meth:`kinematics_block` gives the matching wave kinematics)."""
-        if k is not None:
-            self._k = int(k)
-        if n == 1 or self.drag is not None:
-            if n > _BLOCK:
-                raise ValueError(
-                    f"a caller step of {n} internal steps is longer than the excitation "
-                    f"block ({_BLOCK} steps)"
-                )
-            i = self._k - self._block_start
-            if not (0 <= i and i + n <= _BLOCK):
-                self._block_start, i = self._k, 0
-                self._block = self._excitation_block(self._k)
-            return self._pg, self._block, i
-        return self._multi_step(n, self._k)
-
-    def kinematics_block(self) -> np.ndarray | None:
-        """The wave kinematics of the current excitation block (viscous drag), row by row
-        with it; None for the linear model."""
-        return self._kblock
-
     def drag_force(self, x: np.ndarray | None = None, k: int | None = None) -> np.ndarray:
         """The quadratic drag force [N, N m] at state ``x`` and internal step ``k`` (now)."""
         out = np.zeros(6)
@@ -454,8 +384,7 @@ class CumminsModel:
             return out
         x = self._x if x is None else x
         j = (self._k if k is None else k) % self._n_rec
-        kin = np.asarray(self.kinematics[j : j + 1], dtype=np.float64)
-        _kernel.drag_force(x, kin, 0, self.drag, out)
+        _kernel.drag_force(x, self._kin, j, self._with_kin, self.drag, out)
         return out
 
     def outputs(self) -> PlatformOutputs:
@@ -470,10 +399,6 @@ class CumminsModel:
             "x": self._x.copy(),
             "force": tuple(self._force),
             "u": self._u.copy(),
-            "block_start": self._block_start,
-            "block": self._block.copy(),
-            "kblock": self._kblock,
-            "mblock": self._mblock,
             "warned_step": self._warned_step,
         }
 
@@ -486,10 +411,6 @@ class CumminsModel:
         self._x = x.copy()
         self._force = tuple(float(v) for v in state["force"])
         self._u = np.asarray(state["u"], dtype=float).copy()
-        self._block_start = int(state["block_start"])
-        self._block = np.asarray(state["block"]).copy()
-        self._kblock = state.get("kblock")  # read-only kinematics of that block
-        self._mblock = state.get("mblock")  # read-only cache of the excitation terms
         self._warned_step = bool(state["warned_step"])
         _kernel.write_exit_state(self._x, self._ws, self._follows)
 

@@ -1,18 +1,21 @@
-"""Compiled step of the platform unit (numba): one matrix-vector update per caller step.
+"""Compiled step of the platform unit (numba): the internal steps of one caller step.
 
-:meth:`platform_unit.cummins.CumminsModel.step` calls :func:`advance` with the exact
-discretisation of the Cummins system over the caller step (Phi, Gamma and the wave
-excitation terms precomputed per block); it forms the generalised tether force, updates
-the state and writes the exit point and its velocity, all in one call, so that a step
-costs about a microsecond instead of several numpy calls. Set ``NUMBA_DISABLE_JIT=1`` to
-run it as plain Python.
+:meth:`platform_unit.cummins.CumminsModel.step`, the in-process entry points of
+:mod:`platform_unit.native` and the native platform FMU (:mod:`platform_unit.native_fmu`)
+all step through :func:`advance`: the internal steps of dt one by one,
 
-With viscous drag (:mod:`platform_unit.drag`) the caller step is instead
-:func:`advance_viscous`: the internal steps one by one, s_{k+1} = [Phi | G_a] [s_k; u +
-F_d(s_k, t_k)] + the excitation term of step k, the quadratic drag F_d evaluated by
-:func:`drag_force` from the state at the start of each internal step and held over it
-(explicit; the linear part stays exact). :func:`mooring_force` forms the mooring lines'
-force on the platform from the state (the mooring outputs).
+    s_{k+1} = Phi s_k + G_0 f_k + G_b f_{k+1} + G_a (u + F_d(s_k, t_k)),
+
+the exact discretisation of the linear Cummins system (first-order hold on the wave
+excitation f, zero-order hold on the generalised force) with the quadratic drag F_d
+(:func:`drag_force`, :mod:`platform_unit.drag`) evaluated from the state at the start of
+each internal step and held over it (explicit; the linear part stays exact). It forms the
+generalised tether force, updates the state and writes the exit point and its velocity,
+each sum in one fixed order, so that every caller of the same numbers gets the same bits.
+:func:`mooring_force` forms the mooring lines' force on the platform from the state.
+
+The kernels follow the coding rules of ``docs/architecture.md`` (no allocation, no
+exception, no fastmath). Set ``NUMBA_DISABLE_JIT=1`` to run them as plain Python.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ D_DATA = 4  # strip heights z [m] (n_s), strip coefficients 0.5 rho C_D D dz [kg
 #             keel point x, y [m] (n_k each), keel coefficients 0.5 rho C_k dA [kg/m] (n_k)
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True)
 def generalised_tether_force(x, ws, follows, u):
     """u = [F; r x F] [N, N m]: the tether force F of ``ws`` at the exit point, lever r from
     P_OK (rotated with the state ``x``, linearised, if it ``follows``); plus the external
@@ -61,44 +64,8 @@ def generalised_tether_force(x, ws, follows, u):
             u[i] += ws[WS_EXTERNAL + i]
 
 
-@njit(cache=True, fastmath=True)
-def advance(pg, excitation, row, x, ws, follows, u):
-    """The state after one caller step (a new array); ``u`` and the exit state in ``ws``
-    are written in place.
-
-    Parameters
-    ----------
-    pg : (n, n + 6) array
-        [Phi | Gamma]: state transition over the caller step and the response to the
-        generalised tether force held over it.
-    excitation : (m, n) array
-        Precomputed wave excitation terms; row ``row`` is this step's.
-    x : (n,) array
-        State at the step start [nu, nu', x_r] (not modified: earlier states stay valid
-        as snapshots).
-    ws : (WS_SIZE,) array
-        Work vector: the force and P_OK in, the exit state out (layout ``WS_*``).
-    follows : bool
-        The exit point follows the platform's rotation (linearised; lever from x).
-    u : (6,) array
-        Out: the generalised force [F; r x F] [N, N m].
-    """
-    generalised_tether_force(x, ws, follows, u)
-    n = x.shape[0]
-    new = np.empty(n)
-    for i in range(n):
-        s = excitation[row, i]
-        for j in range(n):
-            s += pg[i, j] * x[j]
-        for j in range(6):
-            s += pg[i, n + j] * u[j]
-        new[i] = s
-    write_exit_state(new, ws, follows)
-    return new
-
-
-@njit(cache=True, fastmath=True)
-def drag_force(x, kin, row, drag, out):
+@njit(cache=True)
+def drag_force(x, kin, row, with_kin, drag, out):
     """Quadratic drag on the hull strips and the keel points, as a generalised force
     [N, N m] about the c.o.g., into ``out`` (6).
 
@@ -108,18 +75,23 @@ def drag_force(x, kin, row, drag, out):
         State [nu, nu', x_r]; the velocities nu' = x[6:12] are used.
     kin : (m, n_s + 1) array
         Wave particle velocities: row ``row`` holds the horizontal velocity along the
-        wave heading at each strip [m/s] and the vertical velocity at the keel [m/s].
+        wave heading at each strip [m/s] and the vertical velocity at the keel [m/s]
+        (read only if ``with_kin``; else still water).
     drag : array
         The drag description (layout ``D_*``).
     """
-    ns, nk = int(drag[D_NS]), int(drag[D_NK])
+    ns, nk = np.int64(drag[D_NS]), np.int64(drag[D_NK])
     c, s = drag[D_COS], drag[D_SIN]
     vx, vy, vz, wx, wy = x[6], x[7], x[8], x[9], x[10]
-    fx = fy = fz = mx = my = 0.0
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    mx = 0.0
+    my = 0.0
     z0, c0 = D_DATA, D_DATA + ns
     for j in range(ns):
         z = drag[z0 + j]
-        uw = kin[row, j]
+        uw = np.float64(kin[row, j]) if with_kin else 0.0
         ux = vx + wy * z - c * uw
         uy = vy - wx * z - s * uw
         q = -drag[c0 + j] * np.sqrt(ux * ux + uy * uy)
@@ -128,7 +100,7 @@ def drag_force(x, kin, row, drag, out):
         mx -= z * q * uy
         my += z * q * ux
     x0, y0, k0 = c0 + ns, c0 + ns + nk, c0 + ns + 2 * nk
-    ww = kin[row, ns]
+    ww = np.float64(kin[row, ns]) if with_kin else 0.0
     for i in range(nk):
         px, py = drag[x0 + i], drag[y0 + i]
         w = vz + wx * py - wy * px - ww
@@ -140,35 +112,59 @@ def drag_force(x, kin, row, drag, out):
     out[3], out[4], out[5] = mx, my, 0.0
 
 
-@njit(cache=True, fastmath=True)
-def advance_viscous(pg, excitation, row, n_sub, x, ws, follows, u, kin, drag):
-    """:func:`advance` with quadratic drag: ``n_sub`` internal steps from row ``row``.
+@njit(cache=True)
+def advance(m, f, kin, row, n_sub, x, out, work, ws, follows, u, fd, drag, viscous, with_kin):
+    """``n_sub`` internal steps from the state ``x`` into ``out``; ``u`` (the generalised
+    tether force, held over the caller step) and the exit state in ``ws`` are written.
 
-    ``pg`` is [Phi | G_a] of one internal step, ``excitation`` and ``kin`` the rows of
-    single internal steps (``row`` .. ``row + n_sub - 1`` are used). The generalised
-    tether force ``u`` (written, as in :func:`advance`) is held over the caller step; the
-    drag force is evaluated from the state at the start of each internal step.
+    Parameters
+    ----------
+    m : (n, n + 18) array
+        [Phi | G_0 | G_b | G_a] of one internal step (G_0 = G_a - G_b).
+    f : (r, 6) array
+        Wave excitation [N, N m] by internal step: the steps use rows ``row``, ``row + 1``
+        ... (modulo r: a whole periodic record, or a block that holds them all).
+    kin : (r, n_s + 1) array
+        The wave kinematics of the drag by internal step, like ``f`` (``with_kin``).
+    x : (n,) array
+        State at the step start [nu, nu', x_r] (not modified: earlier states stay valid
+        as snapshots); ``out`` (n) the state at the end, ``work`` (n) scratch.
+    ws : (WS_SIZE,) array
+        Work vector: the force and P_OK in, the exit state out (layout ``WS_*``).
+    fd : (6,) array
+        Scratch: the held force of an internal step.
+    drag : array
+        The drag description (used if ``viscous``).
     """
     generalised_tether_force(x, ws, follows, u)
     n = x.shape[0]
-    cur = x.copy()
-    new = np.empty(n)
-    fd = np.empty(6)
+    rows = f.shape[0]
+    g0, gb, ga = n, n + 6, n + 12
+    cur = x
     for k in range(n_sub):
-        r = row + k
-        drag_force(cur, kin, r, drag, fd)
-        for j in range(6):
-            fd[j] += u[j]
-        for i in range(n):
-            s = excitation[r, i]
-            for j in range(n):
-                s += pg[i, j] * cur[j]
+        dst = out if (n_sub - 1 - k) % 2 == 0 else work  # the last step writes out
+        r0 = (row + k) % rows
+        r1 = (row + k + 1) % rows
+        if viscous:
+            drag_force(cur, kin, r0, with_kin, drag, fd)
             for j in range(6):
-                s += pg[i, n + j] * fd[j]
-            new[i] = s
-        cur, new = new, cur
-    write_exit_state(cur, ws, follows)
-    return cur
+                fd[j] += u[j]
+        else:
+            for j in range(6):
+                fd[j] = u[j]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += m[i, j] * cur[j]
+            for j in range(6):
+                acc += m[i, g0 + j] * f[r0, j]
+            for j in range(6):
+                acc += m[i, gb + j] * f[r1, j]
+            for j in range(6):
+                acc += m[i, ga + j] * fd[j]
+            dst[i] = acc
+        cur = dst
+    write_exit_state(out, ws, follows)
 
 
 @njit(cache=True)
@@ -208,27 +204,33 @@ def write_exit_state(x, ws, follows):
 
 
 def compile_kernels() -> None:
-    """Compile (or load from numba's cache) the kernels for float64 arrays."""
+    """Compile (or load from numba's cache) the kernels for float64 arrays (and the
+    single-precision wave kinematics)."""
     n = 13
     ws = np.zeros(WS_SIZE)
+    drag = np.zeros(D_DATA + 5)
+    drag[D_NS], drag[D_NK] = 1.0, 1.0
     for follows in (False, True):
-        advance(np.zeros((n, n + 6)), np.zeros((1, n)), 0, np.zeros(n), ws, follows, np.zeros(6))
+        for kin in (np.zeros((1, 2)), np.zeros((1, 2), dtype=np.float32)):
+            advance(
+                np.zeros((n, n + 18)),
+                np.zeros((2, 6)),
+                kin,
+                0,
+                1,
+                np.zeros(n),
+                np.zeros(n),
+                np.zeros(n),
+                ws,
+                follows,
+                np.zeros(6),
+                np.zeros(6),
+                drag,
+                True,
+                True,
+            )
         write_exit_state(np.zeros(n), ws, follows)
-        mooring_force(np.zeros(n), np.zeros((3, 12)), np.zeros(3))
-        drag = np.zeros(D_DATA + 5)
-        drag[D_NS], drag[D_NK] = 1.0, 1.0
-        advance_viscous(
-            np.zeros((n, n + 6)),
-            np.zeros((1, n)),
-            0,
-            1,
-            np.zeros(n),
-            ws,
-            follows,
-            np.zeros(6),
-            np.zeros((1, 2)),
-            drag,
-        )
+    mooring_force(np.zeros(n), np.zeros((3, 12)), np.zeros(3))
 
 
 __all__ = [
@@ -244,7 +246,6 @@ __all__ = [
     "WS_P_OK",
     "WS_SIZE",
     "advance",
-    "advance_viscous",
     "compile_kernels",
     "drag_force",
     "mooring_force",

@@ -1,30 +1,27 @@
 """The platform unit behind compiled entry points of the FMI 2.0 shape (no FMI library).
 
 :class:`NativePlatform` keeps the state of a :class:`platform_unit.cummins.CumminsModel`
-run (the state vector, the step matrix [Phi^n | Gamma_n], the current block of wave
-excitation terms and the wave elevation at the end of each of its steps) and the port
-values in one contiguous float64 buffer, and publishes numba ``cfunc`` entry points with
-the C signatures of ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` whose instance
-argument is the buffer's address. One call of the step entry point is one caller step
-of :meth:`CumminsModel.step` (the same kernel, :func:`platform_unit.kernel.advance`, or
-with viscous drag :func:`platform_unit.kernel.advance_viscous`).
+run (the state vector, the step matrix [Phi | G_0 | G_b | G_a], the current block of the
+wave record: excitation, elevation and the drag's kinematics by internal step) and the
+port values in one contiguous float64 buffer, and publishes numba ``cfunc`` entry points
+with the C signatures of ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` whose
+instance argument is the buffer's address. One call of the step entry point is one
+caller step of :meth:`CumminsModel.step` (the same kernel,
+:func:`platform_unit.kernel.advance`, on the same numbers: the same bits).
 
 Buffer layout (float64 slots; the header as int64): the header (``I_*``, ``HEADER``
 slots), the port values (and 6 slots after them for the external mooring load inputs of
 a platform with ``external_mooring``), the kernel work vector, the generalised tether
 force (6), the mooring rows [K_m | B_m][0:3] (3 x 12: the mooring force output is
--rows @ [nu, nu']), the state vector x (n), [Phi^n | Gamma_n] (n (n + 6)), the excitation
-block (rows x n), the wave elevation at the end of each row (rows); with viscous drag also
-the drag description (``I_DRAG``, :mod:`platform_unit.drag`) and the wave kinematics block
-(rows x ``I_NK``).
-
-Without drag a row is one caller step; with drag the matrix is [Phi | G_a] of one internal
-step, a row is one internal step and a caller step uses ``I_PN`` rows.
+-rows @ [nu, nu']), the held force (6), the state vector x (n), the next state (n), a
+scratch state (n), the step matrix (n (n + 18)), the drag description, and the block:
+``BLOCK + 1`` rows of the excitation (6 each), of the elevation (1 each) and of the
+kinematics (``I_NK`` each), row j that of internal step k_0 + j.
 
 Value references index the port values: the tether force inputs, then the outputs
-(:mod:`platform_unit.ports`). Status codes: 0 (OK); 1 (warning: the excitation block is
-used up, the host calls :meth:`NativePlatform.service` before the next step, which loads
-the next block); 3 (error: :meth:`NativePlatform.failure` says why).
+(:mod:`platform_unit.ports`). Status codes: 0 (OK); 1 (warning: the block is used up, the
+host calls :meth:`NativePlatform.service` before the next step, which loads the next
+block); 3 (error: :meth:`NativePlatform.failure` says why).
 """
 
 from __future__ import annotations
@@ -37,13 +34,13 @@ from numba import carray, cfunc, types
 
 from platform_unit.cummins import CumminsModel
 from platform_unit.kernel import (
+    D_DATA,
     WS_EXIT,
     WS_EXTERNAL,
     WS_EXTERNAL_ON,
     WS_FORCE,
     WS_SIZE,
     advance,
-    advance_viscous,
     mooring_force,
 )
 from platform_unit.ports import (
@@ -68,24 +65,29 @@ O_EXIT, O_STATE, O_MOOR, O_WAVE = EXIT_OFFSET, STATE_OFFSET, MOORING_OFFSET, WAV
 # Header (int64 slots)
 I_SIZE = 0  # buffer length (float64 slots)
 I_N = 1  # states n
-I_ROWS = 2  # rows of the excitation block
+I_ROWS = 2  # rows of the block (BLOCK + 1)
 I_ROW = 3  # row of the next step
 I_K = 4  # internal steps done
 I_PN = 5  # internal steps per caller step
 I_H_NS = 6  # prepared caller step [ns]
 I_FOLLOWS = 7  # the exit point follows the platform's rotation
 I_STATUS = 8  # why the last step failed (F_*)
-I_X, I_PG, I_EXC, I_ELEV = 9, 10, 11, 12  # offsets of x, [Phi|Gamma], block, elevation
-I_DRAG, I_KIN, I_NK = 13, 14, 15  # viscous drag: offsets of its description (0: none) and
-#                                   of the kinematics block, columns of the kinematics
-HEADER = 16
+I_X, I_M, I_EXC, I_ELEV = 9, 10, 11, 12  # offsets of x, the step matrix, the block rows
+I_DRAG, I_KIN, I_NK = 13, 14, 15  # offsets of the drag description and of the
+#                                   kinematics rows, columns of the kinematics (0: none)
+I_VISCOUS = 16  # the drag is on
+HEADER = 17
 V0 = HEADER  # port values
 WS0 = V0 + N_VALUES + N_LOAD  # kernel work vector
 U0 = WS0 + WS_SIZE  # generalised tether force (6)
 K0 = U0 + 6  # [K_m | B_m] rows 0..2 (3 x 12, row-major): the mooring force
-X0 = K0 + 36  # state vector, then the matrices
+FD0 = K0 + 36  # the held force of an internal step (6)
+X0 = FD0 + 6  # state vector, the next state, scratch, then the matrices
 
-F_STEP, F_BLOCK = 1, 2  # failures: step not prepared, excitation block used up
+#: Internal steps of one block of the wave record.
+BLOCK = 4096
+
+F_STEP, F_BLOCK = 1, 2  # failures: step not prepared, block used up
 
 _VALUES = types.int32(types.voidptr, types.voidptr, types.uintp, types.voidptr)
 _STEP = types.int32(types.voidptr, types.float64, types.float64, types.int32)
@@ -122,8 +124,8 @@ def _do_step(c, t, h, no_set_prior):
         iv[I_STATUS] = F_STEP
         return 3
     row, rows, n = iv[I_ROW], iv[I_ROWS], iv[I_N]
-    used = iv[I_PN] if iv[I_DRAG] != 0 else 1  # rows per caller step
-    if row + used > rows:
+    used = iv[I_PN]
+    if row + used >= rows:
         iv[I_STATUS] = F_BLOCK
         return 3
     ws = f[WS0 : WS0 + WS_SIZE]
@@ -132,29 +134,41 @@ def _do_step(c, t, h, no_set_prior):
     if ws[WS_EXTERNAL_ON] != 0.0:
         for j in range(N_LOAD):
             ws[WS_EXTERNAL + j] = f[V0 + N_VALUES + j]
-    x = f[iv[I_X] : iv[I_X] + n]
-    pg = f[iv[I_PG] : iv[I_PG] + n * (n + 6)].reshape((n, n + 6))
-    excitation = f[iv[I_EXC] : iv[I_EXC] + rows * n].reshape((rows, n))
-    if iv[I_DRAG] == 0:
-        new = advance(pg, excitation, row, x, ws, iv[I_FOLLOWS] != 0, f[U0 : U0 + 6])
-    else:
-        nk = iv[I_NK]
-        kin = f[iv[I_KIN] : iv[I_KIN] + rows * nk].reshape((rows, nk))
-        drag = f[iv[I_DRAG] : iv[I_KIN]]
-        new = advance_viscous(
-            pg, excitation, row, used, x, ws, iv[I_FOLLOWS] != 0, f[U0 : U0 + 6], kin, drag
-        )
+    x0 = iv[I_X]
+    x = f[x0 : x0 + n]
+    new = f[x0 + n : x0 + 2 * n]
+    m = f[iv[I_M] : iv[I_M] + n * (n + 18)].reshape((n, n + 18))
+    exc = f[iv[I_EXC] : iv[I_EXC] + rows * 6].reshape((rows, 6))
+    nk = iv[I_NK]
+    kin = f[iv[I_KIN] : iv[I_KIN] + rows * nk].reshape((rows, nk))
+    advance(
+        m,
+        exc,
+        kin,
+        row,
+        used,
+        x,
+        new,
+        f[x0 + 2 * n : x0 + 3 * n],
+        ws,
+        iv[I_FOLLOWS] != 0,
+        f[U0 : U0 + 6],
+        f[FD0 : FD0 + 6],
+        f[iv[I_DRAG] : iv[I_KIN]],
+        iv[I_VISCOUS] != 0,
+        nk > 0,
+    )
     for j in range(n):
         x[j] = new[j]
-    iv[I_K] += iv[I_PN]
+    iv[I_K] += used
     iv[I_ROW] = row + used
     for j in range(6):
         f[V0 + O_EXIT + j] = ws[WS_EXIT + j]
     for j in range(12):
         f[V0 + O_STATE + j] = x[j]
     mooring_force(x, f[K0 : K0 + 36].reshape((3, 12)), f[V0 + O_MOOR : V0 + O_MOOR + 3])
-    f[V0 + O_WAVE] = f[iv[I_ELEV] + row + used - 1]
-    return 1 if row + 2 * used > rows else 0
+    f[V0 + O_WAVE] = f[iv[I_ELEV] + row + used]
+    return 1 if row + 2 * used >= rows else 0
 
 
 @functools.cache
@@ -195,33 +209,29 @@ class NativePlatform:
                 *((p.name, "input", p.unit) for p in MOORING_LOAD_INPUTS),
             )
         n = model.n_states
-        _, block, _ = model.step_plan(1)
-        rows = block.shape[0]
+        rows = BLOCK + 1
+        drag = model.drag if model.drag is not None else np.zeros(D_DATA)
+        self._nk = model.kinematics.shape[1] if model._with_kin else 0
         self._x0 = X0
-        self._pg0 = X0 + n
-        self._exc0 = self._pg0 + n * (n + 6)
-        self._elev0 = self._exc0 + rows * n
+        self._m0 = X0 + 3 * n
+        self._drag0 = self._m0 + n * (n + 18)
+        self._kin0 = self._drag0 + drag.size
+        self._exc0 = self._kin0 + rows * self._nk
+        self._elev0 = self._exc0 + rows * 6
         size = self._elev0 + rows
-        drag = model.drag
-        self._drag0 = self._kin0 = self._nk = 0
-        if drag is not None:
-            self._nk = model.kinematics.shape[1]
-            self._drag0 = size
-            self._kin0 = self._drag0 + drag.size
-            size = self._kin0 + rows * self._nk
         self.buffer = np.zeros(size)
         iv = self._ints = self.buffer.view(np.int64)
         iv[I_SIZE], iv[I_N], iv[I_ROWS] = size, n, rows
-        iv[I_X], iv[I_PG], iv[I_EXC], iv[I_ELEV] = self._x0, self._pg0, self._exc0, self._elev0
+        iv[I_X], iv[I_M], iv[I_EXC], iv[I_ELEV] = self._x0, self._m0, self._exc0, self._elev0
         iv[I_DRAG], iv[I_KIN], iv[I_NK] = self._drag0, self._kin0, self._nk
-        if drag is not None:
-            self.buffer[self._drag0 : self._kin0] = drag
+        iv[I_VISCOUS] = int(model.drag is not None)
+        self.buffer[self._m0 : self._drag0] = model.step_matrix.ravel()
+        self.buffer[self._drag0 : self._kin0] = drag
         iv[I_FOLLOWS] = int(bool(model.params.exit_point_follows_rotation))
         self.buffer[WS0 : WS0 + WS_SIZE] = model._ws
         self.buffer[K0 : K0 + 36] = model.mooring_rows.ravel()
         self.values = self.buffer[V0 : V0 + len(self.variables)]
         self._refs = {name: i for i, (name, _, _) in enumerate(self.variables)}
-        self._pg_id: int | None = None
 
     @property
     def component(self) -> int:
@@ -256,31 +266,29 @@ class NativePlatform:
         v[O_WAVE] = m.outputs().wave_elevation
 
     def prepare_step(self, h: float) -> None:
-        """Steps of ``h`` [s] from now: the step matrix and excitation block for them."""
+        """Steps of ``h`` [s] from now: the block of the wave record for them."""
         iv = self._ints
-        iv[I_PN] = self.model.internal_steps(h)
+        p_n = self.model.internal_steps(h)
+        if p_n >= BLOCK:
+            raise ValueError(
+                f"a caller step of {p_n} internal steps is longer than the block of the "
+                f"wave record ({BLOCK} steps)"
+            )
+        iv[I_PN] = p_n
         iv[I_H_NS] = round(h * 1e9)
         self._load_block()
 
     def _load_block(self) -> None:
-        """The step matrix, the excitation block from the current step on and the wave
-        elevation at the end of each of its steps."""
-        iv, m, n = self._ints, self.model, self.model.n_states
-        k, p_n, rows = int(iv[I_K]), int(iv[I_PN]), int(iv[I_ROWS])
-        pg, block, row = m.step_plan(p_n, k)
-        if block.shape != (rows, n):
-            raise RuntimeError(f"excitation block of shape {block.shape}, expected {(rows, n)}")
-        if self._pg_id != id(pg):
-            self.buffer[self._pg0 : self._exc0] = pg.ravel()
-            self._pg_id = id(pg)
-        self.buffer[self._exc0 : self._elev0] = block.ravel()
-        per_row = 1 if m.drag is not None else p_n  # internal steps per row
-        ends = k + (np.arange(rows) - row + 1) * per_row
-        elevation = m.waves.elevation
-        self.buffer[self._elev0 : self._elev0 + rows] = elevation[ends % elevation.shape[0]]
-        if m.drag is not None:
-            self.buffer[self._kin0 : self._kin0 + rows * self._nk] = m.kinematics_block().ravel()
-        iv[I_ROW] = row
+        """The rows of the wave record from the current internal step on."""
+        iv, m = self._ints, self.model
+        k, rows = int(iv[I_K]), int(iv[I_ROWS])
+        idx = (k + np.arange(rows)) % m.waves.n_samples
+        b = self.buffer
+        b[self._exc0 : self._elev0] = m.waves.excitation[idx].ravel()
+        b[self._elev0 : self._elev0 + rows] = m.waves.elevation[idx]
+        if self._nk:
+            b[self._kin0 : self._exc0] = m.kinematics[idx].astype(np.float64).ravel()
+        iv[I_ROW] = 0
 
     def service(self, h: float) -> None:
         """After a step returned a warning: load the next excitation block."""
@@ -290,16 +298,15 @@ class NativePlatform:
         """Why the last step failed, in words."""
         if self._ints[I_STATUS] == F_STEP:
             return f"step of {h:g} s was not prepared (prepare_step)"
-        return "the excitation block was used up (service was not called)"
+        return "the block of the wave record was used up (service was not called)"
 
     def get_state(self) -> Any:
         """A copy of the whole state (buffer)."""
-        return self.buffer.copy(), self._pg_id
+        return self.buffer.copy()
 
     def set_state(self, state: Any) -> None:
         """Restore a state of :meth:`get_state`."""
-        self.buffer[:] = state[0]
-        self._pg_id = state[1]
+        self.buffer[:] = state
 
 
 def compile_entry_points() -> None:
