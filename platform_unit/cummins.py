@@ -114,7 +114,7 @@ class PlatformOutputs:
     @property
     def mooring_force(self) -> np.ndarray:
         out = np.empty(3)
-        _kernel.mooring_force(self._x, self._model.mooring_rows, out)
+        _kernel.mooring_force(self._x, self._model.mooring_rows.reshape(-1), out)
         return out
 
     @property
@@ -337,9 +337,10 @@ class CumminsModel:
         u = np.empty(6)
         x = np.empty(self.n_states)
         _kernel.advance(
-            self.step_matrix,
-            self.waves.excitation,
-            self._kin,
+            self.step_matrix.reshape(-1),
+            self.waves.excitation.reshape(-1),
+            self._kin.reshape(-1),
+            self._kin.shape[1],
             k % self._n_rec,
             n,
             self._x,
@@ -384,7 +385,9 @@ class CumminsModel:
             return out
         x = self._x if x is None else x
         j = (self._k if k is None else k) % self._n_rec
-        _kernel.drag_force(x, self._kin, j, self._with_kin, self.drag, out)
+        _kernel.drag_force(
+            x, self._kin.reshape(-1), self._kin.shape[1], j, self._with_kin, self.drag, out
+        )
         return out
 
     def outputs(self) -> PlatformOutputs:

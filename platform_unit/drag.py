@@ -113,11 +113,22 @@ def wave_kinematics(
     out = np.zeros((record.n_samples, ns + 1), dtype=KINEMATICS_DTYPE)
     if not params.drag_wave_kinematics:
         return out
+    depth, vertical, g = kinematics_points(params, db)
+    # u at the strips, w at the keel: only the columns kept are synthesised, one at a time
+    return particle_velocity_columns(record, depth, vertical != 0.0, g=g, out=out)
+
+
+def kinematics_points(
+    params: PlatformParameters, db: HydroDatabase
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Where the drag's wave kinematics are taken: the heights below the still water level
+    [m] of the strip midpoints and of the keel (n_s + 1), which of them is a vertical
+    velocity (1.0: the keel; 0.0: a horizontal one) and the gravity [m/s^2]."""
+    ns = int(params.drag_strips)
     geo = hull_geometry(db)
     depth = np.concatenate([strip_heights(db, ns), [geo["keel_z_m"]]]) - geo["swl_z_m"]
-    # u at the strips, w at the keel: only the columns kept are synthesised, one at a time
-    vertical = np.arange(ns + 1) == ns
-    return particle_velocity_columns(record, depth, vertical, g=geo["g_m_s2"], out=out)
+    vertical = (np.arange(ns + 1) == ns).astype(float)
+    return depth, vertical, geo["g_m_s2"]
 
 
 __all__ = [
@@ -126,5 +137,6 @@ __all__ = [
     "KINEMATICS_DTYPE",
     "drag_array",
     "hull_geometry",
+    "kinematics_points",
     "wave_kinematics",
 ]

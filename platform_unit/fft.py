@@ -361,8 +361,9 @@ def _twiddles_n(n, w, offset):
 
 
 @njit(cache=True)
-def synthesise(c_re, c_im, out, col, single, w):
-    """One real series into column ``col`` of ``out`` (n rows, n even):
+def synthesise(c_re, c_im, out, col, stride, single, w):
+    """One real series into column ``col`` of ``out``, a flat (n, ``stride``) array (n
+    even, the plan's):
     out_t = Re sum_{k=1}^{K} c_k e^{-2 pi i k t / n}, c_k = c_re[k - 1] + i c_im[k - 1]
     (K = c_re.size < n / 2); ``w`` prepared by :func:`synthesis_plan`. ``single``: each
     value rounded to single precision (stored as a double).
@@ -373,8 +374,7 @@ def synthesise(c_re, c_im, out, col, single, w):
     O_k = (D_k - D_{k + n/2}) e^{-2 pi i k / n}. Each series is its own transform: its
     numbers do not depend on what else is synthesised.
     """
-    n = out.shape[0]
-    h = n // 2
+    h = np.int64(w[_H_N])
     t0 = work_size(h)
     twr = w[t0 : t0 + h]
     twi = w[t0 + h : t0 + 2 * h]
@@ -409,8 +409,8 @@ def synthesise(c_re, c_im, out, col, single, w):
         if single:
             a = np.float64(np.float32(a))
             b = np.float64(np.float32(b))
-        out[2 * u, col] = a
-        out[2 * u + 1, col] = b
+        out[2 * u * stride + col] = a
+        out[(2 * u + 1) * stride + col] = b
 
 
 __all__ = [

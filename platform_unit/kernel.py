@@ -65,7 +65,7 @@ def generalised_tether_force(x, ws, follows, u):
 
 
 @njit(cache=True)
-def drag_force(x, kin, row, with_kin, drag, out):
+def drag_force(x, kin, ncol, row, with_kin, drag, out):
     """Quadratic drag on the hull strips and the keel points, as a generalised force
     [N, N m] about the c.o.g., into ``out`` (6).
 
@@ -73,7 +73,7 @@ def drag_force(x, kin, row, with_kin, drag, out):
     ----------
     x : (n,) array
         State [nu, nu', x_r]; the velocities nu' = x[6:12] are used.
-    kin : (m, n_s + 1) array
+    kin : flat (m, ncol = n_s + 1) array
         Wave particle velocities: row ``row`` holds the horizontal velocity along the
         wave heading at each strip [m/s] and the vertical velocity at the keel [m/s]
         (read only if ``with_kin``; else still water).
@@ -91,7 +91,7 @@ def drag_force(x, kin, row, with_kin, drag, out):
     z0, c0 = D_DATA, D_DATA + ns
     for j in range(ns):
         z = drag[z0 + j]
-        uw = np.float64(kin[row, j]) if with_kin else 0.0
+        uw = np.float64(kin[row * ncol + j]) if with_kin else 0.0
         ux = vx + wy * z - c * uw
         uy = vy - wx * z - s * uw
         q = -drag[c0 + j] * np.sqrt(ux * ux + uy * uy)
@@ -100,7 +100,7 @@ def drag_force(x, kin, row, with_kin, drag, out):
         mx -= z * q * uy
         my += z * q * ux
     x0, y0, k0 = c0 + ns, c0 + ns + nk, c0 + ns + 2 * nk
-    ww = np.float64(kin[row, ns]) if with_kin else 0.0
+    ww = np.float64(kin[row * ncol + ns]) if with_kin else 0.0
     for i in range(nk):
         px, py = drag[x0 + i], drag[y0 + i]
         w = vz + wx * py - wy * px - ww
@@ -113,18 +113,20 @@ def drag_force(x, kin, row, with_kin, drag, out):
 
 
 @njit(cache=True)
-def advance(m, f, kin, row, n_sub, x, out, work, ws, follows, u, fd, drag, viscous, with_kin):
+def advance(m, f, kin, ncol, row, n_sub, x, out, work, ws, follows, u, fd, drag, viscous, with_kin):
     """``n_sub`` internal steps from the state ``x`` into ``out``; ``u`` (the generalised
     tether force, held over the caller step) and the exit state in ``ws`` are written.
 
     Parameters
     ----------
+    The arrays are flat (row-major), so that a caller can pass any part of a buffer.
+
     m : (n, n + 18) array
         [Phi | G_0 | G_b | G_a] of one internal step (G_0 = G_a - G_b).
     f : (r, 6) array
         Wave excitation [N, N m] by internal step: the steps use rows ``row``, ``row + 1``
         ... (modulo r: a whole periodic record, or a block that holds them all).
-    kin : (r, n_s + 1) array
+    kin : (r, ncol) array
         The wave kinematics of the drag by internal step, like ``f`` (``with_kin``).
     x : (n,) array
         State at the step start [nu, nu', x_r] (not modified: earlier states stay valid
@@ -138,7 +140,8 @@ def advance(m, f, kin, row, n_sub, x, out, work, ws, follows, u, fd, drag, visco
     """
     generalised_tether_force(x, ws, follows, u)
     n = x.shape[0]
-    rows = f.shape[0]
+    rows = f.shape[0] // 6
+    w = n + 18
     g0, gb, ga = n, n + 6, n + 12
     cur = x
     for k in range(n_sub):
@@ -146,7 +149,7 @@ def advance(m, f, kin, row, n_sub, x, out, work, ws, follows, u, fd, drag, visco
         r0 = (row + k) % rows
         r1 = (row + k + 1) % rows
         if viscous:
-            drag_force(cur, kin, r0, with_kin, drag, fd)
+            drag_force(cur, kin, ncol, r0, with_kin, drag, fd)
             for j in range(6):
                 fd[j] += u[j]
         else:
@@ -154,14 +157,15 @@ def advance(m, f, kin, row, n_sub, x, out, work, ws, follows, u, fd, drag, visco
                 fd[j] = u[j]
         for i in range(n):
             acc = 0.0
+            mi = i * w
             for j in range(n):
-                acc += m[i, j] * cur[j]
+                acc += m[mi + j] * cur[j]
             for j in range(6):
-                acc += m[i, g0 + j] * f[r0, j]
+                acc += m[mi + g0 + j] * f[6 * r0 + j]
             for j in range(6):
-                acc += m[i, gb + j] * f[r1, j]
+                acc += m[mi + gb + j] * f[6 * r1 + j]
             for j in range(6):
-                acc += m[i, ga + j] * fd[j]
+                acc += m[mi + ga + j] * fd[j]
             dst[i] = acc
         cur = dst
     write_exit_state(out, ws, follows)
@@ -170,12 +174,12 @@ def advance(m, f, kin, row, n_sub, x, out, work, ws, follows, u, fd, drag, visco
 @njit(cache=True)
 def mooring_force(x, rows, out):
     """The mooring lines' force on the platform from the still-water equilibrium [N] into
-    ``out`` (3): -(K_m nu + B_m nu')[0:3] with ``rows`` = [K_m | B_m][0:3] (3, 12) and the
+    ``out`` (3): -(K_m nu + B_m nu')[0:3] with ``rows`` = [K_m | B_m][0:3] (3 x 12, flat) and the
     state ``x`` (nu = x[0:6], nu' = x[6:12]); summed in a fixed order (the native FMU's)."""
     for i in range(3):
         s = 0.0
         for j in range(12):
-            s += rows[i, j] * x[j]
+            s += rows[12 * i + j] * x[j]
         out[i] = -s
 
 
@@ -211,11 +215,12 @@ def compile_kernels() -> None:
     drag = np.zeros(D_DATA + 5)
     drag[D_NS], drag[D_NK] = 1.0, 1.0
     for follows in (False, True):
-        for kin in (np.zeros((1, 2)), np.zeros((1, 2), dtype=np.float32)):
+        for kin in (np.zeros(2), np.zeros(2, dtype=np.float32)):
             advance(
-                np.zeros((n, n + 18)),
-                np.zeros((2, 6)),
+                np.zeros(n * (n + 18)),
+                np.zeros(12),
                 kin,
+                2,
                 0,
                 1,
                 np.zeros(n),
@@ -230,7 +235,7 @@ def compile_kernels() -> None:
                 True,
             )
         write_exit_state(np.zeros(n), ws, follows)
-    mooring_force(np.zeros(n), np.zeros((3, 12)), np.zeros(3))
+    mooring_force(np.zeros(n), np.zeros(36), np.zeros(3))
 
 
 __all__ = [

@@ -137,14 +137,15 @@ def _do_step(c, t, h, no_set_prior):
     x0 = iv[I_X]
     x = f[x0 : x0 + n]
     new = f[x0 + n : x0 + 2 * n]
-    m = f[iv[I_M] : iv[I_M] + n * (n + 18)].reshape((n, n + 18))
-    exc = f[iv[I_EXC] : iv[I_EXC] + rows * 6].reshape((rows, 6))
+    m = f[iv[I_M] : iv[I_M] + n * (n + 18)]
+    exc = f[iv[I_EXC] : iv[I_EXC] + rows * 6]
     nk = iv[I_NK]
-    kin = f[iv[I_KIN] : iv[I_KIN] + rows * nk].reshape((rows, nk))
+    kin = f[iv[I_KIN] : iv[I_KIN] + rows * nk]
     advance(
         m,
         exc,
         kin,
+        nk,
         row,
         used,
         x,
@@ -166,7 +167,7 @@ def _do_step(c, t, h, no_set_prior):
         f[V0 + O_EXIT + j] = ws[WS_EXIT + j]
     for j in range(12):
         f[V0 + O_STATE + j] = x[j]
-    mooring_force(x, f[K0 : K0 + 36].reshape((3, 12)), f[V0 + O_MOOR : V0 + O_MOOR + 3])
+    mooring_force(x, f[K0 : K0 + 36], f[V0 + O_MOOR : V0 + O_MOOR + 3])
     f[V0 + O_WAVE] = f[iv[I_ELEV] + row + used]
     return 1 if row + 2 * used >= rows else 0
 

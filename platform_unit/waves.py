@@ -253,9 +253,10 @@ def amplitudes_into(normals, hs_m, tp_s, gamma, enabled, dw, w_max, omega, spect
 
 
 @njit(cache=True)
-def interp_into(x, xp, fp, out):
-    """np.interp(x, [0, xp], [0, fp], right=0) for increasing ``x`` (the coefficients go
-    linearly to zero at omega = 0 and are zero above the highest frequency)."""
+def interp_into(x, xp, fp, stride, col, out):
+    """np.interp(x, [0, xp], [0, f], right=0) for increasing ``x``, f_j = fp[j stride +
+    col] (a column of a flat array): the coefficients go linearly to zero at omega = 0
+    and are zero above the highest frequency."""
     nw = xp.shape[0]
     j = 0  # x[i] lies in [xp[j - 1], xp[j]) (xp[-1] = 0)
     for i in range(x.shape[0]):
@@ -264,13 +265,13 @@ def interp_into(x, xp, fp, out):
             out[i] = 0.0
             continue
         if v == xp[nw - 1]:
-            out[i] = fp[nw - 1]
+            out[i] = fp[(nw - 1) * stride + col]
             continue
         while j < nw and xp[j] <= v:
             j += 1
         x0 = 0.0 if j == 0 else xp[j - 1]
-        f0 = 0.0 if j == 0 else fp[j - 1]
-        slope = (fp[j] - f0) / (xp[j] - x0)
+        f0 = 0.0 if j == 0 else fp[(j - 1) * stride + col]
+        slope = (fp[j * stride + col] - f0) / (xp[j] - x0)
         out[i] = slope * (v - x0) + f0
 
 
@@ -278,35 +279,36 @@ def interp_into(x, xp, fp, out):
 def synthesise_record(
     z_re, z_im, omega, omega_db, x_re, x_im, with_force, elevation, excitation, c_re, c_im, x_k, w
 ):
-    """eta and F_exc on the record's grid: ``elevation`` (n, 1), ``excitation`` (n, 6)
+    """eta and F_exc on the record's grid: ``elevation`` (n), ``excitation`` (n, 6, flat)
     (zero unless ``with_force``), from the amplitudes Z_k and X(omega) (``x_re``,
-    ``x_im``: (nw, 6) at ``omega_db``) interpolated at the components. Work: ``c_re``,
+    ``x_im``: (nw, 6), flat, at ``omega_db``) interpolated at the components. Work: ``c_re``,
     ``c_im``, ``x_k`` (K each) and ``w`` (:func:`platform_unit.fft.synthesis_plan`)."""
-    _fft.synthesise(z_re, z_im, elevation, 0, False, w)
-    n = excitation.shape[0]
+    _fft.synthesise(z_re, z_im, elevation, 0, 1, False, w)
     nk = omega.shape[0]
+    if not with_force:
+        for t in range(excitation.shape[0]):
+            excitation[t] = 0.0
+        return
     for j in range(6):
-        if not with_force:
-            for t in range(n):
-                excitation[t, j] = 0.0
-            continue
-        interp_into(omega, omega_db, x_re[:, j], c_re)
-        interp_into(omega, omega_db, x_im[:, j], x_k)
+        interp_into(omega, omega_db, x_re, 6, j, c_re)
+        interp_into(omega, omega_db, x_im, 6, j, x_k)
         for k in range(nk):  # X_j Z_k
             xr, xi = c_re[k], x_k[k]
             c_re[k] = xr * z_re[k] - xi * z_im[k]
             c_im[k] = xr * z_im[k] + xi * z_re[k]
-        _fft.synthesise(c_re, c_im, excitation, j, False, w)
+        _fft.synthesise(c_re, c_im, excitation, j, 6, False, w)
 
 
 @njit(cache=True)
 def velocity_columns_into(z_re, z_im, omega, g, depths, vertical, single, out, c_re, c_im, w):
-    """The particle velocities of :func:`particle_velocity_columns` into ``out`` (n, m):
+    """The particle velocities of :func:`particle_velocity_columns` into ``out`` (n, m,
+    flat):
     column j the horizontal velocity Re(omega Z e^{kz} ..) or (``vertical[j]`` nonzero)
     the vertical one Re(-i omega Z e^{kz} ..) at the height ``depths[j]`` (<= 0), deep
     water k = omega^2 / g. ``single``: rounded to single precision."""
     nk = omega.shape[0]
-    for j in range(depths.shape[0]):
+    m = depths.shape[0]
+    for j in range(m):
         z = min(depths[j], 0.0)
         for k in range(nk):
             wk = omega[k]
@@ -317,7 +319,7 @@ def velocity_columns_into(z_re, z_im, omega, g, depths, vertical, single, out, c
             else:
                 c_re[k] = wk * z_re[k] * d
                 c_im[k] = wk * z_im[k] * d
-        _fft.synthesise(c_re, c_im, out, j, single, w)
+        _fft.synthesise(c_re, c_im, out, j, m, single, w)
 
 
 def _synthesis_work(n: int) -> np.ndarray:
@@ -327,17 +329,28 @@ def _synthesis_work(n: int) -> np.ndarray:
     return w
 
 
+def _flat(out: np.ndarray) -> np.ndarray:
+    """``out`` as a flat array: a view if it is C-contiguous, else a new array (the
+    caller copies it back)."""
+    if out.flags.c_contiguous:
+        return out.reshape(-1)
+    return np.empty(out.size, dtype=out.dtype)
+
+
 def _synthesise_columns(coeffs: np.ndarray, n: int, out: np.ndarray | None = None) -> np.ndarray:
     """Re sum_k c_k e^{-i omega_k t_j} of each column of ``coeffs`` (K + 1, m), row k the
     coefficient of omega_k = k 2 pi / (n dt) (row 0 unused), into ``out`` (n, m) (default:
     a new array): each column its own transform (:func:`platform_unit.fft.synthesise`)."""
     if out is None:
         out = np.empty((n, coeffs.shape[1]))
+    flat = _flat(out)
     w = _synthesis_work(n)
     for j in range(coeffs.shape[1]):
         c = coeffs[1:, j]
         re, im = np.ascontiguousarray(c.real), np.ascontiguousarray(c.imag)
-        _fft.synthesise(re, im, out, j, out.dtype == np.float32, w)
+        _fft.synthesise(re, im, flat, j, coeffs.shape[1], out.dtype == np.float32, w)
+    if not np.shares_memory(flat, out):
+        out[...] = flat.reshape(out.shape)
     return out
 
 
@@ -395,14 +408,14 @@ def realise(
     if with_force:
         x = db.excitation_at(params.heading_rad)
         omega_db = np.ascontiguousarray(db.omega, dtype=float)
-        x_re, x_im = np.ascontiguousarray(x.real), np.ascontiguousarray(x.imag)
+        x_re, x_im = np.ascontiguousarray(x.real).ravel(), np.ascontiguousarray(x.imag).ravel()
     else:
-        omega_db, x_re, x_im = np.ones(1), np.zeros((1, 6)), np.zeros((1, 6))
+        omega_db, x_re, x_im = np.ones(1), np.zeros(6), np.zeros(6)
     eta = np.empty(n)
     force = np.empty((n, 6))
     work = (np.empty(nk), np.empty(nk), np.empty(nk), _synthesis_work(n))
     synthesise_record(
-        z_re, z_im, omega, omega_db, x_re, x_im, with_force, eta.reshape(n, 1), force, *work
+        z_re, z_im, omega, omega_db, x_re, x_im, with_force, eta, force.reshape(-1), *work
     )
     z = z_re + 1j * z_im
     return WaveRecord(
@@ -481,19 +494,22 @@ def particle_velocity_columns(
         out[:] = 0.0
         return out
     nk = record.omega.size
+    flat = _flat(out)
     velocity_columns_into(
         np.ascontiguousarray(record.amplitudes.real),
         np.ascontiguousarray(record.amplitudes.imag),
         np.ascontiguousarray(record.omega, dtype=float),
         float(g),
         z,
-        vertical.reshape(-1).astype(np.int64),
+        vertical.reshape(-1).astype(np.float64),
         out.dtype == np.float32,
-        out,
+        flat,
         np.empty(nk),
         np.empty(nk),
         _synthesis_work(n),
     )
+    if not np.shares_memory(flat, out):
+        out[...] = flat.reshape(out.shape)
     return out
 
 
@@ -508,9 +524,10 @@ def excitation_coefficients(db: HydroDatabase, heading_rad: float, omega: np.nda
     xp = np.ascontiguousarray(db.omega, dtype=float)
     out = np.empty((w.size, 6), dtype=complex)
     re, im = np.empty(w.size), np.empty(w.size)
+    x_re, x_im = np.ascontiguousarray(x.real).ravel(), np.ascontiguousarray(x.imag).ravel()
     for j in range(6):
-        interp_into(w, xp, np.ascontiguousarray(x[:, j].real), re)
-        interp_into(w, xp, np.ascontiguousarray(x[:, j].imag), im)
+        interp_into(w, xp, x_re, 6, j, re)
+        interp_into(w, xp, x_im, 6, j, im)
         out[:, j] = re + 1j * im
     return out
 

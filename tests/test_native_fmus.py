@@ -2,12 +2,11 @@
 
 Each native FMU is driven through fmpy with the inputs its Python unit received in a
 coupled run of the Python units (kite_unit.KiteUnit and platform_unit.CumminsModel,
-Gauss-Seidel at the scenario's step, platform first). The native kite is compiled from
-the kite unit's own numba kernels: its outputs are bit for bit those of the unit (and of
-the pythonfmu kite FMU fed the same inputs). The platform (C) must equal the unit within
-1e-9 of each output's scale (its largest magnitude over the run, so that a value crossing
-zero is compared with the size of its swing). Wave A and wave B, both planners. Then
-600 s coupled runs of this master on the native FMUs against the in-process units: every
+Gauss-Seidel at the scenario's step, platform first). Both native FMUs are compiled from
+their unit's own numba kernels (the platform's wave realisation included): their outputs
+are bit for bit those of the unit, and of the pythonfmu FMU fed the same inputs. Wave A
+and wave B, both planners; the platform also without viscous drag and with drag in still
+water. Then 600 s coupled runs of this master on the native FMUs against the in-process units: every
 summary metric within 1e-6 (a few seconds each). The reeling
 kite: the native AWEKite against the Python unit over the inputs of a short pumping cycle,
 and in this master with the builtin winch (bit for bit).
@@ -16,6 +15,7 @@ and in this master with the builtin winch (bit for bit).
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import shutil
 import subprocess
@@ -40,7 +40,6 @@ SCENARIOS = {
     "wave_b": ROOT / "scenarios/wave_b_L900.yaml",
 }
 PLANNERS = ("baseline", "frequency_targeting")
-RTOL_60S = 1e-9
 
 
 def scenario(wave: str, planner: str = "baseline"):
@@ -94,29 +93,26 @@ def python_coupled_run(sc, duration_s: float):
     return {k: np.array(v) for k, v in rec.items()}, h
 
 
-def within_scale(got: np.ndarray, want: np.ndarray, rtol: float, names, units) -> None:
-    """Every column of ``got`` equals ``want`` within ``rtol`` of that column's scale: its
-    largest magnitude, at least 1e-3 of the largest of the columns with its unit (a
-    quantity that is zero by symmetry, the yaw excitation of an axisymmetric hull, is
-    rounding noise of the size of its siblings' rounding)."""
-    scale = np.max(np.abs(want), axis=0)
-    for u in set(units):
-        cols = [i for i, v in enumerate(units) if v == u]
-        scale[cols] = np.maximum(scale[cols], 1e-3 * scale[cols].max())
-    scale = np.where(scale > 0, scale, 1.0)
-    err = np.abs(got - want) / scale
-    worst = np.unravel_index(np.argmax(err), err.shape)
-    assert err.max() <= rtol, (
-        f"{names[worst[1]]} differs by {err.max():.3g} of its scale at step {worst[0]}"
-    )
-
-
 @pytest.fixture(scope="module")
-def pythonfmu_kite(tmp_path_factory):
-    """The pythonfmu AWEKite (the kite unit in an embedded Python)."""
+def pythonfmu_fmus(tmp_path_factory):
+    """The pythonfmu AWEKite and SparPlatform (the units in an embedded Python)."""
     from orchestrator.interop.fmu_build import ensure_fmus
 
-    return ensure_fmus(tmp_path_factory.mktemp("pythonfmu"), names=["AWEKite"])["AWEKite"]
+    return ensure_fmus(tmp_path_factory.mktemp("pythonfmu"), names=["AWEKite", "SparPlatform"])
+
+
+def platform_fmu_outputs(path, params, plat_in, h) -> np.ndarray:
+    """A platform FMU's outputs (FMU_OUTPUTS order) fed the tether forces ``plat_in``."""
+    plat = Fmu(path, params)
+    vr_force = [plat.vr[p] for p in pp.TETHER_FORCE_PORTS]
+    vr_out = [plat.vr[p.name] for p in pp.FMU_OUTPUTS]
+    got = np.empty((plat_in.shape[0], len(vr_out)))
+    for k, force in enumerate(plat_in):
+        plat.fmu.setReal(vr_force, list(force))
+        plat.fmu.doStep(k * h, h)
+        got[k] = plat.fmu.getReal(vr_out)
+    plat.close()
+    return got
 
 
 def kite_fmu_outputs(path, params, e_start, kite_in, h) -> np.ndarray:
@@ -147,26 +143,19 @@ def assert_bitwise_equal(got: np.ndarray, want: np.ndarray, names) -> None:
 
 @pytest.mark.parametrize("wave", list(SCENARIOS))
 @pytest.mark.parametrize("planner", PLANNERS)
-def test_native_fmus_equal_python_units_60s(native_fmus, pythonfmu_kite, wave, planner):
-    """60 s: every output of the native platform within 1e-9 of the Python unit's; every
-    output of the native kite and of the pythonfmu kite bit for bit the kite unit's."""
+def test_native_fmus_equal_python_units_60s(native_fmus, pythonfmu_fmus, wave, planner):
+    """60 s: every output of the native platform and kite, and of the pythonfmu platform
+    and kite, bit for bit the unit's."""
     sc = scenario(wave, planner)
     duration = 60.0
     rec, h = python_coupled_run(sc, duration)
-    n = rec["kite_in"].shape[0]
 
-    plat = Fmu(native_fmus[wave]["SparPlatform"], builtin_parameters("platform", sc, duration))
-    vr_force = [plat.vr[p] for p in pp.TETHER_FORCE_PORTS]
     out_names = [p.name for p in pp.FMU_OUTPUTS]
-    vr_out = [plat.vr[p] for p in out_names]
-    got = np.empty((n, len(vr_out)))
-    for k in range(n):
-        plat.fmu.setReal(vr_force, list(rec["plat_in"][k]))
-        plat.fmu.doStep(k * h, h)
-        got[k] = plat.fmu.getReal(vr_out)
-    plat.close()
     assert len(out_names) == rec["plat_out"].shape[1]  # (the row above: FMU_OUTPUTS order)
-    within_scale(got, rec["plat_out"], RTOL_60S, out_names, [p.unit for p in pp.FMU_OUTPUTS])
+    plat_params = builtin_parameters("platform", sc, duration)
+    for path in (native_fmus[wave]["SparPlatform"], pythonfmu_fmus["SparPlatform"]):
+        got = platform_fmu_outputs(path, plat_params, rec["plat_in"], h)
+        assert_bitwise_equal(got, rec["plat_out"], out_names)
     # the mooring force is among the outputs compared, and it moves
     moor = [out_names.index(p) for p in pp.MOORING_FORCE_PORTS]
     assert np.all(np.ptp(rec["plat_out"][:, moor], axis=0) > 0.0)
@@ -178,7 +167,7 @@ def test_native_fmus_equal_python_units_60s(native_fmus, pythonfmu_kite, wave, p
     # the step's outputs are those at the exit point at the step end, as the unit's row
     native = kite_fmu_outputs(native_fmus[wave]["AWEKite"], params, e_start, rec["kite_in"], h)
     assert_bitwise_equal(native, rec["kite_out"], names)
-    python = kite_fmu_outputs(pythonfmu_kite, params, e_start, rec["kite_in"], h)
+    python = kite_fmu_outputs(pythonfmu_fmus["AWEKite"], params, e_start, rec["kite_in"], h)
     assert_bitwise_equal(python, rec["kite_out"], names)
     # the kite flew figure-eights (the comparison covers switching targets)
     assert np.ptp(rec["kite_out"][:, kp.COLUMN_INDEX["active_target"]]) == 2.0
@@ -202,21 +191,18 @@ def test_native_fmus_validate(default_fmus, name):
 
 @pytest.mark.parametrize("name", ["AWEKite", "SparPlatform"])
 def test_native_fmu_links_no_python(default_fmus, name):
-    """The platform is a source FMU (C files, the generated port header,
-    buildDescription.xml); the kite, compiled from the unit's numba kernels, is binary
-    only (no sources, no SourceFiles in its model description). Neither binary links
-    Python."""
+    """Both FMUs, compiled from their unit's numba kernels, are binary only (no sources,
+    no SourceFiles in the model description: the physics is not C). Neither binary
+    links Python."""
     import zipfile
 
     with zipfile.ZipFile(default_fmus[name]) as z:
         files = set(z.namelist())
         lib = z.read(f"binaries/linux64/{name}.so")
         md = z.read("modelDescription.xml")
-    sources = {"sources/fmi2_glue.c", "sources/awe_model.h", "sources/buildDescription.xml"}
-    if name == "SparPlatform":
-        assert sources <= files and b"<SourceFiles>" in md
-    else:
-        assert not any(f.startswith("sources/") for f in files) and b"SourceFiles" not in md
+        info = json.loads(z.read("resources/build_info.json"))
+    assert not any(f.startswith("sources/") for f in files) and b"SourceFiles" not in md
+    assert info["compiled_from"] == f"{'kite' if name == 'AWEKite' else 'platform'}_unit.native_fmu"
     assert b"libpython" not in lib and b"Py_Initialize" not in lib
 
 
@@ -338,9 +324,10 @@ def test_fresh_venv_with_only_fmpy_runs_the_native_fmus(default_fmus, tmp_path):
 
 @pytest.mark.parametrize("record_s", [60.0, 60.01, 64 * 0.01 * 16])
 def test_native_platform_wave_record_lengths(native_fmus, record_s):
-    """The native platform's wave record equals the Python realisation for a record
-    length with small prime factors (mixed-radix transform), one with a large prime
-    factor (6002 = 2 x 3001 samples: Bluestein) and a power of two (1024 samples)."""
+    """The native platform's wave record is the Python realisation, bit for bit, for a
+    record length with small prime factors (6000 samples: the mixed-radix transform of
+    3000), one with a large prime factor (6002 samples: 3001 is prime, Bluestein) and a
+    power of two (1024 samples)."""
     sc = scenario("wave_b")
     params = {**builtin_parameters("platform", sc, 60.0), "waves.record_length_s": record_s}
     fmu = Fmu(native_fmus["wave_b"]["SparPlatform"], params)
@@ -358,16 +345,79 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
         out = ref.step(h, (0.0, 0.0, 0.0))
         want.append([out.wave_elevation, *out.excitation])
     fmu.close()
-    units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
-    within_scale(np.array(got), np.array(want), RTOL_60S, names, units)
+    assert_bitwise_equal(np.array(got), np.array(want), names)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [["platform.viscous_drag=false"], ["platform.drag_wave_kinematics=false"]],
+    ids=["linear", "drag_in_still_water"],
+)
+def test_native_platform_equals_the_unit_without_drag_and_without_kinematics(tmp_path, overrides):
+    """The linear platform (no viscous drag) and the drag without the wave kinematics:
+    the native FMU built for them gives the unit's outputs bit for bit (a tether force
+    that moves, a caller step of five internal steps)."""
+    sc = load_scenario(SCENARIOS["wave_b"], overrides)
+    fmu = build_native_fmu("SparPlatform", tmp_path, scenario=sc)
+    h, n = 0.05, 600
+    t = h * np.arange(n)
+    forces = np.column_stack([2e5 * np.sin(0.3 * t), 1e4 + 0 * t, 1e5 + 2e4 * np.cos(0.7 * t)])
+    ref = CumminsModel(sc.platform, sc.waves)
+    assert (ref.drag is None) == ("platform.viscous_drag=false" in overrides)
+    want = []
+    for f in forces:
+        out = ref.step(h, f)
+        want.append(
+            [
+                *ref.exit_state,
+                *out.nu,
+                *out.nu_dot,
+                *out.mooring_force,
+                out.wave_elevation,
+                *out.excitation,
+            ]
+        )
+    got = platform_fmu_outputs(fmu, builtin_parameters("platform", sc, 60.0), forces, h)
+    assert_bitwise_equal(got, np.array(want), [p.name for p in pp.FMU_OUTPUTS])
+    assert np.ptp(got[:, 9]) > 0.0  # the platform moved
+
+
+def test_native_platform_state_round_trip(default_fmus):
+    """fmi2GetFMUstate/SetFMUstate and the serialized state restore the platform exactly,
+    also in a fresh instance (which realises its wave record from the restored
+    parameters)."""
+    plat = Fmu(default_fmus["SparPlatform"], {"simulation.duration_s": 60.0})
+    vrs = [plat.vr[p.name] for p in pp.FMU_OUTPUTS]
+    vr_force = [plat.vr[p] for p in pp.TETHER_FORCE_PORTS]
+    h = 0.05
+    plat.fmu.setReal(vr_force, [1e5, 0.0, 5e4])
+    for k in range(100):
+        plat.fmu.doStep(k * h, h)
+    state = plat.fmu.getFMUstate()
+    blob = plat.fmu.serializeFMUstate(state)
+    for k in range(100, 160):
+        plat.fmu.doStep(k * h, h)
+    after = np.array(plat.fmu.getReal(vrs))
+    plat.fmu.setFMUstate(state)
+    for k in range(100, 160):
+        plat.fmu.doStep(k * h, h)
+    assert np.array_equal(np.array(plat.fmu.getReal(vrs)), after)
+    plat.fmu.freeFMUstate(state)
+    plat.close()
+    # another seed: the restored parameters bring the first instance's record back
+    fresh = Fmu(default_fmus["SparPlatform"], {"simulation.duration_s": 60.0, "waves.seed": 7})
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(blob))
+    for k in range(100, 160):
+        fresh.fmu.doStep(k * h, h)
+    assert np.array_equal(np.array(fresh.fmu.getReal(vrs)), after)
+    fresh.close()
 
 
 def test_native_platform_sea_does_not_depend_on_the_run_duration(native_fmus):
     """simulation.duration_s of 300, 900 and 8000 s: the native platform's wave elevation
-    and excitation are the same at every step of the first 30 s, bit for bit (the record
-    is fixed by the seed and the sea state, realised by the same C code in the same
-    order), and equal the Python unit's, which has no duration at all, within the 1e-9 of
-    the 60 s comparison (a different FFT: round-off)."""
+    and excitation are the same at every step of the first 30 s, and those of the Python
+    unit, which has no duration at all, bit for bit (the record is fixed by the seed and
+    the sea state, realised by the same kernels)."""
     sc = scenario("wave_b")
     names = ["wave.elevation", *(p.name for p in pp.EXCITATION_OUTPUTS)]
     h, n = 0.05, 600
@@ -391,8 +441,7 @@ def test_native_platform_sea_does_not_depend_on_the_run_duration(native_fmus):
     for _ in range(n):
         out = ref.step(h, (0.0, 0.0, 0.0))
         want.append([out.wave_elevation, *out.excitation])
-    units = ["m", *(p.unit for p in pp.EXCITATION_OUTPUTS)]
-    within_scale(runs[0], np.array(want), RTOL_60S, names, units)
+    assert_bitwise_equal(runs[0], np.array(want), names)
 
 
 def _summary_metrics(result, transient_s: float) -> dict[str, float]:
@@ -493,8 +542,8 @@ def test_cli_build_fmus_native(tmp_path, run_cli):
 
 
 def test_cli_export_flavour(tmp_path, run_cli):
-    """``export --flavour native`` packages the native FMUs: the platform with its C
-    sources, the kite as a binary compiled from the kite unit."""
+    """``export --flavour native`` packages the native FMUs: both binaries compiled from
+    their unit's kernels (no sources)."""
     import zipfile
 
     out = tmp_path / "a.ssp"
@@ -516,7 +565,9 @@ def test_cli_export_flavour(tmp_path, run_cli):
         assert "binaries/linux64/AWEKite.so" in z.namelist()
         assert "numba" in z.read("resources/build_info.json").decode()
     with zipfile.ZipFile(tmp_path / "resources" / "SparPlatform.fmu") as z:
-        assert "sources/platform.c" in z.namelist()
+        assert "binaries/linux64/SparPlatform.so" in z.namelist()
+        assert not any(f.startswith("sources/") for f in z.namelist())
+        assert "platform_unit.native_fmu" in z.read("resources/build_info.json").decode()
 
 
 # ---------------------------------------------------------------------- reeling (pumping)

@@ -51,12 +51,12 @@ def test_synthesis_equals_numpy_irfft(n):
     w = np.empty(fft.synthesis_size(n))
     fft.synthesis_plan(n, w)
     out = np.full((n, 3), 7.0)
-    fft.synthesise(c.real.copy(), c.imag.copy(), out, 1, False, w)
+    fft.synthesise(c.real.copy(), c.imag.copy(), out.reshape(-1), 1, 3, False, w)
     assert _error(out[:, 1], _irfft_reference(c, n)) <= RTOL
     assert np.all(out[:, [0, 2]] == 7.0)  # only its column written
-    single = np.empty((n, 1))
-    fft.synthesise(c.real.copy(), c.imag.copy(), single, 0, True, w)
-    assert np.array_equal(single[:, 0], out[:, 1].astype(np.float32).astype(float))
+    single = np.empty(n)
+    fft.synthesise(c.real.copy(), c.imag.copy(), single, 0, 1, True, w)
+    assert np.array_equal(single, out[:, 1].astype(np.float32).astype(float))
 
 
 def test_synthesis_of_one_component_is_the_cosine():
@@ -68,10 +68,10 @@ def test_synthesis_of_one_component_is_the_cosine():
     c_im[k - 1] = 0.0
     w = np.empty(fft.synthesis_size(n))
     fft.synthesis_plan(n, w)
-    out = np.empty((n, 1))
-    fft.synthesise(c_re, c_im, out, 0, False, w)
+    out = np.empty(n)
+    fft.synthesise(c_re, c_im, out, 0, 1, False, w)
     t = np.arange(n)
-    assert np.abs(out[:, 0] - np.cos(2 * np.pi * k * t / n)).max() < 1e-14
+    assert np.abs(out - np.cos(2 * np.pi * k * t / n)).max() < 1e-14
     c_re[k - 1], c_im[k - 1] = 0.0, 1.0  # Re(i e^{-i a}) = sin(a)
-    fft.synthesise(c_re, c_im, out, 0, False, w)
-    assert np.abs(out[:, 0] - np.sin(2 * np.pi * k * t / n)).max() < 1e-14
+    fft.synthesise(c_re, c_im, out, 0, 1, False, w)
+    assert np.abs(out - np.sin(2 * np.pi * k * t / n)).max() < 1e-14

@@ -380,18 +380,17 @@ def test_platform_fmu_layout_by_value_reference(fmus):
 
 def test_every_platform_implementation_has_the_same_default_wave_record():
     """The default wave record [s] is one number: the Python unit's
-    (``platform_unit.waves.DEFAULT_RECORD_S``), the native C platform's
-    (``DEFAULT_RECORD_S`` in fmus/native/platform.c) and the one the FMU parameter and
-    the parameter docs name (a native FMU with another record would realise another sea,
-    rule (m) of docs/reliability.md)."""
-    import re
-
+    (``platform_unit.waves.DEFAULT_RECORD_S``), the one the native platform FMU compiles
+    (its kernels are the unit's, no C platform exists to hold a copy) and the one the FMU
+    parameter and the parameter docs name (a native FMU with another record would realise
+    another sea, rule (m) of docs/reliability.md)."""
+    from platform_unit import native_fmu
     from platform_unit.parameters import WaveParameters
     from platform_unit.waves import DEFAULT_RECORD_S
 
-    source = (Path(__file__).resolve().parents[1] / "fmus/native/platform.c").read_text()
-    defined = re.findall(r"^#define DEFAULT_RECORD_S ([0-9.eE+]+)$", source, re.M)
-    assert [float(x) for x in defined] == [DEFAULT_RECORD_S]
+    assert native_fmu.DEFAULT_RECORD_S == DEFAULT_RECORD_S
+    native = Path(__file__).resolve().parents[1] / "fmus/native"
+    assert not [p.name for p in native.glob("*.c") if "DEFAULT_RECORD_S" in p.read_text()]
     assert f"{DEFAULT_RECORD_S:g} s" in pp.DURATION_PARAMETER.description
     doc = WaveParameters.__dataclass_fields__["record_length_s"].metadata["doc"]
     assert f"{DEFAULT_RECORD_S:g} s" in doc

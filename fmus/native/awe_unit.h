@@ -1,5 +1,5 @@
-/* The interface between the FMI 2.0 glue (fmi2_glue.c) and one unit (platform.c, or
- * kernel_unit.c over a unit compiled from its numba kernels).
+/* The interface between the FMI 2.0 glue (fmi2_glue.c) and one unit (kernel_unit.c over
+ * a unit compiled from its numba kernels).
  *
  * The glue owns the FMI variables: every variable of the generated header awe_model.h
  * (built from the unit's ports and parameter records) has a slot in the instance's value

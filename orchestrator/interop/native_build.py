@@ -12,19 +12,21 @@ The pipeline (``docs/native_fmus.md``):
    and one ``AWE_CHOICE_<name>_<choice>`` per choice of a string parameter, so the C
    sources (``fmus/native/``) never number a port or a choice themselves.
 3. For the platform, everything computed with scipy or from the hydrodynamic database
-   (the matrices of the exact discretisation, X(omega) at the wave heading, the drag
-   description and strip depths) is written to ``resources/platform.bin``. The platform
-   parameters that enter those (the *build-fixed* parameters, :data:`PLATFORM_FIXED`)
-   keep the values of the build: the FMU declares them with those start values and
-   refuses other values at initialization, naming the parameter.
-4. The platform's sources are compiled here with the C compiler into
-   ``binaries/linux64/<model>.so`` and also shipped in ``sources/`` with a
-   ``buildDescription.xml`` (a source FMU any importer can compile). The kite is its
-   unit's numba kernels compiled ahead of time for the host
-   (:mod:`orchestrator.interop.numba_native`, :mod:`kite_unit.native_fmu`) and linked
-   with the unit-agnostic glue (``fmi2_glue.c``, ``kernel_unit.c``) and the generated
-   ``awe_kernel.h`` (state size, message texts): a binary FMU for the host's platform,
-   recording the numba and llvmlite versions that built it.
+   (the step matrix of the exact discretisation, X(omega) at the wave heading, the drag
+   description and the heights of its kinematics, the mooring rows) is written to
+   ``resources/platform.bin`` (:func:`platform_resource`), a blob of float64 the glue
+   loads into the unit's buffer. The platform parameters that enter those (the
+   *build-fixed* parameters, :data:`PLATFORM_FIXED`) keep the values of the build: the
+   FMU declares them with those start values and refuses other values at
+   initialization, naming the parameter.
+4. Each FMU is its unit's numba kernels compiled ahead of time for the host
+   (:mod:`orchestrator.interop.numba_native`; :mod:`kite_unit.native_fmu`,
+   :mod:`platform_unit.native_fmu`: the wave realisation and the step of the platform
+   are the unit's own kernels) linked with the unit-agnostic glue (``fmi2_glue.c``,
+   ``kernel_unit.c``) and the generated ``awe_kernel.h`` (state size, message texts, the
+   size kernel and resource of a unit whose buffer depends on its parameters): a binary
+   FMU for the host's platform, recording the numba and llvmlite versions that built it.
+   There is no source FMU: the physics is not C.
 5. ``modelDescription.xml`` goes through the same post-processing as the pythonfmu FMUs
    (:func:`orchestrator.interop.fmu_build.postprocess_model_description`: units, model
    structure, the content hash).
@@ -41,8 +43,6 @@ import logging
 import os
 import re
 import shutil
-import struct
-import subprocess
 import sys
 import tempfile
 import uuid
@@ -70,10 +70,9 @@ from platform_unit import ports as platform_ports
 log = logging.getLogger(__name__)
 
 #: Version of the native build format (part of the content hash).
-NATIVE_BUILD_FORMAT = 2
-#: The resource file of the native platform FMU and its first bytes.
+NATIVE_BUILD_FORMAT = 3
+#: The resource file of the native platform FMU.
 PLATFORM_RESOURCE = "platform.bin"
-PLATFORM_MAGIC = b"AWEPLAT2"
 #: Platform parameters fixed when the FMU is built (they enter the matrices, the
 #: excitation coefficients or the drag description computed by the build).
 PLATFORM_FIXED: tuple[str, ...] = (
@@ -99,15 +98,26 @@ PLATFORM_EXTRA_META = {
     "platform.mooring_mass": {"min": 0.0},
 }
 
-#: The native FMUs written in C (a source FMU each).
-C_SOURCES = {"SparPlatform": "platform.c"}
-#: The native FMUs compiled from their unit's numba kernels (binary only): the kernel
-#: module (its ``fmu_entry_points``, ``SIGNATURES``, ``STATE_SIZE``, ``MESSAGES``, see
-#: :mod:`kite_unit.native_fmu`) and the Python files whose code they compile.
+#: The native FMUs, each compiled from its unit's numba kernels (binary only): the kernel
+#: module (its ``fmu_entry_points``, ``SIGNATURES``, ``MESSAGES`` and the state layout,
+#: see :mod:`kite_unit.native_fmu` and :mod:`platform_unit.native_fmu`) and the Python
+#: files whose code they compile.
 KERNEL_UNITS = {
     "AWEKite": (
         "kite_unit.native_fmu",
         ("dynamics.py", "native_fmu.py", "ports.py", "_jit.py"),
+    ),
+    "SparPlatform": (
+        "platform_unit.native_fmu",
+        (
+            "native_fmu.py",
+            "kernel.py",
+            "waves.py",
+            "fft.py",
+            "ports.py",
+            "parameters.py",
+            "_jit.py",
+        ),
     ),
 }
 NATIVE_MODELS = ("AWEKite", "SparPlatform")
@@ -117,7 +127,7 @@ DESCRIPTIONS = {
     "AWEKite": "Pumping AWE kite (traction phase): point mass, elastic tether, controller "
     "(native, compiled from the kite unit's numba kernels)",
     "SparPlatform": "Moored spar buoy: Cummins equation, quadratic viscous drag, JONSWAP "
-    "waves, linear mooring (native C)",
+    "waves, linear mooring (native, compiled from the platform unit's numba kernels)",
 }
 
 
@@ -431,8 +441,10 @@ def platform_fixed_values(scenario: Any | None) -> dict[str, Any]:
 
 
 def platform_resource(scenario: Any | None) -> bytes:
-    """``resources/platform.bin`` for the build-fixed parameters of ``scenario``."""
+    """``resources/platform.bin`` for the build-fixed parameters of ``scenario``: the blob
+    of :func:`platform_unit.native_fmu.resource_blob` (float64, little endian)."""
     from platform_unit import drag as _drag
+    from platform_unit import native_fmu
     from platform_unit.cummins import CumminsModel
     from platform_unit.parameters import PlatformParameters, WaveParameters
 
@@ -442,88 +454,59 @@ def platform_resource(scenario: Any | None) -> bytes:
     still = WaveParameters(enabled=False, record_length_s=max(1.0, 8 * params.internal_step_s))
     model = CumminsModel(params, still, db=None)
     db = model.db
-    n = model.n_states
-    x = db.excitation_at(waves.heading_rad)
-    viscous = model.drag is not None
-    drag = model.drag if viscous else np.zeros(0)
-    if viscous:
-        geo = _drag.hull_geometry(db)
-        depth = (
-            np.concatenate([_drag.strip_heights(db, params.drag_strips), [geo["keel_z_m"]]])
-            - geo["swl_z_m"]
-        )
-        g = geo["g_m_s2"]
-    else:
-        depth, g = np.zeros(0), 9.81
-    head = struct.pack(
-        "<8s6q2d",
-        PLATFORM_MAGIC,
-        n,
-        db.omega.size,
-        drag.size,
-        depth.size,
-        int(viscous),
-        int(viscous and params.drag_wave_kinematics),
-        model.dt,
-        g,
+    kinematics = None
+    if model.drag is not None and params.drag_wave_kinematics:
+        kinematics = _drag.kinematics_points(params, db)
+    drag = (
+        None
+        if model.drag is None
+        else _drag.drag_array(params, db, waves.heading_rad)  # at the wave heading
     )
-    arrays = [
-        model._phi,
-        model._g_a,
-        model._g0,
-        model._g_b,
-        db.omega,
-        np.ascontiguousarray(x.real),
-        np.ascontiguousarray(x.imag),
+    blob = native_fmu.resource_blob(
+        model.step_matrix,
+        model.dt,
+        np.ascontiguousarray(db.omega, dtype=float),
+        db.excitation_at(waves.heading_rad),
         drag,
-        depth,
-        model.mooring_rows,  # the mooring force -(K_m nu + B_m nu')[0:3]
-    ]
-    return head + b"".join(np.ascontiguousarray(a, dtype="<f8").tobytes() for a in arrays)
+        kinematics,
+        model.mooring_rows,
+    )
+    return np.ascontiguousarray(blob, dtype="<f8").tobytes()
 
 
 # ---------------------------------------------------------------------- build
-def _compile(stage: Path, sources: Sequence[str], out: Path, model: str) -> None:
-    cc = numba_native.find_c_compiler(model)
-    cmd = [
-        cc,
-        "-std=c99",
-        "-O3",
-        "-fno-math-errno",  # sqrt inline (no errno); results unchanged
-        "-fPIC",
-        "-shared",
-        "-Wall",
-        "-Wno-psabi",  # (the AVX2 clone of the step passes vectors between inline functions)
-        *os.environ.get("AWE_NATIVE_CFLAGS", "").split(),
-        "-I",
-        str(stage),
-        "-I",
-        str(fmi_headers_dir()),
-        *[str(stage / s) for s in sources if s.endswith(".c")],
-        "-o",
-        str(out),
-        "-lm",
-    ]
-    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        raise FmuBuildError(model, f"compiling failed:\n{res.stderr.strip()}")
-    if res.stderr.strip():
-        log.warning("%s: compiler warnings:\n%s", model, res.stderr.strip())
-
-
-def generate_kernel_header(module: Any) -> str:
-    """The C header ``awe_kernel.h`` of a unit compiled from its kernels: the size of its
-    state, where its messages are, and their texts (``module``: the kernel module)."""
+def generate_kernel_header(module: Any, args: Sequence[Any] = ()) -> str:
+    """The C header ``awe_kernel.h`` of a unit compiled from its kernels: the size of the
+    fixed part of its state (what the FMU state saves), where its messages are, their
+    texts, and for a unit whose buffer depends on its parameters (a ``kernel_header``
+    function in ``module``, called with the factory's ``args``) the slot the glue writes
+    the buffer's length to and the resource file it loads after the fixed part."""
+    if hasattr(module, "kernel_header"):
+        info = module.kernel_header(*args)
+    else:
+        info = {
+            "state_size": module.STATE_SIZE,
+            "msg_count": module.S_MSG_COUNT,
+            "msg0": module.S_MSG,
+        }
     lines = [
         "/* Generated by orchestrator.interop.native_build: do not edit. */",
         "#ifndef AWE_KERNEL_H",
         "#define AWE_KERNEL_H",
-        f"#define AWE_STATE_SIZE {module.STATE_SIZE}",
-        f"#define AWE_MSG_COUNT {module.S_MSG_COUNT}",
-        f"#define AWE_MSG0 {module.S_MSG}",
+        f"#define AWE_STATE_SIZE {info['state_size']}",
+        f"#define AWE_MSG_COUNT {info['msg_count']}",
+        f"#define AWE_MSG0 {info['msg0']}",
         f"#define AWE_MSG_MAX {module.MSG_MAX}",
         f"#define AWE_MSG_WIDTH {module.MSG_WIDTH}",
         f"#define AWE_KERNEL_ERROR {module.ERROR}",
+    ]
+    if "size_slot" in info:  # a size kernel: the buffer follows the parameters
+        lines += [
+            "#define AWE_HAS_SIZE 1",
+            f"#define AWE_SIZE_SLOT {info['size_slot']}",
+            f"#define AWE_RESOURCE {_c_string(info['resource'])}",
+        ]
+    lines += [
         "typedef struct { int code, error; const char *format; } awe_message;",
         "static const awe_message AWE_MESSAGES[] = {",
     ]
@@ -536,6 +519,10 @@ def generate_kernel_header(module: Any) -> str:
 #: Shared libraries compiled from kernels in this process, by content hash (a build
 #: compiles the kernels in a fresh process: a few seconds).
 _KERNEL_LIBRARIES: dict[str, bytes] = {}
+#: The kernels' object files compiled in this process, by the hash of what they are
+#: compiled from (the kernel sources, the factory's arguments, the toolchain): builds of
+#: the same unit for other build-fixed values only link them again.
+_KERNEL_OBJECTS: dict[str, dict[str, bytes]] = {}
 
 
 def _kernel_digest(name: str, versions: Mapping[str, str], target: Any) -> list[bytes]:
@@ -550,11 +537,9 @@ def _kernel_digest(name: str, versions: Mapping[str, str], target: Any) -> list[
 def build_native_fmu(
     name: str, out_dir: str | Path, *, scenario: Any | None = None, file_name: str | None = None
 ) -> Path:
-    """Build the native ``AWEKite`` or ``SparPlatform`` FMU into ``out_dir``.
-
-    ``SparPlatform`` is C (``fmus/native/platform.c``, also shipped as sources);
-    ``AWEKite`` is the kite unit's numba kernels compiled for the host
-    (:mod:`orchestrator.interop.numba_native`) with the unit-agnostic C glue.
+    """Build the native ``AWEKite`` or ``SparPlatform`` FMU into ``out_dir``: the unit's
+    numba kernels compiled for the host (:mod:`orchestrator.interop.numba_native`) with
+    the unit-agnostic C glue.
 
     Parameters
     ----------
@@ -573,24 +558,24 @@ def build_native_fmu(
     if name not in NATIVE_MODELS:
         raise FmuBuildError(name, "unknown native FMU (known: " + ", ".join(NATIVE_MODELS) + ")")
     src = native_source_dir()
-    from_kernels = name in KERNEL_UNITS
     resources: dict[str, bytes] = {}
     fixed: dict[str, Any] = {}
-    versions: dict[str, str] = {}
     generated: dict[str, str] = {}
-    if from_kernels:
-        versions = numba_native.check_toolchain(name)
-        target = numba_native.host_target()
-        kernel_module = importlib.import_module(KERNEL_UNITS[name][0])
-        sources = [*COMMON_SOURCES, KERNEL_GLUE]
+    versions = numba_native.check_toolchain(name)
+    target = numba_native.host_target()
+    kernel_module = importlib.import_module(KERNEL_UNITS[name][0])
+    sources = [*COMMON_SOURCES, KERNEL_GLUE]
+    if name == "AWEKite":
         variables = kite_variables()
-        generated["awe_kernel.h"] = generate_kernel_header(kernel_module)
+        extra_args: tuple[Any, ...] = ()
     else:
-        target = None
-        sources = [*COMMON_SOURCES, C_SOURCES[name]]
         fixed = platform_fixed_values(scenario)
         variables = platform_variables(fixed)
         resources[PLATFORM_RESOURCE] = platform_resource(scenario)
+        blob = np.frombuffer(resources[PLATFORM_RESOURCE], dtype="<f8")
+        extra_args = (int(blob[kernel_module.R_N]),)  # the states of the blob
+    args = ([[v.name, list(v.choices)] for v in variables], len(variables), *extra_args)
+    generated["awe_kernel.h"] = generate_kernel_header(kernel_module, args)
     digest = hashlib.sha256()
     digest.update(f"native-{NATIVE_BUILD_FORMAT}-{name}".encode())
     for s in sources:
@@ -599,13 +584,12 @@ def build_native_fmu(
     digest.update(repr([dataclasses.astuple(v) for v in variables]).encode())
     for key in sorted(resources):
         digest.update(resources[key])
-    if from_kernels:
-        for part in _kernel_digest(name, versions, target):
-            digest.update(part)
+    for part in _kernel_digest(name, versions, target):
+        digest.update(part)
+    digest.update(repr(extra_args).encode())
     source_hash = digest.hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"offshore-awe-cosim/{source_hash}")) + "}"
     generated["awe_model.h"] = generate_header(name, guid, variables)
-    all_sources = [*sources, *sorted(generated)]
     out = fmu_out_dir(out_dir, name)
     with tempfile.TemporaryDirectory(prefix=f"awe_native_{name}_") as tmp:
         stage = Path(tmp)
@@ -613,57 +597,53 @@ def build_native_fmu(
             shutil.copyfile(src / s, stage / s)
         for key, text in generated.items():
             (stage / key).write_text(text, encoding="utf-8")
-        if from_kernels:
-            platform_dir, lib_name = target.platform, f"{name}{target.suffix}"
-            lib = stage / lib_name
-            if source_hash in _KERNEL_LIBRARIES:
-                lib.write_bytes(_KERNEL_LIBRARIES[source_hash])
-            else:
-                spec = numba_native.KernelSpec(
-                    KERNEL_UNITS[name][0],
-                    "fmu_entry_points",
-                    ([[v.name, list(v.choices)] for v in variables], len(variables)),
-                    kernel_module.SIGNATURES,
-                )
-                objects = numba_native.compile_kernels(spec, stage / "kernels", target, name)
-                numba_native.link_shared(
-                    name,
-                    [stage / s for s in sources if s.endswith(".c")],
-                    objects,
-                    [stage, fmi_headers_dir()],
-                    lib,
-                )
-                _KERNEL_LIBRARIES[source_hash] = lib.read_bytes()
-            tool = (
-                "offshore-awe-cosim native build ("
-                + ", ".join(f"{k} {v}" for k, v in versions.items())
-                + f", {target.triple}, cpu {target.cpu})"
-            )
+        platform_dir, lib_name = target.platform, f"{name}{target.suffix}"
+        lib = stage / lib_name
+        if source_hash in _KERNEL_LIBRARIES:
+            lib.write_bytes(_KERNEL_LIBRARIES[source_hash])
         else:
-            platform_dir, lib_name = "linux64", f"{name}.so"
-            lib = stage / lib_name
-            _compile(stage, all_sources, lib, name)
-            tool = "offshore-awe-cosim native build"
-        shipped = [] if from_kernels else all_sources
-        xml = model_description(name, guid, variables, shipped, generation_tool=tool)
+            spec = numba_native.KernelSpec(
+                KERNEL_UNITS[name][0], "fmu_entry_points", args, kernel_module.SIGNATURES
+            )
+            kernel_hash = hashlib.sha256(
+                b"".join(_kernel_digest(name, versions, target)) + repr(args).encode()
+            ).hexdigest()
+            if kernel_hash in _KERNEL_OBJECTS:
+                (stage / "kernels").mkdir()
+                objects = []
+                for key, data in _KERNEL_OBJECTS[kernel_hash].items():
+                    objects.append(stage / "kernels" / f"{key}.o")
+                    objects[-1].write_bytes(data)
+            else:
+                objects = numba_native.compile_kernels(spec, stage / "kernels", target, name)
+                _KERNEL_OBJECTS[kernel_hash] = {o.stem: o.read_bytes() for o in objects}
+            numba_native.link_shared(
+                name,
+                [stage / s for s in sources if s.endswith(".c")],
+                objects,
+                [stage, fmi_headers_dir()],
+                lib,
+            )
+            _KERNEL_LIBRARIES[source_hash] = lib.read_bytes()
+        tool = (
+            "offshore-awe-cosim native build ("
+            + ", ".join(f"{k} {v}" for k, v in versions.items())
+            + f", {target.triple}, cpu {target.cpu})"
+        )
+        xml = model_description(name, guid, variables, [], generation_tool=tool)
         xml = postprocess_model_description(xml, _dependencies(name), source_hash_value=source_hash)
         info = {
             "flavour": "native",
             "source_hash": source_hash,
             "fixed_parameters": fixed,
             "built": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "compiled_from": KERNEL_UNITS[name][0],
+            "toolchain": {**versions, "triple": target.triple, "cpu": target.cpu},
         }
-        if from_kernels:
-            info["compiled_from"] = KERNEL_UNITS[name][0]
-            info["toolchain"] = {**versions, "triple": target.triple, "cpu": target.cpu}
         fmu = stage / f"{name}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
             z.write(lib, f"binaries/{platform_dir}/{lib_name}")
-            if shipped:
-                for s in shipped:
-                    z.write(stage / s, f"sources/{s}")
-                z.writestr("sources/buildDescription.xml", build_description(name, shipped))
             for key, data in resources.items():
                 z.writestr(f"resources/{key}", data)
             z.writestr("resources/build_info.json", json.dumps(info, indent=2, default=str))

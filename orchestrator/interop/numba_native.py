@@ -56,8 +56,9 @@ ALLOWED_SYMBOLS: frozenset[str] = frozenset(
         "log2 lrint llrint modf nearbyint pow remainder rint round sin sincos sinh sqrt tan "
         "tanh tgamma trunc".split(),
         *(f + "f" for f in "sin cos tan exp log pow sqrt".split()),
-        # libc (the glue)
-        *"calloc free malloc realloc memcpy memmove memset memcmp strcmp strncmp strlen "
+        # libc (the glue; the file functions read a unit's resource blob)
+        *"fopen fread fclose ferror "
+        "calloc free malloc realloc memcpy memmove memset memcmp strcmp strncmp strlen "
         "strncat strtol snprintf vsnprintf __stack_chk_fail __memcpy_chk __memset_chk "
         "__snprintf_chk __vsnprintf_chk __strncat_chk __isoc23_strtol".split(),
         # C runtime (weak)
