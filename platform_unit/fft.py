@@ -22,13 +22,19 @@ stays at a few units in the last place of the largest value.
 
 :func:`synthesise` evaluates a real series Re sum_k c_k e^{-2 pi i k t / n} on n (even)
 samples by one transform of n / 2.
+
+Without numba (the kernels then run as plain Python, :mod:`platform_unit._jit`) a
+transform written in Python would take minutes for a record of hours; there
+:func:`synthesise` and :func:`synthesis_plan` are numpy's inverse real FFT instead: the
+same series to round-off (``tests/test_platform_fft.py`` bounds the difference at 1e-12
+of the series' scale), not the same bits.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from platform_unit._jit import njit
+from platform_unit._jit import HAVE_NUMBA, njit
 
 #: Prime factors up to this are one pass of the mixed-radix transform; a larger one
 #: sends the length to Bluestein's transform.
@@ -411,6 +417,23 @@ def synthesise(c_re, c_im, out, col, stride, single, w):
             b = np.float64(np.float32(b))
         out[2 * u * stride + col] = a
         out[(2 * u + 1) * stride + col] = b
+
+
+if not HAVE_NUMBA:  # interpreted kernels: the synthesis by numpy (module docstring)
+
+    def synthesis_plan(n, w):  # (the docstrings: the kernels above)
+        w[_H_N] = n // 2
+
+    def synthesise(c_re, c_im, out, col, stride, single, w):
+        h = int(w[_H_N])
+        n = 2 * h
+        nk = len(c_re)
+        spec = np.zeros(h + 1, dtype=complex)
+        spec[1 : nk + 1] = (np.asarray(c_re) - 1j * np.asarray(c_im)) * (n / 2.0)
+        x = np.fft.irfft(spec, n=n)
+        if single:
+            x = x.astype(np.float32).astype(np.float64)
+        out[col::stride] = x
 
 
 __all__ = [

@@ -209,7 +209,8 @@ def standard_normals(seed: int, count: int) -> np.ndarray:
     native FMU compiles too).
     """
     out = np.empty(int(count))
-    normals_into(int(seed), out)
+    with np.errstate(over="ignore"):  # (interpreted: the products wrap modulo 2^64)
+        normals_into(int(seed), out)
     return out
 
 

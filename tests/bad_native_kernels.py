@@ -53,3 +53,30 @@ def entry_points() -> dict:
         "kernel_calls_cfunc": kernel_calls_cfunc,
         "kernel_clean": kernel_clean,
     }
+
+
+#: The platform's size kernel and a set-up that breaks a rule (below).
+PLATFORM_SIGNATURES = {
+    "awe_unit_size": "int64(voidptr, voidptr)",
+    "awe_unit_setup": "int32(voidptr, voidptr, float64)",
+}
+
+
+def platform_allocating_its_normals(variables, n_values: int, n_states: int) -> dict:
+    """The platform's own size kernel, and a set-up that draws the wave amplitudes' normals
+    into an array it allocates instead of a part of its buffer (the platform's kernels,
+    one rule broken: the gate must refuse the platform library)."""
+    from numba import carray
+
+    from platform_unit import native_fmu, waves
+
+    real = native_fmu.fmu_entry_points(variables, n_values, n_states)
+
+    def awe_unit_setup(r_ptr, s_ptr, t0):
+        s = carray(s_ptr, 8, np.float64)
+        normals = np.empty(8)
+        waves.normals_into(np.int64(s[0]), normals)
+        s[1] = normals[0]
+        return 0
+
+    return {"awe_unit_size": real["awe_unit_size"], "awe_unit_setup": awe_unit_setup}

@@ -36,6 +36,13 @@ def bad_kernels(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def platform_fmu(tmp_path_factory):
+    from orchestrator.interop.native_build import build_native_fmu
+
+    return build_native_fmu("SparPlatform", tmp_path_factory.mktemp("platform"))
+
+
+@pytest.fixture(scope="module")
 def kite_fmu(tmp_path_factory):
     from orchestrator.interop.native_build import build_native_fmu
 
@@ -111,6 +118,42 @@ def test_kite_fmu_library_needs_only_libc_and_libm(kite_fmu, tmp_path):
     assert nn.symbol_violations(lib) == []
 
 
+def test_platform_fmu_library_needs_only_libc_and_libm(platform_fmu, tmp_path):
+    """The platform's library (its kernels: the wave realisation and the step; the glue
+    reading the resource blob) passes the symbol gate."""
+    with zipfile.ZipFile(platform_fmu) as z:
+        lib = tmp_path / "SparPlatform.so"
+        lib.write_bytes(z.read("binaries/linux64/SparPlatform.so"))
+        info = json.loads(z.read("resources/build_info.json"))
+    names = set(nn.undefined_symbols(lib))
+    assert {"cos", "exp", "pow", "fopen", "calloc"} <= names  # (the list is read)
+    assert nn.symbol_violations(lib) == []
+    assert info["compiled_from"] == "platform_unit.native_fmu"
+
+
+def test_the_build_refuses_a_platform_kernel_that_breaks_the_rules(tmp_path):
+    """The platform's kernels go through the same IR gate: its size kernel passes, a
+    set-up that allocates a work array (instead of using its buffer) is refused, named."""
+    import bad_native_kernels
+
+    from orchestrator.interop.native_build import platform_variables
+
+    variables = platform_variables()
+    spec = nn.KernelSpec(
+        "bad_native_kernels",
+        "platform_allocating_its_normals",
+        ([[v.name, list(v.choices)] for v in variables], len(variables), 48),
+        bad_native_kernels.PLATFORM_SIGNATURES,
+        str(TESTS),
+    )
+    with pytest.raises(FmuBuildError) as err:
+        nn.compile_kernels(spec, tmp_path, nn.host_target(), "SparPlatform")
+    message = str(err.value)
+    assert "kernel awe_unit_setup breaks the native build rules" in message
+    assert "a reference to NRT_" in message
+    assert nn.ir_violations((tmp_path / "awe_unit_size.ll").read_text()) == []
+
+
 def test_kite_fmu_records_the_toolchain(kite_fmu):
     """modelDescription's generationTool and build_info.json name the numba and llvmlite
     versions and the target that built the kernels."""
@@ -175,13 +218,14 @@ def test_host_target_is_the_process_triple_with_a_generic_cpu():
     assert t.cpu in ("x86-64", "generic") and t.platform == "linux64" and t.suffix == ".so"
 
 
-def test_kite_has_no_c_physics():
-    """The kite's physics is not written in C: no kite source among the native sources,
-    and the C adapter names no port."""
+def test_no_unit_has_c_physics():
+    """Neither unit's physics is written in C: the native sources are the glue and the
+    adapter, which names no port and no unit."""
     native = fmu_source_dir() / "native"
-    assert not (native / "kite.c").exists()
+    assert sorted(p.name for p in native.glob("*.c")) == ["fmi2_glue.c", "kernel_unit.c"]
     adapter = (native / "kernel_unit.c").read_text()
     assert "VR_" not in adapter and "kite" not in adapter.lower()
+    assert "platform" not in adapter.lower() and "wave" not in adapter.lower()
 
 
 @pytest.mark.slow
