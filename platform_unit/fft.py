@@ -419,21 +419,27 @@ def synthesise(c_re, c_im, out, col, stride, single, w):
         out[(2 * u + 1) * stride + col] = b
 
 
-if not HAVE_NUMBA:  # interpreted kernels: the synthesis by numpy (module docstring)
+def _numpy_synthesis_plan(n, w):
+    """:func:`synthesis_plan` without numba: the length only."""
+    w[_H_N] = n // 2
 
-    def synthesis_plan(n, w):  # (the docstrings: the kernels above)
-        w[_H_N] = n // 2
 
-    def synthesise(c_re, c_im, out, col, stride, single, w):
-        h = int(w[_H_N])
-        n = 2 * h
-        nk = len(c_re)
-        spec = np.zeros(h + 1, dtype=complex)
-        spec[1 : nk + 1] = (np.asarray(c_re) - 1j * np.asarray(c_im)) * (n / 2.0)
-        x = np.fft.irfft(spec, n=n)
-        if single:
-            x = x.astype(np.float32).astype(np.float64)
-        out[col::stride] = x
+def _numpy_synthesise(c_re, c_im, out, col, stride, single, w):
+    """:func:`synthesise` without numba: numpy's inverse real FFT (module docstring)."""
+    h = int(w[_H_N])
+    n = 2 * h
+    nk = len(c_re)
+    spec = np.zeros(h + 1, dtype=complex)
+    spec[1 : nk + 1] = (np.asarray(c_re) - 1j * np.asarray(c_im)) * (n / 2.0)
+    x = np.fft.irfft(spec, n=n)
+    if single:
+        x = x.astype(np.float32).astype(np.float64)
+    out[col::stride] = x
+
+
+# interpreted kernels: the synthesis by numpy (module docstring)
+synthesis_plan = synthesis_plan if HAVE_NUMBA else _numpy_synthesis_plan
+synthesise = synthesise if HAVE_NUMBA else _numpy_synthesise
 
 
 __all__ = [
