@@ -156,10 +156,24 @@ def advance(m, f, kin, ncol, row, n_sub, x, out, work, ws, follows, u, fd, drag,
             for j in range(6):
                 fd[j] = u[j]
         for i in range(n):
-            acc = 0.0
+            # four interleaved partial sums over the states (a fixed order, written out:
+            # independent chains of additions), then the inputs in order
             mi = i * w
-            for j in range(n):
-                acc += m[mi + j] * cur[j]
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            j = 0
+            while j + 4 <= n:
+                a0 += m[mi + j] * cur[j]
+                a1 += m[mi + j + 1] * cur[j + 1]
+                a2 += m[mi + j + 2] * cur[j + 2]
+                a3 += m[mi + j + 3] * cur[j + 3]
+                j += 4
+            while j < n:
+                a0 += m[mi + j] * cur[j]
+                j += 1
+            acc = (a0 + a1) + (a2 + a3)
             for j in range(6):
                 acc += m[mi + g0 + j] * f[6 * r0 + j]
             for j in range(6):
