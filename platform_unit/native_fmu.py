@@ -300,6 +300,8 @@ def fmu_entry_points(
 
     def size(r_ptr, res_ptr):
         res0 = carray(res_ptr, R_DATA, np.float64)
+        if res0[R_MAGIC] != magic or res0[R_VERSION] != version:
+            return -1  # (not read further: the set-up says what it is)
         n = np.int64(res0[R_N])
         nw = np.int64(res0[R_NW])
         total = R_DATA + n * (n + 18) + 13 * nw + np.int64(res0[R_NDRAG])
@@ -330,8 +332,8 @@ def fmu_entry_points(
         if enabled and steepness > breaking:
             message(s, 3, hs, tp, steepness, breaking)
             return ERROR
-        if s[r0 + R_MAGIC] != magic or s[r0 + R_VERSION] != version:
-            message(s, 7, s[r0 + R_VERSION], 0.0, 0.0, 0.0)
+        if length < r0 + R_DATA or s[r0 + R_MAGIC] != magic or s[r0 + R_VERSION] != version:
+            message(s, 7, s[r0 + R_VERSION] if length >= r0 + R_DATA else 0.0, 0.0, 0.0, 0.0)
             return ERROR
         ends = _resource_offsets(s, r0)
         nw, ndep = ends[1], ends[3]

@@ -266,6 +266,34 @@ def test_native_platform_refuses_other_build_fixed_parameters(default_fmus):
     shutil.rmtree(d, ignore_errors=True)
 
 
+@pytest.mark.parametrize("blob", [np.zeros(40), np.array([1.0]), np.zeros(0)])
+def test_native_platform_refuses_a_resource_blob_of_another_kind(default_fmus, tmp_path, blob):
+    """resources/platform.bin replaced by a blob of another version, a blob shorter than
+    its header or an empty file: the instantiation or the initialization fails with one
+    message saying so (no crash)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    path = str(default_fmus["SparPlatform"])
+    md = read_model_description(path)
+    d = extract(path, unzipdir=str(tmp_path / "unzip"))
+    (Path(d) / "resources" / "platform.bin").write_bytes(blob.astype("<f8").tobytes())
+    fmu = FMU2Slave(
+        guid=md.guid, unzipDirectory=d, modelIdentifier="SparPlatform", instanceName="p"
+    )
+    messages = []
+    # fmpy raises Exception for a failed instantiation, FMICallException for a call
+    with pytest.raises(Exception, match=r"instantiate|fmi2ExitInitializationMode") as err:
+        fmu.instantiate(callbacks=kept_callbacks(messages))
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+    assert err.type in (Exception, FMICallException)
+    text = "\n".join(messages)
+    assert "not those of this FMU" in text or "not a resource blob" in text, text
+
+
 def _python_kite_fixed_exit(n_steps: int, h: float) -> np.ndarray:
     unit = KiteUnit()
     e = tuple(p.start for p in kp.INPUTS[:3])

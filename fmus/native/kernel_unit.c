@@ -96,6 +96,9 @@ static int load_resource(awe_instance *c, kernel_unit *u) {
     char extra;
     if (!bad) bad = fread(&extra, 1, 1, f) != 0; /* a partial double at the end */
     fclose(f);
+    /* zeros after the end (the buffer holds at least 2^16 doubles): a kernel reading the
+     * header of a short blob sees zeros, not another allocation's memory */
+    if (!bad) memset(buf + n, 0, (cap - n) * sizeof(double));
     if (bad) {
         free(buf);
         awe_log(c, fmi2Error, "%s: cannot read %s (not a resource blob of doubles)",
@@ -156,7 +159,6 @@ static int size_buffer(awe_instance *c) {
         u->s = s;
         u->size = size;
     }
-    u->s[AWE_SIZE_SLOT] = 0.0;
     int64_t length = (int64_t)size;
     memcpy(&u->s[AWE_SIZE_SLOT], &length, sizeof length); /* an integer slot */
     memcpy(u->s + AWE_STATE_SIZE, u->res, u->n_res * sizeof(double));
