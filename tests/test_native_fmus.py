@@ -378,13 +378,18 @@ def test_native_platform_wave_record_lengths(native_fmus, record_s):
 
 @pytest.mark.parametrize(
     "overrides",
-    [["platform.viscous_drag=false"], ["platform.drag_wave_kinematics=false"]],
-    ids=["linear", "drag_in_still_water"],
+    [
+        ["platform.viscous_drag=false"],
+        ["platform.drag_wave_kinematics=false"],
+        ["waves.heading=30"],
+    ],
+    ids=["linear", "drag_in_still_water", "oblique_waves"],
 )
 def test_native_platform_equals_the_unit_without_drag_and_without_kinematics(tmp_path, overrides):
-    """The linear platform (no viscous drag) and the drag without the wave kinematics:
-    the native FMU built for them gives the unit's outputs bit for bit (a tether force
-    that moves, a caller step of five internal steps)."""
+    """The linear platform (no viscous drag), the drag without the wave kinematics and
+    waves at 30 degrees (X(omega) rotated, the drag's heading): the native FMU built for
+    them gives the unit's outputs bit for bit (a tether force that moves, a caller step
+    of five internal steps)."""
     sc = load_scenario(SCENARIOS["wave_b"], overrides)
     fmu = build_native_fmu("SparPlatform", tmp_path, scenario=sc)
     h, n = 0.05, 600
