@@ -245,6 +245,8 @@ class CumminsModel:
         self.step_matrix = np.ascontiguousarray(
             np.hstack([self._phi, self._g0, self._g_b, self._g_a])
         )
+        #: Its transpose (n + 18, n), as the kernel takes it (column by column).
+        self.step_matrix_t = np.ascontiguousarray(self.step_matrix.T)
         self._acc_rows = np.ascontiguousarray(a[6:12])
         self.n_states = n
         poles = np.linalg.eigvals(a)
@@ -337,7 +339,7 @@ class CumminsModel:
         u = np.empty(6)
         x = np.empty(self.n_states)
         _kernel.advance(
-            self.step_matrix.reshape(-1),
+            self.step_matrix_t.reshape(-1),
             self.waves.excitation.reshape(-1),
             self._kin.reshape(-1),
             self._kin.shape[1],

@@ -121,8 +121,9 @@ def advance(m, f, kin, ncol, row, n_sub, x, out, work, ws, follows, u, fd, drag,
     ----------
     The arrays are flat (row-major), so that a caller can pass any part of a buffer.
 
-    m : (n, n + 18) array
-        [Phi | G_0 | G_b | G_a] of one internal step (G_0 = G_a - G_b).
+    m : (n + 18, n) array
+        The transpose of [Phi | G_0 | G_b | G_a] of one internal step (G_0 = G_a - G_b):
+        row j is the matrix's column j (``CumminsModel.step_matrix_t``).
     f : (r, 6) array
         Wave excitation [N, N m] by internal step: the steps use rows ``row``, ``row + 1``
         ... (modulo r: a whole periodic record, or a block that holds them all).
@@ -141,7 +142,6 @@ def advance(m, f, kin, ncol, row, n_sub, x, out, work, ws, follows, u, fd, drag,
     generalised_tether_force(x, ws, follows, u)
     n = x.shape[0]
     rows = f.shape[0] // 6
-    w = n + 18
     g0, gb, ga = n, n + 6, n + 12
     cur = x
     for k in range(n_sub):
@@ -155,32 +155,31 @@ def advance(m, f, kin, ncol, row, n_sub, x, out, work, ws, follows, u, fd, drag,
         else:
             for j in range(6):
                 fd[j] = u[j]
+        # column by column (an axpy per state and input, each element summed in the
+        # order of the columns: independent lanes that vectorise at any vector width
+        # with the same bits)
         for i in range(n):
-            # four interleaved partial sums over the states (a fixed order, written out:
-            # independent chains of additions), then the inputs in order
-            mi = i * w
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            a3 = 0.0
-            j = 0
-            while j + 4 <= n:
-                a0 += m[mi + j] * cur[j]
-                a1 += m[mi + j + 1] * cur[j + 1]
-                a2 += m[mi + j + 2] * cur[j + 2]
-                a3 += m[mi + j + 3] * cur[j + 3]
-                j += 4
-            while j < n:
-                a0 += m[mi + j] * cur[j]
-                j += 1
-            acc = (a0 + a1) + (a2 + a3)
-            for j in range(6):
-                acc += m[mi + g0 + j] * f[6 * r0 + j]
-            for j in range(6):
-                acc += m[mi + gb + j] * f[6 * r1 + j]
-            for j in range(6):
-                acc += m[mi + ga + j] * fd[j]
-            dst[i] = acc
+            dst[i] = 0.0
+        for j in range(n):
+            c = cur[j]
+            b = j * n
+            for i in range(n):
+                dst[i] += m[b + i] * c
+        for j in range(6):
+            c = f[6 * r0 + j]
+            b = (g0 + j) * n
+            for i in range(n):
+                dst[i] += m[b + i] * c
+        for j in range(6):
+            c = f[6 * r1 + j]
+            b = (gb + j) * n
+            for i in range(n):
+                dst[i] += m[b + i] * c
+        for j in range(6):
+            c = fd[j]
+            b = (ga + j) * n
+            for i in range(n):
+                dst[i] += m[b + i] * c
         cur = dst
     write_exit_state(out, ws, follows)
 

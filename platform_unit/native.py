@@ -226,7 +226,7 @@ class NativePlatform:
         iv[I_X], iv[I_M], iv[I_EXC], iv[I_ELEV] = self._x0, self._m0, self._exc0, self._elev0
         iv[I_DRAG], iv[I_KIN], iv[I_NK] = self._drag0, self._kin0, self._nk
         iv[I_VISCOUS] = int(model.drag is not None)
-        self.buffer[self._m0 : self._drag0] = model.step_matrix.ravel()
+        self.buffer[self._m0 : self._drag0] = model.step_matrix_t.ravel()
         self.buffer[self._drag0 : self._kin0] = drag
         iv[I_FOLLOWS] = int(bool(model.params.exit_point_follows_rotation))
         self.buffer[WS0 : WS0 + WS_SIZE] = model._ws

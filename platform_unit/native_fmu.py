@@ -25,7 +25,7 @@ loads the build's resource blob and calls four entry points, built by
 Buffer layout (float64 slots; the integer ones through an int64 view): the fixed part
 (``S_*``, :func:`layout`: header, messages, the kernel work vectors, the parameters of
 the record in the buffer and the state x; the FMU state saves this part), then the
-resource blob (``R_*``: the step matrix [Phi | G_0 | G_b | G_a], X(omega) at the wave
+resource blob (``R_*``: the step matrix [Phi | G_0 | G_b | G_a] transposed, X(omega) at the wave
 heading, the drag description, the kinematics' heights, the mooring rows: what the build
 computes with scipy and the hydrodynamic database, :func:`resource_blob`), then the
 record and the realisation's work arrays (:func:`_record_layout`).
@@ -71,7 +71,7 @@ S_PARAMS = S_FD + 6  # the parameter values of the record in the buffer (n_value
 R_MAGIC, R_VERSION, R_N, R_NW, R_NDRAG, R_NDEPTH, R_VISCOUS, R_KIN, R_DT, R_G = range(10)
 R_DATA = 10
 RESOURCE_MAGIC = 1095193676.0  # "AWEL" as a number
-RESOURCE_VERSION = 3.0
+RESOURCE_VERSION = 4.0
 
 #: Length of the record when ``waves.record_length_s`` is null (:data:`waves.DEFAULT_RECORD_S`).
 DEFAULT_RECORD_S = _w.DEFAULT_RECORD_S
@@ -149,9 +149,10 @@ def resource_blob(
     mooring_rows: np.ndarray,
 ) -> np.ndarray:
     """The resource blob (float64, little endian when written): the header ``R_*``, then
-    the step matrix (n, n + 18), omega of the database (nw), Re and Im X(omega) at the
-    wave heading (nw x 6 each), the drag description (or nothing), the heights and
-    vertical flags of the kinematics points (n_depth each) and the mooring rows (3 x 12).
+    the step matrix transposed (n + 18, n: as :func:`platform_unit.kernel.advance` takes
+    it), omega of the database (nw), Re and Im X(omega) at the wave heading (nw x 6
+    each), the drag description (or nothing), the heights and vertical flags of the
+    kinematics points (n_depth each) and the mooring rows (3 x 12).
 
     ``drag`` None: the linear model; ``kinematics`` None: the drag in still water.
     """
@@ -166,7 +167,7 @@ def resource_blob(
     head[R_DT], head[R_G] = dt, g
     parts = [
         head,
-        step_matrix.ravel(),
+        np.ascontiguousarray(step_matrix.T).ravel(),  # as the kernel takes it
         omega_db,
         np.ascontiguousarray(excitation.real).ravel(),
         np.ascontiguousarray(excitation.imag).ravel(),
