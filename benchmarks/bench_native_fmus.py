@@ -9,6 +9,12 @@ confined to one CPU, ``os.sched_setaffinity``). Real-time factors of
 the stepping only (set-up, instantiation and initialisation excluded; libcosim's first
 step, which initialises, is excluded too); median and best of ``--repeat`` runs.
 
+``--old-fmus DIR``: the native AWEKite.fmu and SparPlatform.fmu of another commit (built
+there with ``build_native_fmus``), side by side with this build's and with the in-process
+loop, interleaved run by run: this master's real-time factor by the CPU time on each
+(median and best of ``--repeat``). Scenario parameters the old FMUs do not have are left
+at their defaults (not set).
+
 ``--old-kite PATH``: another native AWEKite (e.g. one built from an earlier C kite) side
 by side with this one, in the same run: the kite alone (``fmi2DoStep`` through fmpy,
 fixed exit point; microseconds per 0.05 s step) and this master on it with this native
@@ -183,6 +189,51 @@ def bench_old_kite(
     return {k: (statistics.median(v), best[k.startswith("kite")](v)) for k, v in out.items()}
 
 
+def bench_old_fmus(old_dir: str, duration: float, repeat: int) -> dict[str, tuple[float, float]]:
+    """This master's CPU-time real-time factor (median, best) on the native FMUs in
+    ``old_dir``, on this build's and in process, interleaved run by run."""
+    import statistics
+    import tempfile
+    import xml.etree.ElementTree as ET
+    import zipfile
+    from pathlib import Path
+
+    import orchestrator.interop.fmu_build as fmu_build
+    from orchestrator.interop.native_build import build_native_fmus
+
+    old = {m: Path(old_dir) / f"{m}.fmu" for m in ("AWEKite", "SparPlatform")}
+    known: set[str] = set()
+    for path in old.values():
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+        known |= {v.get("name") for v in root.iter("ScalarVariable")}
+    fmu = _wave_a(duration, ("coupling.backend=fmu",))
+    inproc = _wave_a(duration, ("coupling.backend=inprocess",))
+    builtin_parameters = fmu_build.builtin_parameters
+
+    def old_parameters(unit, scenario, duration_s):  # only what the old FMUs have
+        return {
+            k: v for k, v in builtin_parameters(unit, scenario, duration_s).items() if k in known
+        }
+
+    out: dict[str, list[float]] = {
+        "old native FMUs": [],
+        "this build's native FMUs": [],
+        "in process": [],
+    }
+    with tempfile.TemporaryDirectory(prefix="awe_bench_old_fmus_") as tmp:
+        new = build_native_fmus(tmp, scenario=fmu)
+        for _ in range(max(1, repeat)):
+            fmu_build.builtin_parameters = old_parameters
+            try:
+                out["old native FMUs"].append(_master_rtf(fmu, old)[1])
+            finally:
+                fmu_build.builtin_parameters = builtin_parameters
+            out["this build's native FMUs"].append(_master_rtf(fmu, new)[1])
+            out["in process"].append(_master_rtf(inproc)[1])
+    return {k: (statistics.median(v), max(v)) for k, v in out.items()}
+
+
 def main() -> None:
     """Print the native FMUs' real-time factors."""
     parser = argparse.ArgumentParser(description=__doc__)
@@ -190,10 +241,22 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per case")
     parser.add_argument("--old-kite", help="another native AWEKite FMU to compare with")
     parser.add_argument(
+        "--old-fmus", help="a folder with another commit's native AWEKite and SparPlatform FMUs"
+    )
+    parser.add_argument(
         "--kite-only", action="store_true", help="with --old-kite: only the kites' cases"
     )
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
+    if args.old_fmus:
+        res = bench_old_fmus(args.old_fmus, args.duration, args.repeat)
+        print(
+            f"wave A, L = 900 m, H = 0.05 s, {args.duration:g} s, this master, stepping only; "
+            f"real-time factor by the CPU time (median / best of {max(1, args.repeat)})"
+        )
+        for name, (med, best) in res.items():
+            print(f"  {name:26s} {med:8.0f}x / {best:8.0f}x")
+        return
     if args.old_kite:
         kites = bench_old_kite(args.old_kite, args.duration, args.repeat, not args.kite_only)
         print(
