@@ -437,7 +437,7 @@ def test_size_check_counts_the_default_record_and_a_raised_one():
 
 
 def test_coupled_run_longer_than_its_record_repeats_the_sea_and_says_so(
-    tmp_path, run_cli, monkeypatch
+    tmp_path, run_cli, monkeypatch, caplog
 ):
     """A run longer than the (here lowered) default record: the recorded wave elevation repeats
     with the record's period, the summary gives the record length and a warning."""
@@ -461,7 +461,11 @@ def test_coupled_run_longer_than_its_record_repeats_the_sea_and_says_so(
     assert run.summary["wave_record_length_s"] == 200.0
     warning = [w for w in run.summary["validity_warnings"] if "wave record" in w]
     assert len(warning) == 1 and "repeats every 200 s" in warning[0]
-    assert "repeats every 200 s" in out_text
+    # a logged warning (shown once on the console: tests/test_cli_ux.py), only counted by
+    # the summary table
+    logged = [r for r in caplog.records if "repeats every 200 s" in r.getMessage()]
+    assert logged and all(r.levelname == "WARNING" for r in logged)
+    assert "repeats every 200 s" not in out_text
     t = run.data["t_s"].to_numpy()
     eta = run.data["wave_elevation_m"].to_numpy()
     shift = round(200.0 / (t[1] - t[0]))
